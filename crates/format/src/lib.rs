@@ -1,0 +1,264 @@
+//! The FrostDEM packing file: the only thing the solver reads from the packing side.
+//!
+//! A packing file is JSON (see `docs/packing-format.md`). It holds the schema version, the
+//! units, the generator (name, version, seed, parameters and their content hash, the versions of
+//! the crates that made it), the container, the particles (centre, radius) and the contacts
+//! (pair, overlap, branch vector, normal force).
+//!
+//! Coordinates: metres, `z` up, `z = 0` on the floor of the deposition box; the box spans
+//! `[0, box_size[0]] × [0, box_size[1]]` in `x` and `y`.
+//!
+//! [`read_packing`] validates everything and names the offending field in its error;
+//! [`write_packing`] writes atomically (temporary file in the same directory, then rename), so a
+//! reader never sees a half-written file.
+
+#![warn(missing_docs)]
+
+mod atomic;
+mod synthetic;
+mod validate;
+
+pub use synthetic::{chain, cubic_lattice, packing_from_particles};
+
+pub use atomic::{write_atomic, write_atomic_with};
+
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+#[cfg(test)]
+use std::io::Write;
+
+/// The schema version this crate reads and writes. A file with another version is refused.
+pub const SCHEMA_VERSION: u32 = 1;
+
+/// Absolute tolerance [m] for the consistency of a contact's stored branch vector and overlap
+/// with the particle centres and radii (the file stores them redundantly for readers).
+pub const GEOMETRY_TOLERANCE: f64 = 1e-9;
+
+/// A whole packing file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PackingFile {
+    /// Schema version; must equal [`SCHEMA_VERSION`].
+    pub schema_version: u32,
+    /// Units of every quantity in the file (always SI: `length = "m"`, `force = "N"`).
+    pub units: Units,
+    /// Who made the packing and with which parameters.
+    pub generator: Generator,
+    /// The container the particles were deposited in and cut to.
+    pub container: Container,
+    /// The particles (index = position in this list).
+    pub particles: Vec<Particle>,
+    /// The contacts between particles, each pair once with `i < j`.
+    pub contacts: Vec<Contact>,
+    /// Scalar results of the generation (column height, kinetic energy at rest, force balance,
+    /// wall time, ...), each a finite number in SI units, keyed by a snake_case name that carries
+    /// the unit (for example `column_height_m`).
+    #[serde(default)]
+    pub summary: BTreeMap<String, f64>,
+}
+
+/// Units of the file. Only SI is written or accepted.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Units {
+    /// Unit of lengths and positions; must be `"m"`.
+    pub length: String,
+    /// Unit of forces; must be `"N"`.
+    pub force: String,
+}
+
+impl Default for Units {
+    fn default() -> Self {
+        Units { length: "m".into(), force: "N".into() }
+    }
+}
+
+/// The generator that produced the packing.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Generator {
+    /// Generator name (for example `"frostdem-packing"`, or `"synthetic"` for test lattices).
+    pub name: String,
+    /// Generator version (crate version).
+    pub version: String,
+    /// Seed of the random number generator.
+    pub seed: u64,
+    /// The full parameter set, as the generator's own serialisation.
+    pub params: serde_json::Value,
+    /// Hex SHA-256 of the canonical JSON of `params` plus generator name and version
+    /// (see [`params_hash`]).
+    pub params_hash: String,
+    /// Versions of the crates that made the packing (for example `rapier3d`, `parry3d`).
+    #[serde(default)]
+    pub versions: BTreeMap<String, String>,
+}
+
+/// The container: deposition box and the cylinder cut from it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Container {
+    /// Inner size of the deposition box [m] (x, y, z).
+    pub box_size: [f64; 3],
+    /// Height of the settled, compacted column [m] (top of the highest particle).
+    pub column_height: f64,
+    /// The vertical cylinder the particles were cut to, if any.
+    pub cylinder: Option<Cylinder>,
+}
+
+/// A vertical cylinder (axis parallel to `z`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Cylinder {
+    /// Axis position (x, y) [m].
+    pub axis: [f64; 2],
+    /// Radius [m].
+    pub radius: f64,
+    /// Bottom of the cylinder [m].
+    pub z_min: f64,
+    /// Top of the cylinder [m].
+    pub z_max: f64,
+}
+
+/// A spherical particle.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Particle {
+    /// Centre (x, y, z) [m].
+    pub center: [f64; 3],
+    /// Radius [m], finite and > 0.
+    pub radius: f64,
+}
+
+/// A contact between particles `i` and `j` (`i < j`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Contact {
+    /// First particle index.
+    pub i: u32,
+    /// Second particle index, `> i`.
+    pub j: u32,
+    /// Overlap δ_ij = r_i + r_j − |x_j − x_i| [m]; negative is a gap.
+    pub overlap: f64,
+    /// Branch vector x_j − x_i [m].
+    pub branch: [f64; 3],
+    /// Normal contact force at rest [N], ≥ 0, if the generator measured it.
+    #[serde(default)]
+    pub normal_force: Option<f64>,
+}
+
+/// An error reading or validating a packing file. Its `Display` names the file and the field.
+#[derive(Debug, thiserror::Error)]
+pub enum FormatError {
+    /// The file could not be read or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The file is not valid JSON (malformed or truncated).
+    #[error("{path}: not a valid packing file: {message}")]
+    Syntax {
+        /// The file.
+        path: PathBuf,
+        /// What the JSON parser said, with line and column.
+        message: String,
+    },
+    /// A field is missing, unknown, of the wrong type or out of range.
+    #[error("{path}: field `{field}`: {message}")]
+    Field {
+        /// The file.
+        path: PathBuf,
+        /// Path of the field inside the file, for example `particles[12].radius`.
+        field: String,
+        /// What is wrong and what is allowed.
+        message: String,
+    },
+}
+
+impl FormatError {
+    /// The field the error is about, if it is about one.
+    pub fn field(&self) -> Option<&str> {
+        match self {
+            FormatError::Field { field, .. } => Some(field),
+            _ => None,
+        }
+    }
+}
+
+/// Hex SHA-256 of `bytes`.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    use sha2::Digest;
+    let digest = sha2::Sha256::digest(bytes);
+    digest.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// The content hash of a generator's parameters: hex SHA-256 of
+/// `name + "\n" + version + "\n" + canonical JSON of params` (serde_json writes object keys in
+/// sorted order, so equal parameter sets hash equally).
+pub fn params_hash(name: &str, version: &str, params: &serde_json::Value) -> String {
+    let mut text = format!("{name}\n{version}\n");
+    text.push_str(&serde_json::to_string(params).expect("a JSON value serialises"));
+    sha256_hex(text.as_bytes())
+}
+
+impl PackingFile {
+    /// Parses and validates a packing from JSON bytes; `path` is used in error messages only.
+    pub fn from_json_slice(bytes: &[u8], path: &Path) -> Result<PackingFile, FormatError> {
+        let value: serde_json::Value =
+            serde_json::from_slice(bytes).map_err(|e| FormatError::Syntax {
+                path: path.to_path_buf(),
+                message: e.to_string(),
+            })?;
+        validate::check_schema_version(&value, path)?;
+        let packing: PackingFile =
+            serde_path_to_error::deserialize(value).map_err(|e| FormatError::Field {
+                path: path.to_path_buf(),
+                field: e.path().to_string(),
+                message: e.inner().to_string(),
+            })?;
+        validate::validate(&packing, path)?;
+        Ok(packing)
+    }
+
+    /// Serialises to compact JSON bytes plus a final newline (deterministic: the same packing gives the same bytes).
+    pub fn to_json_bytes(&self) -> Vec<u8> {
+        let mut bytes = serde_json::to_vec(self).expect("a packing serialises");
+        bytes.push(b'\n');
+        bytes
+    }
+
+    /// Validates the packing (the same checks as [`read_packing`]).
+    pub fn validate(&self, path: &Path) -> Result<(), FormatError> {
+        validate::validate(self, path)
+    }
+
+    /// Number of contacts of each particle.
+    pub fn coordination(&self) -> Vec<u32> {
+        let mut z = vec![0u32; self.particles.len()];
+        for c in &self.contacts {
+            z[c.i as usize] += 1;
+            z[c.j as usize] += 1;
+        }
+        z
+    }
+}
+
+/// Reads and validates a packing file.
+pub fn read_packing(path: &Path) -> Result<PackingFile, FormatError> {
+    let bytes = std::fs::read(path).map_err(|source| FormatError::Io { path: path.to_path_buf(), source })?;
+    PackingFile::from_json_slice(&bytes, path)
+}
+
+/// Validates and writes a packing file atomically (temporary file, then rename).
+pub fn write_packing(path: &Path, packing: &PackingFile) -> Result<(), FormatError> {
+    packing.validate(path)?;
+    write_atomic(path, &packing.to_json_bytes())
+        .map_err(|source| FormatError::Io { path: path.to_path_buf(), source })
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,1 @@
+//! FrostDEM solver core.
