@@ -1,0 +1,13 @@
+//! FrostDEM reports: line charts rendered to SVG and PNG ([`plot`]) and packing statistics
+//! ([`stats`]).
+//!
+//! Plotting is pure Rust (SVG written here, rasterised with `resvg`) and uses only the font
+//! embedded in this crate (DejaVu Sans, see `assets/DejaVuSans-LICENSE.txt`), so figures look the
+//! same on every machine and need no system fonts.
+#![warn(missing_docs)]
+
+mod font;
+pub mod plot;
+pub mod stats;
+
+pub use font::{text_width, FONT_FAMILY};

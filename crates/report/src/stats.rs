@@ -1,0 +1,1 @@
+//! Packing statistics (in progress).
