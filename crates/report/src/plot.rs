@@ -775,6 +775,37 @@ fn drawn_samples(chart: &Chart, l: &Layout) -> Vec<(f64, f64)> {
             }
         }
     }
+    // Reference-line labels are hard obstacles (their boxes, sampled).
+    let mut label_box = |x0: f64, y0: f64, w: f64, h: f64| {
+        for i in 0..=((w / 4.0) as usize) {
+            for j in 0..=((h / 4.0) as usize) {
+                out.push((x0 + 4.0 * i as f64, y0 + 4.0 * j as f64));
+            }
+        }
+    };
+    for line in chart.hlines.iter().filter(|r| !r.label.is_empty() && l.y.ok(r.value)) {
+        let w = text_width(&line.label, NOTE_SIZE);
+        label_box(l.plot.x1 - 4.0 - w, l.y.px(line.value) - 4.0 - NOTE_SIZE, w, NOTE_SIZE);
+    }
+    for line in chart.vlines.iter().filter(|r| !r.label.is_empty() && l.x.ok(r.value)) {
+        let w = text_width(&line.label, NOTE_SIZE);
+        label_box(l.x.px(line.value) - 4.0 - NOTE_SIZE, l.plot.y0 + 6.0, NOTE_SIZE, w);
+    }
+    out
+}
+
+/// Pixel positions sampled along the reference lines (soft obstacles for the legend).
+fn ref_line_samples(chart: &Chart, l: &Layout) -> Vec<(f64, f64)> {
+    let mut out = Vec::new();
+    let p = l.plot;
+    for line in chart.hlines.iter().filter(|r| l.y.ok(r.value)) {
+        let y = l.y.px(line.value);
+        out.extend((0..=((p.x1 - p.x0) / 4.0) as usize).map(|i| (p.x0 + 4.0 * i as f64, y)));
+    }
+    for line in chart.vlines.iter().filter(|r| l.x.ok(r.value)) {
+        let x = l.x.px(line.value);
+        out.extend((0..=((p.y1 - p.y0) / 4.0) as usize).map(|i| (x, p.y0 + 4.0 * i as f64)));
+    }
     out
 }
 
@@ -799,12 +830,18 @@ fn place_legend(chart: &Chart, l: &Layout, size: (f64, f64), pos: LegendPosition
             if w > 0.6 * (p.x1 - p.x0) || h > 0.6 * (p.y1 - p.y0) {
                 return None;
             }
-            let samples = drawn_samples(chart, l);
-            let cost = |r: &Rect| {
+            let hard = drawn_samples(chart, l);
+            let soft = ref_line_samples(chart, l);
+            let count = |r: &Rect, pts: &[(f64, f64)]| {
                 let g = Rect { x0: r.x0 - 5.0, y0: r.y0 - 5.0, x1: r.x1 + 5.0, y1: r.y1 + 5.0 };
-                samples.iter().filter(|(x, y)| g.contains(*x, *y)).count()
+                pts.iter().filter(|(x, y)| g.contains(*x, *y)).count()
             };
-            [tr, tl, br, bl, tc, bc].into_iter().find(|r| cost(r) == 0)
+            // No data under the legend; among such places, the one crossing the fewest
+            // reference lines (the first in this order on ties).
+            [tr, tl, br, bl, tc, bc]
+                .into_iter()
+                .filter(|r| count(r, &hard) == 0)
+                .min_by_key(|r| count(r, &soft))
         }
     }
 }

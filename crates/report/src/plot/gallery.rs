@@ -57,11 +57,18 @@ pub(super) fn charts() -> Vec<(&'static str, Chart)> {
     let mut c = Chart::new("Temperature profile", "height z [mm]", "temperature T [°C]");
     c.swap_axes = true;
     for (k, t) in [1.0, 6.0, 24.0].iter().enumerate() {
-        let pts = (0..=50).map(|i| (i as f64, -10.0 + (12.0 / (1.0 + k as f64)) * (i as f64 / 50.0) * (1.0 + k as f64))).collect();
+        let pts = (0..=25)
+            .map(|i| {
+                let z = 2.0 * i as f64;
+                let depth = 10.0 * (1.0 + k as f64);
+                (z, -10.0 + 14.0 * (1.0 - (-z / depth).exp()))
+            })
+            .collect();
         c.series.push(Series::line_points(format!("t = {t} h"), pts));
     }
-    c.hlines.push(RefLine { value: 0.0, label: "".into(), color: None });
-    c.vlines.push(RefLine { value: 0.0, label: "T = 0 °C".into(), color: None });
+    // In a swapped chart, hlines are at y (temperature) values and drawn vertical.
+    c.hlines.push(RefLine { value: 0.0, label: "T = 0 °C".into(), color: None });
+    c.vlines.push(RefLine { value: 30.0, label: "sample top".into(), color: None });
     out.push(("temperature_profile", c));
 
     // Work–precision: error against wall time, log–log, one curve per scheme.
