@@ -1,1 +1,36 @@
-//! FrostDEM packing generator.
+//! FrostDEM packing generator (paper §4.4, `docs/packing.md`).
+//!
+//! [`generate`] deposits spheres in a box with rapier3d in stages under added gravity,
+//! compacts the column with a top platen to the target height, lets it come to rest, cuts a
+//! vertical cylinder (parry3d shape test on the centres), finds the contacts among the kept
+//! particles (parry3d BVH, gap tolerance) and records each contact's overlap, branch vector and
+//! normal force (rapier contact impulse / Δt at rest). The result is a
+//! [`frostdem_format::PackingFile`].
+//!
+//! [`Cache`] stores generated packings under a content hash of parameters, seed and generator
+//! version, so a second request returns without running rapier.
+//!
+//! The same parameters and seed give a byte-identical packing file on the same machine
+//! (single-threaded rapier; no wall-clock values in the file).
+
+#![warn(missing_docs)]
+
+mod cache;
+mod error;
+mod generate;
+mod params;
+
+pub use cache::{Cache, CacheOutcome};
+pub use error::PackingError;
+pub use generate::{cut_cylinder, find_contacts, generate, GenPhase, GenProgress};
+pub use params::PackingParams;
+
+/// Name recorded as `generator.name` in packing files.
+pub const GENERATOR_NAME: &str = "frostdem-packing";
+
+/// Version recorded as `generator.version` (the crate version plus an algorithm revision; it is
+/// part of the cache key, so bump the revision whenever the generated packings change).
+pub const GENERATOR_VERSION: &str = concat!(env!("CARGO_PKG_VERSION"), "+alg1");
+
+/// Versions of the physics crates that the generator uses (recorded in `generator.versions`).
+pub const PHYSICS_VERSIONS: [(&str, &str); 2] = [("rapier3d", "0.36.1"), ("parry3d", "0.31.1")];

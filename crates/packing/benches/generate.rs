@@ -1,0 +1,60 @@
+//! Generates the default packing (paper §4.4) and prints its wall time and peak memory.
+//!
+//! `cargo bench -p frostdem-packing --bench generate` (add `--features parallel` for rayon).
+//! Environment: `FROSTDEM_SEED` (default 1), `FROSTDEM_PARAMS` (a TOML file of parameters
+//! instead of the defaults), `FROSTDEM_PACKING_OUT` (where to write the packing; default
+//! `target/default-packing.json` in the workspace).
+
+use frostdem_packing::{generate, GenPhase, PackingParams};
+use std::path::PathBuf;
+use std::time::Instant;
+
+fn peak_rss_kib() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    line.split_whitespace().nth(1)?.parse().ok()
+}
+
+fn main() {
+    let seed: u64 = std::env::var("FROSTDEM_SEED").ok().and_then(|s| s.parse().ok()).unwrap_or(1);
+    let params = match std::env::var_os("FROSTDEM_PARAMS") {
+        Some(path) => {
+            let path = PathBuf::from(path);
+            let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            PackingParams::from_toml_str(&text, &path).unwrap_or_else(|e| panic!("{e}"))
+        }
+        None => PackingParams::default(),
+    };
+    let out = std::env::var_os("FROSTDEM_PACKING_OUT").map(PathBuf::from).unwrap_or_else(|| {
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../target/default-packing.json")
+    });
+    let start = Instant::now();
+    let mut last = -1.0f64;
+    let mut last_phase = None;
+    let result = generate(&params, seed, &mut |p| {
+        if p.wall_time_s - last >= 5.0 || last_phase != Some(p.phase) {
+            last = p.wall_time_s;
+            last_phase = Some(p.phase);
+            eprintln!(
+                "[{:7.1} s] {:?} stage {}/{} step {} t={:.3} s KE={:.3e} J moving {} / {}",
+                p.wall_time_s, p.phase, p.stage, p.stages, p.step, p.sim_time_s, p.kinetic_energy_j,
+                p.moving_particles, p.particles
+            );
+        }
+        let _ = GenPhase::Done;
+    });
+    let wall = start.elapsed().as_secs_f64();
+    match result {
+        Ok(packing) => {
+            for (k, v) in &packing.summary {
+                println!("{k} = {v}");
+            }
+            frostdem_format::write_packing(&out, &packing).unwrap_or_else(|e| panic!("{e}"));
+            println!("written {}", out.display());
+        }
+        Err(e) => println!("generation failed: {e}"),
+    }
+    println!("wall_time_s = {wall:.2}");
+    println!("peak_rss_mib = {:.1}", peak_rss_kib().unwrap_or(0) as f64 / 1024.0);
+    println!("threads = {}", std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+}

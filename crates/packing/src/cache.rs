@@ -1,0 +1,120 @@
+//! [`Cache`]: generated packings stored under a content hash of parameters, seed and generator
+//! version. A hit is validated (full `read_packing` validation plus the generator identity) and
+//! returned without running rapier; a corrupt or mismatching file is reported and regenerated.
+
+use crate::{generate, GenProgress, PackingError, PackingParams, GENERATOR_NAME, GENERATOR_VERSION};
+use frostdem_format::{params_hash, read_packing, sha256_hex, write_packing, FormatError, PackingFile};
+use std::path::{Path, PathBuf};
+
+/// What [`Cache::get_or_generate`] did.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum CacheOutcome {
+    /// A valid cached packing was returned; rapier did not run.
+    Hit,
+    /// There was no cached packing; it was generated and stored.
+    Miss,
+    /// A cached file existed but was unusable (corrupt, invalid, or for other parameters or
+    /// another generator version); it was regenerated and replaced.
+    Regenerated {
+        /// Why the cached file was refused.
+        reason: String,
+    },
+}
+
+/// A directory of cached packing files, one per `(parameters, seed, generator version)`.
+#[derive(Clone, Debug)]
+pub struct Cache {
+    dir: PathBuf,
+}
+
+impl Cache {
+    /// A cache in `dir` (created when the first packing is stored).
+    pub fn new(dir: impl Into<PathBuf>) -> Cache {
+        Cache { dir: dir.into() }
+    }
+
+    /// The default cache directory: `$XDG_CACHE_HOME/frostdem/packings` if `XDG_CACHE_HOME`
+    /// is set to an absolute path, else `$HOME/.cache/frostdem/packings`; `None` if neither is
+    /// available.
+    pub fn default_dir() -> Option<PathBuf> {
+        if let Some(x) = std::env::var_os("XDG_CACHE_HOME") {
+            let x = PathBuf::from(x);
+            if x.is_absolute() {
+                return Some(x.join("frostdem").join("packings"));
+            }
+        }
+        let home = PathBuf::from(std::env::var_os("HOME")?);
+        if home.as_os_str().is_empty() {
+            return None;
+        }
+        Some(home.join(".cache").join("frostdem").join("packings"))
+    }
+
+    /// The cache directory.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// The cache key: hex SHA-256 of generator name, generator version, seed and the canonical
+    /// JSON of the parameters.
+    pub fn key(params: &PackingParams, seed: u64) -> String {
+        let json = serde_json::to_string(&params.to_json_value()).expect("parameters serialise");
+        sha256_hex(format!("{GENERATOR_NAME}\n{GENERATOR_VERSION}\nseed={seed}\n{json}").as_bytes())
+    }
+
+    /// Where the packing for `(params, seed)` is (or would be) stored.
+    pub fn path_for(&self, params: &PackingParams, seed: u64) -> PathBuf {
+        self.dir.join(format!("packing-{}.json", &Cache::key(params, seed)[..32]))
+    }
+
+    /// Checks that a cached file is a valid packing made by this generator version from exactly
+    /// these parameters and seed; `Err(reason)` otherwise (`Ok(None)` if there is no file).
+    fn load(&self, path: &Path, params: &PackingParams, seed: u64) -> Result<Option<PackingFile>, String> {
+        let packing = match read_packing(path) {
+            Ok(p) => p,
+            Err(FormatError::Io { source, .. }) if source.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+            Err(e) => return Err(e.to_string()),
+        };
+        let g = &packing.generator;
+        let params_json = params.to_json_value();
+        if g.name != GENERATOR_NAME || g.version != GENERATOR_VERSION {
+            return Err(format!(
+                "{}: made by {} {}, not {GENERATOR_NAME} {GENERATOR_VERSION}",
+                path.display(),
+                g.name,
+                g.version
+            ));
+        }
+        if g.seed != seed {
+            return Err(format!("{}: seed {} instead of {seed}", path.display(), g.seed));
+        }
+        if g.params != params_json {
+            return Err(format!("{}: generator parameters differ from the requested ones", path.display()));
+        }
+        let expected = params_hash(GENERATOR_NAME, GENERATOR_VERSION, &params_json);
+        if g.params_hash != expected {
+            return Err(format!("{}: params_hash {} does not match {expected}", path.display(), g.params_hash));
+        }
+        Ok(Some(packing))
+    }
+
+    /// Returns the cached packing for `(params, seed)` or generates and stores it (atomic
+    /// write). Returns the packing, its file and what happened. A hit does not run rapier.
+    pub fn get_or_generate(
+        &self,
+        params: &PackingParams,
+        seed: u64,
+        progress: &mut dyn FnMut(&GenProgress),
+    ) -> Result<(PackingFile, PathBuf, CacheOutcome), PackingError> {
+        params.validate()?;
+        let path = self.path_for(params, seed);
+        let outcome = match self.load(&path, params, seed) {
+            Ok(Some(packing)) => return Ok((packing, path, CacheOutcome::Hit)),
+            Ok(None) => CacheOutcome::Miss,
+            Err(reason) => CacheOutcome::Regenerated { reason },
+        };
+        let packing = generate(params, seed, progress)?;
+        write_packing(&path, &packing)?;
+        Ok((packing, path, outcome))
+    }
+}

@@ -1,0 +1,315 @@
+//! [`PackingParams`]: every knob of the generator, with the paper's values as defaults.
+
+use crate::PackingError;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// All parameters of a packing generation. `Default` gives the paper's reference packing (§4.4)
+/// with the generator settings documented in `docs/packing.md`.
+///
+/// Every field is SI (its name carries the unit where it has one). Deserialisation refuses
+/// unknown fields; missing fields take their default. [`PackingParams::validate`] range-checks
+/// everything and names the offending field.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PackingParams {
+    /// Inner size of the deposition box (x, y, z) [m]. Default `[0.075, 0.075, 0.25]` (paper §4.4.1).
+    /// The side walls are frictionless and as tall as needed; `z` is the nominal box height
+    /// (the loose lattice of every stage must fit below it).
+    pub box_size_m: [f64; 3],
+    /// Mean particle radius r [m]. Default `0.0015` (paper §4.4.1).
+    pub radius_m: f64,
+    /// Inhomogeneity coefficient c: radii are uniform in `[r(1−c), r(1+c)]`. Range `[0, 1)`.
+    /// Default `0.3` (paper §4.4.1).
+    pub inhomogeneity: f64,
+    /// Number of particles deposited in the box. Default `42_700`, chosen so that the 75 mm
+    /// cylinder cut from the 0.18 m column holds ≈ 34,190 particles (paper §4.4.2).
+    pub particle_count: u32,
+    /// Number of deposition stages; each deposits `particle_count / stages` particles
+    /// (the first stages take the remainder). Default `5` (paper §4.4.1).
+    pub stages: u32,
+    /// Gravity during deposition, compaction and at rest, as a multiple of
+    /// [`standard_gravity_m_s2`](Self::standard_gravity_m_s2). Default `4.0` (paper §4.4.1).
+    pub gravity_factor: f64,
+    /// Standard gravity g [m/s²]. Default `9.81`.
+    pub standard_gravity_m_s2: f64,
+    /// Particle (solid) density [kg/m³]; sets masses and so the contact forces. Default `2700`.
+    pub particle_density_kg_m3: f64,
+    /// Particle–particle friction coefficient μ during deposition and at rest (≥ 0).
+    /// Friction sets the loose density. Default `0.1`.
+    pub friction: f64,
+    /// Particle–particle friction coefficient while the platen compacts the column (≥ 0).
+    /// Default `0.0` (lubricated compaction lets the column densify to the target height).
+    pub compaction_friction: f64,
+    /// Friction of the box walls and floor (≥ 0). Default `0.0`: frictionless walls carry no
+    /// weight, so the floor reaction balances the column's weight (the check of the generator).
+    pub wall_friction: f64,
+    /// Target height of the compacted column (top of the highest particle) [m]. Default `0.18`
+    /// (paper §4.4.1).
+    pub target_height_m: f64,
+    /// Accepted deviation of the final column height from the target [m]. Default `0.002`.
+    pub height_tolerance_m: f64,
+    /// Diameter of the vertical cylinder cut from the box, centred on the box axis [m].
+    /// Default `0.075` (paper §4.1.3, §4.4.2).
+    pub cylinder_diameter_m: f64,
+    /// Two kept particles are in contact when the gap between their surfaces,
+    /// `|x_j − x_i| − r_i − r_j`, is at most this [m] (≥ 0). Default `3e-5` (2 % of r).
+    pub contact_gap_tolerance_m: f64,
+    /// The final state is at rest when the r.m.s. particle speed is below this [m/s]; the
+    /// kinetic-energy bound is `½ Σ m_i v²` with this speed (recorded as `kinetic_energy_bound_j`).
+    /// Default `1e-3`.
+    pub rest_speed_m_s: f64,
+    /// A deposition stage is settled when the r.m.s. speed of the moving particles is below
+    /// this [m/s]. Default `0.01`.
+    pub settle_speed_m_s: f64,
+    /// Particles whose centre lies deeper than this below the highest centre are frozen
+    /// (made fixed bodies) after each stage, to save time [m]. They are released again for the
+    /// compaction and the final rest. `0` disables freezing. Default `0.03`.
+    pub freeze_depth_m: f64,
+    /// Gap between the pile's highest particle top and the bottom of the next stage's loose
+    /// lattice [m]. Default `0.001`.
+    pub lattice_gap_m: f64,
+    /// Spacing of the loose lattice as a multiple of the largest diameter (> 1). Default `1.02`.
+    pub lattice_spacing_factor: f64,
+    /// Speed of the top platen during compaction [m/s]. Default `0.05`.
+    pub platen_speed_m_s: f64,
+    /// Time step of rapier3d [s]. Default `1e-3`.
+    pub dt_s: f64,
+    /// Rapier solver iterations per step. Default `8`.
+    pub solver_iterations: u32,
+    /// Natural frequency of rapier's contact constraints (contact stiffness) [Hz]. Default `2000`.
+    /// Rapier's default (30 Hz) lets millimetre spheres sink through each other.
+    pub contact_natural_frequency_hz: f64,
+    /// Damping ratio of rapier's contact constraints. Default `5.0`.
+    pub contact_damping_ratio: f64,
+    /// Rapier's `length_unit` (scales its internal tolerances) [m]. Default `0.003` (one diameter).
+    pub length_unit_m: f64,
+    /// Largest speed at which rapier pushes penetrating particles apart [m/s] (rapier's
+    /// `max_corrective_velocity`). Default `0.09`; rapier's default (3 length units/s = 9 mm/s
+    /// here) leaves overlaps of up to a radius in the deep pile.
+    pub max_corrective_velocity_m_s: f64,
+    /// Largest particle speed [m/s] (rapier's `max_linear_velocity`). Default `1.2`.
+    pub max_linear_velocity_m_s: f64,
+    /// Steps over which the contact impulses at rest are averaged into forces. Default `20`.
+    pub force_average_steps: u32,
+    /// Coefficient of restitution. Default `0.0`.
+    pub restitution: f64,
+    /// Linear velocity damping of the particles [1/s]. Default `1.0`.
+    pub linear_damping_per_s: f64,
+    /// Angular velocity damping of the particles [1/s]. Default `1.0`.
+    pub angular_damping_per_s: f64,
+    /// Upper bound on the steps spent settling one deposition stage. Default `3000`.
+    pub max_stage_steps: u32,
+    /// Upper bound on the steps of the compaction (platen down and hold). Default `3000`.
+    pub max_compaction_steps: u32,
+    /// Upper bound on the steps spent reaching rest after the platen is removed. Default `3000`.
+    pub max_rest_steps: u32,
+    /// Relative tolerance of the force balance: |floor reaction − weight| / weight. Default `0.02`.
+    pub force_balance_tolerance: f64,
+}
+
+impl Default for PackingParams {
+    fn default() -> Self {
+        PackingParams {
+            box_size_m: [0.075, 0.075, 0.25],
+            radius_m: 0.0015,
+            inhomogeneity: 0.3,
+            particle_count: 42_700,
+            stages: 5,
+            gravity_factor: 4.0,
+            standard_gravity_m_s2: 9.81,
+            particle_density_kg_m3: 2700.0,
+            friction: 0.1,
+            compaction_friction: 0.0,
+            wall_friction: 0.0,
+            target_height_m: 0.18,
+            height_tolerance_m: 0.002,
+            cylinder_diameter_m: 0.075,
+            contact_gap_tolerance_m: 3e-5,
+            rest_speed_m_s: 1e-3,
+            settle_speed_m_s: 0.01,
+            freeze_depth_m: 0.03,
+            lattice_gap_m: 0.001,
+            lattice_spacing_factor: 1.02,
+            platen_speed_m_s: 0.05,
+            dt_s: 1e-3,
+            solver_iterations: 8,
+            contact_natural_frequency_hz: 2000.0,
+            contact_damping_ratio: 5.0,
+            length_unit_m: 0.003,
+            max_corrective_velocity_m_s: 0.09,
+            max_linear_velocity_m_s: 1.2,
+            force_average_steps: 20,
+            restitution: 0.0,
+            linear_damping_per_s: 1.0,
+            angular_damping_per_s: 1.0,
+            max_stage_steps: 3000,
+            max_compaction_steps: 3000,
+            max_rest_steps: 3000,
+            force_balance_tolerance: 0.02,
+        }
+    }
+}
+
+fn bad(source: &Path, field: &str, message: String) -> PackingError {
+    PackingError::Params { origin: source.to_path_buf(), field: field.to_string(), message }
+}
+
+impl PackingParams {
+    /// The paper's reference packing scaled down to a column of `diameter_m` × `height_m` built
+    /// from `particle_count` particles in a square box of side `diameter_m` (for tests and
+    /// fixtures). Everything else is the default.
+    pub fn scaled_column(diameter_m: f64, height_m: f64, particle_count: u32) -> PackingParams {
+        PackingParams {
+            box_size_m: [diameter_m, diameter_m, (height_m * 25.0 / 18.0).max(height_m + 0.02)],
+            cylinder_diameter_m: diameter_m,
+            target_height_m: height_m,
+            particle_count,
+            ..PackingParams::default()
+        }
+    }
+
+    /// Parses a TOML document whose top level is the parameter table; `source` names the
+    /// document in error messages.
+    pub fn from_toml_str(text: &str, source: &Path) -> Result<PackingParams, PackingError> {
+        let table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
+            bad(source, "(toml)", e.to_string())
+        })?;
+        PackingParams::from_toml_table(&table, source)
+    }
+
+    /// Builds parameters from a TOML table (for example the `[packing]` table of a scene),
+    /// refusing unknown fields, filling missing ones with their defaults, and validating.
+    /// Errors name the field; `source` names the file in messages.
+    pub fn from_toml_table(table: &toml::Table, source: &Path) -> Result<PackingParams, PackingError> {
+        let value = toml::Value::Table(table.clone());
+        let params: PackingParams = serde_path_to_error::deserialize(value).map_err(|e| {
+            let field = e.path().to_string();
+            let inner = e.into_inner().to_string();
+            let field = if field == "." || field.is_empty() {
+                // An unknown field: serde names it in the message ("unknown field `x`").
+                inner
+                    .split('`')
+                    .nth(1)
+                    .map(str::to_string)
+                    .unwrap_or_else(|| "(table)".to_string())
+            } else {
+                field
+            };
+            bad(source, &field, inner)
+        })?;
+        params.validate_from(source)?;
+        Ok(params)
+    }
+
+    /// Range-checks every field; the error names the field and the allowed range.
+    pub fn validate(&self) -> Result<(), PackingError> {
+        self.validate_from(Path::new("(parameters)"))
+    }
+
+    fn validate_from(&self, src: &Path) -> Result<(), PackingError> {
+        let pos = |name: &str, x: f64| -> Result<(), PackingError> {
+            if x.is_finite() && x > 0.0 {
+                Ok(())
+            } else {
+                Err(bad(src, name, format!("is {x}; must be a finite number > 0")))
+            }
+        };
+        let nonneg = |name: &str, x: f64| -> Result<(), PackingError> {
+            if x.is_finite() && x >= 0.0 {
+                Ok(())
+            } else {
+                Err(bad(src, name, format!("is {x}; must be a finite number ≥ 0")))
+            }
+        };
+        for (k, &s) in self.box_size_m.iter().enumerate() {
+            pos(&format!("box_size_m[{k}]"), s)?;
+        }
+        pos("radius_m", self.radius_m)?;
+        nonneg("inhomogeneity", self.inhomogeneity)?;
+        if self.inhomogeneity >= 1.0 {
+            return Err(bad(src, "inhomogeneity", format!("is {}; must be in [0, 1)", self.inhomogeneity)));
+        }
+        if self.particle_count == 0 {
+            return Err(bad(src, "particle_count", "is 0; must be ≥ 1".into()));
+        }
+        if self.stages == 0 || self.stages > self.particle_count {
+            return Err(bad(src, "stages", format!("is {}; must be in [1, particle_count]", self.stages)));
+        }
+        pos("gravity_factor", self.gravity_factor)?;
+        pos("standard_gravity_m_s2", self.standard_gravity_m_s2)?;
+        pos("particle_density_kg_m3", self.particle_density_kg_m3)?;
+        nonneg("friction", self.friction)?;
+        nonneg("compaction_friction", self.compaction_friction)?;
+        nonneg("wall_friction", self.wall_friction)?;
+        pos("target_height_m", self.target_height_m)?;
+        pos("height_tolerance_m", self.height_tolerance_m)?;
+        pos("cylinder_diameter_m", self.cylinder_diameter_m)?;
+        nonneg("contact_gap_tolerance_m", self.contact_gap_tolerance_m)?;
+        pos("rest_speed_m_s", self.rest_speed_m_s)?;
+        pos("settle_speed_m_s", self.settle_speed_m_s)?;
+        nonneg("freeze_depth_m", self.freeze_depth_m)?;
+        nonneg("lattice_gap_m", self.lattice_gap_m)?;
+        pos("lattice_spacing_factor", self.lattice_spacing_factor)?;
+        if self.lattice_spacing_factor <= 1.0 {
+            return Err(bad(src, "lattice_spacing_factor", format!("is {}; must be > 1", self.lattice_spacing_factor)));
+        }
+        pos("platen_speed_m_s", self.platen_speed_m_s)?;
+        pos("dt_s", self.dt_s)?;
+        if self.solver_iterations == 0 {
+            return Err(bad(src, "solver_iterations", "is 0; must be ≥ 1".into()));
+        }
+        pos("contact_natural_frequency_hz", self.contact_natural_frequency_hz)?;
+        pos("contact_damping_ratio", self.contact_damping_ratio)?;
+        pos("length_unit_m", self.length_unit_m)?;
+        pos("max_corrective_velocity_m_s", self.max_corrective_velocity_m_s)?;
+        pos("max_linear_velocity_m_s", self.max_linear_velocity_m_s)?;
+        if self.force_average_steps == 0 {
+            return Err(bad(src, "force_average_steps", "is 0; must be ≥ 1".into()));
+        }
+        nonneg("restitution", self.restitution)?;
+        if self.restitution > 1.0 {
+            return Err(bad(src, "restitution", format!("is {}; must be in [0, 1]", self.restitution)));
+        }
+        nonneg("linear_damping_per_s", self.linear_damping_per_s)?;
+        nonneg("angular_damping_per_s", self.angular_damping_per_s)?;
+        for (name, n) in [
+            ("max_stage_steps", self.max_stage_steps),
+            ("max_compaction_steps", self.max_compaction_steps),
+            ("max_rest_steps", self.max_rest_steps),
+        ] {
+            if n == 0 {
+                return Err(bad(src, name, "is 0; must be ≥ 1".into()));
+            }
+        }
+        pos("force_balance_tolerance", self.force_balance_tolerance)?;
+        // Cross-field checks.
+        let d_max = 2.0 * self.radius_m * (1.0 + self.inhomogeneity);
+        if self.box_size_m[0] < 2.0 * d_max || self.box_size_m[1] < 2.0 * d_max {
+            return Err(bad(src, "box_size_m", format!(
+                "is {:?}; the box must be at least two largest diameters ({d_max} m each) wide", self.box_size_m)));
+        }
+        if self.cylinder_diameter_m > self.box_size_m[0].min(self.box_size_m[1]) {
+            return Err(bad(src, "cylinder_diameter_m", format!(
+                "is {}; must fit in the box ({} × {} m)", self.cylinder_diameter_m, self.box_size_m[0], self.box_size_m[1])));
+        }
+        if self.target_height_m >= self.box_size_m[2] {
+            return Err(bad(src, "target_height_m", format!(
+                "is {}; must be below the box height {}", self.target_height_m, self.box_size_m[2])));
+        }
+        if self.height_tolerance_m >= self.target_height_m {
+            return Err(bad(src, "height_tolerance_m", "must be smaller than target_height_m".into()));
+        }
+        Ok(())
+    }
+
+    /// Smallest and largest particle radius [m]: `r(1 − c)` and `r(1 + c)`.
+    pub fn radius_range(&self) -> (f64, f64) {
+        (self.radius_m * (1.0 - self.inhomogeneity), self.radius_m * (1.0 + self.inhomogeneity))
+    }
+
+    /// The parameters as a JSON value (what the packing file records and the cache hashes).
+    pub fn to_json_value(&self) -> serde_json::Value {
+        serde_json::to_value(self).expect("parameters serialise to JSON")
+    }
+}
