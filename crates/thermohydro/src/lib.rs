@@ -1,1 +1,37 @@
-//! FrostDEM solver core.
+//! FrostDEM solver core: coupled heat, phase change and water migration on a particle contact
+//! network (the physics of `MODEL.md` §3–8, the discrete equations in `docs/solver.md`).
+//!
+//! Structure (equations, time stepper and run loop are separate types):
+//! - [`scene`]: the TOML scene, validated with field-naming errors;
+//! - [`network`]: the contact network built once (volumes, Hertz conductances, CSR, k_eff test);
+//! - [`model`]: resolved material constants, the [`model::Model`] and its [`model::State`];
+//! - physics: [`heat`], [`phase_change`], [`water`], [`boundary`];
+//! - [`integrators`]: explicit and implicit time steppers; [`linalg`]: preconditioned CG;
+//! - [`simulation`]: the run loop, [`Simulation`] and [`RunResult`];
+//! - [`diagnostics`] and [`output`].
+//!
+//! Sign convention everywhere: a flow (heat [W] or water [m³/s]) is positive INTO the element
+//! it is accumulated on. Heights are reported above the sample's bottom face.
+
+#![warn(missing_docs)]
+
+pub mod boundary;
+pub mod diagnostics;
+pub mod error;
+pub mod heat;
+pub mod integrators;
+pub mod linalg;
+pub mod model;
+pub mod network;
+pub mod output;
+pub mod phase_change;
+pub mod scene;
+pub mod simulation;
+pub mod water;
+
+pub use diagnostics::Profile;
+pub use error::SolverError;
+pub use integrators::StepStats;
+pub use linalg::{CgError, CgInfo, CgParams};
+pub use scene::{PackingSource, Scene, SceneError, Scheme};
+pub use simulation::{Progress, RunResult, Simulation};

@@ -1,0 +1,165 @@
+//! Diagnostics and derived fields: slab-averaged sensors, height profiles, the freezing front,
+//! and the balance residuals recorded every output interval.
+//!
+//! All averages are volume-weighted over the sample elements whose centre height (above the
+//! sample's bottom face) falls in the slab or slice.
+
+use crate::model::{Model, State};
+use crate::network::Network;
+use serde::Serialize;
+
+/// A height profile: slice centre heights above the sample's bottom face [m] and values.
+/// Empty slices are left out.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct Profile {
+    /// Slice centre heights [m].
+    pub heights_m: Vec<f64>,
+    /// Values (unit given where the profile is produced).
+    pub values: Vec<f64>,
+}
+
+/// One diagnostics record.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct DiagnosticsRow {
+    /// Time [min].
+    pub time_min: f64,
+    /// Energy balance residual ΔH − ∫ plate heat flow dt [J].
+    pub energy_residual_j: f64,
+    /// Same, relative to max(|∫ plate heat|, Σ V C_v(0) · 1 K).
+    pub energy_residual_rel: f64,
+    /// Water mass change M(t) − M(0) [kg].
+    pub water_residual_kg: f64,
+    /// Relative water residual |ΔM|/M(0).
+    pub water_residual_rel: f64,
+    /// Heat flow into the sample from the bottom plate [W].
+    pub bottom_heat_flow_w: f64,
+    /// Heat flow into the sample from the top plate [W].
+    pub top_heat_flow_w: f64,
+    /// Minimum and maximum temperature [°C].
+    pub t_min_c: f64,
+    /// Maximum temperature [°C].
+    pub t_max_c: f64,
+    /// Minimum liquid content θ_l [-].
+    pub theta_l_min: f64,
+    /// Maximum liquid content θ_l [-].
+    pub theta_l_max: f64,
+    /// Maximum ice content θ_i [-].
+    pub theta_i_max: f64,
+    /// Pore-full elements now.
+    pub pore_full: u64,
+    /// Steps so far.
+    pub steps: u64,
+    /// Integrator sub-steps so far.
+    pub substeps: u64,
+    /// Retries so far.
+    pub retries: u64,
+    /// Newton iterations so far.
+    pub newton_iterations: u64,
+    /// CG iterations so far.
+    pub cg_iterations: u64,
+}
+
+/// Element groups for sensors and slices (geometry is fixed, so built once).
+#[derive(Clone, Debug)]
+pub struct Groups {
+    /// Elements of each sensor slab.
+    pub sensors: Vec<Vec<u32>>,
+    /// Coarse slice index of each element.
+    pub coarse: Vec<u32>,
+    /// Number of coarse slices.
+    pub n_coarse: usize,
+    /// Coarse slice thickness [m].
+    pub coarse_m: f64,
+    /// Fine slice index of each element.
+    pub fine: Vec<u32>,
+    /// Number of fine slices.
+    pub n_fine: usize,
+    /// Fine slice thickness [m].
+    pub fine_m: f64,
+}
+
+impl Groups {
+    /// Groups for sensor heights [m] (slab thickness `slab`), coarse and fine slices.
+    pub fn new(net: &Network, sensors: &[f64], slab: f64, coarse_m: f64, fine_m: f64) -> Groups {
+        let height = net.z_top - net.z_bottom;
+        let sens = sensors
+            .iter()
+            .map(|&hs| (0..net.n as u32).filter(|&i| (net.height(i as usize) - hs).abs() <= 0.5 * slab).collect())
+            .collect();
+        let n_coarse = ((height / coarse_m).ceil() as usize).max(1);
+        let n_fine = ((height / fine_m).ceil() as usize).max(1);
+        let idx = |dz: f64, nmax: usize| -> Vec<u32> {
+            (0..net.n).map(|i| ((net.height(i) / dz).floor().max(0.0) as usize).min(nmax - 1) as u32).collect()
+        };
+        Groups { sensors: sens, coarse: idx(coarse_m, n_coarse), n_coarse, coarse_m, fine: idx(fine_m, n_fine), n_fine, fine_m }
+    }
+}
+
+/// Volume-weighted slab mean of `values`; NaN for an empty slab.
+pub fn slab_mean(net: &Network, members: &[u32], values: &[f64]) -> f64 {
+    let (mut s, mut v) = (0.0, 0.0);
+    for &i in members {
+        s += values[i as usize] * net.volume[i as usize];
+        v += net.volume[i as usize];
+    }
+    if v > 0.0 { s / v } else { f64::NAN }
+}
+
+/// Volume-weighted profile of `values` over slices (`index`, `n`, thickness `dz`).
+pub fn profile(net: &Network, index: &[u32], n: usize, dz: f64, values: impl Fn(usize) -> f64) -> Profile {
+    let mut s = vec![0.0; n];
+    let mut v = vec![0.0; n];
+    for i in 0..net.n {
+        let k = index[i] as usize;
+        s[k] += values(i) * net.volume[i];
+        v[k] += net.volume[i];
+    }
+    let mut p = Profile::default();
+    for k in 0..n {
+        if v[k] > 0.0 {
+            p.heights_m.push((k as f64 + 0.5) * dz);
+            p.values.push(s[k] / v[k]);
+        }
+    }
+    p
+}
+
+/// Freezing-front height [m]: scanning the temperature profile upwards, the first height where it
+/// crosses from ≥ T_f to < T_f (linear interpolation between slice centres); 0 if the whole
+/// profile is below T_f, NaN if no slice is below T_f.
+pub fn front_height(p: &Profile, t_f: f64) -> f64 {
+    if p.values.is_empty() || p.values.iter().all(|&t| t >= t_f) {
+        return f64::NAN;
+    }
+    if p.values[0] < t_f {
+        return 0.0;
+    }
+    for k in 1..p.values.len() {
+        let (a, b) = (p.values[k - 1], p.values[k]);
+        if a >= t_f && b < t_f {
+            let s = (a - t_f) / (a - b);
+            return p.heights_m[k - 1] + s * (p.heights_m[k] - p.heights_m[k - 1]);
+        }
+    }
+    f64::NAN
+}
+
+/// Min/max of the state fields: (T min, T max, θ_l min, θ_l max, θ_i max, pore-full count).
+pub fn extremes(model: &Model, s: &State) -> (f64, f64, f64, f64, f64, u64) {
+    let tmin = s.t.iter().copied().fold(f64::INFINITY, f64::min);
+    let tmax = s.t.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    if s.w.is_empty() {
+        return (tmin, tmax, f64::NAN, f64::NAN, 0.0, 0);
+    }
+    let (mut lmin, mut lmax, mut imax, mut full) = (f64::INFINITY, f64::NEG_INFINITY, 0.0f64, 0u64);
+    for i in 0..model.net.n {
+        let ice = model.mat.ice(s.w[i], s.theta_l[i]);
+        lmin = lmin.min(s.theta_l[i]);
+        lmax = lmax.max(s.theta_l[i]);
+        imax = imax.max(ice);
+        if s.theta_l[i] + ice >= model.mat.porosity {
+            full += 1;
+        }
+    }
+    (tmin, tmax, lmin, lmax, imax, full)
+}

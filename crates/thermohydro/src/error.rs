@@ -1,0 +1,78 @@
+//! Solver errors. `Display` is one line naming the file, field or particle and what is allowed.
+
+use crate::linalg::CgError;
+use crate::scene::SceneError;
+use std::path::PathBuf;
+
+/// Everything that can stop a simulation.
+#[derive(Debug, thiserror::Error)]
+pub enum SolverError {
+    /// The scene is invalid.
+    #[error(transparent)]
+    Scene(#[from] SceneError),
+    /// The packing does not fit the scene (no sample particles, a contact without a force where
+    /// one is required, ...).
+    #[error("packing: {0}")]
+    Packing(String),
+    /// A sample particle has no contact at all.
+    #[error("packing: particle {particle} (centre {center:?} m) has no contact; it would be thermally isolated (set heat.allow_isolated = true to accept)")]
+    IsolatedParticle {
+        /// Index in the packing file.
+        particle: usize,
+        /// Its centre [m].
+        center: [f64; 3],
+    },
+    /// The virtual conductivity test could not be run or gave no conductivity.
+    #[error("virtual conductivity test: {0}")]
+    Calibration(String),
+    /// Explicit scheme in strict mode with a step above its stability limit.
+    #[error("explicit scheme (strict): dt = {dt_s} s exceeds safety × the {process} stability limit {limit_s:.6e} s set by particle {particle} at t = {time_s} s; use dt ≤ {allowed_s:.6e} s, sub-stepping (time.strict = false) or the implicit scheme")]
+    Stability {
+        /// "heat" or "water".
+        process: &'static str,
+        /// The step asked for [s].
+        dt_s: f64,
+        /// The limit [s].
+        limit_s: f64,
+        /// safety × limit [s].
+        allowed_s: f64,
+        /// Packing index of the particle that sets it.
+        particle: usize,
+        /// When [s].
+        time_s: f64,
+    },
+    /// The implicit scheme did not converge even after the allowed step halvings.
+    #[error("implicit step at t = {time_s} s did not converge after {retries} halvings (last dt {dt_s:e} s): {message}")]
+    NoConvergence {
+        /// When [s].
+        time_s: f64,
+        /// Step halvings tried.
+        retries: u32,
+        /// Last step tried [s].
+        dt_s: f64,
+        /// What failed last.
+        message: String,
+    },
+    /// A state variable left its admissible range (never silently continued).
+    #[error("state out of range at t = {time_s} s: particle {particle}: {message}")]
+    OutOfRange {
+        /// When [s].
+        time_s: f64,
+        /// Packing index.
+        particle: usize,
+        /// What.
+        message: String,
+    },
+    /// A linear solve failed outside a retryable step (e.g. the conductivity test).
+    #[error(transparent)]
+    Cg(#[from] CgError),
+    /// Writing outputs failed.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        #[source]
+        source: std::io::Error,
+    },
+}

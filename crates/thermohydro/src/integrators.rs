@@ -1,0 +1,621 @@
+//! Time integrators, separate from the physics: explicit (forward Euler, the paper's) and implicit
+//! (backward Euler). Both advance one step in the same order — water migration first (with the
+//! temperatures at the start of the step), then heat together with phase change — and both
+//! update the primary variables (e, W) from antisymmetric pair fluxes, so total water and
+//! Σ V e − ∫ plate heat flow are conserved to round-off.
+//!
+//! Explicit step Δt (sub-step):
+//!   W_i' = W_i + Δt/V_i Σ_j Q_ij(θ, T),  θ_l,i ← θ_l,i + (W_i' − W_i)
+//!   e_i' = e_i + Δt/V_i [Σ_j h_ij (T_j − T_i) + Σ_b h_ib (T_b − T_i) + Σ_j ρ_w c_w T_up Q_ij]
+//!   then the local phase-change closure ([`crate::phase_change::equilibrate`]) gives θ_l', T'.
+//!   Stability (Gershgorin bound on the linearised operator, both checked every sub-step):
+//!   heat Δt ≤ min_i V_i C_v,i / (Σ_j h_ij + Σ_b h_ib); water Δt ≤ min_i V_i / (φ'_i Σ_j C_ij),
+//!   φ' = dφ/dθ_l, C_ij = K_s I_ij G_ij over migrating pairs. Sub-steps are ≤ safety × limit.
+//!
+//! Implicit step Δt:
+//!   water: find θ with V_i (θ_i − θ_i^n)/Δt = Σ_j C_ij (φ_j(θ_j) − φ_i(θ_i)) (C_ij, zones and
+//!   impedance at the start of the step) by Newton in the head increment δφ = φ' δθ, whose matrix
+//!   diag(V_i/(Δt φ'_i)) + L_C is SPD; converged when max_i |R_i|/V_i ≤ newton_tol; then the
+//!   mass-conservative update W^{n+1} = W^n + Δt/V Σ C (φ_j − φ_i) at the final heads.
+//!   heat + phase change: find e with V_i (e_i − e_i*)/Δt = Σ_j h_ij (T_j − T_i) + Σ_b h_ib (T_b − T_i),
+//!   T = T(e) through the closure (exact exponential relaxation at the end-of-step T), by Newton
+//!   in e: (V_i/D_i) δT_i + Δt Σ h (δT_i − δT_j) + Δt h_ib δT_i = −R_i with D = dT/de; plateau
+//!   elements (D = 0, isothermal step) have δT_i = 0 and take δe_i from their row. Converged when
+//!   max_i |R_i|/(V_i C_v,i) ≤ newton_tol [K]; then the conservative update
+//!   e^{n+1} = e* + Δt/V Σ(fluxes at the final T). A step that fails (Newton or CG) is retried
+//!   with Δt/2 (counted in the statistics).
+
+use crate::boundary::{add_plate_flows, plate_diag};
+use crate::error::SolverError;
+use crate::heat::{add_conduction, frozen_factor, harmonic, heat_capacity, temperature};
+use crate::linalg::{cg_in_place, CgParams, CgWork, LaplacianSystem};
+use crate::model::{Model, State};
+use crate::phase_change::{equilibrate, relaxation_factor};
+use crate::scene::{Scheme, TimeParams};
+use crate::water::{half_impedance, head};
+
+/// Counters of a run.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct StepStats {
+    /// Steps of the scene's dt (the last one before an output may be shorter).
+    pub steps: u64,
+    /// Integrator steps actually taken (explicit sub-steps; implicit steps incl. halved ones).
+    pub substeps: u64,
+    /// Implicit: step halvings after a failed convergence.
+    pub retries: u64,
+    /// Implicit: Newton iterations (heat + water).
+    pub newton_iterations: u64,
+    /// Implicit: CG iterations.
+    pub cg_iterations: u64,
+    /// Implicit: CG solves.
+    pub cg_solves: u64,
+    /// Phase-change closure iterations (all elements).
+    pub closure_iterations: u64,
+    /// Explicit: most sub-steps in one scene step.
+    pub max_substeps_per_step: u64,
+    /// Explicit: smallest heat stability limit seen [s] (∞ if none).
+    pub min_heat_limit_s: f64,
+    /// Explicit: smallest water stability limit seen [s] (∞ if none).
+    pub min_water_limit_s: f64,
+    /// Largest number of pore-full elements at any step.
+    pub max_pore_full: u64,
+}
+
+/// Reusable work arrays (allocated once; nothing is allocated in the step loop).
+#[derive(Clone, Debug)]
+pub struct Workspace {
+    rate_e: Vec<f64>,
+    rate_w: Vec<f64>,
+    active: Vec<bool>,
+    half_imp: Vec<f64>,
+    full: Vec<bool>,
+    phi: Vec<f64>,
+    dphi: Vec<f64>,
+    cw: Vec<f64>,
+    csum: Vec<f64>,
+    kfr: Vec<f64>,
+    sum_h: Vec<f64>,
+    theta_old: Vec<f64>,
+    theta_it: Vec<f64>,
+    e_star: Vec<f64>,
+    resid: Vec<f64>,
+    dx: Vec<f64>,
+    diag: Vec<f64>,
+    coef: Vec<f64>,
+    free: Vec<bool>,
+    rhs: Vec<f64>,
+    dtde: Vec<f64>,
+    cg: CgWork,
+    save: Option<State>,
+}
+
+impl Workspace {
+    /// Work arrays for a model.
+    pub fn new(model: &Model) -> Self {
+        let n = model.net.n;
+        let np = model.net.h.len();
+        let mut sum_h = vec![0.0; n];
+        for p in 0..np {
+            sum_h[model.net.pair_i[p] as usize] += model.net.h[p];
+            sum_h[model.net.pair_j[p] as usize] += model.net.h[p];
+        }
+        for (i, s) in sum_h.iter_mut().enumerate() {
+            *s += plate_diag(&model.plates, &model.net.hb_bottom, &model.net.hb_top, i);
+        }
+        Workspace {
+            rate_e: vec![0.0; n],
+            rate_w: vec![0.0; n],
+            active: vec![false; n],
+            half_imp: vec![1.0; n],
+            full: vec![false; n],
+            phi: vec![0.0; n],
+            dphi: vec![0.0; n],
+            cw: vec![0.0; np],
+            csum: vec![0.0; n],
+            kfr: if model.kfr_ratio.is_some() { vec![1.0; np] } else { vec![] },
+            sum_h,
+            theta_old: vec![0.0; n],
+            theta_it: vec![0.0; n],
+            e_star: vec![0.0; n],
+            resid: vec![0.0; n],
+            dx: vec![0.0; n],
+            diag: vec![0.0; n],
+            coef: vec![0.0; np],
+            free: vec![true; n],
+            rhs: vec![0.0; n],
+            dtde: vec![0.0; n],
+            cg: CgWork::new(n),
+            save: None,
+        }
+    }
+}
+
+/// Per-element water prerequisites at the start of a step: migrating zone (T ≥ T_s), half
+/// impedances, pore-full flags; returns the number of pore-full elements.
+fn water_prep(model: &Model, s: &State, ws: &mut Workspace) -> u64 {
+    let m = &model.mat;
+    let mut nfull = 0;
+    for i in 0..model.net.n {
+        let ice = m.ice(s.w[i], s.theta_l[i]);
+        ws.active[i] = s.t[i] >= m.t_seg;
+        ws.half_imp[i] = if ice > 0.0 { half_impedance(m, ice) } else { 1.0 };
+        ws.full[i] = s.theta_l[i] + ice >= m.porosity;
+        nfull += ws.full[i] as u64;
+    }
+    nfull
+}
+
+/// Heads φ_i and φ'_i of the migrating elements at liquid contents `theta`.
+fn water_heads(model: &Model, theta: &[f64], ws: &mut Workspace) {
+    for i in 0..model.net.n {
+        if ws.active[i] {
+            let (p, dp) = head(&model.mat, theta[i], model.net.center[i][2]);
+            ws.phi[i] = p;
+            ws.dphi[i] = dp;
+        }
+    }
+}
+
+/// Pair conductances C_p = K_s I_p G_p [m²/s] (0 unless both ends migrate; 0 if the flow would
+/// enter a pore-full element), and their per-element sums.
+fn water_conductances(model: &Model, ws: &mut Workspace) {
+    let ks = model.mat.k_sat;
+    let net = &model.net;
+    ws.csum.iter_mut().for_each(|x| *x = 0.0);
+    for p in 0..net.g.len() {
+        let (i, j) = (net.pair_i[p] as usize, net.pair_j[p] as usize);
+        let mut c = 0.0;
+        if ws.active[i] && ws.active[j] {
+            let into_i = ws.phi[j] > ws.phi[i];
+            if !((into_i && ws.full[i]) || (!into_i && ws.full[j])) {
+                c = ks * ws.half_imp[i] * ws.half_imp[j] * net.g[p];
+            }
+        }
+        ws.cw[p] = c;
+        ws.csum[i] += c;
+        ws.csum[j] += c;
+    }
+}
+
+/// Adds the water fluxes Q_ij = C_p (φ_j − φ_i) to `rate_w` [m³/s] and, if heat runs, their
+/// advected sensible heat ρ_w c_w T_up Q to `rate_e` [W] (T_up = upwind temperature).
+fn water_flux_rates(model: &Model, t: &[f64], ws: &mut Workspace, heat: bool) {
+    let net = &model.net;
+    let cl = model.mat.c_liq;
+    for p in 0..net.g.len() {
+        let c = ws.cw[p];
+        if c == 0.0 {
+            continue;
+        }
+        let (i, j) = (net.pair_i[p] as usize, net.pair_j[p] as usize);
+        let q = c * (ws.phi[j] - ws.phi[i]);
+        ws.rate_w[i] += q;
+        ws.rate_w[j] -= q;
+        if heat {
+            let tup = if q > 0.0 { t[j] } else { t[i] };
+            let a = cl * tup * q;
+            ws.rate_e[i] += a;
+            ws.rate_e[j] -= a;
+        }
+    }
+}
+
+/// Frozen-conductivity pair factors (lagged: state at the start of the step).
+fn update_kfr(model: &Model, s: &State, ws: &mut Workspace) {
+    if let Some(ratio) = model.kfr_ratio {
+        let net = &model.net;
+        for p in 0..net.h.len() {
+            let (i, j) = (net.pair_i[p] as usize, net.pair_j[p] as usize);
+            let fi = frozen_factor(ratio, s.w[i], s.theta_l[i]);
+            let fj = frozen_factor(ratio, s.w[j], s.theta_l[j]);
+            ws.kfr[p] = harmonic(fi, fj);
+        }
+    }
+}
+
+/// Closure of all elements after the primary variables (e, W) have been updated: θ_l and T
+/// from e through the phase-change relation; fills `ws.dtde`. Returns closure iterations.
+fn close_all(model: &Model, s: &mut State, ws: &mut Workspace, f: f64) -> u64 {
+    let m = &model.mat;
+    let n = model.net.n;
+    let mut its = 0u64;
+    if !model.has_water_state() {
+        let c = m.c_heat_only;
+        for i in 0..n {
+            s.t[i] = s.e[i] / c;
+            ws.dtde[i] = 1.0 / c;
+        }
+        return 0;
+    }
+    if !model.heat {
+        // Temperature prescribed (constant): relax the water state at fixed T; keep e consistent.
+        for i in 0..n {
+            let w = s.w[i];
+            if model.phase {
+                let (u, _) = m.curve.unfrozen(s.t[i], w);
+                s.theta_l[i] = (u + (ws.theta_old[i].min(w) - u) * f).clamp(0.0, w);
+            } else {
+                s.theta_l[i] = w;
+            }
+            s.e[i] = crate::heat::enthalpy_density(m, s.t[i], w, s.theta_l[i]);
+            ws.dtde[i] = 0.0;
+        }
+        return 0;
+    }
+    if !model.phase {
+        for i in 0..n {
+            s.theta_l[i] = s.w[i];
+            s.t[i] = temperature(m, s.e[i], s.w[i], s.w[i]);
+            ws.dtde[i] = 1.0 / heat_capacity(m, s.w[i], s.w[i]);
+        }
+        return 0;
+    }
+    for i in 0..n {
+        let c = equilibrate(m, s.e[i], s.w[i], ws.theta_old[i], f, s.theta_l[i]);
+        s.theta_l[i] = c.theta_l;
+        s.t[i] = c.t;
+        ws.dtde[i] = c.dt_de;
+        its += c.iterations as u64;
+    }
+    its
+}
+
+/// Explicit stability limits (heat, water) [s] with the element that sets each (sample index).
+/// Water limits need `water_prep`, `water_heads`, `water_conductances` done for this state.
+fn explicit_limits(model: &Model, s: &State, ws: &Workspace) -> ((f64, usize), (f64, usize)) {
+    let m = &model.mat;
+    let net = &model.net;
+    let mut heat = (f64::INFINITY, 0usize);
+    if model.heat {
+        for i in 0..net.n {
+            let c = if model.has_water_state() { heat_capacity(m, s.w[i], s.theta_l[i]) } else { m.c_heat_only };
+            let sh = if model.kfr_ratio.is_some() { f64::NAN } else { ws.sum_h[i] };
+            let sh = if sh.is_nan() {
+                // frozen conductivity: Σ h·factor
+                let mut x = plate_diag(&model.plates, &net.hb_bottom, &net.hb_top, i);
+                for k in net.row_ptr[i] as usize..net.row_ptr[i + 1] as usize {
+                    let p = net.csr_pair[k] as usize;
+                    x += net.h[p] * ws.kfr[p];
+                }
+                x
+            } else {
+                sh
+            };
+            if sh > 0.0 {
+                let lim = net.volume[i] * c / sh;
+                if lim < heat.0 {
+                    heat = (lim, i);
+                }
+            }
+        }
+    }
+    let mut water = (f64::INFINITY, 0usize);
+    if model.water {
+        for i in 0..net.n {
+            let d = ws.dphi[i] * ws.csum[i];
+            if ws.active[i] && d > 0.0 {
+                let lim = net.volume[i] / d;
+                if lim < water.0 {
+                    water = (lim, i);
+                }
+            }
+        }
+    }
+    (heat, water)
+}
+
+/// Time stepper: explicit or implicit, with its parameters and statistics.
+#[derive(Clone, Debug)]
+pub struct Stepper {
+    /// Scheme.
+    pub scheme: Scheme,
+    /// Time parameters (dt, safety, strict, Newton/CG tolerances).
+    pub params: TimeParams,
+    /// Counters.
+    pub stats: StepStats,
+    ws: Workspace,
+}
+
+impl Stepper {
+    /// A stepper for a model.
+    pub fn new(model: &Model, params: &TimeParams) -> Self {
+        Stepper {
+            scheme: params.scheme,
+            params: params.clone(),
+            stats: StepStats { min_heat_limit_s: f64::INFINITY, min_water_limit_s: f64::INFINITY, ..Default::default() },
+            ws: Workspace::new(model),
+        }
+    }
+
+    /// Advances `s` by `dt` [s] (explicit: in sub-steps below the stability limit, or an error in
+    /// strict mode; implicit: one step, halved on failure).
+    pub fn advance(&mut self, model: &Model, s: &mut State, dt: f64) -> Result<(), SolverError> {
+        self.stats.steps += 1;
+        match self.scheme {
+            Scheme::Explicit => self.advance_explicit(model, s, dt),
+            Scheme::Implicit => self.advance_implicit(model, s, dt),
+        }
+    }
+
+    fn advance_explicit(&mut self, model: &Model, s: &mut State, dt: f64) -> Result<(), SolverError> {
+        let t_end = s.time_s + dt;
+        let mut remaining = dt;
+        let mut nsub = 0u64;
+        let mut first = true;
+        while remaining > 0.0 {
+            let ws = &mut self.ws;
+            if model.has_water_state() {
+                ws.theta_old.copy_from_slice(&s.theta_l);
+                update_kfr(model, s, ws);
+            }
+            if model.water {
+                let nfull = water_prep(model, s, ws);
+                self.stats.max_pore_full = self.stats.max_pore_full.max(nfull);
+                water_heads(model, &s.theta_l, ws);
+                water_conductances(model, ws);
+            }
+            let ((lh, ih), (lw, iw)) = explicit_limits(model, s, ws);
+            self.stats.min_heat_limit_s = self.stats.min_heat_limit_s.min(lh);
+            self.stats.min_water_limit_s = self.stats.min_water_limit_s.min(lw);
+            let (lim, who, proc_) = if lh <= lw { (lh, ih, "heat") } else { (lw, iw, "water") };
+            let allowed = self.params.safety * lim;
+            if first && self.params.strict && dt > allowed {
+                return Err(SolverError::Stability {
+                    process: proc_,
+                    dt_s: dt,
+                    limit_s: lim,
+                    allowed_s: allowed,
+                    particle: model.net.particle[who] as usize,
+                    time_s: s.time_s,
+                });
+            }
+            first = false;
+            let h = if remaining <= allowed {
+                remaining
+            } else {
+                let k = (remaining / allowed).ceil();
+                remaining / k
+            };
+            self.explicit_substep(model, s, h)?;
+            nsub += 1;
+            remaining -= h;
+            if remaining < 1e-12 * dt {
+                break;
+            }
+        }
+        s.time_s = t_end;
+        self.stats.substeps += nsub;
+        self.stats.max_substeps_per_step = self.stats.max_substeps_per_step.max(nsub);
+        Ok(())
+    }
+
+    /// One forward-Euler sub-step of size h (prerequisites of the water fluxes already computed).
+    fn explicit_substep(&mut self, model: &Model, s: &mut State, h: f64) -> Result<(), SolverError> {
+        let ws = &mut self.ws;
+        let net = &model.net;
+        ws.rate_e.iter_mut().for_each(|x| *x = 0.0);
+        if model.water {
+            ws.rate_w.iter_mut().for_each(|x| *x = 0.0);
+            water_flux_rates(model, &s.t, ws, model.heat);
+        }
+        if model.heat {
+            let kfr = if model.kfr_ratio.is_some() { Some(&ws.kfr[..]) } else { None };
+            add_conduction(&net.pair_i, &net.pair_j, &net.h, kfr, &s.t, &mut ws.rate_e);
+            let (qb, qt) = add_plate_flows(&model.plates, &net.hb_bottom, &net.hb_top, &s.t, &mut ws.rate_e);
+            s.heat_in_bottom_j += h * qb;
+            s.heat_in_top_j += h * qt;
+            for i in 0..net.n {
+                s.e[i] += h * ws.rate_e[i] / net.volume[i];
+            }
+        }
+        if model.water {
+            for i in 0..net.n {
+                let dw = h * ws.rate_w[i] / net.volume[i];
+                s.w[i] += dw;
+                s.theta_l[i] += dw;
+                if !(s.theta_l[i] > 0.0) {
+                    return Err(SolverError::OutOfRange {
+                        time_s: s.time_s,
+                        particle: net.particle[i] as usize,
+                        message: format!("explicit water step made θ_l = {} ≤ 0", s.theta_l[i]),
+                    });
+                }
+            }
+            ws.theta_old.copy_from_slice(&s.theta_l);
+        }
+        let f = relaxation_factor(model.mat.k_ph, h);
+        self.stats.closure_iterations += close_all(model, s, ws, f);
+        Ok(())
+    }
+
+    fn advance_implicit(&mut self, model: &Model, s: &mut State, dt: f64) -> Result<(), SolverError> {
+        let t_end = s.time_s + dt;
+        let mut remaining = dt;
+        let mut h = dt;
+        let mut halvings = 0u32;
+        while remaining > 1e-12 * dt {
+            h = h.min(remaining);
+            // Save the state for a retry (reusing the allocation).
+            match &mut self.ws.save {
+                Some(sv) => sv.clone_from(s),
+                None => self.ws.save = Some(s.clone()),
+            }
+            match self.implicit_step(model, s, h) {
+                Ok(()) => {
+                    self.stats.substeps += 1;
+                    remaining -= h;
+                    s.time_s = t_end - remaining;
+                    if halvings > 0 && h < dt {
+                        // grow back towards dt after a success
+                        h = (2.0 * h).min(dt);
+                        halvings = halvings.saturating_sub(1);
+                    }
+                }
+                Err(msg) => {
+                    s.clone_from(self.ws.save.as_ref().expect("saved"));
+                    self.stats.retries += 1;
+                    halvings += 1;
+                    if halvings > self.params.max_retries {
+                        return Err(SolverError::NoConvergence { time_s: s.time_s, retries: halvings - 1, dt_s: h, message: msg });
+                    }
+                    h *= 0.5;
+                }
+            }
+        }
+        s.time_s = t_end;
+        Ok(())
+    }
+
+    /// One backward-Euler step of size h; Err(message) if Newton or CG fails (state then invalid).
+    fn implicit_step(&mut self, model: &Model, s: &mut State, h: f64) -> Result<(), String> {
+        let cgp = CgParams { tol: self.params.cg_tol, max_iter: self.params.cg_max_iter as usize };
+        let tol = self.params.newton_tol;
+        let max_newton = self.params.max_newton;
+        let net = &model.net;
+        let m = &model.mat;
+        let n = net.n;
+        let ws = &mut self.ws;
+        if model.has_water_state() {
+            update_kfr(model, s, ws);
+        }
+        ws.rate_e.iter_mut().for_each(|x| *x = 0.0);
+        // ---- water ----
+        if model.water {
+            let nfull = water_prep(model, s, ws);
+            self.stats.max_pore_full = self.stats.max_pore_full.max(nfull);
+            ws.theta_it.copy_from_slice(&s.theta_l);
+            let mut converged = false;
+            for _ in 0..max_newton {
+                self.stats.newton_iterations += 1;
+                let th = std::mem::take(&mut ws.theta_it);
+                water_heads(model, &th, ws);
+                ws.theta_it = th;
+                water_conductances(model, ws);
+                // residual R_i = V_i (θ_i − θ_i^n) − h Σ C (φ_j − φ_i)
+                ws.rate_w.iter_mut().for_each(|x| *x = 0.0);
+                water_flux_rates(model, &s.t, ws, false);
+                let mut rmax = 0.0f64;
+                for i in 0..n {
+                    let r = net.volume[i] * (ws.theta_it[i] - s.theta_l[i]) - h * ws.rate_w[i];
+                    ws.resid[i] = r;
+                    let free = ws.active[i] && ws.csum[i] > 0.0;
+                    ws.free[i] = free;
+                    if free {
+                        rmax = rmax.max(r.abs() / net.volume[i]);
+                    }
+                }
+                if rmax <= tol {
+                    converged = true;
+                    break;
+                }
+                for i in 0..n {
+                    ws.diag[i] = if ws.free[i] { net.volume[i] / ws.dphi[i].max(1e-3) } else { 0.0 };
+                    ws.rhs[i] = if ws.free[i] { -ws.resid[i] } else { 0.0 };
+                    ws.dx[i] = 0.0;
+                }
+                for p in 0..ws.cw.len() {
+                    ws.coef[p] = h * ws.cw[p];
+                }
+                let sys = LaplacianSystem { diag: &ws.diag, coef: &ws.coef, row_ptr: &net.row_ptr, col: &net.col, pair: &net.csr_pair, free: Some(&ws.free) };
+                let info = cg_in_place(&sys, &ws.rhs, &mut ws.dx, &cgp, &mut ws.cg).map_err(|e| format!("water: {e}"))?;
+                self.stats.cg_iterations += info.iterations as u64;
+                self.stats.cg_solves += 1;
+                for i in 0..n {
+                    if ws.free[i] {
+                        let d = ws.dx[i] / ws.dphi[i].max(1e-3);
+                        let hi = (m.porosity - m.ice(s.w[i], s.theta_l[i])).min(m.theta_s);
+                        ws.theta_it[i] = (ws.theta_it[i] + d).clamp(1e-4, hi.max(1e-4));
+                    }
+                }
+            }
+            if !converged {
+                return Err(format!("water Newton did not reach {tol:e} in {max_newton} iterations"));
+            }
+            // Conservative update with the final heads (computed in the last iteration).
+            ws.rate_w.iter_mut().for_each(|x| *x = 0.0);
+            water_flux_rates(model, &s.t, ws, model.heat);
+            for i in 0..n {
+                let dw = h * ws.rate_w[i] / net.volume[i];
+                s.w[i] += dw;
+                s.theta_l[i] += dw;
+                if !(s.theta_l[i] > 0.0) {
+                    return Err(format!("water step made θ_l = {} ≤ 0 at particle {}", s.theta_l[i], net.particle[i]));
+                }
+            }
+            if model.heat {
+                for i in 0..n {
+                    s.e[i] += h * ws.rate_e[i] / net.volume[i];
+                }
+            }
+        }
+        if model.has_water_state() {
+            ws.theta_old.copy_from_slice(&s.theta_l);
+        }
+        let f = relaxation_factor(m.k_ph, h);
+        if !model.heat {
+            self.stats.closure_iterations += close_all(model, s, ws, f);
+            return Ok(());
+        }
+        // ---- heat + phase change ----
+        ws.e_star.copy_from_slice(&s.e);
+        self.stats.closure_iterations += close_all(model, s, ws, f);
+        let kfr_on = model.kfr_ratio.is_some();
+        for p in 0..net.h.len() {
+            ws.coef[p] = h * net.h[p] * if kfr_on { ws.kfr[p] } else { 1.0 };
+        }
+        let mut converged = false;
+        for _ in 0..max_newton {
+            self.stats.newton_iterations += 1;
+            // flux rates at the current iterate
+            ws.rate_w.iter_mut().for_each(|x| *x = 0.0); // reuse as heat rate
+            let kfr = if kfr_on { Some(&ws.kfr[..]) } else { None };
+            add_conduction(&net.pair_i, &net.pair_j, &net.h, kfr, &s.t, &mut ws.rate_w);
+            add_plate_flows(&model.plates, &net.hb_bottom, &net.hb_top, &s.t, &mut ws.rate_w);
+            let mut rmax = 0.0f64;
+            for i in 0..n {
+                let r = net.volume[i] * (s.e[i] - ws.e_star[i]) - h * ws.rate_w[i];
+                ws.resid[i] = r;
+                let c = if model.has_water_state() { heat_capacity(m, s.w[i], s.theta_l[i]) } else { m.c_heat_only };
+                rmax = rmax.max(r.abs() / (net.volume[i] * c));
+            }
+            if rmax <= tol {
+                converged = true;
+                break;
+            }
+            for i in 0..n {
+                let d = ws.dtde[i];
+                ws.free[i] = d > 0.0;
+                let pd = h * plate_diag(&model.plates, &net.hb_bottom, &net.hb_top, i);
+                ws.diag[i] = if d > 0.0 { net.volume[i] / d + pd } else { 0.0 };
+                ws.rhs[i] = if d > 0.0 { -ws.resid[i] } else { 0.0 };
+                ws.dx[i] = 0.0;
+            }
+            let sys = LaplacianSystem { diag: &ws.diag, coef: &ws.coef, row_ptr: &net.row_ptr, col: &net.col, pair: &net.csr_pair, free: Some(&ws.free) };
+            let info = cg_in_place(&sys, &ws.rhs, &mut ws.dx, &cgp, &mut ws.cg).map_err(|e| format!("heat: {e}"))?;
+            self.stats.cg_iterations += info.iterations as u64;
+            self.stats.cg_solves += 1;
+            // δe_i = (−R_i − Σ_k coef (δT_i − δT_j) − h h_ib δT_i)/V_i
+            for i in 0..n {
+                let dti = ws.dx[i];
+                let mut a = -ws.resid[i] - h * plate_diag(&model.plates, &net.hb_bottom, &net.hb_top, i) * dti;
+                for k in net.row_ptr[i] as usize..net.row_ptr[i + 1] as usize {
+                    a -= ws.coef[net.csr_pair[k] as usize] * (dti - ws.dx[net.col[k] as usize]);
+                }
+                s.e[i] += a / net.volume[i];
+            }
+            self.stats.closure_iterations += close_all(model, s, ws, f);
+        }
+        if !converged {
+            return Err(format!("heat Newton did not reach {tol:e} K in {max_newton} iterations"));
+        }
+        // Conservative update from the fluxes at the converged temperatures (in ws.rate_w).
+        let (qb, qt) = crate::boundary::plate_flows(&model.plates, &net.hb_bottom, &net.hb_top, &s.t);
+        s.heat_in_bottom_j += h * qb;
+        s.heat_in_top_j += h * qt;
+        for i in 0..n {
+            s.e[i] = ws.e_star[i] + h * ws.rate_w[i] / net.volume[i];
+        }
+        self.stats.closure_iterations += close_all(model, s, ws, f);
+        Ok(())
+    }
+}

@@ -1,0 +1,186 @@
+//! Jacobi-preconditioned conjugate gradients for the symmetric positive definite systems of the
+//! implicit scheme and the virtual conductivity test.
+//!
+//! The systems have the weighted-graph-Laplacian form
+//! (A x)_i = d_i x_i + Σ_{k ∈ row i} c_{p(k)} (x_i − x_{col(k)})
+//! with diagonal d_i ≥ 0 and pair coefficients c_p ≥ 0 (CSR adjacency, `pair[k]` maps a CSR
+//! entry to its pair). Rows with `free[i] = false` are identity rows with x_i = 0 (a homogeneous
+//! Dirichlet value for their neighbours).
+
+/// CG parameters.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CgParams {
+    /// Relative residual tolerance ‖b − A x‖₂ ≤ tol ‖b‖₂; default 1e-10.
+    pub tol: f64,
+    /// Iteration limit; default 2000.
+    pub max_iter: usize,
+}
+
+impl Default for CgParams {
+    fn default() -> Self {
+        CgParams { tol: 1e-10, max_iter: 2000 }
+    }
+}
+
+/// What a converged CG solve did.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct CgInfo {
+    /// Iterations taken.
+    pub iterations: usize,
+    /// Final relative residual ‖r‖₂/‖b‖₂.
+    pub residual: f64,
+}
+
+/// CG failure.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum CgError {
+    /// The residual did not reach the tolerance within the iteration limit.
+    #[error("CG did not converge: relative residual {residual:e} > tol {tol:e} after {iterations} iterations")]
+    NoConvergence {
+        /// Iterations taken.
+        iterations: usize,
+        /// Relative residual reached.
+        residual: f64,
+        /// The tolerance asked for.
+        tol: f64,
+    },
+}
+
+/// A graph-Laplacian-plus-diagonal operator (see the module doc).
+#[derive(Clone, Copy, Debug)]
+pub struct LaplacianSystem<'a> {
+    /// Diagonal d_i.
+    pub diag: &'a [f64],
+    /// Pair coefficients c_p.
+    pub coef: &'a [f64],
+    /// CSR row pointers (length n + 1).
+    pub row_ptr: &'a [u32],
+    /// CSR column (neighbour) of each entry.
+    pub col: &'a [u32],
+    /// Pair index of each CSR entry.
+    pub pair: &'a [u32],
+    /// Free rows (None = all free).
+    pub free: Option<&'a [bool]>,
+}
+
+impl LaplacianSystem<'_> {
+    #[inline]
+    fn is_free(&self, i: usize) -> bool {
+        self.free.is_none_or(|f| f[i])
+    }
+
+    /// y = A x.
+    pub fn apply(&self, x: &[f64], y: &mut [f64]) {
+        let n = self.diag.len();
+        for i in 0..n {
+            if !self.is_free(i) {
+                y[i] = x[i];
+                continue;
+            }
+            let xi = x[i];
+            let mut s = self.diag[i] * xi;
+            for k in self.row_ptr[i] as usize..self.row_ptr[i + 1] as usize {
+                s += self.coef[self.pair[k] as usize] * (xi - x[self.col[k] as usize]);
+            }
+            y[i] = s;
+        }
+    }
+
+    /// Jacobi preconditioner: inverse of the diagonal of A (1 on fixed rows or zero diagonals).
+    pub fn jacobi(&self, inv: &mut [f64]) {
+        for i in 0..self.diag.len() {
+            if !self.is_free(i) {
+                inv[i] = 1.0;
+                continue;
+            }
+            let mut d = self.diag[i];
+            for k in self.row_ptr[i] as usize..self.row_ptr[i + 1] as usize {
+                d += self.coef[self.pair[k] as usize];
+            }
+            inv[i] = if d > 0.0 { 1.0 / d } else { 1.0 };
+        }
+    }
+}
+
+/// Work arrays of [`cg_in_place`], allocated once and reused (no allocation in the step loop).
+#[derive(Clone, Debug, Default)]
+pub struct CgWork {
+    r: Vec<f64>,
+    z: Vec<f64>,
+    p: Vec<f64>,
+    q: Vec<f64>,
+    inv: Vec<f64>,
+}
+
+impl CgWork {
+    /// Work arrays for `n` unknowns.
+    pub fn new(n: usize) -> Self {
+        CgWork { r: vec![0.0; n], z: vec![0.0; n], p: vec![0.0; n], q: vec![0.0; n], inv: vec![0.0; n] }
+    }
+}
+
+#[inline]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// Solves A x = b by Jacobi-preconditioned CG, starting from and overwriting `x`.
+/// Fixed rows get x_i = 0. Returns iterations and the relative residual, or
+/// [`CgError::NoConvergence`]. A zero right-hand side returns x = 0 immediately.
+pub fn cg_in_place(sys: &LaplacianSystem, b: &[f64], x: &mut [f64], params: &CgParams, w: &mut CgWork) -> Result<CgInfo, CgError> {
+    let n = b.len();
+    if w.r.len() != n {
+        *w = CgWork::new(n);
+    }
+    for i in 0..n {
+        if !sys.is_free(i) {
+            x[i] = 0.0;
+        }
+    }
+    let bnorm = b.iter().enumerate().filter(|(i, _)| sys.is_free(*i)).map(|(_, v)| v * v).sum::<f64>().sqrt();
+    if bnorm == 0.0 {
+        x.iter_mut().for_each(|v| *v = 0.0);
+        return Ok(CgInfo { iterations: 0, residual: 0.0 });
+    }
+    sys.jacobi(&mut w.inv);
+    sys.apply(x, &mut w.q);
+    for i in 0..n {
+        w.r[i] = if sys.is_free(i) { b[i] - w.q[i] } else { 0.0 };
+        w.z[i] = w.inv[i] * w.r[i];
+        w.p[i] = w.z[i];
+    }
+    let mut rz = dot(&w.r, &w.z);
+    let mut res = dot(&w.r, &w.r).sqrt() / bnorm;
+    if res <= params.tol {
+        return Ok(CgInfo { iterations: 0, residual: res });
+    }
+    for it in 1..=params.max_iter {
+        sys.apply(&w.p, &mut w.q);
+        let pq = dot(&w.p, &w.q);
+        if pq <= 0.0 || !pq.is_finite() {
+            return Err(CgError::NoConvergence { iterations: it, residual: res, tol: params.tol });
+        }
+        let alpha = rz / pq;
+        let mut rr = 0.0;
+        for i in 0..n {
+            x[i] += alpha * w.p[i];
+            w.r[i] -= alpha * w.q[i];
+            rr += w.r[i] * w.r[i];
+        }
+        res = rr.sqrt() / bnorm;
+        if res <= params.tol {
+            return Ok(CgInfo { iterations: it, residual: res });
+        }
+        let mut rz_new = 0.0;
+        for i in 0..n {
+            w.z[i] = w.inv[i] * w.r[i];
+            rz_new += w.r[i] * w.z[i];
+        }
+        let beta = rz_new / rz;
+        rz = rz_new;
+        for i in 0..n {
+            w.p[i] = w.z[i] + beta * w.p[i];
+        }
+    }
+    Err(CgError::NoConvergence { iterations: params.max_iter, residual: res, tol: params.tol })
+}

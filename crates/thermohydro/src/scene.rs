@@ -1,0 +1,862 @@
+//! The scene: everything a run needs besides the packing itself, read from TOML.
+//!
+//! Units at this edge: temperatures in °C, durations in minutes or hours, mass water content in
+//! percent, everything else SI. Inside the solver everything is SI ([`crate::model::Material`]
+//! converts once). Every table uses `deny_unknown_fields`; [`Scene::validate`] range-checks every
+//! value and names the field in its error (`scene.toml: field heat.conductivity: is -1; must be > 0`).
+//!
+//! The defaults of every parameter are the values of `MODEL.md` (the paper's Table 3 plus the
+//! readings fixed there); [`Scene::paper`] is the paper's experiment.
+
+use serde::{Deserialize, Serialize};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// Time integration scheme.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Scheme {
+    /// Forward Euler (the paper's), with automatic sub-stepping below the stability limit (or a
+    /// refusal in `strict` mode).
+    Explicit,
+    /// Backward Euler: heat with phase change by Newton, water by a mass-conservative Newton
+    /// iteration; linear systems by Jacobi-preconditioned CG.
+    Implicit,
+}
+
+impl Scheme {
+    /// The lowercase name used in scene files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Scheme::Explicit => "explicit",
+            Scheme::Implicit => "implicit",
+        }
+    }
+}
+
+/// Where the packing comes from.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PackingSource {
+    /// `[packing] path = "..."`: a packing file (relative paths are resolved against the scene
+    /// file's directory when the scene is read from a file).
+    Path(PathBuf),
+    /// `[packing.generate]`: generator parameters, carried verbatim; the CLI resolves them through
+    /// the packing crate (an empty table = the generator's defaults, the paper's packing).
+    Generate(toml::Table),
+}
+
+/// A plate: fixed temperature, no water. Particles beyond `height_m` belong to it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Plate {
+    /// Bottom plate: particles with centre z < `height_m`; top plate: z > `height_m` [m].
+    pub height_m: f64,
+    /// Fixed temperature of the plate [°C].
+    pub temperature_c: f64,
+}
+
+/// The two plates. An omitted plate means an insulated, impermeable face (no plate particles).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Plates {
+    /// Warm bottom plate (paper: z < 0.01 m at +1 °C).
+    #[serde(default)]
+    pub bottom: Option<Plate>,
+    /// Cold top plate (paper: z > 0.16 m at −5/−7/−10 °C).
+    #[serde(default)]
+    pub top: Option<Plate>,
+}
+
+/// Initial state of every sample element.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Initial {
+    /// Initial temperature T0 [°C]; default 10.
+    pub temperature_c: f64,
+    /// Initial mass water content w0 [%] (all liquid); default 20.
+    pub water_content_pct: f64,
+}
+
+impl Default for Initial {
+    fn default() -> Self {
+        Initial { temperature_c: 10.0, water_content_pct: 20.0 }
+    }
+}
+
+/// Which processes run. A scene with `phase_change = false` and `water_migration = false` has no
+/// water or ice state at all (heat capacity from the initial water content, all liquid).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Processes {
+    /// Heat conduction (and advected sensible heat of migrating water); default true.
+    pub heat: bool,
+    /// Ice formation and melting; default true.
+    pub phase_change: bool,
+    /// Liquid water migration; default true.
+    pub water_migration: bool,
+}
+
+impl Default for Processes {
+    fn default() -> Self {
+        Processes { heat: true, phase_change: true, water_migration: true }
+    }
+}
+
+/// Soil constants (MODEL §3).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SoilParams {
+    /// Solid (grain) density ρ_s [kg/m³]; default 2700.
+    pub solid_density: f64,
+    /// Porosity φ = θ_s [-]; default 0.512.
+    pub porosity: f64,
+    /// Water density ρ_w [kg/m³]; default 1000.
+    pub water_density: f64,
+    /// Ice density ρ_i [kg/m³]; default 917.
+    pub ice_density: f64,
+    /// Specific heat of the solid c_s [J/(kg·K)]; default 1800.
+    pub solid_specific_heat: f64,
+    /// Specific heat of water c_w [J/(kg·K)]; default 4184.
+    pub water_specific_heat: f64,
+    /// Specific heat of ice c_ice [J/(kg·K)]; default 2100.
+    pub ice_specific_heat: f64,
+    /// Gravitational acceleration g [m/s²]; default 9.81.
+    pub gravity: f64,
+}
+
+impl Default for SoilParams {
+    fn default() -> Self {
+        SoilParams {
+            solid_density: 2700.0,
+            porosity: 0.512,
+            water_density: 1000.0,
+            ice_density: 917.0,
+            solid_specific_heat: 1800.0,
+            water_specific_heat: 4184.0,
+            ice_specific_heat: 2100.0,
+            gravity: 9.81,
+        }
+    }
+}
+
+/// How contact conductances are scaled.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ConductanceMode {
+    /// h_ij = f · k_s a_ij with one factor f chosen so that the network's k_eff equals K (default).
+    HertzCalibrated,
+    /// h_ij = k_s a_ij, unscaled (the paper's Eq. 9).
+    HertzPaper,
+}
+
+/// Where the contact radius comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ContactRadius {
+    /// From the normal force where the contact holds one, else from the overlap (default).
+    Auto,
+    /// Always Hertz from force, a = (3 F_n R*/(4E*))^(1/3); a contact without force is an error.
+    Force,
+    /// Always Hertz geometry, a = sqrt(R* max(δ, 0)).
+    Overlap,
+}
+
+/// Heat conduction parameters (MODEL §4).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct HeatParams {
+    /// Measured bulk thermal conductivity K [W/(m·K)]; default 1.32. Target of `hertz-calibrated`.
+    pub conductivity: f64,
+    /// Air conductivity k_2 in Maxwell–Eucken [W/(m·K)]; default 0.025.
+    pub air_conductivity: f64,
+    /// Air volume ratio v_2 in Maxwell–Eucken [-]; default 0.3 (v_1 = 1 − v_2).
+    pub air_fraction: f64,
+    /// Effective modulus E* of a soil element [Pa]; default 1e8 (only `hertz-paper` depends on it).
+    pub effective_modulus_pa: f64,
+    /// Floor of the contact radius as a fraction of R* [-]; default 0.05.
+    pub min_contact_radius_factor: f64,
+    /// Conductance scaling; default `hertz-calibrated`.
+    pub conductance: ConductanceMode,
+    /// Source of the contact radius; default `auto`.
+    pub contact_radius: ContactRadius,
+    /// Optional frozen conductivity K_fr [W/(m·K)]; default none (conductivity independent of ice).
+    pub frozen_conductivity: Option<f64>,
+    /// Accept sample particles without any contact (they then exchange nothing); default false.
+    pub allow_isolated: bool,
+}
+
+impl Default for HeatParams {
+    fn default() -> Self {
+        HeatParams {
+            conductivity: 1.32,
+            air_conductivity: 0.025,
+            air_fraction: 0.3,
+            effective_modulus_pa: 1.0e8,
+            min_contact_radius_factor: 0.05,
+            conductance: ConductanceMode::HertzCalibrated,
+            contact_radius: ContactRadius::Auto,
+            frozen_conductivity: None,
+            allow_isolated: false,
+        }
+    }
+}
+
+/// Shape of the freezing characteristic curve θ_u(T).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CurveKind {
+    /// Anderson–Tice θ_u = α (T_0 − T)^β, capped at W (default).
+    AndersonTice,
+    /// Linear in T between the solidus (θ_u = 0) and the liquidus (θ_u = W).
+    Linear,
+    /// Isothermal step at T_f: all liquid above, all ice below.
+    Step,
+}
+
+/// Where the Anderson–Tice curve has its origin T_0.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CurveOrigin {
+    /// T_0 = T_f + (θ0/α)^(1/β), so that θ_u(T_f) = θ0 (default; ≈ −0.194 °C).
+    Fitted,
+    /// T_0 = T_f (ice first appears where θ_u = W, −1.01 °C for the defaults).
+    FreezingPoint,
+}
+
+/// Phase change parameters (MODEL §5).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PhaseChangeParams {
+    /// Latent heat of fusion L_f [J/kg]; default 334e3.
+    pub latent_heat: f64,
+    /// Freezing temperature T_f [°C]; default −0.6.
+    pub freezing_temperature_c: f64,
+    /// Curve shape; default `anderson-tice`.
+    pub curve: CurveKind,
+    /// Anderson–Tice α [-]; default 0.235.
+    pub alpha: f64,
+    /// Anderson–Tice β [-] (< 0); default −0.127.
+    pub beta: f64,
+    /// Anderson–Tice origin; default `fitted`.
+    pub origin: CurveOrigin,
+    /// Linear curve: liquidus [°C] (θ_u = W above); default = T_f when omitted.
+    pub liquidus_c: Option<f64>,
+    /// Linear curve: solidus [°C] (θ_u = 0 below); default = T_f − 1 when omitted.
+    pub solidus_c: Option<f64>,
+    /// Rate k_ph [1/s] of relaxation towards the curve; default 0.0051; `inf` = equilibrium.
+    pub k_ph: f64,
+}
+
+impl Default for PhaseChangeParams {
+    fn default() -> Self {
+        PhaseChangeParams {
+            latent_heat: 334.0e3,
+            freezing_temperature_c: -0.6,
+            curve: CurveKind::AndersonTice,
+            alpha: 0.235,
+            beta: -0.127,
+            origin: CurveOrigin::Fitted,
+            liquidus_c: None,
+            solidus_c: None,
+            k_ph: 0.0051,
+        }
+    }
+}
+
+/// Water migration parameters (MODEL §6).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WaterParams {
+    /// Fredlund–Xing a [kPa]; default 32.957.
+    pub fx_a_kpa: f64,
+    /// Fredlund–Xing n [-]; default 0.236.
+    pub fx_n: f64,
+    /// Fredlund–Xing m [-]; default 1.825.
+    pub fx_m: f64,
+    /// Saturated volumetric water content θ_s [-]; default 0.512.
+    pub theta_s: f64,
+    /// Saturated hydraulic conductivity K_s [m/s]; default 1e-9.
+    pub hydraulic_conductivity: f64,
+    /// Impedance exponent F in I = 10^(F θ_ice) [-]; default −10.
+    pub impedance_f: f64,
+    /// Segregation temperature T_s [°C]: no migration into, out of or within colder elements;
+    /// default −1.6.
+    pub segregation_temperature_c: f64,
+}
+
+impl Default for WaterParams {
+    fn default() -> Self {
+        WaterParams {
+            fx_a_kpa: 32.957,
+            fx_n: 0.236,
+            fx_m: 1.825,
+            theta_s: 0.512,
+            hydraulic_conductivity: 1.0e-9,
+            impedance_f: -10.0,
+            segregation_temperature_c: -1.6,
+        }
+    }
+}
+
+/// Time stepping.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TimeParams {
+    /// Scheme; default `explicit` (the paper's).
+    pub scheme: Scheme,
+    /// Step [s]; default 2 (the paper's). The explicit scheme sub-steps below it when needed.
+    pub dt_s: f64,
+    /// Duration [h]; default 40. Give either this or `duration_min`.
+    pub duration_h: Option<f64>,
+    /// Duration [min]; alternative to `duration_h`.
+    pub duration_min: Option<f64>,
+    /// Explicit: sub-steps are at most `safety` × the stability limit [-]; default 0.9.
+    pub safety: f64,
+    /// Explicit: refuse (error) instead of sub-stepping when dt exceeds safety × limit; default false.
+    pub strict: bool,
+    /// Implicit: Newton tolerance on the energy residual in kelvin-equivalent, |R_i|/(V_i C_v,i)
+    /// [K], and on the water residual in volumetric content [-]; default 1e-9.
+    pub newton_tol: f64,
+    /// Implicit: maximum Newton iterations per step before the step is retried with dt/2; default 40.
+    pub max_newton: u32,
+    /// Implicit: maximum consecutive halvings of one step; default 12.
+    pub max_retries: u32,
+    /// Implicit: CG relative residual tolerance; default 1e-10.
+    pub cg_tol: f64,
+    /// Implicit: CG iteration limit; default 2000.
+    pub cg_max_iter: u32,
+}
+
+impl Default for TimeParams {
+    fn default() -> Self {
+        TimeParams {
+            scheme: Scheme::Explicit,
+            dt_s: 2.0,
+            duration_h: Some(40.0),
+            duration_min: None,
+            safety: 0.9,
+            strict: false,
+            newton_tol: 1e-9,
+            max_newton: 40,
+            max_retries: 12,
+            cg_tol: 1e-10,
+            cg_max_iter: 2000,
+        }
+    }
+}
+
+impl TimeParams {
+    /// The run duration [s].
+    pub fn duration_s(&self) -> f64 {
+        match (self.duration_h, self.duration_min) {
+            (Some(h), _) => h * 3600.0,
+            (None, Some(m)) => m * 60.0,
+            (None, None) => 40.0 * 3600.0,
+        }
+    }
+}
+
+/// Output parameters (MODEL §8).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OutputParams {
+    /// Interval of sensor/front/diagnostic records [min]; default 10.
+    pub interval_min: f64,
+    /// Times of particle-field snapshots (VTK) [min]; default [0, 400, 1200, 2400] (times after
+    /// the end are dropped; the end is always added).
+    pub snapshot_min: Vec<f64>,
+    /// Sensor heights above the sample's bottom face [m]; default 0.14, 0.12, 0.10, 0.08, 0.06, 0.04.
+    pub sensor_heights_m: Vec<f64>,
+    /// Thickness of the slab a sensor averages over (volume-weighted) [m]; default 0.005.
+    pub sensor_slab_m: f64,
+    /// Coarse water-content slices (the lab's cut) [m]; default 0.01.
+    pub slice_m: f64,
+    /// Fine slices for the water/temperature profiles and the front [m]; default 0.002.
+    pub fine_slice_m: f64,
+}
+
+impl Default for OutputParams {
+    fn default() -> Self {
+        OutputParams {
+            interval_min: 10.0,
+            snapshot_min: vec![0.0, 400.0, 1200.0, 2400.0],
+            sensor_heights_m: vec![0.14, 0.12, 0.10, 0.08, 0.06, 0.04],
+            sensor_slab_m: 0.005,
+            slice_m: 0.01,
+            fine_slice_m: 0.002,
+        }
+    }
+}
+
+/// A whole scene.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    /// The packing.
+    pub packing: PackingSource,
+    /// Plates (fixed temperature, no water).
+    #[serde(default)]
+    pub plates: Plates,
+    /// Initial conditions.
+    #[serde(default)]
+    pub initial: Initial,
+    /// Which processes run.
+    #[serde(default)]
+    pub processes: Processes,
+    /// Soil constants.
+    #[serde(default)]
+    pub soil: SoilParams,
+    /// Heat conduction.
+    #[serde(default)]
+    pub heat: HeatParams,
+    /// Phase change.
+    #[serde(default)]
+    pub phase_change: PhaseChangeParams,
+    /// Water migration.
+    #[serde(default)]
+    pub water: WaterParams,
+    /// Time stepping.
+    #[serde(default)]
+    pub time: TimeParams,
+    /// Outputs.
+    #[serde(default)]
+    pub output: OutputParams,
+}
+
+/// An error reading or validating a scene. `Display` is one line naming the file and the field.
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    /// The file could not be read.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The file is not valid TOML.
+    #[error("{path}: not valid TOML: {message}")]
+    Syntax {
+        /// The file.
+        path: PathBuf,
+        /// The parser's message (with line and column).
+        message: String,
+    },
+    /// A field is unknown, of the wrong type, or out of range.
+    #[error("{path}: field {field}: {message}")]
+    Field {
+        /// The file.
+        path: PathBuf,
+        /// Dotted path of the field, e.g. `phase_change.k_ph`.
+        field: String,
+        /// What is wrong and what is allowed.
+        message: String,
+    },
+}
+
+impl SceneError {
+    /// The field the error is about, if any.
+    pub fn field(&self) -> Option<&str> {
+        match self {
+            SceneError::Field { field, .. } => Some(field),
+            _ => None,
+        }
+    }
+}
+
+fn ferr(path: &Path, field: &str, message: String) -> SceneError {
+    SceneError::Field { path: path.to_path_buf(), field: field.to_string(), message }
+}
+
+/// Turns a toml deserialisation error into a [`SceneError`] naming the field.
+fn toml_error(path: &Path, text: &str, mut e: toml::de::Error) -> SceneError {
+    let message = e.message().to_string();
+    // The key path is only printed when the input is not attached.
+    e.set_input(None);
+    let shown = e.to_string();
+    let keys = shown.lines().find_map(|l| l.strip_prefix("in `").and_then(|r| r.strip_suffix('`')));
+    let unknown = message
+        .strip_prefix("unknown field `")
+        .and_then(|r| r.split('`').next())
+        .map(str::to_string);
+    let field = match (keys, unknown) {
+        (Some(k), Some(u)) => Some(format!("{k}.{u}")),
+        (None, Some(u)) => Some(u),
+        (Some(k), None) => Some(k.to_string()),
+        (None, None) => None,
+    };
+    match field {
+        Some(field) => SceneError::Field { path: path.to_path_buf(), field, message },
+        None => {
+            let mut e2 = e;
+            e2.set_input(Some(text));
+            SceneError::Syntax { path: path.to_path_buf(), message: e2.to_string().replace('\n', " ") }
+        }
+    }
+}
+
+/// Range checks: a small builder that names the field.
+struct Check<'a> {
+    path: &'a Path,
+}
+
+impl Check<'_> {
+    fn finite(&self, field: &str, x: f64) -> Result<(), SceneError> {
+        if x.is_finite() { Ok(()) } else { Err(ferr(self.path, field, format!("is {x}; must be a finite number"))) }
+    }
+    fn gt(&self, field: &str, x: f64, lo: f64) -> Result<(), SceneError> {
+        self.finite(field, x)?;
+        if x > lo { Ok(()) } else { Err(ferr(self.path, field, format!("is {x}; must be > {lo}"))) }
+    }
+    fn ge(&self, field: &str, x: f64, lo: f64) -> Result<(), SceneError> {
+        self.finite(field, x)?;
+        if x >= lo { Ok(()) } else { Err(ferr(self.path, field, format!("is {x}; must be ≥ {lo}"))) }
+    }
+    fn range(&self, field: &str, x: f64, lo: f64, hi: f64) -> Result<(), SceneError> {
+        self.finite(field, x)?;
+        if x >= lo && x <= hi { Ok(()) } else { Err(ferr(self.path, field, format!("is {x}; must be in [{lo}, {hi}]"))) }
+    }
+    fn open(&self, field: &str, x: f64, lo: f64, hi: f64) -> Result<(), SceneError> {
+        self.finite(field, x)?;
+        if x > lo && x < hi { Ok(()) } else { Err(ferr(self.path, field, format!("is {x}; must be in ({lo}, {hi})"))) }
+    }
+    fn temp(&self, field: &str, x: f64) -> Result<(), SceneError> {
+        self.range(field, x, -100.0, 100.0)
+    }
+}
+
+impl Default for Scene {
+    fn default() -> Self {
+        Scene::paper(-7.0)
+    }
+}
+
+impl Scene {
+    /// The paper's scene (MODEL §1): generated default packing, bottom plate z < 0.01 m at +1 °C,
+    /// top plate z > 0.16 m at `cold_end_c` [°C], T0 = 10 °C, w0 = 20 %, 40 h, explicit at 2 s.
+    pub fn paper(cold_end_c: f64) -> Scene {
+        Scene {
+            packing: PackingSource::Generate(toml::Table::new()),
+            plates: Plates {
+                bottom: Some(Plate { height_m: 0.01, temperature_c: 1.0 }),
+                top: Some(Plate { height_m: 0.16, temperature_c: cold_end_c }),
+            },
+            initial: Initial::default(),
+            processes: Processes::default(),
+            soil: SoilParams::default(),
+            heat: HeatParams::default(),
+            phase_change: PhaseChangeParams::default(),
+            water: WaterParams::default(),
+            time: TimeParams::default(),
+            output: OutputParams::default(),
+        }
+    }
+
+    /// Parses and validates a scene from TOML text; `path` names the file in errors and is the
+    /// base of a relative packing path.
+    pub fn from_toml_str(text: &str, path: &Path) -> Result<Scene, SceneError> {
+        let mut scene: Scene = toml::from_str(text).map_err(|e| toml_error(path, text, e))?;
+        if let PackingSource::Path(p) = &mut scene.packing {
+            if p.is_relative() {
+                if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+                    *p = dir.join(&*p);
+                }
+            }
+        }
+        scene.validate_at(path)?;
+        Ok(scene)
+    }
+
+    /// Reads, parses and validates a scene file.
+    pub fn from_file(path: &Path) -> Result<Scene, SceneError> {
+        let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io { path: path.to_path_buf(), source })?;
+        Scene::from_toml_str(&text, path)
+    }
+
+    /// Range-checks every value (errors name the field; the file is reported as `scene.toml`).
+    pub fn validate(&self) -> Result<(), SceneError> {
+        self.validate_at(Path::new("scene.toml"))
+    }
+
+    /// [`Scene::validate`] with the file name to report.
+    pub fn validate_at(&self, path: &Path) -> Result<(), SceneError> {
+        let c = Check { path };
+        if let PackingSource::Path(p) = &self.packing {
+            if p.as_os_str().is_empty() {
+                return Err(ferr(path, "packing.path", "is empty; must name a packing file".into()));
+            }
+        }
+        if let Some(b) = &self.plates.bottom {
+            c.finite("plates.bottom.height_m", b.height_m)?;
+            c.temp("plates.bottom.temperature_c", b.temperature_c)?;
+        }
+        if let Some(t) = &self.plates.top {
+            c.finite("plates.top.height_m", t.height_m)?;
+            c.temp("plates.top.temperature_c", t.temperature_c)?;
+        }
+        if let (Some(b), Some(t)) = (&self.plates.bottom, &self.plates.top) {
+            if t.height_m <= b.height_m {
+                return Err(ferr(path, "plates.top.height_m", format!(
+                    "is {}; must be > plates.bottom.height_m = {}", t.height_m, b.height_m)));
+            }
+        }
+        c.temp("initial.temperature_c", self.initial.temperature_c)?;
+        c.ge("initial.water_content_pct", self.initial.water_content_pct, 0.0)?;
+        let s = &self.soil;
+        c.gt("soil.solid_density", s.solid_density, 0.0)?;
+        c.open("soil.porosity", s.porosity, 0.0, 1.0)?;
+        c.gt("soil.water_density", s.water_density, 0.0)?;
+        c.gt("soil.ice_density", s.ice_density, 0.0)?;
+        c.gt("soil.solid_specific_heat", s.solid_specific_heat, 0.0)?;
+        c.gt("soil.water_specific_heat", s.water_specific_heat, 0.0)?;
+        c.gt("soil.ice_specific_heat", s.ice_specific_heat, 0.0)?;
+        c.ge("soil.gravity", s.gravity, 0.0)?;
+        let theta0 = self.initial.water_content_pct / 100.0 * (1.0 - s.porosity) * s.solid_density / s.water_density;
+        if theta0 > s.porosity {
+            return Err(ferr(path, "initial.water_content_pct", format!(
+                "is {}; the water (θ0 = {theta0:.4}) must fit the pore space θ_s = {}",
+                self.initial.water_content_pct, s.porosity)));
+        }
+        let h = &self.heat;
+        c.gt("heat.conductivity", h.conductivity, 0.0)?;
+        c.gt("heat.air_conductivity", h.air_conductivity, 0.0)?;
+        c.open("heat.air_fraction", h.air_fraction, 0.0, 1.0)?;
+        c.gt("heat.effective_modulus_pa", h.effective_modulus_pa, 0.0)?;
+        c.gt("heat.min_contact_radius_factor", h.min_contact_radius_factor, 0.0)?;
+        if let Some(k) = h.frozen_conductivity {
+            c.gt("heat.frozen_conductivity", k, 0.0)?;
+        }
+        let p = &self.phase_change;
+        c.gt("phase_change.latent_heat", p.latent_heat, 0.0)?;
+        c.temp("phase_change.freezing_temperature_c", p.freezing_temperature_c)?;
+        c.gt("phase_change.alpha", p.alpha, 0.0)?;
+        c.finite("phase_change.beta", p.beta)?;
+        if p.beta >= 0.0 {
+            return Err(ferr(path, "phase_change.beta", format!("is {}; must be < 0", p.beta)));
+        }
+        if let Some(l) = p.liquidus_c {
+            c.temp("phase_change.liquidus_c", l)?;
+        }
+        if let Some(sol) = p.solidus_c {
+            c.temp("phase_change.solidus_c", sol)?;
+        }
+        if p.curve == CurveKind::Linear {
+            let (l, sol) = self.linear_curve_bounds();
+            if sol >= l {
+                return Err(ferr(path, "phase_change.solidus_c", format!("is {sol}; must be < the liquidus {l}")));
+            }
+        }
+        if p.k_ph.is_nan() || p.k_ph < 0.0 {
+            return Err(ferr(path, "phase_change.k_ph", format!("is {}; must be ≥ 0 (inf = equilibrium)", p.k_ph)));
+        }
+        let w = &self.water;
+        c.gt("water.fx_a_kpa", w.fx_a_kpa, 0.0)?;
+        c.gt("water.fx_n", w.fx_n, 0.0)?;
+        c.gt("water.fx_m", w.fx_m, 0.0)?;
+        c.range("water.theta_s", w.theta_s, 1e-6, 1.0)?;
+        c.ge("water.hydraulic_conductivity", w.hydraulic_conductivity, 0.0)?;
+        c.finite("water.impedance_f", w.impedance_f)?;
+        if w.impedance_f > 0.0 {
+            return Err(ferr(path, "water.impedance_f", format!("is {}; must be ≤ 0", w.impedance_f)));
+        }
+        c.temp("water.segregation_temperature_c", w.segregation_temperature_c)?;
+        let t = &self.time;
+        c.gt("time.dt_s", t.dt_s, 0.0)?;
+        match (t.duration_h, t.duration_min) {
+            (Some(_), Some(_)) => {
+                return Err(ferr(path, "time.duration_min", "is given together with time.duration_h; give one".into()));
+            }
+            (Some(d), None) => c.gt("time.duration_h", d, 0.0)?,
+            (None, Some(d)) => c.gt("time.duration_min", d, 0.0)?,
+            (None, None) => {}
+        }
+        c.open("time.safety", t.safety, 0.0, 1.0 + 1e-12)?;
+        c.gt("time.newton_tol", t.newton_tol, 0.0)?;
+        if t.max_newton == 0 {
+            return Err(ferr(path, "time.max_newton", "is 0; must be ≥ 1".into()));
+        }
+        c.gt("time.cg_tol", t.cg_tol, 0.0)?;
+        if t.cg_max_iter == 0 {
+            return Err(ferr(path, "time.cg_max_iter", "is 0; must be ≥ 1".into()));
+        }
+        if t.max_retries > 60 {
+            return Err(ferr(path, "time.max_retries", format!("is {}; must be ≤ 60", t.max_retries)));
+        }
+        let o = &self.output;
+        c.gt("output.interval_min", o.interval_min, 0.0)?;
+        for (k, &x) in o.snapshot_min.iter().enumerate() {
+            c.ge(&format!("output.snapshot_min[{k}]"), x, 0.0)?;
+        }
+        for (k, &x) in o.sensor_heights_m.iter().enumerate() {
+            c.finite(&format!("output.sensor_heights_m[{k}]"), x)?;
+        }
+        c.gt("output.sensor_slab_m", o.sensor_slab_m, 0.0)?;
+        c.gt("output.slice_m", o.slice_m, 0.0)?;
+        c.gt("output.fine_slice_m", o.fine_slice_m, 0.0)?;
+        Ok(())
+    }
+
+    /// (liquidus, solidus) of the linear curve [°C] with defaults applied.
+    pub fn linear_curve_bounds(&self) -> (f64, f64) {
+        let tf = self.phase_change.freezing_temperature_c;
+        (self.phase_change.liquidus_c.unwrap_or(tf), self.phase_change.solidus_c.unwrap_or(tf - 1.0))
+    }
+
+    /// Renders the fully resolved scene as TOML, every parameter commented with its unit and
+    /// meaning. Parsing the result gives back an equal scene.
+    pub fn to_documented_toml(&self) -> String {
+        let mut o = String::new();
+        let f = |x: f64| -> String { fmt_f64(x) };
+        let b = |x: bool| x.to_string();
+        macro_rules! line {
+            ($key:expr, $val:expr, $doc:expr) => {
+                let _ = writeln!(o, "{:<28} # {}", format!("{} = {}", $key, $val), $doc);
+            };
+        }
+        o.push_str("# FrostDEM scene (fully resolved). Units: °C, minutes/hours, % at this edge; SI otherwise.\n\n");
+        match &self.packing {
+            PackingSource::Path(p) => {
+                o.push_str("[packing]\n");
+                line!("path", toml_string(&p.to_string_lossy()), "packing file (JSON, frostdem-format)");
+            }
+            PackingSource::Generate(t) => {
+                o.push_str("# generator parameters, resolved by the packing crate (empty = its defaults)\n");
+                o.push_str("[packing.generate]\n");
+                let body = toml::to_string(t).unwrap_or_default();
+                o.push_str(&body);
+            }
+        }
+        o.push_str("\n# plates: fixed temperature, no water; an omitted plate = insulated, impermeable face\n");
+        o.push_str("[plates]\n");
+        if self.plates.bottom.is_none() && self.plates.top.is_none() {
+            o.push_str("# (no plates)\n");
+        }
+        if let Some(p) = &self.plates.bottom {
+            o.push_str("[plates.bottom]\n");
+            line!("height_m", f(p.height_m), "m; particles with centre z below this are the bottom plate");
+            line!("temperature_c", f(p.temperature_c), "°C; fixed");
+        }
+        if let Some(p) = &self.plates.top {
+            o.push_str("[plates.top]\n");
+            line!("height_m", f(p.height_m), "m; particles with centre z above this are the top plate");
+            line!("temperature_c", f(p.temperature_c), "°C; fixed");
+        }
+        o.push_str("\n[initial]\n");
+        line!("temperature_c", f(self.initial.temperature_c), "°C; initial temperature T0");
+        line!("water_content_pct", f(self.initial.water_content_pct), "%; initial mass water content w0 (all liquid)");
+        o.push_str("\n[processes]\n");
+        line!("heat", b(self.processes.heat), "heat conduction + advected sensible heat");
+        line!("phase_change", b(self.processes.phase_change), "ice formation / melting");
+        line!("water_migration", b(self.processes.water_migration), "liquid water migration");
+        let s = &self.soil;
+        o.push_str("\n[soil]\n");
+        line!("solid_density", f(s.solid_density), "kg/m³; ρ_s");
+        line!("porosity", f(s.porosity), "-; φ = θ_s of the pore space");
+        line!("water_density", f(s.water_density), "kg/m³; ρ_w");
+        line!("ice_density", f(s.ice_density), "kg/m³; ρ_i");
+        line!("solid_specific_heat", f(s.solid_specific_heat), "J/(kg·K); c_s");
+        line!("water_specific_heat", f(s.water_specific_heat), "J/(kg·K); c_w");
+        line!("ice_specific_heat", f(s.ice_specific_heat), "J/(kg·K); c_ice");
+        line!("gravity", f(s.gravity), "m/s²; g");
+        let h = &self.heat;
+        o.push_str("\n[heat]\n");
+        line!("conductivity", f(h.conductivity), "W/(m·K); measured K, target of hertz-calibrated");
+        line!("air_conductivity", f(h.air_conductivity), "W/(m·K); k_2 in Maxwell–Eucken");
+        line!("air_fraction", f(h.air_fraction), "-; v_2 in Maxwell–Eucken (v_1 = 1 − v_2)");
+        line!("effective_modulus_pa", f(h.effective_modulus_pa), "Pa; E* in the Hertz contact radius");
+        line!("min_contact_radius_factor", f(h.min_contact_radius_factor), "-; a_min = factor · R*");
+        line!("conductance", toml_string(match h.conductance {
+            ConductanceMode::HertzCalibrated => "hertz-calibrated",
+            ConductanceMode::HertzPaper => "hertz-paper",
+        }), "hertz-calibrated (scaled so k_eff = K) | hertz-paper");
+        line!("contact_radius", toml_string(match h.contact_radius {
+            ContactRadius::Auto => "auto",
+            ContactRadius::Force => "force",
+            ContactRadius::Overlap => "overlap",
+        }), "auto (force if present, else overlap) | force | overlap");
+        match h.frozen_conductivity {
+            Some(k) => { line!("frozen_conductivity", f(k), "W/(m·K); K_fr, linear in the ice share"); }
+            None => o.push_str("# frozen_conductivity = 1.32       # W/(m·K); K_fr (unset: conductivity independent of ice)\n"),
+        }
+        line!("allow_isolated", b(h.allow_isolated), "accept sample particles without contacts");
+        let p = &self.phase_change;
+        o.push_str("\n[phase_change]\n");
+        line!("latent_heat", f(p.latent_heat), "J/kg; L_f");
+        line!("freezing_temperature_c", f(p.freezing_temperature_c), "°C; T_f, where ice first forms");
+        line!("curve", toml_string(match p.curve {
+            CurveKind::AndersonTice => "anderson-tice",
+            CurveKind::Linear => "linear",
+            CurveKind::Step => "step",
+        }), "anderson-tice | linear | step");
+        line!("alpha", f(p.alpha), "-; Anderson–Tice α");
+        line!("beta", f(p.beta), "-; Anderson–Tice β (< 0)");
+        line!("origin", toml_string(match p.origin {
+            CurveOrigin::Fitted => "fitted",
+            CurveOrigin::FreezingPoint => "freezing-point",
+        }), "fitted (θ_u(T_f) = θ0) | freezing-point (T_0 = T_f)");
+        match p.liquidus_c {
+            Some(x) => { line!("liquidus_c", f(x), "°C; linear curve: θ_u = W above"); }
+            None => o.push_str("# liquidus_c = <T_f>             # °C; linear curve: θ_u = W above (default T_f)\n"),
+        }
+        match p.solidus_c {
+            Some(x) => { line!("solidus_c", f(x), "°C; linear curve: θ_u = 0 below"); }
+            None => o.push_str("# solidus_c = <T_f - 1>          # °C; linear curve: θ_u = 0 below (default T_f − 1)\n"),
+        }
+        line!("k_ph", f(p.k_ph), "1/s; relaxation rate towards the curve (inf = equilibrium)");
+        let w = &self.water;
+        o.push_str("\n[water]\n");
+        line!("fx_a_kpa", f(w.fx_a_kpa), "kPa; Fredlund–Xing a");
+        line!("fx_n", f(w.fx_n), "-; Fredlund–Xing n");
+        line!("fx_m", f(w.fx_m), "-; Fredlund–Xing m");
+        line!("theta_s", f(w.theta_s), "-; saturated volumetric water content");
+        line!("hydraulic_conductivity", f(w.hydraulic_conductivity), "m/s; K_s");
+        line!("impedance_f", f(w.impedance_f), "-; F in I = 10^(F θ_ice)");
+        line!("segregation_temperature_c", f(w.segregation_temperature_c), "°C; T_s, no migration in colder elements");
+        let t = &self.time;
+        o.push_str("\n[time]\n");
+        line!("scheme", toml_string(t.scheme.name()), "explicit | implicit");
+        line!("dt_s", f(t.dt_s), "s; time step (explicit sub-steps below it when needed)");
+        match (t.duration_h, t.duration_min) {
+            (_, Some(m)) if t.duration_h.is_none() => { line!("duration_min", f(m), "min; run duration"); }
+            _ => { line!("duration_h", f(t.duration_s() / 3600.0), "h; run duration (or duration_min)"); }
+        }
+        line!("safety", f(t.safety), "-; explicit sub-step ≤ safety × stability limit");
+        line!("strict", b(t.strict), "explicit: refuse instead of sub-stepping");
+        line!("newton_tol", f(t.newton_tol), "K (energy) and - (θ); implicit Newton tolerance");
+        line!("max_newton", t.max_newton, "implicit: Newton iterations before dt/2 retry");
+        line!("max_retries", t.max_retries, "implicit: consecutive halvings of one step");
+        line!("cg_tol", f(t.cg_tol), "-; CG relative residual tolerance");
+        line!("cg_max_iter", t.cg_max_iter, "CG iteration limit");
+        let out = &self.output;
+        o.push_str("\n[output]\n");
+        line!("interval_min", f(out.interval_min), "min; sensor/front/diagnostics records");
+        line!("snapshot_min", list(&out.snapshot_min), "min; VTK snapshot times (end always added)");
+        line!("sensor_heights_m", list(&out.sensor_heights_m), "m above the sample's bottom face");
+        line!("sensor_slab_m", f(out.sensor_slab_m), "m; slab thickness a sensor averages over");
+        line!("slice_m", f(out.slice_m), "m; coarse water-content slices (lab cut)");
+        line!("fine_slice_m", f(out.fine_slice_m), "m; fine profile slices and front detection");
+        o
+    }
+}
+
+fn fmt_f64(x: f64) -> String {
+    if x.is_nan() {
+        "nan".into()
+    } else if x.is_infinite() {
+        if x > 0.0 { "inf".into() } else { "-inf".into() }
+    } else {
+        let s = format!("{x:?}");
+        s
+    }
+}
+
+fn list(v: &[f64]) -> String {
+    let items: Vec<String> = v.iter().map(|&x| fmt_f64(x)).collect();
+    format!("[{}]", items.join(", "))
+}
+
+fn toml_string(s: &str) -> String {
+    toml::Value::String(s.to_string()).to_string()
+}

@@ -1,0 +1,335 @@
+//! The run loop: builds the model from a scene and a packing, steps it to the end, records
+//! sensors, front, diagnostics and snapshots, and returns a [`RunResult`].
+
+use crate::boundary::{plate_flows, PlateValues};
+use crate::diagnostics::{extremes, front_height, profile, slab_mean, DiagnosticsRow, Groups, Profile};
+use crate::error::SolverError;
+use crate::integrators::{StepStats, Stepper};
+use crate::model::{Material, Model, State};
+use crate::network::{Network, NetworkParams};
+use crate::scene::Scene;
+use frostdem_format::PackingFile;
+use serde::Serialize;
+
+/// Progress report passed to the run's callback after every output record.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Progress {
+    /// Simulated time [s].
+    pub time_s: f64,
+    /// End time [s].
+    pub end_s: f64,
+    /// Steps so far.
+    pub steps: u64,
+    /// Integrator sub-steps so far.
+    pub substeps: u64,
+    /// Retries so far.
+    pub retries: u64,
+}
+
+/// Particle fields at one time (for VTK).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Snapshot {
+    /// Time [s].
+    pub time_s: f64,
+    /// Temperature of each sample element [°C].
+    pub temperature_c: Vec<f64>,
+    /// Liquid content θ_l of each sample element [-] (empty without water state).
+    pub theta_l: Vec<f64>,
+    /// Ice content θ_i of each sample element [-] (empty without water state).
+    pub theta_i: Vec<f64>,
+}
+
+/// Everything a run produced, in memory.
+#[derive(Clone, Debug, Serialize)]
+pub struct RunResult {
+    /// Sensor heights above the sample's bottom face [m].
+    pub sensor_heights_m: Vec<f64>,
+    /// Record times [s].
+    pub times_s: Vec<f64>,
+    /// Sensor temperatures [°C], `[sensor][time]` (NaN for a sensor slab with no element).
+    pub sensor_temps_c: Vec<Vec<f64>>,
+    /// Freezing-front height per record [m] (NaN = no front).
+    pub front_height_m: Vec<f64>,
+    /// Final total mass water content [%] in coarse (1 cm) slices.
+    pub water_profile: Profile,
+    /// Final total mass water content [%] in fine (2 mm) slices.
+    pub water_profile_fine: Profile,
+    /// Final temperature [°C] in fine slices.
+    pub temperature_profile: Profile,
+    /// Maximum of the coarse water profile [%] (NaN without water state).
+    pub max_water_content_pct: f64,
+    /// Its slice centre height [m].
+    pub max_water_height_m: f64,
+    /// Final energy residual |ΔH − ∫ plate heat dt| relative to max(|∫ plate heat dt|, Σ V C_v(0)·1 K).
+    pub energy_residual_rel: f64,
+    /// Final energy residual [J].
+    pub energy_residual_j: f64,
+    /// Final relative water residual |M − M0|/M0 (0 without water state).
+    pub water_residual_rel: f64,
+    /// Wall time of the stepping loop [s].
+    pub wall_time_s: f64,
+    /// Step statistics.
+    pub stats: StepStats,
+    /// Conductivity of the network as run [W/(m·K)].
+    pub k_eff: f64,
+    /// Conductivity of the unscaled Hertz network [W/(m·K)].
+    pub k_eff_hertz: f64,
+    /// Factor applied to the Hertz conductances.
+    pub conductance_factor: f64,
+    /// Scheme name.
+    pub scheme: String,
+    /// Scene step [s].
+    pub dt_s: f64,
+    /// Duration [s].
+    pub duration_s: f64,
+    /// Sample elements.
+    pub elements: usize,
+    /// Heat flow from the bottom plate into the sample at each record [W].
+    pub bottom_heat_flow_w: Vec<f64>,
+    /// Heat flow from the top plate into the sample at each record [W].
+    pub top_heat_flow_w: Vec<f64>,
+    /// Cumulative plate heat into the sample at the end [J].
+    pub boundary_heat_j: f64,
+    /// Diagnostics records.
+    pub diagnostics: Vec<DiagnosticsRow>,
+    /// Pore-full elements at the end.
+    pub pore_full_end: u64,
+    /// Particle-field snapshots (not serialised; written as VTK).
+    #[serde(skip)]
+    pub snapshots: Vec<Snapshot>,
+}
+
+/// A ready-to-run simulation: model (equations), state, time stepper.
+#[derive(Clone, Debug)]
+pub struct Simulation {
+    /// The scene it was built from.
+    pub scene: Scene,
+    /// The model.
+    pub model: Model,
+    /// The current state.
+    pub state: State,
+    /// The time stepper.
+    pub stepper: Stepper,
+    /// Centre [m] and radius [m] of every packing particle (plates included), for VTK output.
+    pub particle_geometry: Vec<([f64; 3], f64)>,
+    groups: Groups,
+}
+
+impl Simulation {
+    /// Validates the scene, builds the network (fails on isolated particles, failed calibration)
+    /// and the initial state. Nothing is written.
+    pub fn new(scene: &Scene, packing: &PackingFile) -> Result<Simulation, SolverError> {
+        scene.validate()?;
+        let net = Network::build(packing, &NetworkParams::from_scene(scene))?;
+        let mat = Material::from_scene(scene);
+        let p = &scene.processes;
+        let model = Model {
+            mat,
+            plates: PlateValues {
+                bottom_c: scene.plates.bottom.as_ref().map(|b| b.temperature_c),
+                top_c: scene.plates.top.as_ref().map(|t| t.temperature_c),
+            },
+            heat: p.heat,
+            phase: p.phase_change,
+            water: p.water_migration,
+            kfr_ratio: scene.heat.frozen_conductivity.map(|k| k / scene.heat.conductivity),
+            net,
+        };
+        let state = State::initial(&model, scene.initial.temperature_c);
+        let stepper = Stepper::new(&model, &scene.time);
+        let o = &scene.output;
+        let groups = Groups::new(&model.net, &o.sensor_heights_m, o.sensor_slab_m, o.slice_m, o.fine_slice_m);
+        let particle_geometry = packing.particles.iter().map(|p| (p.center, p.radius)).collect();
+        Ok(Simulation { scene: scene.clone(), model, state, stepper, particle_geometry, groups })
+    }
+
+    /// Replaces the initial temperatures by a function of the element centre [m] → °C (for
+    /// verification cases); water is put on the freezing curve where the temperature is below it.
+    pub fn set_initial_temperatures(&mut self, f: impl Fn([f64; 3]) -> f64) {
+        self.state.set_temperatures(&self.model, f);
+    }
+
+    /// Runs to the scene's duration. `progress` is called after every output record.
+    pub fn run(&mut self, progress: &mut dyn FnMut(&Progress)) -> Result<RunResult, SolverError> {
+        let start = std::time::Instant::now();
+        let end = self.scene.time.duration_s();
+        let dt = self.scene.time.dt_s;
+        let interval = self.scene.output.interval_min * 60.0;
+        let mut snaps: Vec<f64> = self.scene.output.snapshot_min.iter().map(|m| m * 60.0).filter(|&t| t <= end).collect();
+        snaps.push(end);
+        snaps.sort_by(|a, b| a.total_cmp(b));
+        snaps.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
+        let h0 = self.state.enthalpy(&self.model);
+        let m0 = self.state.water_mass(&self.model);
+        let e_scale: f64 = (0..self.model.net.n)
+            .map(|i| {
+                let c = if self.state.w.is_empty() { self.model.mat.c_heat_only } else { crate::heat::heat_capacity(&self.model.mat, self.state.w[i], self.state.theta_l[i]) };
+                c * self.model.net.volume[i]
+            })
+            .sum::<f64>();
+        let mut rec = Recorder::new(self.scene.output.sensor_heights_m.len());
+        let mut next_out = 0.0f64;
+        let mut next_snap = 0usize;
+        let mut k_out = 0u64;
+        let t0 = self.state.time_s;
+        loop {
+            let t = self.state.time_s;
+            if t >= next_out - 1e-9 {
+                self.record(&mut rec, h0, m0, e_scale);
+                k_out += 1;
+                next_out = t0 + k_out as f64 * interval;
+                progress(&Progress { time_s: t, end_s: end, steps: self.stepper.stats.steps, substeps: self.stepper.stats.substeps, retries: self.stepper.stats.retries });
+            }
+            while next_snap < snaps.len() && t >= snaps[next_snap] - 1e-9 {
+                rec.snapshots.push(self.snapshot());
+                next_snap += 1;
+            }
+            if t >= end - 1e-9 {
+                break;
+            }
+            let mut target = next_out.min(end);
+            if next_snap < snaps.len() {
+                target = target.min(snaps[next_snap]);
+            }
+            let h = dt.min(target - t);
+            self.stepper.advance(&self.model, &mut self.state, h)?;
+            if (self.state.time_s - target).abs() < 1e-9 * end.max(1.0) {
+                self.state.time_s = target;
+            }
+        }
+        // the end always gets a record
+        if rec.times.last().is_none_or(|&t| (t - self.state.time_s).abs() > 1e-9) {
+            self.record(&mut rec, h0, m0, e_scale);
+        }
+        let wall = start.elapsed().as_secs_f64();
+        Ok(self.finish(rec, wall))
+    }
+
+    fn snapshot(&self) -> Snapshot {
+        let s = &self.state;
+        let ice = if s.w.is_empty() { vec![] } else { (0..self.model.net.n).map(|i| s.ice(&self.model, i)).collect() };
+        Snapshot { time_s: s.time_s, temperature_c: s.t.clone(), theta_l: s.theta_l.clone(), theta_i: ice }
+    }
+
+    fn record(&self, rec: &mut Recorder, h0: f64, m0: f64, e_scale: f64) {
+        let net = &self.model.net;
+        let s = &self.state;
+        rec.times.push(s.time_s);
+        for (k, g) in self.groups.sensors.iter().enumerate() {
+            rec.sensors[k].push(slab_mean(net, g, &s.t));
+        }
+        let tp = profile(net, &self.groups.fine, self.groups.n_fine, self.groups.fine_m, |i| s.t[i]);
+        rec.front.push(front_height(&tp, self.model.mat.t_freeze));
+        let (qb, qt) = plate_flows(&self.model.plates, &net.hb_bottom, &net.hb_top, &s.t);
+        rec.qb.push(qb);
+        rec.qt.push(qt);
+        let (er, err) = self.energy_residual(h0, e_scale);
+        let (wr, wrr) = self.water_residual(m0);
+        let (tmin, tmax, lmin, lmax, imax, full) = extremes(&self.model, s);
+        let st = &self.stepper.stats;
+        rec.diag.push(DiagnosticsRow {
+            time_min: s.time_s / 60.0,
+            energy_residual_j: er,
+            energy_residual_rel: err,
+            water_residual_kg: wr,
+            water_residual_rel: wrr,
+            bottom_heat_flow_w: qb,
+            top_heat_flow_w: qt,
+            t_min_c: tmin,
+            t_max_c: tmax,
+            theta_l_min: lmin,
+            theta_l_max: lmax,
+            theta_i_max: imax,
+            pore_full: full,
+            steps: st.steps,
+            substeps: st.substeps,
+            retries: st.retries,
+            newton_iterations: st.newton_iterations,
+            cg_iterations: st.cg_iterations,
+        });
+    }
+
+    fn energy_residual(&self, h0: f64, e_scale: f64) -> (f64, f64) {
+        if !self.model.heat {
+            return (f64::NAN, f64::NAN);
+        }
+        let b = self.state.heat_in_bottom_j + self.state.heat_in_top_j;
+        let r = self.state.enthalpy(&self.model) - h0 - b;
+        (r, r.abs() / b.abs().max(e_scale))
+    }
+
+    fn water_residual(&self, m0: f64) -> (f64, f64) {
+        if self.state.w.is_empty() {
+            return (0.0, 0.0);
+        }
+        let r = self.state.water_mass(&self.model) - m0;
+        (r, if m0 > 0.0 { r.abs() / m0 } else { 0.0 })
+    }
+
+    fn finish(&self, rec: Recorder, wall: f64) -> RunResult {
+        let net = &self.model.net;
+        let s = &self.state;
+        let g = &self.groups;
+        let m = &self.model.mat;
+        let has_w = !s.w.is_empty();
+        let wp = |idx: &[u32], n: usize, dz: f64| {
+            if has_w { profile(net, idx, n, dz, |i| m.mass_water_pct(s.w[i])) } else { Profile::default() }
+        };
+        let water_profile = wp(&g.coarse, g.n_coarse, g.coarse_m);
+        let water_profile_fine = wp(&g.fine, g.n_fine, g.fine_m);
+        let temperature_profile = profile(net, &g.fine, g.n_fine, g.fine_m, |i| s.t[i]);
+        let (mut maxw, mut maxh) = (f64::NAN, f64::NAN);
+        for (h, v) in water_profile.heights_m.iter().zip(&water_profile.values) {
+            if maxw.is_nan() || *v > maxw {
+                maxw = *v;
+                maxh = *h;
+            }
+        }
+        let last = rec.diag.last().cloned().unwrap_or_default();
+        RunResult {
+            sensor_heights_m: self.scene.output.sensor_heights_m.clone(),
+            times_s: rec.times,
+            sensor_temps_c: rec.sensors,
+            front_height_m: rec.front,
+            water_profile,
+            water_profile_fine,
+            temperature_profile,
+            max_water_content_pct: maxw,
+            max_water_height_m: maxh,
+            energy_residual_rel: last.energy_residual_rel,
+            energy_residual_j: last.energy_residual_j,
+            water_residual_rel: last.water_residual_rel,
+            wall_time_s: wall,
+            stats: self.stepper.stats.clone(),
+            k_eff: net.k_eff(),
+            k_eff_hertz: net.k_eff_hertz,
+            conductance_factor: net.factor,
+            scheme: self.scene.time.scheme.name().to_string(),
+            dt_s: self.scene.time.dt_s,
+            duration_s: self.scene.time.duration_s(),
+            elements: net.n,
+            bottom_heat_flow_w: rec.qb,
+            top_heat_flow_w: rec.qt,
+            boundary_heat_j: s.heat_in_bottom_j + s.heat_in_top_j,
+            pore_full_end: last.pore_full,
+            diagnostics: rec.diag,
+            snapshots: rec.snapshots,
+        }
+    }
+}
+
+struct Recorder {
+    times: Vec<f64>,
+    sensors: Vec<Vec<f64>>,
+    front: Vec<f64>,
+    qb: Vec<f64>,
+    qt: Vec<f64>,
+    diag: Vec<DiagnosticsRow>,
+    snapshots: Vec<Snapshot>,
+}
+
+impl Recorder {
+    fn new(nsensors: usize) -> Self {
+        Recorder { times: vec![], sensors: vec![vec![]; nsensors], front: vec![], qb: vec![], qt: vec![], diag: vec![], snapshots: vec![] }
+    }
+}

@@ -1,0 +1,46 @@
+//! Water migration (MODEL §6).
+//!
+//! Suction from the Fredlund–Xing curve inverted in closed form:
+//! s(θ_l) = a (exp((θ_s/θ_l)^(1/m)) − e)^(1/n) [Pa] for θ_l < θ_s, 0 otherwise.
+//! Total head φ_i = −s_i/(ρ_w g) + z_i [m]. Flux from j into i (positive = into i):
+//!
+//! Q_ij = K_s I_ij G_ij (φ_j − φ_i) [m³/s],  I_ij = 10^(F (θ_i,i + θ_i,j)/2),  G_ij = h_ij/K [m].
+//!
+//! Zones (frozen fringe, per particle): a pair exchanges nothing if either end is colder than
+//! T_s. An element whose pore space is full (θ_l + θ_i ≥ φ) takes no inflow (the flux of a pair
+//! that would fill it is set to 0). Balance: V_i dW_i/dt = Σ_j Q_ij; the fluxes are antisymmetric,
+//! so Σ_i V_i W_i (and the water mass ρ_w Σ V W) is conserved to round-off.
+
+use crate::model::Material;
+
+/// Suction s [Pa] and ds/dθ_l [Pa] at liquid content `theta` (Fredlund–Xing inverted).
+/// ds/dθ = (a/n)(E − e)^(1/n − 1) E · (−x/(m θ)), E = exp(x), x = (θ_s/θ)^(1/m).
+#[inline]
+pub fn suction(m: &Material, theta: f64) -> (f64, f64) {
+    if theta >= m.theta_s {
+        return (0.0, 0.0);
+    }
+    let th = theta.max(1e-6);
+    let x = (m.theta_s / th).powf(1.0 / m.fx_m);
+    let ex = x.exp();
+    let d = (ex - std::f64::consts::E).max(0.0);
+    if d == 0.0 {
+        return (0.0, 0.0);
+    }
+    let s = m.fx_a * d.powf(1.0 / m.fx_n);
+    let ds = s / (m.fx_n * d) * ex * (-x / (m.fx_m * th));
+    (s, ds)
+}
+
+/// Total head φ [m] = −s/(ρ_w g) + z and dφ/dθ_l [m] (≥ 0).
+#[inline]
+pub fn head(m: &Material, theta: f64, z: f64) -> (f64, f64) {
+    let (s, ds) = suction(m, theta);
+    (-s / m.rho_w_g + z, -ds / m.rho_w_g)
+}
+
+/// Half-impedance of an element, 10^(F θ_ice/2), so that I_ij = half_i · half_j = 10^(F θ̄_ice).
+#[inline]
+pub fn half_impedance(m: &Material, theta_ice: f64) -> f64 {
+    10f64.powf(0.5 * m.imp_f * theta_ice)
+}
