@@ -307,7 +307,7 @@ pub struct TimeParams {
     pub scheme: Scheme,
     /// Step [s]; default 2 (the paper's). The explicit scheme sub-steps below it when needed.
     pub dt_s: f64,
-    /// Duration [h]; default 40. Give either this or `duration_min`.
+    /// Duration [h]; default 40 (when neither duration is given). Give either this or `duration_min`.
     pub duration_h: Option<f64>,
     /// Duration [min]; alternative to `duration_h`.
     pub duration_min: Option<f64>,
@@ -333,7 +333,7 @@ impl Default for TimeParams {
         TimeParams {
             scheme: Scheme::Explicit,
             dt_s: 2.0,
-            duration_h: Some(40.0),
+            duration_h: None,
             duration_min: None,
             safety: 0.9,
             strict: false,
@@ -487,6 +487,11 @@ fn toml_error(path: &Path, text: &str, mut e: toml::de::Error) -> SceneError {
         (Some(k), None) => Some(k.to_string()),
         (None, None) => None,
     };
+    let message = if field.as_deref() == Some("packing") && !message.starts_with("unknown field") {
+        format!("{message}; must hold either `path = \"...\"` or a [packing.generate] table (exactly one)")
+    } else {
+        message
+    };
     match field {
         Some(field) => SceneError::Field { path: path.to_path_buf(), field, message },
         None => {
@@ -549,7 +554,7 @@ impl Scene {
             heat: HeatParams::default(),
             phase_change: PhaseChangeParams::default(),
             water: WaterParams::default(),
-            time: TimeParams::default(),
+            time: TimeParams { duration_h: Some(40.0), ..TimeParams::default() },
             output: OutputParams::default(),
         }
     }
@@ -566,6 +571,9 @@ impl Scene {
             }
         }
         scene.validate_at(path)?;
+        if scene.time.duration_h.is_none() && scene.time.duration_min.is_none() {
+            scene.time.duration_h = Some(40.0);
+        }
         Ok(scene)
     }
 

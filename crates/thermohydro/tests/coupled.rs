@@ -1,0 +1,174 @@
+//! Phase change and water migration: Neumann (Stefan) freezing, water steady state,
+//! conservation to round-off, boundary-flux energy budget.
+mod common;
+use common::*;
+use frostdem_format::{chain, cubic_lattice};
+use frostdem_thermohydro::scene::*;
+use frostdem_thermohydro::Simulation;
+
+/// Two-phase Neumann problem: λ from
+/// e^{−λ²}/erf λ − (k_l/k_s) sqrt(α_s/α_l) (T_i − T_f)/(T_f − T_c) e^{−λ² α_s/α_l}/erfc(λ sqrt(α_s/α_l))
+///   = λ sqrt(π) L_v/(C_s (T_f − T_c)),  front X = 2 λ sqrt(α_s t).
+fn neumann_lambda(cs: f64, cl: f64, k: f64, lv: f64, tc: f64, tf: f64, ti: f64) -> f64 {
+    let (als, all) = (k / cs, k / cl);
+    let nu = (als / all).sqrt();
+    let f = |l: f64| {
+        (-l * l).exp() / erf(l) - nu * (ti - tf) / (tf - tc) * (-l * l * nu * nu).exp() / erfc(l * nu)
+            - l * std::f64::consts::PI.sqrt() * lv / (cs * (tf - tc))
+    };
+    let (mut a, mut b) = (1e-6, 3.0);
+    for _ in 0..200 {
+        let m = 0.5 * (a + b);
+        if f(m) > 0.0 { a = m } else { b = m }
+    }
+    0.5 * (a + b)
+}
+
+/// Long chain, cold plate at one end, isothermal step curve, k_ph = ∞. The discrete front
+/// X = d/2 + d Σ_k (frozen fraction of element k) follows 2λ sqrt(α_s t).
+/// Tolerance 1 %: the enthalpy method's front on a grid of d = 3 mm advances element by element
+/// (a staircase of up to ≈ d/2 around the exact curve at early times; measured 0.2 % at X ≈ 33 mm),
+/// and time stepping adds well under 0.5 % at these steps.
+#[test]
+fn neumann_two_phase_freezing_front() {
+    let r = 1.5e-3;
+    let d = 2.0 * r;
+    let nn = 160;
+    let packing = chain(nn, r);
+    let mut scene = heat_scene();
+    scene.processes = Processes { heat: true, phase_change: true, water_migration: false };
+    scene.heat.conductance = ConductanceMode::HertzCalibrated;
+    scene.phase_change.curve = CurveKind::Step;
+    scene.phase_change.freezing_temperature_c = 0.0;
+    scene.phase_change.k_ph = f64::INFINITY;
+    scene.initial.temperature_c = 4.0;
+    scene.plates.bottom = Some(Plate { height_m: d, temperature_c: -10.0 });
+    let probe = Simulation::new(&scene, &packing).unwrap();
+    let net = &probe.model.net;
+    let m = &probe.model.mat;
+    let area = net.volume[0] / d;
+    let k = net.h[0] * d / area;
+    assert!((k - 1.32).abs() < 1e-9, "chain calibrated to K: {k}");
+    let w = m.theta0;
+    let cs = m.c_dry + m.c_ice_eq * w;
+    let cl = m.c_dry + m.c_liq * w;
+    let lv = m.latent * w;
+    let lam = neumann_lambda(cs, cl, k, lv, -10.0, 0.0, 4.0);
+    let front = |t: f64| 2.0 * lam * (k / cs * t).sqrt();
+    let t_end = 6.0 * 3600.0;
+    assert!(front(t_end) < 0.3 * nn as f64 * d, "the far end stays undisturbed");
+    for (scheme, dt) in [(Scheme::Explicit, 2.0), (Scheme::Implicit, 10.0)] {
+        for t in [t_end / 4.0, t_end] {
+            scene.time.scheme = scheme;
+            scene.time.dt_s = dt;
+            scene.time.duration_h = None;
+            scene.time.duration_min = Some(t / 60.0);
+            scene.output.interval_min = t / 60.0;
+            let mut sim = Simulation::new(&scene, &packing).unwrap();
+            run(&mut sim);
+            let frozen: f64 = (0..sim.model.net.n).map(|i| (w - sim.state.theta_l[i]) / w).sum();
+            let x = 0.5 * d + d * frozen;
+            let exact = front(t);
+            eprintln!("{scheme:?} dt={dt} t={t}: front {x:.5} m vs Neumann {exact:.5} m");
+            assert!((x / exact - 1.0).abs() < 0.01, "{scheme:?} t={t}: front {x} vs Neumann {exact}");
+        }
+    }
+}
+
+/// Closed column at uniform temperature: water settles to a uniform total head
+/// (−s/(ρ_w g) + z = const, suction balancing gravity), wetter at the bottom; mass conserved.
+#[test]
+fn water_reaches_the_gravity_suction_balance() {
+    let r = 1.5e-3;
+    let packing = chain(40, r);
+    let mut scene = heat_scene();
+    scene.processes = Processes { heat: true, phase_change: true, water_migration: true };
+    scene.heat.conductance = ConductanceMode::HertzCalibrated;
+    scene.initial.temperature_c = 5.0;
+    for (scheme, dt) in [(Scheme::Implicit, 600.0), (Scheme::Explicit, 60.0)] {
+        scene.time.scheme = scheme;
+        scene.time.dt_s = dt;
+        scene.time.duration_h = Some(60.0);
+        scene.time.duration_min = None;
+        scene.output.interval_min = 600.0;
+        let mut sim = Simulation::new(&scene, &packing).unwrap();
+        let res = run(&mut sim);
+        let m = &sim.model.mat;
+        let phi: Vec<f64> = (0..sim.model.net.n)
+            .map(|i| frostdem_thermohydro::water::head(m, sim.state.theta_l[i], sim.model.net.center[i][2]).0)
+            .collect();
+        let mean = phi.iter().sum::<f64>() / phi.len() as f64;
+        let spread = phi.iter().map(|p| (p - mean).abs()).fold(0.0, f64::max);
+        let th0 = &sim.state.theta_l;
+        eprintln!("{scheme:?}: head spread {spread:e} m, θ bottom {} top {}, water res {:e}, stats {:?}", th0[0], th0[th0.len()-1], res.water_residual_rel, res.stats);
+        assert!(spread < 1e-5, "{scheme:?}: head spread {spread} m (column 0.12 m)");
+        let th = &sim.state.theta_l;
+        assert!(th[0] > th[th.len() - 1] + 1e-5, "{scheme:?}: wetter at the bottom: {} vs {}", th[0], th[th.len() - 1]);
+        assert!(th.windows(2).all(|p| p[0] > p[1]), "{scheme:?}: monotone");
+        assert!(res.water_residual_rel < 1e-13, "{scheme:?}: {}", res.water_residual_rel);
+        assert!(res.energy_residual_rel < 1e-12, "{scheme:?}: {}", res.energy_residual_rel);
+        if scheme == Scheme::Explicit {
+            assert!(res.stats.substeps > res.stats.steps, "explicit water at 60 s sub-steps: {:?}", res.stats);
+        }
+    }
+}
+
+/// Insulated, impermeable lattice with a temperature gradient across freezing, all processes:
+/// total enthalpy and water mass are constant to round-off (both schemes, finite and infinite k_ph).
+#[test]
+fn insulated_coupled_run_conserves_energy_and_water_to_round_off() {
+    let packing = cubic_lattice(4, 4, 12, 1.5e-3);
+    for (scheme, dt, kph) in [(Scheme::Explicit, 2.0, 0.0051), (Scheme::Implicit, 60.0, 0.0051), (Scheme::Implicit, 60.0, f64::INFINITY), (Scheme::Explicit, 2.0, f64::INFINITY)] {
+        let mut scene = heat_scene();
+        scene.processes = Processes::default();
+        scene.heat.conductance = ConductanceMode::HertzCalibrated;
+        scene.heat.frozen_conductivity = Some(2.0);
+        scene.phase_change.k_ph = kph;
+        scene.time.scheme = scheme;
+        scene.time.dt_s = dt;
+        scene.time.duration_h = Some(2.0);
+        scene.output.interval_min = 30.0;
+        let mut sim = Simulation::new(&scene, &packing).unwrap();
+        sim.set_initial_temperatures(|x| 5.0 - 13.0 * x[2] / 0.036);
+        let res = run(&mut sim);
+        let ice: f64 = (0..sim.model.net.n).map(|i| sim.state.ice(&sim.model, i)).sum();
+        assert!(ice > 0.1, "ice formed");
+        assert_eq!(res.boundary_heat_j, 0.0);
+        eprintln!("{scheme:?} k_ph={kph}: energy {:e} water {:e} ice {ice}", res.energy_residual_rel, res.water_residual_rel);
+        assert!(res.energy_residual_rel < 1e-12, "{scheme:?} k_ph={kph}: energy {}", res.energy_residual_rel);
+        assert!(res.water_residual_rel < 1e-13, "{scheme:?} k_ph={kph}: water {}", res.water_residual_rel);
+        let moved = (0..sim.model.net.n).map(|i| (sim.state.w[i] - sim.model.mat.theta0).abs()).fold(0.0, f64::max);
+        assert!(moved > 1e-4, "{scheme:?}: water migrated ({moved})");
+    }
+}
+
+/// With fixed plate temperatures, ΔH equals the time-integrated plate heat flow; the front moves
+/// down from the cold plate and both schemes agree on where it is.
+#[test]
+fn plate_heat_budget_closes_and_schemes_agree() {
+    let packing = cubic_lattice(3, 3, 30, 1.5e-3);
+    let zmax = 30.0 * 3e-3;
+    let mut fronts = vec![];
+    for (scheme, dt) in [(Scheme::Explicit, 2.0), (Scheme::Implicit, 30.0)] {
+        let mut scene = heat_scene();
+        scene.processes = Processes::default();
+        scene.heat.conductance = ConductanceMode::HertzCalibrated;
+        scene.plates.bottom = Some(Plate { height_m: 0.006, temperature_c: 1.0 });
+        scene.plates.top = Some(Plate { height_m: zmax - 0.006, temperature_c: -7.0 });
+        scene.time.scheme = scheme;
+        scene.time.dt_s = dt;
+        scene.time.duration_h = Some(3.0);
+        scene.output.interval_min = 30.0;
+        let mut sim = Simulation::new(&scene, &packing).unwrap();
+        let res = run(&mut sim);
+        assert!(res.boundary_heat_j < 0.0, "net heat leaves through the cold plate");
+        assert!(res.energy_residual_rel < 1e-10, "{scheme:?}: {}", res.energy_residual_rel);
+        assert!(res.water_residual_rel < 1e-13, "{scheme:?}: {}", res.water_residual_rel);
+        let f = *res.front_height_m.last().unwrap();
+        assert!(f.is_finite() && f > 0.0 && f < zmax - 0.012, "{scheme:?}: front {f}");
+        fronts.push(f);
+        eprintln!("{scheme:?}: front {f} maxw {} at {} energy {:e} stats {:?}", res.max_water_content_pct, res.max_water_height_m, res.energy_residual_rel, res.stats);
+        assert!(res.max_water_content_pct > 20.0, "water accumulates somewhere: {}", res.max_water_content_pct);
+    }
+    assert!((fronts[0] - fronts[1]).abs() < 0.003, "fronts {fronts:?}");
+}

@@ -1,0 +1,89 @@
+//! Network: virtual conductivity test, Maxwell–Eucken, calibration, isolated particles.
+mod common;
+use common::*;
+use frostdem_format::{cubic_lattice, packing_from_particles, Particle};
+use frostdem_thermohydro::network::{effective_conductivity, maxwell_eucken_solid, Network, NetworkParams};
+use frostdem_thermohydro::scene::*;
+use frostdem_thermohydro::{Simulation, SolverError};
+
+#[test]
+fn maxwell_eucken_inverts_eq10() {
+    let k1 = maxwell_eucken_solid(1.32, 0.025, 0.3);
+    // forward Eq. 10 with the computed k1 gives back K
+    let f = 3.0 * k1 / (2.0 * k1 + 0.025);
+    let k = (k1 * 0.7 + 0.025 * 0.3 * f) / (0.7 + 0.3 * f);
+    assert!((k - 1.32).abs() < 1e-12, "{k}");
+    assert!((k1 - 2.148).abs() < 1e-3, "MODEL: k_s ≈ 2.148, got {k1}");
+}
+
+/// Simple cubic lattice of spacing d, one conductance h per bond: k_eff = h/d exactly.
+#[test]
+fn cubic_lattice_conductivity_is_h_over_d() {
+    let r = 1.5e-3;
+    let packing = cubic_lattice(5, 4, 7, r);
+    let mut params = NetworkParams::from_scene(&heat_scene());
+    params.mode = ConductanceMode::HertzPaper;
+    let net = Network::build(&packing, &params).unwrap();
+    let h = net.h[0];
+    assert!(net.h.iter().all(|&x| (x - h).abs() < 1e-15 * h));
+    // touching spheres: a = a_min = 0.05 R*, R* = r/2
+    assert!((h - params.solid_conductivity * 0.05 * r / 2.0).abs() < 1e-15);
+    let d = 2.0 * r;
+    let t = effective_conductivity(&net, &net.h, &params.cg).unwrap();
+    assert!((t.k_eff / (h / d) - 1.0).abs() < 1e-9, "k_eff {} vs h/d {}", t.k_eff, h / d);
+    assert_eq!((t.n_bottom, t.n_top), (20, 20));
+    // calibrated: one factor brings k_eff to K and the pattern is kept
+    params.mode = ConductanceMode::HertzCalibrated;
+    let cal = Network::build(&packing, &params).unwrap();
+    assert!((cal.factor - 1.32 / (h / d)).abs() < 1e-9 * cal.factor);
+    let t2 = effective_conductivity(&cal, &cal.h, &params.cg).unwrap();
+    assert!((t2.k_eff - 1.32).abs() < 1e-9, "{}", t2.k_eff);
+    assert!((cal.k_eff() - 1.32).abs() < 1e-9);
+}
+
+/// Hertz from overlap and from force give the documented contact radii.
+#[test]
+fn contact_radius_from_overlap_and_force() {
+    let r = 1e-3;
+    let delta = 1e-5;
+    let mut p = packing_from_particles(
+        vec![
+            Particle { center: [r, r, r], radius: r },
+            Particle { center: [r, r, 3.0 * r - delta], radius: r },
+        ],
+        1e-9,
+        "overlap",
+    );
+    let mut params = NetworkParams::from_scene(&heat_scene());
+    params.mode = ConductanceMode::HertzPaper;
+    params.allow_isolated = false;
+    let net = Network::build(&p, &params).unwrap();
+    let rstar = r / 2.0;
+    let expect = params.solid_conductivity * (rstar * delta).sqrt();
+    assert!((net.h[0] / expect - 1.0).abs() < 1e-6, "{} vs {expect}", net.h[0]);
+    p.contacts[0].normal_force = Some(2.0);
+    let net = Network::build(&p, &params).unwrap();
+    let a = (3.0 * 2.0 * rstar / (4.0 * params.effective_modulus)).cbrt();
+    assert!((net.h[0] / (params.solid_conductivity * a) - 1.0).abs() < 1e-12);
+    assert_eq!(net.from_force, 1);
+}
+
+#[test]
+fn isolated_particle_is_an_error_naming_it_unless_allowed() {
+    let r = 1e-3;
+    let p = packing_from_particles(
+        vec![
+            Particle { center: [r, r, r], radius: r },
+            Particle { center: [r, r, 3.0 * r], radius: r },
+            Particle { center: [r, r, 10.0 * r], radius: r },
+        ],
+        1e-9,
+        "isolated",
+    );
+    let mut scene = heat_scene();
+    let e = Simulation::new(&scene, &p).unwrap_err();
+    assert!(matches!(e, SolverError::IsolatedParticle { particle: 2, .. }), "{e}");
+    assert!(e.to_string().contains("particle 2"), "{e}");
+    scene.heat.allow_isolated = true;
+    assert!(Simulation::new(&scene, &p).is_ok());
+}
