@@ -12,7 +12,7 @@ pub const FONT_FAMILY: &str = "DejaVu Sans";
 
 struct Metrics {
     units_per_em: f64,
-    /// Advance width [font units] of each BMP code point, 0 where the font has no glyph.
+    /// Advance width \[font units\] of each BMP code point, 0 where the font has no glyph.
     advances: Vec<u16>,
     fallback: u16,
 }
@@ -91,7 +91,7 @@ fn metrics() -> &'static Metrics {
     })
 }
 
-/// Width [px] of `text` set in DejaVu Sans at `size` px (sum of advance widths).
+/// Width \[px\] of `text` set in DejaVu Sans at `size` px (sum of advance widths).
 pub fn text_width(text: &str, size: f64) -> f64 {
     let m = metrics();
     let units: f64 = text

@@ -195,9 +195,9 @@ pub struct Chart {
     pub swap_axes: bool,
     /// Where the legend goes.
     pub legend: LegendPosition,
-    /// Width of the SVG [px]; the PNG may be larger (it is scaled, text included).
+    /// Width of the SVG \[px\]; the PNG may be larger (it is scaled, text included).
     pub width: f64,
-    /// Height of the SVG [px].
+    /// Height of the SVG \[px\].
     pub height: f64,
 }
 
@@ -242,11 +242,10 @@ impl Chart {
             return Err(PlotError::InvalidSize { width: self.width, height: self.height });
         }
         for (axis, range, log) in [("x", self.x_range, self.x_log), ("y", self.y_range, self.y_log)] {
-            if let Some((lo, hi)) = range {
-                if !(lo.is_finite() && hi.is_finite() && lo < hi && (!log || lo > 0.0)) {
+            if let Some((lo, hi)) = range
+                && !(lo.is_finite() && hi.is_finite() && lo < hi && (!log || lo > 0.0)) {
                     return Err(PlotError::InvalidRange { axis, min: lo, max: hi, log });
                 }
-            }
         }
         Ok(())
     }
@@ -293,9 +292,9 @@ pub enum PlotError {
     /// The chart or image size is not positive and finite (or too large for a pixmap).
     #[error("invalid image size {width} × {height}")]
     InvalidSize {
-        /// Width [px].
+        /// Width \[px\].
         width: f64,
-        /// Height [px].
+        /// Height \[px\].
         height: f64,
     },
     /// The generated SVG could not be parsed for rasterising (a bug in this crate).

@@ -55,23 +55,23 @@ use std::fmt::Write as _;
 /// Parameters of the statistics.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct StatsOptions {
-    /// Height [m] below which particle centres belong to the bottom plate. Default 0.01 m.
+    /// Height \[m\] below which particle centres belong to the bottom plate. Default 0.01 m.
     pub z_bottom_plate: f64,
-    /// Height [m] above which particle centres belong to the top plate; `None` is
+    /// Height \[m\] above which particle centres belong to the top plate; `None` is
     /// `column_height − top_plate_gap`.
     pub z_top_plate: Option<f64>,
-    /// Distance [m] of the top plate below the column top when `z_top_plate` is `None`.
+    /// Distance \[m\] of the top plate below the column top when `z_top_plate` is `None`.
     /// Default 0.02 m.
     pub top_plate_gap: f64,
     /// Number of slabs of the solid-fraction profile over the overall height range (used when
     /// `slab_thickness` is `None`). Default 20.
     pub slab_count: usize,
-    /// Thickness [m] of the profile slabs, from the bottom of the range up (the last slab may be
+    /// Thickness \[m\] of the profile slabs, from the bottom of the range up (the last slab may be
     /// thinner); overrides `slab_count`.
     pub slab_thickness: Option<f64>,
     /// A sample particle with fewer contacts than this is a rattler candidate. Default 4.
     pub rattler_threshold: u32,
-    /// Contacts with an overlap [m] below this are ignored (a file may list near contacts with a
+    /// Contacts with an overlap \[m\] below this are ignored (a file may list near contacts with a
     /// small gap, overlap < 0); `None` counts every contact of the file.
     pub min_overlap: Option<f64>,
 }
@@ -96,19 +96,19 @@ pub enum StatsError {
     /// The top plate is not above the bottom plate.
     #[error("the top plate (z = {top} m) must be above the bottom plate (z = {bottom} m)")]
     PlatesOutOfOrder {
-        /// Bottom plate height [m].
+        /// Bottom plate height \[m\].
         bottom: f64,
-        /// Top plate height [m].
+        /// Top plate height \[m\].
         top: f64,
     },
     /// The container has no positive cross-section or height.
     #[error("the container has cross-section {area} m² and height range [{z_min}, {z_max}] m: no volume")]
     DegenerateContainer {
-        /// Cross-section [m²].
+        /// Cross-section \[m²\].
         area: f64,
-        /// Bottom of the height range [m].
+        /// Bottom of the height range \[m\].
         z_min: f64,
-        /// Top of the height range [m].
+        /// Top of the height range \[m\].
         z_max: f64,
     },
     /// An option is out of range.
@@ -160,7 +160,7 @@ pub struct Summary {
 
 /// The `q`-quantile (0 ≤ q ≤ 1) of values sorted in increasing order, by linear interpolation
 /// between order statistics (type 7 of Hyndman & Fan 1996): h = (n − 1) q,
-/// Q = x[⌊h⌋] + (h − ⌊h⌋)(x[⌊h⌋ + 1] − x[⌊h⌋]). NaN for an empty slice.
+/// Q = x\[⌊h⌋\] + (h − ⌊h⌋)(x\[⌊h⌋ + 1\] − x\[⌊h⌋\]). NaN for an empty slice.
 pub fn quantile(sorted: &[f64], q: f64) -> f64 {
     if sorted.is_empty() {
         return f64::NAN;
@@ -206,7 +206,7 @@ pub struct KsTest {
     pub n1: usize,
     /// Size of the second sample (finite values).
     pub n2: usize,
-    /// D = sup_x |F₁(x) − F₂(x)| of the empirical distribution functions, in [0, 1].
+    /// D = sup_x |F₁(x) − F₂(x)| of the empirical distribution functions, in \[0, 1\].
     pub d: f64,
     /// Asymptotic p-value Q_KS(λ), λ = (√nₑ + 0.12 + 0.11/√nₑ) D, nₑ = n₁n₂/(n₁ + n₂)
     /// (Stephens 1970; Numerical Recipes §14.3): the probability of a D at least this large if
@@ -276,16 +276,16 @@ pub fn kolmogorov_q(lambda: f64) -> f64 {
 // ---------------------------------------------------------------------------------------------
 // Geometry
 
-/// Volume [m³] of the part of a sphere (centre height `zc` [m], radius `r` [m]) below the
-/// horizontal plane at height `z` [m]: the spherical cap π h² (3r − h) / 3 with
+/// Volume \[m³\] of the part of a sphere (centre height `zc` \[m\], radius `r` \[m\]) below the
+/// horizontal plane at height `z` \[m\]: the spherical cap π h² (3r − h) / 3 with
 /// h = clamp(z − (zc − r), 0, 2r).
 pub fn sphere_volume_below(zc: f64, r: f64, z: f64) -> f64 {
     let h = (z - (zc - r)).clamp(0.0, 2.0 * r);
     PI * h * h * (3.0 * r - h) / 3.0
 }
 
-/// Volume [m³] of the part of a sphere (centre height `zc`, radius `r`, [m]) between the heights
-/// `z_lo` and `z_hi` [m] (0 if `z_hi ≤ z_lo`).
+/// Volume \[m³\] of the part of a sphere (centre height `zc`, radius `r`, \[m\]) between the heights
+/// `z_lo` and `z_hi` \[m\] (0 if `z_hi ≤ z_lo`).
 pub fn sphere_slab_volume(zc: f64, r: f64, z_lo: f64, z_hi: f64) -> f64 {
     if z_hi <= z_lo {
         return 0.0;
@@ -296,18 +296,18 @@ pub fn sphere_slab_volume(zc: f64, r: f64, z_lo: f64, z_hi: f64) -> f64 {
 /// One slab of the solid-fraction profile.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Slab {
-    /// Bottom of the slab [m].
+    /// Bottom of the slab \[m\].
     pub z_min: f64,
-    /// Top of the slab [m].
+    /// Top of the slab \[m\].
     pub z_max: f64,
-    /// Volume of the spheres inside the slab [m³].
+    /// Volume of the spheres inside the slab \[m³\].
     pub particle_volume: f64,
-    /// Solid fraction of the slab [−]: `particle_volume / (cross_section · (z_max − z_min))`.
+    /// Solid fraction of the slab \[−\]: `particle_volume / (cross_section · (z_max − z_min))`.
     pub solid_fraction: f64,
 }
 
-/// The solid-fraction profile of `packing` over `[z_min, z_max]` [m] in slabs of `thickness` [m]
-/// (the last one may be thinner), for a container cross-section `area` [m²].
+/// The solid-fraction profile of `packing` over `[z_min, z_max]` \[m\] in slabs of `thickness` \[m\]
+/// (the last one may be thinner), for a container cross-section `area` \[m²\].
 pub fn solid_fraction_profile(packing: &PackingFile, area: f64, z_min: f64, z_max: f64, thickness: f64) -> Vec<Slab> {
     if !(thickness > 0.0 && z_max > z_min && area > 0.0) {
         return Vec::new();
@@ -342,7 +342,7 @@ fn counted(c: &frostdem_format::Contact, min_overlap: Option<f64>) -> bool {
     min_overlap.is_none_or(|m| c.overlap >= m)
 }
 
-/// Number of contacts of each particle, counting only contacts with overlap ≥ `min_overlap` [m]
+/// Number of contacts of each particle, counting only contacts with overlap ≥ `min_overlap` \[m\]
 /// (all with `None`). Contacts naming missing particles are skipped.
 pub fn coordination_numbers(packing: &PackingFile, min_overlap: Option<f64>) -> Vec<u32> {
     let n = packing.particles.len();
@@ -391,16 +391,16 @@ pub fn rattlers(candidate: &[bool], contacts: &[(usize, usize)], threshold: u32)
 /// Coordination statistics of the sample particles.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Coordination {
-    /// Mean number of contacts per sample particle [−].
+    /// Mean number of contacts per sample particle \[−\].
     pub mean: f64,
     /// Mean coordination of the non-rattler sample particles, counting only contacts with
-    /// non-rattlers [−] (NaN if all are rattlers).
+    /// non-rattlers \[−\] (NaN if all are rattlers).
     pub mean_without_rattlers: f64,
     /// The threshold of the rattler definition (contacts).
     pub rattler_threshold: u32,
     /// Number of rattlers (iterative definition).
     pub rattler_count: usize,
-    /// Rattlers / sample particles [−].
+    /// Rattlers / sample particles \[−\].
     pub rattler_fraction: f64,
     /// Sample particles with fewer than `rattler_threshold` contacts, in one pass (no recounting).
     pub under_coordinated_count: usize,
@@ -413,17 +413,17 @@ pub struct Coordination {
 pub struct Fabric {
     /// Number of contacts used (non-zero branch vectors).
     pub contact_count: usize,
-    /// F = ⟨n ⊗ n⟩ [−], symmetric, trace 1; index 2 is vertical.
+    /// F = ⟨n ⊗ n⟩ \[−\], symmetric, trace 1; index 2 is vertical.
     pub tensor: [[f64; 3]; 3],
-    /// Eigenvalues F₁ ≥ F₂ ≥ F₃ [−].
+    /// Eigenvalues F₁ ≥ F₂ ≥ F₃ \[−\].
     pub eigenvalues: [f64; 3],
-    /// Unit eigenvector of F₁ (sign chosen with z ≥ 0) [−].
+    /// Unit eigenvector of F₁ (sign chosen with z ≥ 0) \[−\].
     pub major_direction: [f64; 3],
-    /// Vertical component F_zz [−] (1/3 isotropic, 1 all vertical, 0 all horizontal).
+    /// Vertical component F_zz \[−\] (1/3 isotropic, 1 all vertical, 0 all horizontal).
     pub f_zz: f64,
-    /// a = (15/2)(F₁ − F₃) [−].
+    /// a = (15/2)(F₁ − F₃) \[−\].
     pub anisotropy: f64,
-    /// a_d = (15/2) √(3/2 F'_ij F'_ij) [−], F' the deviator of F.
+    /// a_d = (15/2) √(3/2 F'_ij F'_ij) \[−\], F' the deviator of F.
     pub deviatoric_anisotropy: f64,
 }
 
@@ -491,7 +491,7 @@ fn eigenvector(a: &[[f64; 3]; 3], e: f64) -> [f64; 3] {
     v
 }
 
-/// The fabric of a set of contact branch vectors [m] (any length; zero vectors are skipped);
+/// The fabric of a set of contact branch vectors \[m\] (any length; zero vectors are skipped);
 /// `None` if no vector is usable.
 pub fn fabric(branches: impl IntoIterator<Item = [f64; 3]>) -> Option<Fabric> {
     let mut t = [[0.0f64; 3]; 3];
@@ -520,9 +520,9 @@ pub fn fabric(branches: impl IntoIterator<Item = [f64; 3]>) -> Option<Fabric> {
     let e = symmetric_eigenvalues(&t);
     let tr = t[0][0] + t[1][1] + t[2][2];
     let mut dev2 = 0.0;
-    for i in 0..3 {
-        for j in 0..3 {
-            let d = t[i][j] - if i == j { tr / 3.0 } else { 0.0 };
+    for (i, row) in t.iter().enumerate() {
+        for (j, v) in row.iter().enumerate() {
+            let d = v - if i == j { tr / 3.0 } else { 0.0 };
             dev2 += d * d;
         }
     }
@@ -589,25 +589,25 @@ pub struct PackingStats {
     pub contact_count: usize,
     /// Contacts with at least one sample particle.
     pub sample_contact_count: usize,
-    /// Height of the column [m] (from the container).
+    /// Height of the column \[m\] (from the container).
     pub column_height: f64,
-    /// Bottom plate height [m].
+    /// Bottom plate height \[m\].
     pub z_bottom_plate: f64,
-    /// Top plate height [m].
+    /// Top plate height \[m\].
     pub z_top_plate: f64,
-    /// Bottom of the overall height range [m].
+    /// Bottom of the overall height range \[m\].
     pub z_min: f64,
-    /// Top of the overall height range [m].
+    /// Top of the overall height range \[m\].
     pub z_max: f64,
-    /// Container cross-section [m²].
+    /// Container cross-section \[m²\].
     pub cross_section: f64,
-    /// Container volume over the overall height range [m³].
+    /// Container volume over the overall height range \[m³\].
     pub reference_volume: f64,
-    /// Volume of the spheres inside the overall height range [m³].
+    /// Volume of the spheres inside the overall height range \[m³\].
     pub particle_volume: f64,
-    /// Overall solid fraction [−].
+    /// Overall solid fraction \[−\].
     pub solid_fraction: f64,
-    /// Solid fraction between the plates [−].
+    /// Solid fraction between the plates \[−\].
     pub sample_solid_fraction: f64,
     /// Solid-fraction profile along the height, over the overall range.
     pub profile: Vec<Slab>,
@@ -615,8 +615,8 @@ pub struct PackingStats {
     pub coordination: Coordination,
     /// Fabric of the sample contacts (`None` without contacts).
     pub fabric: Option<Fabric>,
-    /// Distributions: `radius` [m] and `coordination` [−] of the sample particles, `overlap` [m]
-    /// of the sample contacts, `normal_force` [N] where the file has forces, then any added.
+    /// Distributions: `radius` \[m\] and `coordination` \[−\] of the sample particles, `overlap` \[m\]
+    /// of the sample contacts, `normal_force` \[N\] where the file has forces, then any added.
     pub distributions: Vec<Distribution>,
     /// Further scalars added by the caller.
     pub extra_scalars: Vec<Scalar>,
@@ -703,11 +703,10 @@ pub fn packing_stats(name: &str, packing: &PackingFile, opt: &StatsOptions) -> R
     if opt.slab_thickness.is_none() && opt.slab_count == 0 {
         return Err(StatsError::InvalidOption { option: "slab_count", message: "must be at least 1".into() });
     }
-    if let Some(t) = opt.slab_thickness {
-        if !(t > 0.0 && t.is_finite()) {
+    if let Some(t) = opt.slab_thickness
+        && !(t > 0.0 && t.is_finite()) {
             return Err(StatsError::InvalidOption { option: "slab_thickness", message: format!("must be > 0 m, got {t}") });
         }
-    }
     let (area, z_min, z_max) = match &cont.cylinder {
         Some(c) => (PI * c.radius * c.radius, c.z_min, c.z_max),
         None => (cont.box_size[0] * cont.box_size[1], 0.0, column_height),
@@ -927,7 +926,12 @@ fn build_table(stats: &[PackingStats]) -> Table {
     let two = stats.len() == 2;
     let cmp = two.then(|| compare(&stats[0], &stats[1]));
     let mut header = vec!["quantity".to_string()];
-    header.extend(stats.iter().map(|s| s.name.clone()));
+    if two {
+        header.push(format!("A: {}", stats[0].name));
+        header.push(format!("B: {}", stats[1].name));
+    } else {
+        header.extend(stats.iter().map(|s| s.name.clone()));
+    }
     if two {
         header.push("B − A".into());
         header.push("KS D".into());
@@ -1015,12 +1019,11 @@ fn build_table(stats: &[PackingStats]) -> Table {
     for (name, unit) in &dnames {
         let mut title = vec![format!("distribution: {}", label(name, unit))];
         title.resize(width, String::new());
-        if let Some(c) = &cmp {
-            if let Some(ks) = c.distributions.iter().find(|d| d.name == *name).and_then(|d| d.ks) {
+        if let Some(c) = &cmp
+            && let Some(ks) = c.distributions.iter().find(|d| d.name == *name).and_then(|d| d.ks) {
                 title[width - 2] = format_number(ks.d);
                 title[width - 1] = format_number(ks.p_value);
             }
-        }
         rows.push((true, title));
         type Pick = fn(&Summary) -> f64;
         let fields: [(&str, Pick); 8] = [
@@ -1095,8 +1098,9 @@ fn char_len(s: &str) -> usize {
 }
 
 /// Renders the statistics of one or more packings side by side as a plain-text table (one column
-/// per packing; with exactly two, also the difference B − A and, on each distribution's heading
-/// row, the Kolmogorov–Smirnov D and p-value). Numbers have 4 significant digits.
+/// per packing, headed by its name; with exactly two, headed `A: name` and `B: name`, also the
+/// difference B − A and, on each distribution's heading row, the two-sample Kolmogorov–Smirnov
+/// D and its asymptotic p-value). Numbers have 4 significant digits; "—" marks a missing value.
 pub fn render_text(stats: &[PackingStats]) -> String {
     let t = build_table(stats);
     let ncol = t.header.len();

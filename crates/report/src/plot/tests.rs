@@ -147,7 +147,7 @@ fn swap_axes_puts_x_on_the_vertical_axis() {
     c.swap_axes = true;
     let svg = render_svg(&c);
     let d = series_path(&svg, 0);
-    let nums: Vec<f64> = d.split(|ch: char| ch == 'M' || ch == 'L' || ch == ' ').filter(|t| !t.is_empty()).map(|t| t.parse().unwrap()).collect();
+    let nums: Vec<f64> = d.split(['M', 'L', ' ']).filter(|t| !t.is_empty()).map(|t| t.parse().unwrap()).collect();
     // From (x=0.1, height 0) to (x=0.3, height 1): right and up (SVG y grows downwards).
     assert!(nums[2] > nums[0] && nums[3] < nums[1], "{d}");
     let doc = resvg::usvg::roxmltree::Document::parse(&svg).unwrap();

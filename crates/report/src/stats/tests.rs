@@ -256,7 +256,7 @@ fn two_packings_compare_and_render() {
 #[test]
 fn number_formatting() {
     assert_eq!(format_number(27.0), "27");
-    assert_eq!(format_number(0.5235987755), "0.5236");
+    assert_eq!(format_number(PI / 6.0), "0.5236");
     assert_eq!(format_number(1234.5678), "1235");
     assert_eq!(format_number(2.5e-5), "2.500e-5");
     assert_eq!(format_number(f64::NAN), "—");
@@ -269,4 +269,21 @@ fn profile_chart_renders() {
     let c = profile_chart(&[s]);
     assert!(c.swap_axes && c.series.len() == 1);
     assert!(crate::plot::render_svg(&c).contains("solid fraction"));
+}
+
+/// Prints the tables and writes the profile chart for looking at them
+/// (`cargo test -p frostdem-report --release -- --ignored show_tables --nocapture`).
+#[test]
+#[ignore]
+fn show_tables() {
+    let a_p = scatter(400);
+    let b_p = cubic_lattice(6, 6, 8, 0.003);
+    let opt = StatsOptions { z_bottom_plate: 0.005, top_plate_gap: 0.005, slab_count: 8, ..StatsOptions::default() };
+    let mut a = packing_stats("scatter.json", &a_p, &opt).unwrap();
+    let b = packing_stats("lattice.json", &b_p, &opt).unwrap();
+    a.add_scalar("effective_conductivity", "W/(m K)", 0.61);
+    println!("{}", render_text(&[a.clone(), b.clone()]));
+    println!("{}", render_markdown(&[a.clone(), b.clone()]));
+    let out = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../target-report/charts/profile");
+    crate::plot::write_chart(&out, &profile_chart(&[a, b])).unwrap();
 }
