@@ -1,0 +1,76 @@
+//! Times a coupled freezing run per scheme and step.
+//!
+//! cargo bench -p frostdem-thermohydro --bench freeze -- [--packing FILE] [--hours H]
+//!     [--cold C] [--runs explicit:2,implicit:60,implicit:300] [--threads N]
+//!
+//! Without `--packing` it uses a synthetic simple cubic lattice `cubic_lattice(30, 30, 40, 1.5 mm)`
+//! (36,000 particles, 0.09 × 0.09 × 0.12 m) with plates z < 0.01 m (+1 °C) and
+//! z > 0.11 m (cold end); with a packing file it uses the paper's plates (0.01 / 0.16 m).
+//! Prints one line per run: wall time, steps, sub-steps, Newton/CG iterations, front height at
+//! the end, maximum water content and the balance residuals.
+
+use frostdem_thermohydro::scene::*;
+use frostdem_thermohydro::Simulation;
+use std::path::PathBuf;
+
+fn main() {
+    let mut args = std::env::args().skip(1);
+    let mut packing_path: Option<PathBuf> = None;
+    let mut hours = 40.0;
+    let mut cold = -7.0;
+    let mut runs = "explicit:2,implicit:60,implicit:300".to_string();
+    let mut threads = 0usize;
+    while let Some(a) = args.next() {
+        match a.as_str() {
+            "--packing" => packing_path = args.next().map(PathBuf::from),
+            "--hours" => hours = args.next().and_then(|v| v.parse().ok()).expect("--hours H"),
+            "--cold" => cold = args.next().and_then(|v| v.parse().ok()).expect("--cold C"),
+            "--runs" => runs = args.next().expect("--runs list"),
+            "--threads" => threads = args.next().and_then(|v| v.parse().ok()).expect("--threads N"),
+            "--bench" => {}
+            other => panic!("unknown argument {other}"),
+        }
+    }
+    if threads > 0 {
+        rayon::ThreadPoolBuilder::new().num_threads(threads).build_global().ok();
+    }
+    let mut scene = Scene::paper(cold);
+    let t0 = std::time::Instant::now();
+    let packing = match &packing_path {
+        Some(p) => {
+            scene.packing = PackingSource::Path(p.clone());
+            frostdem_format::read_packing(p).expect("packing")
+        }
+        None => {
+            scene.packing = PackingSource::Path("synthetic:cubic_lattice(30,30,40,0.0015)".into());
+            scene.plates.top = Some(Plate { height_m: 0.11, temperature_c: cold });
+            scene.output.sensor_heights_m = vec![0.09, 0.07, 0.05, 0.03];
+            frostdem_format::cubic_lattice(30, 30, 40, 0.0015)
+        }
+    };
+    let t_read = t0.elapsed().as_secs_f64();
+    scene.time.duration_h = Some(hours);
+    scene.output.snapshot_min = vec![];
+    println!("packing: {} particles ({}), read/built in {t_read:.2} s; {hours} h at {cold} °C",
+        packing.particles.len(), packing_path.as_ref().map_or("synthetic lattice".into(), |p| p.display().to_string()));
+    for spec in runs.split(',') {
+        let (scheme, dt) = spec.split_once(':').expect("scheme:dt");
+        scene.time.scheme = match scheme {
+            "explicit" => Scheme::Explicit,
+            "implicit" => Scheme::Implicit,
+            s => panic!("unknown scheme {s}"),
+        };
+        scene.time.dt_s = dt.parse().expect("dt");
+        let t1 = std::time::Instant::now();
+        let mut sim = Simulation::new(&scene, &packing).expect("simulation");
+        let t_build = t1.elapsed().as_secs_f64();
+        let res = sim.run(&mut |_| {}).expect("run");
+        println!(
+            "{scheme:>8} dt={dt:>5} s: wall {:>7.2} s (network {t_build:.2} s) | elements {} k_eff_hertz {:.4e} factor {:.4e} | steps {} substeps {} retries {} newton {} cg {} | front {:.4} m, max w {:.2} % at {:.3} m | energy res {:.1e}, water res {:.1e} | min limits heat {:.3} s water {:.3} s",
+            res.wall_time_s, res.elements, res.k_eff_hertz, res.conductance_factor, res.stats.steps, res.stats.substeps,
+            res.stats.retries, res.stats.newton_iterations, res.stats.cg_iterations,
+            res.front_height_m.last().copied().unwrap_or(f64::NAN), res.max_water_content_pct, res.max_water_height_m,
+            res.energy_residual_rel, res.water_residual_rel, res.stats.min_heat_limit_s, res.stats.min_water_limit_s,
+        );
+    }
+}
