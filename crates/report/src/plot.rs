@@ -77,6 +77,7 @@ pub const SHAPES: [Shape; 6] =
 
 /// One curve of a chart.
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
 pub struct Series {
     /// Legend entry; an empty label keeps the series out of the legend.
     pub label: String,
@@ -121,6 +122,7 @@ impl Series {
 /// A marked reference point (for example a measured value to compare a profile with), drawn as
 /// a ring with a cross and its label beside it. Coordinates in data units, like series points.
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
 pub struct Marker {
     /// x in data units.
     pub x: f64,
@@ -135,6 +137,7 @@ pub struct Marker {
 /// A horizontal (`Chart::hlines`, at a y value) or vertical (`Chart::vlines`, at an x value)
 /// dashed reference line across the plot area, with an optional label at its end.
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
 pub struct RefLine {
     /// Position in data units (y for horizontal lines, x for vertical ones).
     pub value: f64,
@@ -167,6 +170,7 @@ pub enum LegendPosition {
 
 /// A line chart. Build it with [`Chart::new`] and fill the public fields.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
 pub struct Chart {
     /// Title above the plot (may be empty).
     pub title: String,
@@ -597,6 +601,12 @@ fn f(v: f64) -> String {
     if s == "-0" { "0".into() } else { s.to_string() }
 }
 
+/// The font size (at most `size`, at least 60 % of it) at which `text` fits in `room` px.
+fn fit_size(text: &str, size: f64, room: f64) -> f64 {
+    let w = text_width(text, size);
+    if w <= room || w <= 0.0 { size } else { (size * room / w).max(0.6 * size) }
+}
+
 fn marker_path(shape: Shape, x: f64, y: f64, r: f64) -> String {
     match shape {
         Shape::Circle => format!(
@@ -946,9 +956,10 @@ fn svg_sized(chart_in: &Chart, w: f64, h: f64) -> String {
     if !chart.x_label.is_empty() {
         let _ = writeln!(
             s,
-            "<text class=\"x-label\" x=\"{}\" y=\"{}\" font-size=\"{LABEL_SIZE}\" text-anchor=\"middle\">{}</text>",
+            "<text class=\"x-label\" x=\"{}\" y=\"{}\" font-size=\"{}\" text-anchor=\"middle\">{}</text>",
             f(0.5 * (p.x0 + p.x1)),
             f(p.y1 + TICK_LEN + 6.0 + TICK_SIZE * 1.25 + 6.0 + LABEL_SIZE),
+            f(fit_size(&chart.x_label, LABEL_SIZE, p.x1 - p.x0 + 20.0)),
             esc(&chart.x_label)
         );
     }
@@ -956,9 +967,10 @@ fn svg_sized(chart_in: &Chart, w: f64, h: f64) -> String {
         let (x, y) = (12.0 + LABEL_SIZE, 0.5 * (p.y0 + p.y1));
         let _ = writeln!(
             s,
-            "<text class=\"y-label\" x=\"{}\" y=\"{}\" font-size=\"{LABEL_SIZE}\" text-anchor=\"middle\" transform=\"rotate(-90 {} {})\">{}</text>",
+            "<text class=\"y-label\" x=\"{}\" y=\"{}\" font-size=\"{}\" text-anchor=\"middle\" transform=\"rotate(-90 {} {})\">{}</text>",
             f(x),
             f(y),
+            f(fit_size(&chart.y_label, LABEL_SIZE, p.y1 - p.y0 + 20.0)),
             f(x),
             f(y),
             esc(&chart.y_label)
@@ -1132,11 +1144,13 @@ fn svg_sized(chart_in: &Chart, w: f64, h: f64) -> String {
         let _ = writeln!(s, "</g>");
     }
     if !chart.title.is_empty() {
+        let size = fit_size(&chart.title, TITLE_SIZE, w - 20.0);
         let _ = writeln!(
             s,
-            "<text class=\"title\" x=\"{}\" y=\"{}\" font-size=\"{TITLE_SIZE}\" text-anchor=\"middle\">{}</text>",
+            "<text class=\"title\" x=\"{}\" y=\"{}\" font-size=\"{}\" text-anchor=\"middle\">{}</text>",
             f(0.5 * w),
             f(12.0 + TITLE_SIZE),
+            f(size),
             esc(&chart.title)
         );
     }

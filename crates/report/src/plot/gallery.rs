@@ -86,6 +86,20 @@ pub(super) fn charts() -> Vec<(&'static str, Chart)> {
         c.series.push(Series::line_points(*name, pts));
     }
     out.push(("work_precision", c));
+
+    // Data everywhere: the legend must go outside.
+    let mut c = Chart::new("Heat flux at six sensors, with a long title that must still fit", "time t [s]", "heat flux q [W/m²]");
+    for k in 0..6 {
+        let pts = (0..=400)
+            .map(|i| {
+                let t = i as f64 * 250.0;
+                (t, 1e5 * (1.0 + 0.9 * ((t / 3000.0) + k as f64).sin()))
+            })
+            .collect();
+        c.series.push(Series::line(format!("sensor {}", k + 1), pts));
+    }
+    c.series[5].dashed = true;
+    out.push(("dense_outside_legend", c));
     out
 }
 

@@ -211,3 +211,25 @@ fn render_gallery() {
         write_chart(&out.join(name), &chart).unwrap();
     }
 }
+
+#[test]
+fn long_titles_shrink_to_fit() {
+    let mut c = sample_chart();
+    c.title = "A very long title ".repeat(8);
+    let svg = render_svg(&c);
+    let doc = resvg::usvg::roxmltree::Document::parse(&svg).unwrap();
+    let t = doc.descendants().find(|n| n.attribute("class") == Some("title")).unwrap();
+    let size: f64 = t.attribute("font-size").unwrap().parse().unwrap();
+    assert!(size < TITLE_SIZE && size >= 0.6 * TITLE_SIZE - 1e-9, "{size}");
+    // Short titles keep the full size.
+    let svg = render_svg(&sample_chart());
+    assert!(svg.contains(&format!("font-size=\"{TITLE_SIZE}\" text-anchor=\"middle\">Front height")));
+}
+
+#[test]
+fn chart_json_round_trip_with_defaults() {
+    let c: Chart = serde_json::from_str(r#"{"title": "t", "series": [{"label": "a", "points": [[0, 1], [1, 2]]}]}"#).unwrap();
+    assert_eq!(c.width, 800.0);
+    assert_eq!(c.series[0].style, Style::Line);
+    assert!(render_svg(&c).contains(">a</text>"));
+}
