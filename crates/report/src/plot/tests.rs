@@ -220,7 +220,7 @@ fn long_titles_shrink_to_fit() {
     let doc = resvg::usvg::roxmltree::Document::parse(&svg).unwrap();
     let t = doc.descendants().find(|n| n.attribute("class") == Some("title")).unwrap();
     let size: f64 = t.attribute("font-size").unwrap().parse().unwrap();
-    assert!(size < TITLE_SIZE && size >= 0.6 * TITLE_SIZE - 1e-9, "{size}");
+    assert!((0.6 * TITLE_SIZE - 1e-9..TITLE_SIZE).contains(&size), "{size}");
     // Short titles keep the full size.
     let svg = render_svg(&sample_chart());
     assert!(svg.contains(&format!("font-size=\"{TITLE_SIZE}\" text-anchor=\"middle\">Front height")));
