@@ -1,1 +1,2 @@
-#[test] fn placeholder_removed_later() {}
+#[test]
+fn placeholder_removed_later() {}

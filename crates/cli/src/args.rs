@@ -1,0 +1,193 @@
+//! Command-line arguments (clap). Raw arguments only: turning them into validated configurations
+//! happens in the command modules.
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use std::path::PathBuf;
+
+/// FrostDEM: discrete element simulation of unidirectional soil freezing (heat, ice and water
+/// migration on a particle contact network).
+#[derive(Debug, Parser)]
+#[command(name = "frostdem", version, propagate_version = true)]
+pub struct Cli {
+    /// Print only errors (no progress, no summaries on stderr).
+    #[arg(short, long, global = true, conflicts_with = "verbose")]
+    pub quiet: bool,
+    /// Print more detail (per-stage and per-interval log lines).
+    #[arg(short, long, global = true)]
+    pub verbose: bool,
+    /// The command to run.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The commands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// The main job: the paper's packing (generated or cached) and its three freezing tests
+    /// (cold end −5, −7, −10 °C; warm end +1 °C; 40 h), with CSVs, ParaView files, plots and a
+    /// report that puts FrostDEM's results beside the paper's.
+    Reproduce(ReproduceArgs),
+    /// Generate a packing (or fetch it from the cache) and print where it is and its statistics.
+    Pack(PackArgs),
+    /// Run one freezing simulation from a scene file.
+    Freeze(FreezeArgs),
+    /// Packing statistics side by side, one column per packing; for two packings, differences
+    /// and Kolmogorov–Smirnov statistics.
+    Stats(StatsArgs),
+    /// Print a scene: `--default` prints the paper's scene with every parameter and its unit.
+    Scene(SceneArgs),
+    /// Validate a scene file without running it.
+    Check(CheckArgs),
+    /// Error against run time: a scene run with each scheme at a ladder of time steps against a
+    /// converged reference; CSV, table and work–precision plot.
+    Accuracy(AccuracyArgs),
+}
+
+/// Where packings are cached.
+#[derive(Debug, Args, Clone)]
+pub struct CacheArgs {
+    /// Directory of the packing cache [default: $XDG_CACHE_HOME/frostdem/packings, else
+    /// ~/.cache/frostdem/packings].
+    #[arg(long, value_name = "DIR")]
+    pub cache_dir: Option<PathBuf>,
+    /// Do not read or write the cache: always generate.
+    #[arg(long)]
+    pub no_cache: bool,
+}
+
+/// The time-integration scheme.
+#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
+pub enum SchemeArg {
+    /// Forward Euler, the paper's scheme; sub-steps at its stability limit.
+    Explicit,
+    /// Backward Euler for heat with phase change and for water.
+    Implicit,
+}
+
+/// `frostdem reproduce`.
+#[derive(Debug, Args)]
+pub struct ReproduceArgs {
+    /// Output directory (one sub-directory per test, plus `report.md` and `plots/`).
+    #[arg(long, value_name = "DIR", default_value = "frostdem-reproduce")]
+    pub out: PathBuf,
+    /// Time-integration scheme for the three runs [default: the scene's, implicit].
+    #[arg(long, value_enum)]
+    pub scheme: Option<SchemeArg>,
+    /// Time step [s] [default: the scene's].
+    #[arg(long, value_name = "S")]
+    pub dt: Option<f64>,
+    /// A packing file to use instead of the paper's generated packing.
+    #[arg(long, value_name = "FILE")]
+    pub packing: Option<PathBuf>,
+    /// Simulated duration [min] [default: 2400, the paper's 40 h].
+    #[arg(long, value_name = "MIN")]
+    pub minutes: Option<f64>,
+    #[command(flatten)]
+    pub cache: CacheArgs,
+}
+
+/// `frostdem pack`.
+#[derive(Debug, Args)]
+pub struct PackArgs {
+    /// Scene file whose `[packing.generate]` section sets the generator parameters
+    /// [default: the paper's packing].
+    #[arg(long, value_name = "FILE")]
+    pub scene: Option<PathBuf>,
+    /// Seed of the random number generator [default: the scene's, else 1].
+    #[arg(long, value_name = "N")]
+    pub seed: Option<u64>,
+    /// Also write the packing to this file (JSON).
+    #[arg(long, value_name = "FILE")]
+    pub out: Option<PathBuf>,
+    /// Print the statistics as JSON on stdout.
+    #[arg(long)]
+    pub json: bool,
+    #[command(flatten)]
+    pub cache: CacheArgs,
+}
+
+/// `frostdem freeze`.
+#[derive(Debug, Args)]
+pub struct FreezeArgs {
+    /// Scene file (TOML); see `frostdem scene --default`.
+    #[arg(long, value_name = "FILE")]
+    pub scene: PathBuf,
+    /// Packing file to use instead of the scene's `[packing]` section.
+    #[arg(long, value_name = "FILE")]
+    pub packing: Option<PathBuf>,
+    /// Output directory [default: frostdem-freeze].
+    #[arg(long, value_name = "DIR", default_value = "frostdem-freeze")]
+    pub out: PathBuf,
+    /// Time-integration scheme [default: the scene's].
+    #[arg(long, value_enum)]
+    pub scheme: Option<SchemeArg>,
+    /// Time step [s] [default: the scene's].
+    #[arg(long, value_name = "S")]
+    pub dt: Option<f64>,
+    #[command(flatten)]
+    pub cache: CacheArgs,
+}
+
+/// `frostdem stats`.
+#[derive(Debug, Args)]
+pub struct StatsArgs {
+    /// Packing files (JSON), one column each.
+    #[arg(required = true, value_name = "PACKING")]
+    pub packings: Vec<PathBuf>,
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    pub json: bool,
+    /// Height of the top of the bottom plate [m] (particles below are plate) [default: 0.01].
+    #[arg(long, value_name = "M", default_value_t = 0.01)]
+    pub bottom_plate: f64,
+    /// Thickness of the top plate [m] (particles above column height minus this are plate)
+    /// [default: 0.02].
+    #[arg(long, value_name = "M", default_value_t = 0.02)]
+    pub top_plate: f64,
+    /// For two packings: exit with code 1 if a Kolmogorov–Smirnov statistic exceeds this
+    /// (a comparison beyond tolerance) [default: no check].
+    #[arg(long, value_name = "D")]
+    pub ks_tolerance: Option<f64>,
+}
+
+/// `frostdem scene`.
+#[derive(Debug, Args)]
+pub struct SceneArgs {
+    /// Print the paper's default scene (cold end −7 °C) with every parameter and its unit.
+    #[arg(long, required = true)]
+    pub default: bool,
+    /// Cold-end temperature of the printed scene [°C] [default: −7].
+    #[arg(long, value_name = "C", default_value_t = -7.0, allow_hyphen_values = true)]
+    pub cold_end: f64,
+}
+
+/// `frostdem check`.
+#[derive(Debug, Args)]
+pub struct CheckArgs {
+    /// Scene file to validate.
+    #[arg(value_name = "SCENE")]
+    pub scene: PathBuf,
+}
+
+/// `frostdem accuracy`.
+#[derive(Debug, Args)]
+pub struct AccuracyArgs {
+    /// Scene file (TOML).
+    #[arg(long, value_name = "FILE")]
+    pub scene: PathBuf,
+    /// Packing file to use instead of the scene's `[packing]` section.
+    #[arg(long, value_name = "FILE")]
+    pub packing: Option<PathBuf>,
+    /// Output directory (accuracy.csv, work-precision.svg/png).
+    #[arg(long, value_name = "DIR", default_value = "frostdem-accuracy")]
+    pub out: PathBuf,
+    /// Explicit time steps to try [s], comma separated [default: 2 and the stable limit's
+    /// fractions].
+    #[arg(long, value_delimiter = ',', value_name = "S,S,...")]
+    pub explicit_dt: Option<Vec<f64>>,
+    /// Implicit time steps to try [s], comma separated [default: 10 s to 3600 s by doubling].
+    #[arg(long, value_delimiter = ',', value_name = "S,S,...")]
+    pub implicit_dt: Option<Vec<f64>>,
+    #[command(flatten)]
+    pub cache: CacheArgs,
+}

@@ -1,0 +1,247 @@
+//! The commands that run or inspect freezing scenes: `freeze`, `reproduce`, `scene`, `check`.
+
+use crate::args::{CacheArgs, CheckArgs, FreezeArgs, ReproduceArgs, SceneArgs};
+use crate::commands::{
+    DEFAULT_SEED, PackingChoice, obtain_packing, params_from_generate_table, scheme_of,
+};
+use crate::progress::{Progress, Verbosity, log};
+use crate::reproduce::{PAPER, Test, report_markdown, write_plots};
+use anyhow::{Context, Result};
+use frostdem_format::PackingFile;
+use frostdem_packing::PackingParams;
+use frostdem_thermohydro::{PackingSource, RunResult, Scene, Simulation, output};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// The packing a scene asks for, unless `--packing` overrides it.
+pub fn packing_choice(
+    scene: &Scene,
+    scene_path: &Path,
+    override_path: Option<&PathBuf>,
+) -> Result<PackingChoice> {
+    if let Some(p) = override_path {
+        return Ok(PackingChoice::File(p.clone()));
+    }
+    Ok(match &scene.packing {
+        PackingSource::Path(p) => PackingChoice::File(p.clone()),
+        PackingSource::Generate(table) => {
+            let (params, seed) = params_from_generate_table(table, scene_path)?;
+            PackingChoice::Generate(Box::new(params), seed.unwrap_or(DEFAULT_SEED))
+        }
+    })
+}
+
+/// Reads and validates a scene file and applies the command-line overrides.
+pub fn load_scene(
+    path: &Path,
+    scheme: Option<crate::args::SchemeArg>,
+    dt: Option<f64>,
+) -> Result<Scene> {
+    let mut scene = Scene::from_file(path)?;
+    apply_overrides(&mut scene, path, scheme, dt)?;
+    Ok(scene)
+}
+
+fn apply_overrides(
+    scene: &mut Scene,
+    path: &Path,
+    scheme: Option<crate::args::SchemeArg>,
+    dt: Option<f64>,
+) -> Result<()> {
+    if let Some(s) = scheme {
+        scene.time.scheme = scheme_of(s);
+    }
+    if let Some(dt) = dt {
+        scene.time.dt_s = dt;
+    }
+    // The overrides are range-checked like the file's own values; the message names `--dt` via the field.
+    scene
+        .validate_at(path)
+        .context("after applying --scheme/--dt")?;
+    Ok(())
+}
+
+/// Runs one simulation with a progress bar in simulated minutes.
+pub fn run_with_progress(sim: &mut Simulation, label: &str, v: Verbosity) -> Result<RunResult> {
+    let end_min = (sim.scene.time.duration_s() / 60.0).ceil() as u64;
+    let mut bar = Progress::new(v, label, end_min, "min");
+    let started = Instant::now();
+    let result = sim.run(&mut |p| {
+        let msg = format!(
+            "steps {} (+{} sub, {} retries)",
+            p.steps, p.substeps, p.retries
+        );
+        bar.update(
+            (p.time_s / 60.0) as u64,
+            (p.end_s / 60.0).ceil() as u64,
+            &msg,
+        );
+    });
+    bar.finish();
+    let result = result?;
+    log(
+        v,
+        format!(
+            "{label}: {} scheme, dt {} s, {} steps, {:.2} s wall ({:.2} s total), energy residual {:.1e}, water residual {:.1e}",
+            result.scheme,
+            result.dt_s,
+            result.stats.steps,
+            result.wall_time_s,
+            started.elapsed().as_secs_f64(),
+            result.energy_residual_rel,
+            result.water_residual_rel
+        ),
+    );
+    Ok(result)
+}
+
+/// `frostdem freeze`.
+pub fn freeze(a: FreezeArgs, v: Verbosity) -> Result<()> {
+    let scene = load_scene(&a.scene, a.scheme, a.dt)?;
+    let choice = packing_choice(&scene, &a.scene, a.packing.as_ref())?;
+    let (packing, packing_path) = obtain_packing(&choice, &a.cache, v)?;
+    let mut sim = Simulation::new(&scene, &packing).with_context(|| {
+        format!(
+            "scene {} on packing {}",
+            a.scene.display(),
+            packing_path.display()
+        )
+    })?;
+    let result = run_with_progress(&mut sim, "freeze", v)?;
+    output::write_run(&a.out, &scene, &result, &sim)?;
+    log(v, format!("results in {}", a.out.display()));
+    println!("{}", serde_json::to_string_pretty(&headline(&result))?);
+    Ok(())
+}
+
+fn headline(r: &RunResult) -> serde_json::Value {
+    serde_json::json!({
+        "scheme": r.scheme,
+        "dt_s": r.dt_s,
+        "max_water_content_pct": r.max_water_content_pct,
+        "max_water_height_m": r.max_water_height_m,
+        "front_end_m": r.front_height_m.last(),
+        "energy_residual_rel": r.energy_residual_rel,
+        "water_residual_rel": r.water_residual_rel,
+        "wall_time_s": r.wall_time_s,
+        "steps": r.stats.steps,
+    })
+}
+
+/// The paper's packing, or the one `--packing` names.
+fn reproduce_packing(
+    packing: Option<&PathBuf>,
+    cache: &CacheArgs,
+    v: Verbosity,
+) -> Result<(PackingFile, PathBuf)> {
+    let choice = match packing {
+        Some(p) => PackingChoice::File(p.clone()),
+        None => PackingChoice::Generate(Box::new(PackingParams::default()), DEFAULT_SEED),
+    };
+    obtain_packing(&choice, cache, v)
+}
+
+/// `frostdem reproduce`.
+pub fn reproduce(a: ReproduceArgs, v: Verbosity) -> Result<()> {
+    let started = Instant::now();
+    let (packing, packing_path) = reproduce_packing(a.packing.as_ref(), &a.cache, v)?;
+    // Validate every scene and build every simulation before anything is written.
+    let mut sims = Vec::new();
+    for row in PAPER {
+        let mut scene = Scene::paper(row.cold_end_c);
+        scene.packing = PackingSource::Path(packing_path.clone());
+        if let Some(m) = a.minutes {
+            scene.time.duration_h = None;
+            scene.time.duration_min = Some(m);
+        }
+        apply_overrides(&mut scene, Path::new("(the paper's scene)"), a.scheme, a.dt)?;
+        let sim = Simulation::new(&scene, &packing)
+            .with_context(|| format!("the paper's scene at {} °C", row.cold_end_c))?;
+        sims.push((row, scene, sim));
+    }
+    let mut results = Vec::new();
+    for (row, scene, sim) in &mut sims {
+        let label = format!("{} °C", row.cold_end_c);
+        let result = run_with_progress(sim, &label, v)?;
+        let dir = format!("cold-end-{}c", -row.cold_end_c as i64);
+        output::write_run(&a.out.join(&dir), scene, &result, sim)?;
+        results.push((*row, result, dir));
+    }
+    let tests: Vec<Test> = results
+        .iter()
+        .map(|(row, r, dir)| Test {
+            paper: *row,
+            result: r,
+            dir: dir.clone(),
+        })
+        .collect();
+    let plots = write_plots(&a.out.join("plots"), &tests)?;
+    let total = started.elapsed().as_secs_f64();
+    let first = &tests[0].result;
+    let header = format!(
+        "Packing: `{}` ({} sample elements; network conductivity k_eff = {:.3} W/(m·K), unscaled Hertz {:.4} W/(m·K), factor {:.1}).\n\
+         Scheme: {}, time step {} s, {} min simulated per test. Whole command: {:.1} s on this machine \
+         (`frostdem reproduce`, version {}).\n",
+        packing_path.display(),
+        first.elements,
+        first.k_eff,
+        first.k_eff_hertz,
+        first.conductance_factor,
+        first.scheme,
+        first.dt_s,
+        first.duration_s / 60.0,
+        total,
+        env!("CARGO_PKG_VERSION"),
+    );
+    let md = report_markdown(&tests, &header, &plots);
+    let report = a.out.join("report.md");
+    frostdem_format::write_atomic(&report, md.as_bytes())
+        .with_context(|| format!("{}: cannot write", report.display()))?;
+    log(
+        v,
+        format!("report: {} ({total:.1} s in all)", report.display()),
+    );
+    Ok(())
+}
+
+/// `frostdem scene --default`.
+pub fn scene(a: SceneArgs) -> Result<()> {
+    debug_assert!(a.default);
+    let scene = Scene::paper(a.cold_end);
+    scene.validate().context("--cold-end")?;
+    print!("{}", scene.to_documented_toml());
+    Ok(())
+}
+
+/// `frostdem check SCENE`.
+pub fn check(a: CheckArgs, v: Verbosity) -> Result<()> {
+    let scene = Scene::from_file(&a.scene)?;
+    match packing_choice(&scene, &a.scene, None)? {
+        PackingChoice::File(p) => {
+            let packing = frostdem_format::read_packing(&p)?;
+            Simulation::new(&scene, &packing).with_context(|| {
+                format!("scene {} on packing {}", a.scene.display(), p.display())
+            })?;
+            log(
+                v,
+                format!(
+                    "{}: ok (packing {} with {} particles; network built)",
+                    a.scene.display(),
+                    p.display(),
+                    packing.particles.len()
+                ),
+            );
+        }
+        PackingChoice::Generate(params, seed) => {
+            params.validate()?;
+            log(
+                v,
+                format!(
+                    "{}: ok (packing generated with seed {seed})",
+                    a.scene.display()
+                ),
+            );
+        }
+    }
+    Ok(())
+}

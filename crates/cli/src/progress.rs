@@ -1,0 +1,88 @@
+//! Progress on stderr: a bar on a terminal, a periodic log line otherwise, nothing with `-q`.
+
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::io::IsTerminal;
+use std::time::{Duration, Instant};
+
+/// How chatty the command is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Verbosity {
+    /// Errors only.
+    Quiet,
+    /// Progress and summaries.
+    Normal,
+    /// Also per-stage and per-interval log lines.
+    Verbose,
+}
+
+/// Logs a line to stderr unless quiet.
+pub fn log(v: Verbosity, msg: impl AsRef<str>) {
+    if v != Verbosity::Quiet {
+        eprintln!("{}", msg.as_ref());
+    }
+}
+
+/// A progress reporter for one long step: `update(done, total, message)`.
+pub struct Progress {
+    bar: Option<ProgressBar>,
+    verbosity: Verbosity,
+    label: String,
+    last_log: Instant,
+    log_every: Duration,
+    started: Instant,
+}
+
+impl Progress {
+    /// A reporter for a step named `label` measured in `total` units of `unit`.
+    pub fn new(verbosity: Verbosity, label: &str, total: u64, unit: &str) -> Progress {
+        let on_terminal = std::io::stderr().is_terminal();
+        let bar = (verbosity != Verbosity::Quiet && on_terminal).then(|| {
+            let bar = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
+            let template =
+                format!("{{prefix:>12}} [{{bar:30}}] {{pos}}/{{len}} {unit} {{msg}} (ETA {{eta}})");
+            bar.set_style(
+                ProgressStyle::with_template(&template)
+                    .unwrap_or_else(|_| ProgressStyle::default_bar())
+                    .progress_chars("=> "),
+            );
+            bar.set_prefix(label.to_string());
+            bar
+        });
+        Progress {
+            bar,
+            verbosity,
+            label: label.to_string(),
+            last_log: Instant::now(),
+            log_every: Duration::from_secs(10),
+            started: Instant::now(),
+        }
+    }
+
+    /// Reports that `done` of `total` units are done.
+    pub fn update(&mut self, done: u64, total: u64, message: &str) {
+        if let Some(bar) = &self.bar {
+            bar.set_length(total);
+            bar.set_position(done);
+            bar.set_message(message.to_string());
+        } else if self.verbosity != Verbosity::Quiet && self.last_log.elapsed() >= self.log_every {
+            self.last_log = Instant::now();
+            let pct = if total > 0 {
+                100.0 * done as f64 / total as f64
+            } else {
+                0.0
+            };
+            eprintln!(
+                "{}: {pct:5.1} % {message} ({:.0} s elapsed)",
+                self.label,
+                self.started.elapsed().as_secs_f64()
+            );
+        }
+    }
+
+    /// Ends the bar.
+    pub fn finish(self) {
+        if let Some(bar) = self.bar {
+            bar.finish_and_clear();
+        }
+    }
+}

@@ -1,0 +1,106 @@
+//! `frostdem stats`: packing statistics side by side, with the conductance network's
+//! distribution and effective conductivity from the solver, and two-packing comparisons.
+
+use crate::ComparisonFailed;
+use crate::args::StatsArgs;
+use anyhow::{Context, Result};
+use frostdem_format::PackingFile;
+use frostdem_report::stats::{
+    PackingStats, StatsOptions, compare, packing_stats as base_stats, render_text,
+};
+use frostdem_thermohydro::network::{Network, NetworkParams};
+use std::path::Path;
+
+/// Statistics of one packing: the geometric ones of `frostdem-report` plus the conductance
+/// distribution [W/K] and effective conductivity [W/(m·K)] of the solver's default network
+/// (`hertz-paper`, unscaled, so that packings can be compared; the calibration factor that
+/// `hertz-calibrated` would apply is reported too).
+pub fn packing_stats(
+    packing: &PackingFile,
+    path: &Path,
+    bottom_plate: f64,
+    top_plate: f64,
+) -> Result<PackingStats> {
+    let opt = StatsOptions {
+        z_bottom_plate: bottom_plate,
+        top_plate_gap: top_plate,
+        ..StatsOptions::default()
+    };
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| path.display().to_string());
+    let mut stats =
+        base_stats(&name, packing, &opt).with_context(|| format!("{}", path.display()))?;
+    let top = packing.container.column_height - top_plate;
+    let params = NetworkParams {
+        bottom_below_m: Some(bottom_plate),
+        top_above_m: Some(top),
+        ..NetworkParams::default()
+    };
+    match Network::build(packing, &params) {
+        Ok(net) => {
+            stats.add_scalar("k_eff (unscaled Hertz network)", "W/(m·K)", net.k_eff_hertz);
+            stats.add_scalar("calibration factor to K", "-", net.factor);
+            let unscaled: Vec<f64> = net.h.iter().map(|h| h / net.factor).collect();
+            stats.add_distribution("contact conductance (Hertz)", "W/K", unscaled);
+        }
+        Err(e) => {
+            // A packing that makes no network (e.g. too thin) still has geometric statistics.
+            eprintln!("{}: no conductance network: {e}", path.display());
+        }
+    }
+    Ok(stats)
+}
+
+/// The text table of several packings.
+pub fn table(stats: &[PackingStats]) -> String {
+    render_text(stats)
+}
+
+/// Runs `frostdem stats`.
+pub fn run(a: &StatsArgs) -> Result<()> {
+    let mut all = Vec::new();
+    for path in &a.packings {
+        let packing = frostdem_format::read_packing(path)?;
+        all.push(packing_stats(&packing, path, a.bottom_plate, a.top_plate)?);
+    }
+    let comparison = (all.len() == 2).then(|| compare(&all[0], &all[1]));
+    if a.json {
+        let value = serde_json::json!({ "packings": all, "comparison": comparison });
+        println!("{}", serde_json::to_string_pretty(&value)?);
+    } else {
+        print!("{}", render_text(&all));
+        if let Some(c) = &comparison {
+            println!("\nKolmogorov–Smirnov, {} vs {}:", c.a, c.b);
+            for d in &c.distributions {
+                match &d.ks {
+                    Some(ks) => println!(
+                        "  {:<32} D = {:.4}  p = {:.3e}  (n = {}, {})",
+                        d.name, ks.d, ks.p_value, ks.n1, ks.n2
+                    ),
+                    None => println!("  {:<32} —", d.name),
+                }
+            }
+        }
+    }
+    if let (Some(tol), Some(c)) = (a.ks_tolerance, &comparison) {
+        let worst: Vec<String> = c
+            .distributions
+            .iter()
+            .filter_map(|d| {
+                d.ks.as_ref()
+                    .filter(|ks| ks.d > tol)
+                    .map(|ks| format!("{} (D = {:.4})", d.name, ks.d))
+            })
+            .collect();
+        if !worst.is_empty() {
+            return Err(ComparisonFailed(format!(
+                "KS statistic above {tol}: {}",
+                worst.join(", ")
+            ))
+            .into());
+        }
+    }
+    Ok(())
+}
