@@ -2,6 +2,7 @@
 //!
 //! cargo bench -p frostdem-thermohydro --bench freeze -- [--packing FILE] [--hours H]
 //!     [--cold C] [--runs explicit:2,implicit:60,implicit:300] [--threads N]
+//!     [--cg-tol X] [--newton-tol X]
 //!
 //! Without `--packing` it uses a synthetic simple cubic lattice `cubic_lattice(30, 30, 40, 1.5 mm)`
 //! (36,000 particles, 0.09 × 0.09 × 0.12 m) with plates z < 0.01 m (+1 °C) and
@@ -20,6 +21,8 @@ fn main() {
     let mut cold = -7.0;
     let mut runs = "explicit:2,implicit:60,implicit:300".to_string();
     let mut threads = 0usize;
+    let mut cg_tol: Option<f64> = None;
+    let mut newton_tol: Option<f64> = None;
     while let Some(a) = args.next() {
         match a.as_str() {
             "--packing" => packing_path = args.next().map(PathBuf::from),
@@ -27,6 +30,8 @@ fn main() {
             "--cold" => cold = args.next().and_then(|v| v.parse().ok()).expect("--cold C"),
             "--runs" => runs = args.next().expect("--runs list"),
             "--threads" => threads = args.next().and_then(|v| v.parse().ok()).expect("--threads N"),
+            "--cg-tol" => cg_tol = args.next().and_then(|v| v.parse().ok()),
+            "--newton-tol" => newton_tol = args.next().and_then(|v| v.parse().ok()),
             "--bench" => {}
             other => panic!("unknown argument {other}"),
         }
@@ -51,6 +56,12 @@ fn main() {
     let t_read = t0.elapsed().as_secs_f64();
     scene.time.duration_h = Some(hours);
     scene.output.snapshot_min = vec![];
+    if let Some(t) = cg_tol {
+        scene.time.cg_tol = t;
+    }
+    if let Some(t) = newton_tol {
+        scene.time.newton_tol = t;
+    }
     println!("packing: {} particles ({}), read/built in {t_read:.2} s; {hours} h at {cold} °C",
         packing.particles.len(), packing_path.as_ref().map_or("synthetic lattice".into(), |p| p.display().to_string()));
     for spec in runs.split(',') {
@@ -66,9 +77,9 @@ fn main() {
         let t_build = t1.elapsed().as_secs_f64();
         let res = sim.run(&mut |_| {}).expect("run");
         println!(
-            "{scheme:>8} dt={dt:>5} s: wall {:>7.2} s (network {t_build:.2} s) | elements {} k_eff_hertz {:.4e} factor {:.4e} | steps {} substeps {} retries {} newton {} cg {} | front {:.4} m, max w {:.2} % at {:.3} m | energy res {:.1e}, water res {:.1e} | min limits heat {:.3} s water {:.3} s",
+            "{scheme:>8} dt={dt:>5} s: wall {:>7.2} s (network {t_build:.2} s) | elements {} k_eff_hertz {:.4e} factor {:.4e} | steps {} substeps {} retries {} newton {} (water {}) cg {} (water {}) | front {:.4} m, max w {:.2} % at {:.3} m | energy res {:.1e}, water res {:.1e} | min limits heat {:.3} s water {:.3} s",
             res.wall_time_s, res.elements, res.k_eff_hertz, res.conductance_factor, res.stats.steps, res.stats.substeps,
-            res.stats.retries, res.stats.newton_iterations, res.stats.cg_iterations,
+            res.stats.retries, res.stats.newton_iterations, res.stats.newton_water, res.stats.cg_iterations, res.stats.cg_water,
             res.front_height_m.last().copied().unwrap_or(f64::NAN), res.max_water_content_pct, res.max_water_height_m,
             res.energy_residual_rel, res.water_residual_rel, res.stats.min_heat_limit_s, res.stats.min_water_limit_s,
         );

@@ -28,7 +28,7 @@
 use crate::boundary::{add_plate_flows, plate_diag};
 use crate::error::SolverError;
 use crate::heat::{add_conduction, frozen_factor, harmonic, heat_capacity, temperature};
-use crate::linalg::{cg_in_place, CgParams, CgWork, LaplacianSystem};
+use crate::linalg::{cg_in_place, scatter_pairs, CgParams, CgWork, LaplacianSystem};
 use crate::model::{Model, State};
 use crate::phase_change::{equilibrate, relaxation_factor};
 use crate::scene::{Scheme, TimeParams};
@@ -45,6 +45,10 @@ pub struct StepStats {
     pub retries: u64,
     /// Implicit: Newton iterations (heat + water).
     pub newton_iterations: u64,
+    /// Implicit: Newton iterations of the water solve.
+    pub newton_water: u64,
+    /// Implicit: CG iterations of the water solve.
+    pub cg_water: u64,
     /// Implicit: CG iterations.
     pub cg_iterations: u64,
     /// Implicit: CG solves.
@@ -82,6 +86,7 @@ pub struct Workspace {
     dx: Vec<f64>,
     diag: Vec<f64>,
     coef: Vec<f64>,
+    coef_csr: Vec<f64>,
     free: Vec<bool>,
     rhs: Vec<f64>,
     dtde: Vec<f64>,
@@ -121,6 +126,7 @@ impl Workspace {
             dx: vec![0.0; n],
             diag: vec![0.0; n],
             coef: vec![0.0; np],
+            coef_csr: vec![0.0; model.net.col.len()],
             free: vec![true; n],
             rhs: vec![0.0; n],
             dtde: vec![0.0; n],
@@ -145,15 +151,38 @@ fn water_prep(model: &Model, s: &State, ws: &mut Workspace) -> u64 {
     nfull
 }
 
-/// Heads φ_i and φ'_i of the migrating elements at liquid contents `theta`.
+/// Heads φ_i and φ'_i of the migrating elements at liquid contents `theta` (element-parallel
+/// in blocks of [`PAR_ELEMS`]: the suction costs two powers and an exponential per element).
 fn water_heads(model: &Model, theta: &[f64], ws: &mut Workspace) {
-    for i in 0..model.net.n {
-        if ws.active[i] {
-            let (p, dp) = head(&model.mat, theta[i], model.net.center[i][2]);
-            ws.phi[i] = p;
-            ws.dphi[i] = dp;
+    use rayon::prelude::*;
+    let m = &model.mat;
+    let c = &model.net.center;
+    let act = &ws.active;
+    let body = |start: usize, phi: &mut [f64], dphi: &mut [f64]| {
+        for k in 0..phi.len() {
+            let i = start + k;
+            if act[i] {
+                let (p, dp) = head(m, theta[i], c[i][2]);
+                phi[k] = p;
+                dphi[k] = dp;
+            }
         }
+    };
+    if par_enabled(model.net.n) {
+        ws.phi.par_chunks_mut(PAR_ELEMS).zip(ws.dphi.par_chunks_mut(PAR_ELEMS)).enumerate()
+            .for_each(|(b, (p, d))| body(b * PAR_ELEMS, p, d));
+    } else {
+        body(0, &mut ws.phi, &mut ws.dphi);
     }
+}
+
+/// Elements per parallel block of the per-element loops (water heads, phase-change closure).
+pub const PAR_ELEMS: usize = 2048;
+
+/// Whether element loops run in parallel: more than two blocks and more than one rayon thread.
+#[inline]
+fn par_enabled(n: usize) -> bool {
+    n > 2 * PAR_ELEMS && rayon::current_num_threads() > 1
 }
 
 /// Pair conductances C_p = K_s I_p G_p [m²/s] (0 unless both ends migrate; 0 if the flow would
@@ -218,7 +247,7 @@ fn update_kfr(model: &Model, s: &State, ws: &mut Workspace) {
 fn close_all(model: &Model, s: &mut State, ws: &mut Workspace, f: f64) -> u64 {
     let m = &model.mat;
     let n = model.net.n;
-    let mut its = 0u64;
+    let its: u64;
     if !model.has_water_state() {
         let c = m.c_heat_only;
         for i in 0..n {
@@ -250,12 +279,25 @@ fn close_all(model: &Model, s: &mut State, ws: &mut Workspace, f: f64) -> u64 {
         }
         return 0;
     }
-    for i in 0..n {
-        let c = equilibrate(m, s.e[i], s.w[i], ws.theta_old[i], f, s.theta_l[i]);
-        s.theta_l[i] = c.theta_l;
-        s.t[i] = c.t;
-        ws.dtde[i] = c.dt_de;
-        its += c.iterations as u64;
+    let (e, w, old) = (&s.e, &s.w, &ws.theta_old);
+    let body = |start: usize, th: &mut [f64], t: &mut [f64], dd: &mut [f64]| -> u64 {
+        let mut its = 0u64;
+        for k in 0..th.len() {
+            let i = start + k;
+            let c = equilibrate(m, e[i], w[i], old[i], f, th[k]);
+            th[k] = c.theta_l;
+            t[k] = c.t;
+            dd[k] = c.dt_de;
+            its += c.iterations as u64;
+        }
+        its
+    };
+    if par_enabled(n) {
+        use rayon::prelude::*;
+        its = s.theta_l.par_chunks_mut(PAR_ELEMS).zip(s.t.par_chunks_mut(PAR_ELEMS)).zip(ws.dtde.par_chunks_mut(PAR_ELEMS)).enumerate()
+            .map(|(b, ((th, t), dd))| body(b * PAR_ELEMS, th, t, dd)).sum();
+    } else {
+        its = body(0, &mut s.theta_l, &mut s.t, &mut ws.dtde);
     }
     its
 }
@@ -487,6 +529,7 @@ impl Stepper {
             let mut converged = false;
             for _ in 0..max_newton {
                 self.stats.newton_iterations += 1;
+                self.stats.newton_water += 1;
                 let th = std::mem::take(&mut ws.theta_it);
                 water_heads(model, &th, ws);
                 ws.theta_it = th;
@@ -516,9 +559,11 @@ impl Stepper {
                 for p in 0..ws.cw.len() {
                     ws.coef[p] = h * ws.cw[p];
                 }
-                let sys = LaplacianSystem { diag: &ws.diag, coef: &ws.coef, row_ptr: &net.row_ptr, col: &net.col, pair: &net.csr_pair, free: Some(&ws.free) };
+                scatter_pairs(&ws.coef, &net.csr_pair, &mut ws.coef_csr);
+                let sys = LaplacianSystem { diag: &ws.diag, coef: &ws.coef_csr, row_ptr: &net.row_ptr, col: &net.col, free: Some(&ws.free) };
                 let info = cg_in_place(&sys, &ws.rhs, &mut ws.dx, &cgp, &mut ws.cg).map_err(|e| format!("water: {e}"))?;
                 self.stats.cg_iterations += info.iterations as u64;
+                self.stats.cg_water += info.iterations as u64;
                 self.stats.cg_solves += 1;
                 for i in 0..n {
                     if ws.free[i] {
@@ -563,6 +608,7 @@ impl Stepper {
         for p in 0..net.h.len() {
             ws.coef[p] = h * net.h[p] * if kfr_on { ws.kfr[p] } else { 1.0 };
         }
+        scatter_pairs(&ws.coef, &net.csr_pair, &mut ws.coef_csr);
         let mut converged = false;
         for _ in 0..max_newton {
             self.stats.newton_iterations += 1;
@@ -590,7 +636,7 @@ impl Stepper {
                 ws.rhs[i] = if d > 0.0 { -ws.resid[i] } else { 0.0 };
                 ws.dx[i] = 0.0;
             }
-            let sys = LaplacianSystem { diag: &ws.diag, coef: &ws.coef, row_ptr: &net.row_ptr, col: &net.col, pair: &net.csr_pair, free: Some(&ws.free) };
+            let sys = LaplacianSystem { diag: &ws.diag, coef: &ws.coef_csr, row_ptr: &net.row_ptr, col: &net.col, free: Some(&ws.free) };
             let info = cg_in_place(&sys, &ws.rhs, &mut ws.dx, &cgp, &mut ws.cg).map_err(|e| format!("heat: {e}"))?;
             self.stats.cg_iterations += info.iterations as u64;
             self.stats.cg_solves += 1;
@@ -599,7 +645,7 @@ impl Stepper {
                 let dti = ws.dx[i];
                 let mut a = -ws.resid[i] - h * plate_diag(&model.plates, &net.hb_bottom, &net.hb_top, i) * dti;
                 for k in net.row_ptr[i] as usize..net.row_ptr[i + 1] as usize {
-                    a -= ws.coef[net.csr_pair[k] as usize] * (dti - ws.dx[net.col[k] as usize]);
+                    a -= ws.coef_csr[k] * (dti - ws.dx[net.col[k] as usize]);
                 }
                 s.e[i] += a / net.volume[i];
             }

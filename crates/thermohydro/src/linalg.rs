@@ -2,10 +2,14 @@
 //! implicit scheme and the virtual conductivity test.
 //!
 //! The systems have the weighted-graph-Laplacian form
-//! (A x)_i = d_i x_i + Σ_{k ∈ row i} c_{p(k)} (x_i − x_{col(k)})
-//! with diagonal d_i ≥ 0 and pair coefficients c_p ≥ 0 (CSR adjacency, `pair[k]` maps a CSR
-//! entry to its pair). Rows with `free[i] = false` are identity rows with x_i = 0 (a homogeneous
-//! Dirichlet value for their neighbours).
+//! (A x)_i = d_i x_i + Σ_{k ∈ row i} c_k (x_i − x_{col(k)})
+//! with diagonal d_i ≥ 0 and coefficients c_k ≥ 0 stored per CSR entry (symmetric: the two
+//! entries of a pair hold the same value; [`scatter_pairs`] fills them from per-pair values).
+//! Rows with `free[i] = false` are identity rows with x_i = 0 (a homogeneous Dirichlet value for
+//! their neighbours).
+//!
+//! Parallelism (rayon): the operator application runs over row blocks of [`PAR_ROWS`] rows when
+//! the system has more than 2 blocks; vector updates stay serial (measured: see docs/solver.md).
 
 /// CG parameters.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -51,14 +55,12 @@ pub enum CgError {
 pub struct LaplacianSystem<'a> {
     /// Diagonal d_i.
     pub diag: &'a [f64],
-    /// Pair coefficients c_p.
+    /// Coefficient c_k of each CSR entry.
     pub coef: &'a [f64],
     /// CSR row pointers (length n + 1).
     pub row_ptr: &'a [u32],
     /// CSR column (neighbour) of each entry.
     pub col: &'a [u32],
-    /// Pair index of each CSR entry.
-    pub pair: &'a [u32],
     /// Free rows (None = all free).
     pub free: Option<&'a [bool]>,
 }
@@ -69,20 +71,31 @@ impl LaplacianSystem<'_> {
         self.free.is_none_or(|f| f[i])
     }
 
-    /// y = A x.
-    pub fn apply(&self, x: &[f64], y: &mut [f64]) {
-        let n = self.diag.len();
-        for i in 0..n {
+    #[inline]
+    fn apply_rows(&self, x: &[f64], y: &mut [f64], start: usize) {
+        for (r, yi) in y.iter_mut().enumerate() {
+            let i = start + r;
             if !self.is_free(i) {
-                y[i] = x[i];
+                *yi = x[i];
                 continue;
             }
             let xi = x[i];
             let mut s = self.diag[i] * xi;
             for k in self.row_ptr[i] as usize..self.row_ptr[i + 1] as usize {
-                s += self.coef[self.pair[k] as usize] * (xi - x[self.col[k] as usize]);
+                s += self.coef[k] * (xi - x[self.col[k] as usize]);
             }
-            y[i] = s;
+            *yi = s;
+        }
+    }
+
+    /// y = A x.
+    pub fn apply(&self, x: &[f64], y: &mut [f64]) {
+        let n = self.diag.len();
+        if n > 2 * PAR_ROWS && rayon::current_num_threads() > 1 {
+            use rayon::prelude::*;
+            y.par_chunks_mut(PAR_ROWS).enumerate().for_each(|(c, ys)| self.apply_rows(x, ys, c * PAR_ROWS));
+        } else {
+            self.apply_rows(x, y, 0);
         }
     }
 
@@ -95,10 +108,20 @@ impl LaplacianSystem<'_> {
             }
             let mut d = self.diag[i];
             for k in self.row_ptr[i] as usize..self.row_ptr[i + 1] as usize {
-                d += self.coef[self.pair[k] as usize];
+                d += self.coef[k];
             }
             inv[i] = if d > 0.0 { 1.0 / d } else { 1.0 };
         }
+    }
+}
+
+/// Rows per parallel block of the operator application.
+pub const PAR_ROWS: usize = 4096;
+
+/// Fills per-CSR-entry coefficients from per-pair values: `csr[k] = pair_values[pair[k]]`.
+pub fn scatter_pairs(pair_values: &[f64], pair: &[u32], csr: &mut [f64]) {
+    for (c, &p) in csr.iter_mut().zip(pair) {
+        *c = pair_values[p as usize];
     }
 }
 

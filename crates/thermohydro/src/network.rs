@@ -431,7 +431,9 @@ pub fn effective_conductivity(net: &Network, h: &[f64], cg: &CgParams) -> Result
         }
     }
     let diag = vec![0.0; n];
-    let sys = LaplacianSystem { diag: &diag, coef: h, row_ptr: &net.row_ptr, col: &net.col, pair: &net.csr_pair, free: Some(&free) };
+    let mut coef = vec![0.0; net.col.len()];
+    crate::linalg::scatter_pairs(h, &net.csr_pair, &mut coef);
+    let sys = LaplacianSystem { diag: &diag, coef: &coef, row_ptr: &net.row_ptr, col: &net.col, free: Some(&free) };
     let mut x = vec![0.0; n];
     let mut work = CgWork::new(n);
     let info = cg_in_place(&sys, &b, &mut x, cg, &mut work)?;

@@ -316,13 +316,14 @@ pub struct TimeParams {
     /// Explicit: refuse (error) instead of sub-stepping when dt exceeds safety × limit; default false.
     pub strict: bool,
     /// Implicit: Newton tolerance on the energy residual in kelvin-equivalent, |R_i|/(V_i C_v,i)
-    /// [K], and on the water residual in volumetric content [-]; default 1e-9.
+    /// [K], and on the water residual in volumetric content [-]; default 1e-8.
     pub newton_tol: f64,
     /// Implicit: maximum Newton iterations per step before the step is retried with dt/2; default 40.
     pub max_newton: u32,
     /// Implicit: maximum consecutive halvings of one step; default 12.
     pub max_retries: u32,
-    /// Implicit: CG relative residual tolerance; default 1e-10.
+    /// Implicit: CG relative residual tolerance of each Newton correction; default 1e-8 (the
+    /// conservative final update makes the balances exact whatever the inner tolerance).
     pub cg_tol: f64,
     /// Implicit: CG iteration limit; default 2000.
     pub cg_max_iter: u32,
@@ -337,10 +338,10 @@ impl Default for TimeParams {
             duration_min: None,
             safety: 0.9,
             strict: false,
-            newton_tol: 1e-9,
+            newton_tol: 1e-8,
             max_newton: 40,
             max_retries: 12,
-            cg_tol: 1e-10,
+            cg_tol: 1e-8,
             cg_max_iter: 2000,
         }
     }
