@@ -1,4 +1,4 @@
-//! The generator: staged deposition, compaction, rest, cut, contacts (see `docs/packing.md`).
+//! The generator: staged deposition under added gravity, top cut, rest, cylinder cut, contacts (see `docs/packing.md`).
 
 use crate::{PackingError, PackingParams, GENERATOR_NAME, GENERATOR_VERSION, PHYSICS_VERSIONS};
 use frostdem_format::{
@@ -18,9 +18,7 @@ use std::time::Instant;
 pub enum GenPhase {
     /// Depositing and settling stage [`GenProgress::stage`].
     Deposit,
-    /// The top platen compacts the column to the target height.
-    Compact,
-    /// The platen is gone; waiting for the column to come to rest.
+    /// The deep layers are released; waiting for the whole column to come to rest.
     Rest,
     /// Cutting the cylinder and finding contacts (no more rapier steps).
     Contacts,
@@ -120,8 +118,8 @@ impl Sim<'_> {
 
     /// Steps until the r.m.s. speed of the moving particles is below `speed` (checked every
     /// [`CHECK_EVERY`] steps, not before `min_steps`), or `max_steps` are done. Returns whether
-    /// the criterion was met, the last kinetic energy and the steps taken. `before_step` may
-    /// move a platen.
+    /// the criterion was met, the last kinetic energy and the steps taken. While `before_step`
+    /// returns true the criterion is not applied.
     fn settle(
         &mut self,
         phase: GenPhase,
@@ -222,12 +220,6 @@ impl Sim<'_> {
         (self.bodies, self.colliders, self.radii, self.masses, self.frozen) = (bodies, colliders, radii, masses, frozen);
         removed
     }
-
-    fn set_friction(&mut self, mu: f64) {
-        for &h in &self.colliders {
-            self.world.colliders[h].set_friction(mu as Real);
-        }
-    }
 }
 
 /// Positions of a loose lattice filling the box from height `z0` (bottom of the lowest
@@ -325,8 +317,8 @@ fn median(v: &mut [f64]) -> f64 {
     if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) }
 }
 
-/// Generates a packing: staged rapier3d deposition, platen compaction to the target height,
-/// rest, cylinder cut and contacts with forces (`docs/packing.md` describes every step).
+/// Generates a packing: staged rapier3d deposition under added gravity, cut of the column at
+/// the target height, rest, cylinder cut and contacts with forces (`docs/packing.md` describes every step).
 ///
 /// `progress` is called every few steps. The result is deterministic for a given
 /// `(params, seed)` on one machine. Errors: invalid parameters (naming the field), a simulation
@@ -438,7 +430,7 @@ pub fn generate(
         let (_settled, _ke, _n) =
             sim.settle(GenPhase::Deposit, p.settle_speed_m_s, min_steps, p.max_stage_steps as u64, |_, _| false)?;
         sim.check_inside()?;
-        if p.freeze_depth_m > 0.0 && stage + 1 < stages {
+        if p.freeze_depth_m > 0.0 {
             let cut = sim.highest_center() - p.freeze_depth_m;
             for k in 0..sim.bodies.len() {
                 if sim.pos(k)[2] < cut {
@@ -448,49 +440,19 @@ pub fn generate(
         }
     }
 
-    // Compaction: release everything, lower a kinematic platen to the target height with
-    // `compaction_friction`, hold, restore friction, hold, remove the platen.
+    // Compaction is the added gravity of the deposition (`gravity_factor`); the column is then
+    // cut at the target height: particles poking above it are removed (the top face is cut
+    // like the cylinder's side).
+    let height_before = sim.column_top();
+    let trimmed = sim.trim_above(p.target_height_m);
+
+    // Release the frozen layers for the final rest, with the rest damping.
     for k in 0..sim.bodies.len() {
         sim.set_frozen(k, false);
+        let rb = &mut sim.world.bodies[sim.bodies[k]];
+        rb.set_linear_damping(p.rest_damping_per_s as Real);
+        rb.set_angular_damping(p.rest_damping_per_s as Real);
     }
-    let height_before = sim.column_top();
-    let mut platen_used = false;
-    let mut compaction_steps = 0u64;
-    if height_before > p.target_height_m {
-        platen_used = true;
-        let half_t = 0.005;
-        let z_start = height_before + 0.0005;
-        let platen = sim.world.insert(
-            RigidBodyBuilder::kinematic_position_based()
-                .translation(Vector::new((lx / 2.0) as Real, (ly / 2.0) as Real, (z_start + half_t) as Real)),
-            ColliderBuilder::cuboid((lx / 2.0) as Real, (ly / 2.0) as Real, half_t as Real)
-                .friction(p.wall_friction as Real)
-                .friction_combine_rule(CoefficientCombineRule::Min)
-                .restitution(0.0)
-                .restitution_combine_rule(CoefficientCombineRule::Min),
-        );
-        sim.set_friction(p.compaction_friction);
-        let dz = p.platen_speed_m_s * p.dt_s;
-        let travel_steps = ((z_start - p.target_height_m) / dz).ceil() as u64;
-        let target = p.target_height_m;
-        let move_platen = move |sim: &mut Sim, s: u64| -> bool {
-            let z = (z_start - dz * s as f64).max(target);
-            sim.world.bodies[platen.0]
-                .set_next_kinematic_translation(Vector::new((lx / 2.0) as Real, (ly / 2.0) as Real, (z + half_t) as Real));
-            s < travel_steps
-        };
-        let max = p.max_compaction_steps as u64;
-        let (_, _, n1) = sim.settle(GenPhase::Compact, p.settle_speed_m_s, travel_steps + 20, max, move_platen)?;
-        sim.set_friction(p.friction);
-        let (_, _, n2) = sim.settle(GenPhase::Compact, p.settle_speed_m_s, 20, max, |_, _| false)?;
-        sim.world.remove_body(platen.0);
-        let (_, _, n3) = sim.settle(GenPhase::Compact, p.settle_speed_m_s, 20, max, |_, _| false)?;
-        compaction_steps = n1 + n2 + n3;
-    }
-    let height_after_compaction = sim.column_top();
-    // Trim: particles still poking above the target height are removed (the top face is cut
-    // like the cylinder's side).
-    let trimmed = sim.trim_above(p.target_height_m);
 
     // Rest.
     let (at_rest, ke, _) = sim.settle(GenPhase::Rest, p.rest_speed_m_s, 30, p.max_rest_steps as u64, |_, _| false)?;
@@ -555,7 +517,7 @@ pub fn generate(
         return Err(PackingError::Target {
             parameter: parameter.into(),
             message: format!(
-                "column height {column_height:.5} m (before compaction {height_before:.5} m) misses the target {} ± {} m",
+                "column height {column_height:.5} m (deposited column {height_before:.5} m) misses the target {} ± {} m",
                 p.target_height_m, p.height_tolerance_m
             ),
         });
@@ -577,9 +539,26 @@ pub fn generate(
         z_min: 0.0,
         z_max: column_height,
     };
-    let kept = cut_cylinder(&all, &cylinder);
-    let particles: Vec<Particle> = kept.iter().map(|&k| all[k]).collect();
+    let mut kept = cut_cylinder(&all, &cylinder);
+    let mut particles: Vec<Particle> = kept.iter().map(|&k| all[k]).collect();
     let mut contacts = find_contacts(&particles, p.contact_gap_tolerance_m);
+    // Rattlers: kept particles without any contact (caged, carrying no load) are removed, so
+    // every particle of the packing belongs to the contact network.
+    let mut rattlers = 0usize;
+    if p.remove_rattlers {
+        let mut z = vec![0u32; particles.len()];
+        for c in &contacts {
+            z[c.i as usize] += 1;
+            z[c.j as usize] += 1;
+        }
+        rattlers = z.iter().filter(|&&k| k == 0).count();
+        if rattlers > 0 {
+            let keep: Vec<usize> = (0..particles.len()).filter(|&k| z[k] > 0).collect();
+            kept = keep.iter().map(|&k| kept[k]).collect();
+            particles = keep.iter().map(|&k| particles[k]).collect();
+            contacts = find_contacts(&particles, p.contact_gap_tolerance_m);
+        }
+    }
     for c in &mut contacts {
         let (i, j) = (kept[c.i as usize] as u32, kept[c.j as usize] as u32);
         c.normal_force = Some((pair_impulse.get(&(i, j)).copied().unwrap_or(0.0) / force_time).max(0.0));
@@ -603,11 +582,8 @@ pub fn generate(
         summary.insert(k.to_string(), v);
     };
     ins("column_height_m", column_height);
-    ins("height_before_compaction_m", height_before);
-    ins("compaction_steps", compaction_steps as f64);
-    ins("height_after_compaction_m", height_after_compaction);
+    ins("height_before_trim_m", height_before);
     ins("particles_trimmed", trimmed as f64);
-    ins("platen_used", if platen_used { 1.0 } else { 0.0 });
     ins("lattice_top_max_m", lattice_top_max);
     ins("kinetic_energy_j", ke);
     ins("kinetic_energy_bound_j", ke_bound);
@@ -622,6 +598,7 @@ pub fn generate(
     ins("contacts", n_c);
     ins("mean_coordination", if particles.is_empty() { 0.0 } else { 2.0 * n_c / particles.len() as f64 });
     ins("particles_without_contact", z.iter().filter(|&&k| k == 0).count() as f64);
+    ins("rattlers_removed", rattlers as f64);
     ins("contacts_with_gap", contacts.iter().filter(|c| c.overlap < 0.0).count() as f64);
     ins("contacts_with_force", forces.iter().filter(|&&f| f > 0.0).count() as f64);
     ins("overlap_mean_m", if n_c > 0.0 { overlaps.iter().sum::<f64>() / n_c } else { 0.0 });

@@ -1,7 +1,7 @@
 //! FrostDEM packing generator (paper §4.4, `docs/packing.md`).
 //!
-//! [`generate`] deposits spheres in a box with rapier3d in stages under added gravity,
-//! compacts the column with a top platen to the target height, lets it come to rest, cuts a
+//! [`generate`] deposits spheres in a box with rapier3d in stages under added gravity (the
+//! compaction), cuts the column at the target height, lets it come to rest, cuts a
 //! vertical cylinder (parry3d shape test on the centres), finds the contacts among the kept
 //! particles (parry3d BVH, gap tolerance) and records each contact's overlap, branch vector and
 //! normal force (rapier contact impulse / Δt at rest). The result is a

@@ -22,13 +22,13 @@ pub struct PackingParams {
     /// Inhomogeneity coefficient c: radii are uniform in `[r(1−c), r(1+c)]`. Range `[0, 1)`.
     /// Default `0.3` (paper §4.4.1).
     pub inhomogeneity: f64,
-    /// Number of particles deposited in the box. Default `42_700`, chosen so that the 75 mm
-    /// cylinder cut from the 0.18 m column holds ≈ 34,190 particles (paper §4.4.2).
+    /// Number of particles deposited in the box (some more than the target height holds: the
+    /// excess above it is cut off). Default `44_000`.
     pub particle_count: u32,
     /// Number of deposition stages; each deposits `particle_count / stages` particles
     /// (the first stages take the remainder). Default `5` (paper §4.4.1).
     pub stages: u32,
-    /// Gravity during deposition, compaction and at rest, as a multiple of
+    /// Gravity during deposition (the compaction) and at rest, as a multiple of
     /// [`standard_gravity_m_s2`](Self::standard_gravity_m_s2). Default `4.0` (paper §4.4.1).
     pub gravity_factor: f64,
     /// Standard gravity g [m/s²]. Default `9.81`.
@@ -36,18 +36,19 @@ pub struct PackingParams {
     /// Particle (solid) density [kg/m³]; sets masses and so the contact forces. Default `2700`.
     pub particle_density_kg_m3: f64,
     /// Particle–particle friction coefficient μ during deposition and at rest (≥ 0).
-    /// Friction sets the loose density. Default `0.1`.
+    /// Friction sets the density (lower is denser); `0` gives the densest column and the
+    /// cylinder count closest to the paper's. Default `0.0`.
     pub friction: f64,
-    /// Particle–particle friction coefficient while the platen compacts the column (≥ 0).
-    /// Default `0.0` (lubricated compaction lets the column densify to the target height).
-    pub compaction_friction: f64,
     /// Friction of the box walls and floor (≥ 0). Default `0.0`: frictionless walls carry no
     /// weight, so the floor reaction balances the column's weight (the check of the generator).
     pub wall_friction: f64,
-    /// Target height of the compacted column (top of the highest particle) [m]. Default `0.18`
-    /// (paper §4.4.1).
+    /// Height of the compacted column [m]: after the deposition, every particle whose top is
+    /// above it is removed, so the column height (top of the highest particle) is at most this.
+    /// Default `0.18` (paper §4.4.1).
     pub target_height_m: f64,
-    /// Accepted deviation of the final column height from the target [m]. Default `0.002`.
+    /// Accepted deviation of the final column height from the target [m]; a deposited column
+    /// lower than `target_height_m − height_tolerance_m` is an error naming `particle_count`.
+    /// Default `0.002`.
     pub height_tolerance_m: f64,
     /// Diameter of the vertical cylinder cut from the box, centred on the box axis [m].
     /// Default `0.075` (paper §4.1.3, §4.4.2).
@@ -57,22 +58,20 @@ pub struct PackingParams {
     pub contact_gap_tolerance_m: f64,
     /// The final state is at rest when the r.m.s. particle speed is below this [m/s]; the
     /// kinetic-energy bound is `½ Σ m_i v²` with this speed (recorded as `kinetic_energy_bound_j`).
-    /// Default `1e-3`.
+    /// Default `2e-3`.
     pub rest_speed_m_s: f64,
     /// A deposition stage is settled when the r.m.s. speed of the moving particles is below
     /// this [m/s]. Default `0.01`.
     pub settle_speed_m_s: f64,
     /// Particles whose centre lies deeper than this below the highest centre are frozen
     /// (made fixed bodies) after each stage, to save time [m]. They are released again for the
-    /// compaction and the final rest. `0` disables freezing. Default `0.03`.
+    /// final rest. `0` disables freezing. Default `0.03`.
     pub freeze_depth_m: f64,
     /// Gap between the pile's highest particle top and the bottom of the next stage's loose
     /// lattice [m]. Default `0.001`.
     pub lattice_gap_m: f64,
     /// Spacing of the loose lattice as a multiple of the largest diameter (> 1). Default `1.02`.
     pub lattice_spacing_factor: f64,
-    /// Speed of the top platen during compaction [m/s]. Default `0.05`.
-    pub platen_speed_m_s: f64,
     /// Time step of rapier3d [s]. Default `1e-3`.
     pub dt_s: f64,
     /// Rapier solver iterations per step. Default `8`.
@@ -98,12 +97,17 @@ pub struct PackingParams {
     pub linear_damping_per_s: f64,
     /// Angular velocity damping of the particles [1/s]. Default `1.0`.
     pub angular_damping_per_s: f64,
+    /// Linear and angular velocity damping during the final rest, once all layers are
+    /// released [1/s]: it removes the slow creep of the released pile. It does not bias the
+    /// forces at rest (the velocities are ≈ 0). Default `10.0`.
+    pub rest_damping_per_s: f64,
     /// Upper bound on the steps spent settling one deposition stage. Default `3000`.
     pub max_stage_steps: u32,
-    /// Upper bound on the steps of the compaction (platen down and hold). Default `3000`.
-    pub max_compaction_steps: u32,
-    /// Upper bound on the steps spent reaching rest after the platen is removed. Default `3000`.
+    /// Upper bound on the steps spent reaching rest once all layers are released. Default `3000`.
     pub max_rest_steps: u32,
+    /// Remove the kept particles that have no contact (rattlers) from the packing, so that
+    /// every particle is connected. Default `true`.
+    pub remove_rattlers: bool,
     /// Relative tolerance of the force balance: |floor reaction − weight| / weight. Default `0.02`.
     pub force_balance_tolerance: f64,
 }
@@ -114,24 +118,22 @@ impl Default for PackingParams {
             box_size_m: [0.075, 0.075, 0.25],
             radius_m: 0.0015,
             inhomogeneity: 0.3,
-            particle_count: 42_700,
+            particle_count: 44_000,
             stages: 5,
             gravity_factor: 4.0,
             standard_gravity_m_s2: 9.81,
             particle_density_kg_m3: 2700.0,
-            friction: 0.1,
-            compaction_friction: 0.0,
+            friction: 0.0,
             wall_friction: 0.0,
             target_height_m: 0.18,
             height_tolerance_m: 0.002,
             cylinder_diameter_m: 0.075,
             contact_gap_tolerance_m: 3e-5,
-            rest_speed_m_s: 1e-3,
+            rest_speed_m_s: 2e-3,
             settle_speed_m_s: 0.01,
             freeze_depth_m: 0.03,
             lattice_gap_m: 0.001,
             lattice_spacing_factor: 1.02,
-            platen_speed_m_s: 0.05,
             dt_s: 1e-3,
             solver_iterations: 8,
             contact_natural_frequency_hz: 2000.0,
@@ -143,9 +145,10 @@ impl Default for PackingParams {
             restitution: 0.0,
             linear_damping_per_s: 1.0,
             angular_damping_per_s: 1.0,
+            rest_damping_per_s: 10.0,
             max_stage_steps: 3000,
-            max_compaction_steps: 3000,
             max_rest_steps: 3000,
+            remove_rattlers: true,
             force_balance_tolerance: 0.02,
         }
     }
@@ -240,7 +243,6 @@ impl PackingParams {
         pos("standard_gravity_m_s2", self.standard_gravity_m_s2)?;
         pos("particle_density_kg_m3", self.particle_density_kg_m3)?;
         nonneg("friction", self.friction)?;
-        nonneg("compaction_friction", self.compaction_friction)?;
         nonneg("wall_friction", self.wall_friction)?;
         pos("target_height_m", self.target_height_m)?;
         pos("height_tolerance_m", self.height_tolerance_m)?;
@@ -254,7 +256,6 @@ impl PackingParams {
         if self.lattice_spacing_factor <= 1.0 {
             return Err(bad(src, "lattice_spacing_factor", format!("is {}; must be > 1", self.lattice_spacing_factor)));
         }
-        pos("platen_speed_m_s", self.platen_speed_m_s)?;
         pos("dt_s", self.dt_s)?;
         if self.solver_iterations == 0 {
             return Err(bad(src, "solver_iterations", "is 0; must be ≥ 1".into()));
@@ -273,9 +274,9 @@ impl PackingParams {
         }
         nonneg("linear_damping_per_s", self.linear_damping_per_s)?;
         nonneg("angular_damping_per_s", self.angular_damping_per_s)?;
+        nonneg("rest_damping_per_s", self.rest_damping_per_s)?;
         for (name, n) in [
             ("max_stage_steps", self.max_stage_steps),
-            ("max_compaction_steps", self.max_compaction_steps),
             ("max_rest_steps", self.max_rest_steps),
         ] {
             if n == 0 {
