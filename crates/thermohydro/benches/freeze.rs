@@ -2,7 +2,11 @@
 //!
 //! cargo bench -p frostdem-thermohydro --bench freeze -- [--packing FILE] [--hours H]
 //!     [--cold C] [--runs explicit:2,implicit:60,implicit:300] [--threads N]
-//!     [--cg-tol X] [--newton-tol X]
+//!     [--cg-tol X] [--newton-tol X] [--lattice NX,NY,NZ] [--reference scheme:dt]
+//!
+//! With `--reference`, that run is done first and every run also prints its error against it:
+//! the largest sensor-temperature difference over all records [K], the largest difference of
+//! the final 1 cm water profile [% points] and the difference of the final front height [m].
 //!
 //! Without `--packing` it uses a synthetic simple cubic lattice `cubic_lattice(30, 30, 40, 1.5 mm)`
 //! (36,000 particles, 0.09 × 0.09 × 0.12 m) with plates z < 0.01 m (+1 °C) and
@@ -23,6 +27,8 @@ fn main() {
     let mut threads = 0usize;
     let mut cg_tol: Option<f64> = None;
     let mut newton_tol: Option<f64> = None;
+    let mut lattice = (30usize, 30usize, 40usize);
+    let mut reference: Option<String> = None;
     while let Some(a) = args.next() {
         match a.as_str() {
             "--packing" => packing_path = args.next().map(PathBuf::from),
@@ -32,6 +38,11 @@ fn main() {
             "--threads" => threads = args.next().and_then(|v| v.parse().ok()).expect("--threads N"),
             "--cg-tol" => cg_tol = args.next().and_then(|v| v.parse().ok()),
             "--newton-tol" => newton_tol = args.next().and_then(|v| v.parse().ok()),
+            "--lattice" => {
+                let v: Vec<usize> = args.next().expect("--lattice NX,NY,NZ").split(',').map(|x| x.parse().expect("integer")).collect();
+                lattice = (v[0], v[1], v[2]);
+            }
+            "--reference" => reference = args.next(),
             "--bench" => {}
             other => panic!("unknown argument {other}"),
         }
@@ -47,10 +58,12 @@ fn main() {
             frostdem_format::read_packing(p).expect("packing")
         }
         None => {
-            scene.packing = PackingSource::Path("synthetic:cubic_lattice(30,30,40,0.0015)".into());
-            scene.plates.top = Some(Plate { height_m: 0.11, temperature_c: cold });
-            scene.output.sensor_heights_m = vec![0.09, 0.07, 0.05, 0.03];
-            frostdem_format::cubic_lattice(30, 30, 40, 0.0015)
+            let (nx, ny, nz) = lattice;
+            scene.packing = PackingSource::Path(format!("synthetic:cubic_lattice({nx},{ny},{nz},0.0015)").into());
+            let top = nz as f64 * 0.003 - 0.01;
+            scene.plates.top = Some(Plate { height_m: top, temperature_c: cold });
+            scene.output.sensor_heights_m = [0.09, 0.07, 0.05, 0.03, 0.01].into_iter().filter(|h| *h < top - 0.01).collect();
+            frostdem_format::cubic_lattice(nx, ny, nz, 0.0015)
         }
     };
     let t_read = t0.elapsed().as_secs_f64();
@@ -64,7 +77,12 @@ fn main() {
     }
     println!("packing: {} particles ({}), read/built in {t_read:.2} s; {hours} h at {cold} °C",
         packing.particles.len(), packing_path.as_ref().map_or("synthetic lattice".into(), |p| p.display().to_string()));
-    for spec in runs.split(',') {
+    let mut specs: Vec<(bool, String)> = runs.split(',').map(|x| (false, x.to_string())).collect();
+    if let Some(r) = &reference {
+        specs.insert(0, (true, r.clone()));
+    }
+    let mut refres: Option<frostdem_thermohydro::RunResult> = None;
+    for (is_ref, spec) in specs {
         let (scheme, dt) = spec.split_once(':').expect("scheme:dt");
         scene.time.scheme = match scheme {
             "explicit" => Scheme::Explicit,
@@ -76,6 +94,19 @@ fn main() {
         let mut sim = Simulation::new(&scene, &packing).expect("simulation");
         let t_build = t1.elapsed().as_secs_f64();
         let res = sim.run(&mut |_| {}).expect("run");
+        let err = refres.as_ref().map(|r| {
+            let mut dt_max = 0.0f64;
+            for (a, b) in r.sensor_temps_c.iter().zip(&res.sensor_temps_c) {
+                for (x, y) in a.iter().zip(b) {
+                    if x.is_finite() && y.is_finite() {
+                        dt_max = dt_max.max((x - y).abs());
+                    }
+                }
+            }
+            let dw = r.water_profile.values.iter().zip(&res.water_profile.values).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+            let df = (r.front_height_m.last().unwrap() - res.front_height_m.last().unwrap()).abs();
+            format!(" | vs reference: sensors {dt_max:.2e} K, water {dw:.2e} %, front {df:.2e} m")
+        });
         println!(
             "{scheme:>8} dt={dt:>5} s: wall {:>7.2} s (network {t_build:.2} s) | elements {} k_eff_hertz {:.4e} factor {:.4e} | steps {} substeps {} retries {} newton {} (water {}) cg {} (water {}) | front {:.4} m, max w {:.2} % at {:.3} m | energy res {:.1e}, water res {:.1e} | min limits heat {:.3} s water {:.3} s",
             res.wall_time_s, res.elements, res.k_eff_hertz, res.conductance_factor, res.stats.steps, res.stats.substeps,
@@ -83,5 +114,12 @@ fn main() {
             res.front_height_m.last().copied().unwrap_or(f64::NAN), res.max_water_content_pct, res.max_water_height_m,
             res.energy_residual_rel, res.water_residual_rel, res.stats.min_heat_limit_s, res.stats.min_water_limit_s,
         );
+        if let Some(e) = err {
+            println!("{:>8} dt={dt:>5} s:{e}", scheme);
+        }
+        if is_ref {
+            println!("(reference run)");
+            refres = Some(res);
+        }
     }
 }

@@ -144,7 +144,8 @@ fn water_prep(model: &Model, s: &State, ws: &mut Workspace) -> u64 {
     for i in 0..model.net.n {
         let ice = m.ice(s.w[i], s.theta_l[i]);
         ws.active[i] = s.t[i] >= m.t_seg;
-        ws.half_imp[i] = if ice > 0.0 { half_impedance(m, ice) } else { 1.0 };
+        // only pairs of two migrating elements use the impedance
+        ws.half_imp[i] = if ice > 0.0 && ws.active[i] { half_impedance(m, ice) } else { 1.0 };
         ws.full[i] = s.theta_l[i] + ice >= m.porosity;
         nfull += ws.full[i] as u64;
     }

@@ -322,7 +322,7 @@ pub struct TimeParams {
     pub max_newton: u32,
     /// Implicit: maximum consecutive halvings of one step; default 12.
     pub max_retries: u32,
-    /// Implicit: CG relative residual tolerance of each Newton correction; default 1e-8 (the
+    /// Implicit: CG relative residual tolerance of each Newton correction; default 1e-5 (the
     /// conservative final update makes the balances exact whatever the inner tolerance).
     pub cg_tol: f64,
     /// Implicit: CG iteration limit; default 2000.
@@ -341,7 +341,7 @@ impl Default for TimeParams {
             newton_tol: 1e-8,
             max_newton: 40,
             max_retries: 12,
-            cg_tol: 1e-8,
+            cg_tol: 1e-5,
             cg_max_iter: 2000,
         }
     }

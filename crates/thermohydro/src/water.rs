@@ -42,5 +42,5 @@ pub fn head(m: &Material, theta: f64, z: f64) -> (f64, f64) {
 /// Half-impedance of an element, 10^(F θ_ice/2), so that I_ij = half_i · half_j = 10^(F θ̄_ice).
 #[inline]
 pub fn half_impedance(m: &Material, theta_ice: f64) -> f64 {
-    10f64.powf(0.5 * m.imp_f * theta_ice)
+    (0.5 * m.imp_f * theta_ice * std::f64::consts::LN_10).exp()
 }

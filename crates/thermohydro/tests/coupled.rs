@@ -172,3 +172,49 @@ fn plate_heat_budget_closes_and_schemes_agree() {
     }
     assert!((fronts[0] - fronts[1]).abs() < 0.003, "fronts {fronts:?}");
 }
+
+/// Robustness on an irregular, polydisperse packing (perturbed lattice, radii in
+/// [0.7, 1.3] × 1.5 mm, contacts within a 0.6 mm gap, floored radii): the paper's scene physics in
+/// both schemes runs without retries failing, conserves water and closes the energy budget.
+#[test]
+fn irregular_polydisperse_packing_runs_and_conserves() {
+    use frostdem_format::{packing_from_particles, Particle};
+    let mut seed = 12345u64;
+    let mut rnd = move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut ps = vec![];
+    let d = 3.0e-3;
+    for k in 0..24 {
+        for j in 0..4 {
+            for i in 0..4 {
+                let r = 1.5e-3 * (0.7 + 0.6 * rnd());
+                let c = [d * (i as f64 + 0.5) + 0.4e-3 * (rnd() - 0.5), d * (j as f64 + 0.5) + 0.4e-3 * (rnd() - 0.5), d * (k as f64 + 0.5) + 0.4e-3 * (rnd() - 0.5)];
+                ps.push(Particle { center: c, radius: r });
+            }
+        }
+    }
+    let packing = packing_from_particles(ps, 0.6e-3, "irregular");
+    for (scheme, dt) in [(Scheme::Explicit, 2.0), (Scheme::Implicit, 120.0)] {
+        let mut scene = heat_scene();
+        scene.processes = Processes::default();
+        scene.heat.conductance = ConductanceMode::HertzCalibrated;
+        scene.plates.bottom = Some(Plate { height_m: 0.006, temperature_c: 1.0 });
+        scene.plates.top = Some(Plate { height_m: 0.066, temperature_c: -10.0 });
+        scene.time.scheme = scheme;
+        scene.time.dt_s = dt;
+        scene.time.duration_h = Some(1.5);
+        scene.output.interval_min = 60.0;
+        let mut sim = Simulation::new(&scene, &packing).unwrap();
+        assert!((sim.model.net.k_eff() - 1.32).abs() < 1e-9);
+        let res = run(&mut sim);
+        assert!(res.energy_residual_rel < 1e-10, "{scheme:?}: {}", res.energy_residual_rel);
+        assert!(res.water_residual_rel < 1e-13, "{scheme:?}: {}", res.water_residual_rel);
+        let f = *res.front_height_m.last().unwrap();
+        assert!(f > 0.0 && f < 0.06, "{scheme:?}: front {f}");
+        eprintln!("{scheme:?}: front {f} max w {} stats {:?}", res.max_water_content_pct, res.stats);
+    }
+}
