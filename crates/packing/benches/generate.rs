@@ -15,6 +15,16 @@ fn peak_rss_kib() -> Option<u64> {
     line.split_whitespace().nth(1)?.parse().ok()
 }
 
+/// User + system CPU time of this process [s] (from /proc/self/stat, clock ticks of 1/100 s).
+fn cpu_time_s() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    let rest = stat.rsplit_once(')')?.1;
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    let utime: f64 = fields.get(11)?.parse().ok()?;
+    let stime: f64 = fields.get(12)?.parse().ok()?;
+    Some((utime + stime) / 100.0)
+}
+
 fn main() {
     let seed: u64 = std::env::var("FROSTDEM_SEED").ok().and_then(|s| s.parse().ok()).unwrap_or(1);
     let params = match std::env::var_os("FROSTDEM_PARAMS") {
@@ -55,6 +65,7 @@ fn main() {
         Err(e) => println!("generation failed: {e}"),
     }
     println!("wall_time_s = {wall:.2}");
+    println!("cpu_time_s = {:.2}", cpu_time_s().unwrap_or(f64::NAN));
     println!("peak_rss_mib = {:.1}", peak_rss_kib().unwrap_or(0) as f64 / 1024.0);
     println!("threads = {}", std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
 }
