@@ -1,2 +1,311 @@
+//! Integration tests that drive the real `frostdem` binary in a temporary directory.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// A temporary working directory and the binary.
+struct Env {
+    dir: tempfile::TempDir,
+}
+
+impl Env {
+    fn new() -> Env {
+        Env {
+            dir: tempfile::tempdir().unwrap(),
+        }
+    }
+
+    fn path(&self, name: &str) -> PathBuf {
+        self.dir.path().join(name)
+    }
+
+    /// Runs `frostdem ARGS` in the directory, with the packing cache inside it.
+    fn run(&self, args: &[&str]) -> Output {
+        Command::new(env!("CARGO_BIN_EXE_frostdem"))
+            .args(args)
+            .current_dir(self.dir.path())
+            .env("XDG_CACHE_HOME", self.path("cache"))
+            .env_remove("HOME")
+            .output()
+            .expect("the binary runs")
+    }
+
+    fn write(&self, name: &str, text: &str) -> PathBuf {
+        let p = self.path(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+
+    /// A synthetic column (simple cubic lattice, 4 × 4 × 30 spheres of 1.5 mm: 0.09 m high).
+    fn lattice_packing(&self, name: &str, nx: usize) -> PathBuf {
+        let p = frostdem_format::cubic_lattice(nx, nx, 30, 0.0015);
+        let path = self.path(name);
+        frostdem_format::write_packing(&path, &p).unwrap();
+        path
+    }
+
+    /// A short freezing scene on `packing`: plates 1 cm at the bottom, 2 cm at the top.
+    fn scene(&self, name: &str, packing: &Path, extra: &str) -> PathBuf {
+        let text = format!(
+            "[packing]\npath = {:?}\n\n[plates.bottom]\nheight_m = 0.01\ntemperature_c = 1.0\n\n\
+             [plates.top]\nheight_m = 0.07\ntemperature_c = -7.0\n\n[time]\nscheme = \"implicit\"\ndt_s = 60.0\n\
+             duration_min = 120.0\n\n[output]\ninterval_min = 10.0\nsnapshot_min = [0.0, 60.0]\n\
+             sensor_heights_m = [0.05, 0.03, 0.01]\n{extra}",
+            packing.display().to_string()
+        );
+        self.write(name, &text)
+    }
+}
+
+fn code(o: &Output) -> i32 {
+    o.status.code().unwrap_or(-1)
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
 #[test]
-fn placeholder_removed_later() {}
+fn help_explains_every_command_with_units() {
+    let env = Env::new();
+    for cmd in [
+        "reproduce",
+        "pack",
+        "freeze",
+        "stats",
+        "scene",
+        "check",
+        "accuracy",
+    ] {
+        let o = env.run(&[cmd, "--help"]);
+        assert_eq!(code(&o), 0, "{cmd} --help");
+        assert!(
+            stdout(&o).contains("Usage: frostdem"),
+            "{cmd}: {}",
+            stdout(&o)
+        );
+    }
+    let o = env.run(&["freeze", "--help"]);
+    assert!(stdout(&o).contains("Time step [s]"), "{}", stdout(&o));
+    let o = env.run(&["no-such-command"]);
+    assert_eq!(code(&o), 2);
+}
+
+#[test]
+fn default_scene_is_a_valid_scene_and_check_accepts_it() {
+    let env = Env::new();
+    let o = env.run(&["scene", "--default"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let text = stdout(&o);
+    for key in [
+        "[plates.top]",
+        "temperature_c = -7",
+        "k_ph",
+        "[water]",
+        "[time]",
+    ] {
+        assert!(text.contains(key), "default scene lacks {key}:\n{text}");
+    }
+    // With its packing replaced by a file, `check` validates the scene and builds the network.
+    let packing = env.lattice_packing("p.json", 4);
+    let body = text.replace(
+        "[packing.generate]\n",
+        &format!("[packing]\npath = {:?}\n", packing.display().to_string()),
+    );
+    let body = body.replace("height_m = 0.16", "height_m = 0.07");
+    env.write("s.toml", &body);
+    let o = env.run(&["check", "s.toml"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+}
+
+#[test]
+fn bad_scenes_name_the_file_and_field_and_exit_2() {
+    let env = Env::new();
+    let packing = env.lattice_packing("p.json", 4);
+    let cases = [
+        ("unknown.toml", "[heat]\ncolour = 3\n", "colour"),
+        ("range.toml", "[phase_change]\nk_ph = -1.0\n", "k_ph"),
+        (
+            "nan.toml",
+            "[initial]\ntemperature_c = nan\n",
+            "temperature_c",
+        ),
+    ];
+    for (name, extra, field) in cases {
+        let scene = env.scene(name, &packing, extra);
+        let o = env.run(&["check", scene.to_str().unwrap()]);
+        assert_eq!(code(&o), 2, "{name}: {}", stderr(&o));
+        let e = stderr(&o);
+        assert!(
+            e.contains(name) && e.contains(field),
+            "{name}: error must name file and field: {e}"
+        );
+        assert_eq!(e.trim().lines().count(), 1, "one line: {e}");
+    }
+    let o = env.run(&["check", "missing.toml"]);
+    assert_eq!(code(&o), 2);
+    assert!(stderr(&o).contains("missing.toml"));
+}
+
+#[test]
+fn bad_packing_files_exit_2_and_write_nothing() {
+    let env = Env::new();
+    let good = env.lattice_packing("p.json", 4);
+    let bytes = std::fs::read(&good).unwrap();
+    std::fs::write(env.path("cut.json"), &bytes[..bytes.len() / 3]).unwrap();
+    let text = String::from_utf8(bytes.clone()).unwrap();
+    env.write(
+        "neg.json",
+        &text.replacen("\"radius\":0.0015", "\"radius\":-0.0015", 1),
+    );
+    env.write(
+        "schema.json",
+        &text.replacen("\"schema_version\":1", "\"schema_version\":9", 1),
+    );
+    for (name, needle) in [
+        ("cut.json", "not a valid packing file"),
+        ("neg.json", "particles[0].radius"),
+        ("schema.json", "schema_version"),
+    ] {
+        let scene = env.scene("s.toml", &env.path(name), "");
+        let out = env.path(&format!("out-{name}"));
+        let o = env.run(&[
+            "freeze",
+            "--scene",
+            scene.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(code(&o), 2, "{name}: {}", stderr(&o));
+        assert!(
+            stderr(&o).contains(name) && stderr(&o).contains(needle),
+            "{name}: {}",
+            stderr(&o)
+        );
+        assert!(!out.exists(), "{name}: no partial output");
+        let o = env.run(&["stats", name]);
+        assert_eq!(code(&o), 2, "stats {name}");
+    }
+}
+
+#[test]
+fn freeze_writes_every_output_with_its_columns() {
+    let env = Env::new();
+    let packing = env.lattice_packing("p.json", 4);
+    let scene = env.scene("s.toml", &packing, "");
+    let o = env.run(&["-q", "freeze", "--scene", "s.toml", "--out", "run"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let _ = scene;
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(env.path("run/summary.json")).unwrap()).unwrap();
+    assert!(summary.is_object());
+    let headline: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let water = headline["water_residual_rel"].as_f64().unwrap();
+    assert!(water < 1e-10, "closed system conserves water: {water}");
+    let sensors = std::fs::read_to_string(env.path("run/sensors.csv")).unwrap();
+    let header = sensors.lines().next().unwrap();
+    assert!(header.starts_with("time_min"), "{header}");
+    assert_eq!(
+        header.split(',').count(),
+        4,
+        "time + three sensors: {header}"
+    );
+    // 120 min at 10 min intervals: 13 records.
+    assert_eq!(sensors.lines().count(), 1 + 13, "{sensors}");
+    for f in [
+        "front.csv",
+        "water_profile.csv",
+        "temperature_profile.csv",
+        "diagnostics.csv",
+        "scene.toml",
+    ] {
+        assert!(env.path("run").join(f).exists(), "{f} missing");
+    }
+    let pvd = std::fs::read_to_string(env.path("run").join("run.pvd")).unwrap_or_default();
+    assert!(
+        pvd.contains("timestep=\"3600"),
+        "a ParaView collection with physical times [s]: {pvd}"
+    );
+    let snapshots = std::fs::read_dir(env.path("run/snapshots"))
+        .unwrap()
+        .count();
+    assert_eq!(
+        snapshots, 3,
+        "snapshots at 0 and 60 min, and the end (120 min)"
+    );
+    // The resolved scene is a valid scene.
+    let o = env.run(&["check", "run/scene.toml"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+}
+
+#[test]
+fn stats_compares_two_packings_and_flags_differences() {
+    let env = Env::new();
+    env.lattice_packing("a.json", 4);
+    env.lattice_packing("b.json", 5);
+    let o = env.run(&["stats", "a.json", "b.json"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let s = stdout(&o);
+    assert!(
+        s.contains("a.json") && s.contains("b.json") && s.contains("Kolmogorov"),
+        "{s}"
+    );
+    let o = env.run(&["stats", "--json", "a.json", "b.json"]);
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v["packings"].as_array().unwrap().len(), 2);
+    assert!(v["comparison"].is_object());
+    // Identical packings: every KS statistic is 0, so a zero tolerance passes.
+    let o = env.run(&["stats", "--ks-tolerance", "0", "a.json", "a.json"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+}
+
+#[test]
+fn reproduce_writes_the_report_and_plots() {
+    let env = Env::new();
+    let packing = env.lattice_packing("p.json", 4);
+    let o = env.run(&[
+        "-q",
+        "reproduce",
+        "--packing",
+        packing.to_str().unwrap(),
+        "--minutes",
+        "60",
+        "--scheme",
+        "implicit",
+        "--dt",
+        "60",
+        "--out",
+        "rep",
+    ]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let report = std::fs::read_to_string(env.path("rep/report.md")).unwrap();
+    for needle in [
+        "Table 4",
+        "| -5 | 25.2 |",
+        "| -7 | 24.3 |",
+        "| -10 | 22.7 |",
+        "§5.1",
+    ] {
+        assert!(report.contains(needle), "report lacks {needle}:\n{report}");
+    }
+    for stem in [
+        "fig7-sensor-temperatures",
+        "fig8-front",
+        "fig9-water-content",
+        "fig10-temperature-profile",
+    ] {
+        let png = std::fs::read(env.path(&format!("rep/plots/{stem}.png"))).unwrap();
+        assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{stem}.png is a PNG");
+        assert!(env.path(&format!("rep/plots/{stem}.svg")).exists());
+    }
+    for dir in ["cold-end-5c", "cold-end-7c", "cold-end-10c"] {
+        assert!(
+            env.path("rep").join(dir).join("summary.json").exists(),
+            "{dir}"
+        );
+    }
+}

@@ -141,6 +141,25 @@ fn reproduce_packing(
     obtain_packing(&choice, cache, v)
 }
 
+/// The paper's plates are the lowest 1 cm and the highest 2 cm of a 0.18 m column. On a packing of
+/// another height (a user's own, or a small test column) the top plate is moved to keep its 2 cm.
+fn adapt_plates(scene: &mut Scene, packing: &PackingFile, v: Verbosity) {
+    let height = packing.container.column_height;
+    if let Some(top) = scene.plates.top.as_mut() {
+        let wanted = height - 0.02;
+        if (top.height_m - wanted).abs() > 0.002 {
+            log(
+                v,
+                format!(
+                    "packing column is {height:.4} m high: top plate moved from z > {} m to z > {wanted:.4} m",
+                    top.height_m
+                ),
+            );
+            top.height_m = wanted;
+        }
+    }
+}
+
 /// `frostdem reproduce`.
 pub fn reproduce(a: ReproduceArgs, v: Verbosity) -> Result<()> {
     let started = Instant::now();
@@ -150,6 +169,7 @@ pub fn reproduce(a: ReproduceArgs, v: Verbosity) -> Result<()> {
     for row in PAPER {
         let mut scene = Scene::paper(row.cold_end_c);
         scene.packing = PackingSource::Path(packing_path.clone());
+        adapt_plates(&mut scene, &packing, v);
         if let Some(m) = a.minutes {
             scene.time.duration_h = None;
             scene.time.duration_min = Some(m);
