@@ -3,6 +3,10 @@
 //! cargo bench -p frostdem-thermohydro --bench freeze -- [--packing FILE] [--hours H]
 //!     [--cold C] [--runs explicit:2,implicit:60,implicit:300] [--threads N]
 //!     [--cg-tol X] [--newton-tol X] [--lattice NX,NY,NZ] [--reference scheme:dt]
+//!     [--scene FILE] [--plates BOTTOM,TOP]
+//!
+//! `--scene` takes every setting from a scene file (its `[packing] path`), then applies the
+//! other options (the duration only if `--hours` is given). `--plates` sets the plate heights [m].
 //!
 //! With `--reference`, that run is done first and every run also prints its error against it:
 //! the largest sensor-temperature difference over all records [K], the largest difference of
@@ -29,10 +33,21 @@ fn main() {
     let mut newton_tol: Option<f64> = None;
     let mut lattice = (30usize, 30usize, 40usize);
     let mut reference: Option<String> = None;
+    let mut scene_file: Option<PathBuf> = None;
+    let mut plates: Option<(f64, f64)> = None;
+    let mut hours_given = false;
     while let Some(a) = args.next() {
         match a.as_str() {
             "--packing" => packing_path = args.next().map(PathBuf::from),
-            "--hours" => hours = args.next().and_then(|v| v.parse().ok()).expect("--hours H"),
+            "--hours" => {
+                hours = args.next().and_then(|v| v.parse().ok()).expect("--hours H");
+                hours_given = true;
+            }
+            "--scene" => scene_file = args.next().map(PathBuf::from),
+            "--plates" => {
+                let v: Vec<f64> = args.next().expect("--plates B,T").split(',').map(|x| x.parse().expect("number")).collect();
+                plates = Some((v[0], v[1]));
+            }
             "--cold" => cold = args.next().and_then(|v| v.parse().ok()).expect("--cold C"),
             "--runs" => runs = args.next().expect("--runs list"),
             "--threads" => threads = args.next().and_then(|v| v.parse().ok()).expect("--threads N"),
@@ -51,6 +66,19 @@ fn main() {
         rayon::ThreadPoolBuilder::new().num_threads(threads).build_global().ok();
     }
     let mut scene = Scene::paper(cold);
+    if let Some(f) = &scene_file {
+        scene = Scene::from_file(f).expect("scene");
+        if let PackingSource::Path(p) = &scene.packing {
+            packing_path = Some(p.clone());
+        }
+        if !hours_given {
+            hours = scene.time.duration_s() / 3600.0;
+        }
+    }
+    if let Some((b, t)) = plates {
+        scene.plates.bottom = Some(Plate { height_m: b, temperature_c: 1.0 });
+        scene.plates.top = Some(Plate { height_m: t, temperature_c: cold });
+    }
     let t0 = std::time::Instant::now();
     let packing = match &packing_path {
         Some(p) => {
@@ -68,6 +96,7 @@ fn main() {
     };
     let t_read = t0.elapsed().as_secs_f64();
     scene.time.duration_h = Some(hours);
+    scene.time.duration_min = None;
     scene.output.snapshot_min = vec![];
     if let Some(t) = cg_tol {
         scene.time.cg_tol = t;
