@@ -444,6 +444,15 @@ pub fn generate(
     // cut at the target height: particles poking above it are removed (the top face is cut
     // like the cylinder's side).
     let height_before = sim.column_top();
+    if height_before < p.target_height_m - p.height_tolerance_m {
+        return Err(PackingError::Target {
+            parameter: "particle_count".into(),
+            message: format!(
+                "the deposited column is {height_before:.5} m high, below the target {} ± {} m: deposit more particles",
+                p.target_height_m, p.height_tolerance_m
+            ),
+        });
+    }
     let trimmed = sim.trim_above(p.target_height_m);
 
     // Release the frozen layers for the final rest, with the rest damping.

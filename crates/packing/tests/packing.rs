@@ -215,3 +215,10 @@ fn same_seed_same_bytes_other_seed_other_packing() {
     let b = generate(&params, 8, &mut |_| {}).unwrap().to_json_bytes();
     assert!(a != b, "another seed gives another packing");
 }
+
+#[test]
+fn too_few_particles_is_an_error_naming_particle_count() {
+    let params = PackingParams::scaled_column(0.015, 0.03, 60);
+    let err = generate(&params, 1, &mut |_| {}).expect_err("60 particles cannot make a 30 mm column");
+    assert_eq!(err.field(), Some("particle_count"), "{err}");
+}

@@ -1,0 +1,41 @@
+//! Times a cache hit on a generated packing: copies the packing file given as the first argument
+//! (made with `PackingParams::default()` and the seed given as second argument, default 1) into a
+//! temporary cache and asks the cache for it.
+//!
+//! `cargo run --release -p frostdem-packing --example cache_hit -- target/default-packing.json 1`
+
+use frostdem_packing::{Cache, CacheOutcome, PackingParams};
+use std::time::Instant;
+
+fn main() {
+    let mut args = std::env::args().skip(1);
+    let Some(file) = args.next() else {
+        eprintln!("usage: cache_hit PACKING.json [SEED]");
+        std::process::exit(2);
+    };
+    let seed: u64 = args.next().and_then(|s| s.parse().ok()).unwrap_or(1);
+    let params = PackingParams::default();
+    let dir = std::env::temp_dir().join(format!("frostdem-cache-hit-{}", std::process::id()));
+    let cache = Cache::new(&dir);
+    let target = cache.path_for(&params, seed);
+    std::fs::create_dir_all(&dir).expect("temporary cache directory");
+    std::fs::copy(&file, &target).expect("copy the packing into the cache");
+    let size = std::fs::metadata(&target).map(|m| m.len()).unwrap_or(0);
+    let start = Instant::now();
+    let result = cache.get_or_generate(&params, seed, &mut |_| {
+        eprintln!("not a hit: generating");
+        std::process::exit(1);
+    });
+    let elapsed = start.elapsed().as_secs_f64();
+    let _ = std::fs::remove_dir_all(&dir);
+    match result {
+        Ok((p, _, CacheOutcome::Hit)) => println!(
+            "cache hit: {} particles, {} contacts, {:.1} MB, {elapsed:.3} s",
+            p.particles.len(),
+            p.contacts.len(),
+            size as f64 / 1e6
+        ),
+        Ok((_, _, o)) => println!("not a hit: {o:?}"),
+        Err(e) => println!("error: {e}"),
+    }
+}
