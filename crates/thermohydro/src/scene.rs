@@ -732,9 +732,16 @@ impl Scene {
             }
             PackingSource::Generate(t) => {
                 o.push_str("# generator parameters, resolved by the packing crate (empty = its defaults)\n");
-                o.push_str("[packing.generate]\n");
-                let body = toml::to_string(t).unwrap_or_default();
-                o.push_str(&body);
+                let mut generate = toml::Table::new();
+                generate.insert("generate".into(), toml::Value::Table(t.clone()));
+                let mut root = toml::Table::new();
+                root.insert("packing".into(), toml::Value::Table(generate));
+                let body = toml::to_string(&root).unwrap_or_default();
+                if body.contains("[packing.generate]") {
+                    o.push_str(&body);
+                } else {
+                    o.push_str("[packing.generate]\n");
+                }
             }
         }
         o.push_str("\n# plates: fixed temperature, no water; an omitted plate = insulated, impermeable face\n");

@@ -200,6 +200,8 @@ impl Simulation {
         // the end always gets a record
         if rec.times.last().is_none_or(|&t| (t - self.state.time_s).abs() > 1e-9) {
             self.record(&mut rec, h0, m0, e_scale);
+            let st = &self.stepper.stats;
+            progress(&Progress { time_s: self.state.time_s, end_s: end, steps: st.steps, substeps: st.substeps, retries: st.retries });
         }
         let wall = start.elapsed().as_secs_f64();
         Ok(self.finish(rec, wall))

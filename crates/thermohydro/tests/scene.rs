@@ -92,4 +92,9 @@ fn relative_packing_path_is_resolved_against_the_scene_file() {
         PackingSource::Generate(t) => assert_eq!(t.get("seed").and_then(|v| v.as_integer()), Some(3)),
         other => panic!("{other:?}"),
     }
+    // nested generator tables stay under [packing.generate] in the documented TOML
+    let text = "[packing.generate]\nseed = 3\n[packing.generate.box]\nx = 0.1\n";
+    let g = Scene::from_toml_str(text, Path::new("s.toml")).unwrap();
+    let back = Scene::from_toml_str(&g.to_documented_toml(), Path::new("s.toml")).unwrap();
+    assert_eq!(back, g);
 }
