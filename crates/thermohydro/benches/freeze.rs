@@ -3,7 +3,7 @@
 //! cargo bench -p frostdem-thermohydro --bench freeze -- [--packing FILE] [--hours H]
 //!     [--cold C] [--runs explicit:2,implicit:60,implicit:300] [--threads N]
 //!     [--cg-tol X] [--newton-tol X] [--lattice NX,NY,NZ] [--reference scheme:dt]
-//!     [--scene FILE] [--plates BOTTOM,TOP]
+//!     [--scene FILE] [--plates BOTTOM,TOP] [--jacobi]
 //!
 //! `--scene` takes every setting from a scene file (its `[packing] path`), then applies the
 //! other options (the duration only if `--hours` is given). `--plates` sets the plate heights [m].
@@ -36,6 +36,7 @@ fn main() {
     let mut scene_file: Option<PathBuf> = None;
     let mut plates: Option<(f64, f64)> = None;
     let mut hours_given = false;
+    let mut jacobi = false;
     while let Some(a) = args.next() {
         match a.as_str() {
             "--packing" => packing_path = args.next().map(PathBuf::from),
@@ -58,6 +59,7 @@ fn main() {
                 lattice = (v[0], v[1], v[2]);
             }
             "--reference" => reference = args.next(),
+            "--jacobi" => jacobi = true,
             "--bench" => {}
             other => panic!("unknown argument {other}"),
         }
@@ -100,6 +102,9 @@ fn main() {
     scene.output.snapshot_min = vec![];
     if let Some(t) = cg_tol {
         scene.time.cg_tol = t;
+    }
+    if jacobi {
+        scene.time.preconditioner = PreconditionerKind::Jacobi;
     }
     if let Some(t) = newton_tol {
         scene.time.newton_tol = t;

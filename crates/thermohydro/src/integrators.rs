@@ -511,7 +511,11 @@ impl Stepper {
 
     /// One backward-Euler step of size h; Err(message) if Newton or CG fails (state then invalid).
     fn implicit_step(&mut self, model: &Model, s: &mut State, h: f64) -> Result<(), String> {
-        let cgp = CgParams { tol: self.params.cg_tol, max_iter: self.params.cg_max_iter as usize };
+        let precond = match self.params.preconditioner {
+            crate::scene::PreconditionerKind::Jacobi => crate::linalg::Preconditioner::Jacobi,
+            crate::scene::PreconditionerKind::Sgs => crate::linalg::Preconditioner::SymmetricGaussSeidel,
+        };
+        let cgp = CgParams { tol: self.params.cg_tol, max_iter: self.params.cg_max_iter as usize, precond };
         let tol = self.params.newton_tol;
         let max_newton = self.params.max_newton;
         let net = &model.net;

@@ -11,6 +11,17 @@
 //! Parallelism (rayon): the operator application runs over row blocks of [`PAR_ROWS`] rows when
 //! the system has more than 2 blocks; vector updates stay serial (measured: see docs/solver.md).
 
+/// Preconditioner of [`cg_in_place`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Preconditioner {
+    /// M = diag(A) (default; parallel operator, cheapest iteration).
+    #[default]
+    Jacobi,
+    /// Symmetric Gauss–Seidel M = (D + L) D⁻¹ (D + U): one forward and one backward sweep per
+    /// iteration (serial), fewer iterations.
+    SymmetricGaussSeidel,
+}
+
 /// CG parameters.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CgParams {
@@ -18,11 +29,13 @@ pub struct CgParams {
     pub tol: f64,
     /// Iteration limit; default 2000.
     pub max_iter: usize,
+    /// Preconditioner; default Jacobi.
+    pub precond: Preconditioner,
 }
 
 impl Default for CgParams {
     fn default() -> Self {
-        CgParams { tol: 1e-10, max_iter: 2000 }
+        CgParams { tol: 1e-10, max_iter: 2000, precond: Preconditioner::Jacobi }
     }
 }
 
@@ -115,6 +128,40 @@ impl LaplacianSystem<'_> {
     }
 }
 
+impl LaplacianSystem<'_> {
+    /// z = M⁻¹ r for symmetric Gauss–Seidel; `inv` holds 1/A_ii (from [`LaplacianSystem::jacobi`]).
+    fn sgs(&self, r: &[f64], z: &mut [f64], inv: &[f64]) {
+        let n = r.len();
+        for i in 0..n {
+            if !self.is_free(i) {
+                z[i] = 0.0;
+                continue;
+            }
+            let mut a = r[i];
+            for k in self.row_ptr[i] as usize..self.row_ptr[i + 1] as usize {
+                let j = self.col[k] as usize;
+                if j < i {
+                    a += self.coef[k] * z[j];
+                }
+            }
+            z[i] = a * inv[i];
+        }
+        for i in (0..n).rev() {
+            if !self.is_free(i) {
+                continue;
+            }
+            let mut a = 0.0;
+            for k in self.row_ptr[i] as usize..self.row_ptr[i + 1] as usize {
+                let j = self.col[k] as usize;
+                if j > i {
+                    a += self.coef[k] * z[j];
+                }
+            }
+            z[i] += a * inv[i];
+        }
+    }
+}
+
 /// Rows per parallel block of the operator application.
 pub const PAR_ROWS: usize = 4096;
 
@@ -167,11 +214,15 @@ pub fn cg_in_place(sys: &LaplacianSystem, b: &[f64], x: &mut [f64], params: &CgP
     }
     sys.jacobi(&mut w.inv);
     sys.apply(x, &mut w.q);
+    let sgs = params.precond == Preconditioner::SymmetricGaussSeidel;
     for i in 0..n {
         w.r[i] = if sys.is_free(i) { b[i] - w.q[i] } else { 0.0 };
         w.z[i] = w.inv[i] * w.r[i];
-        w.p[i] = w.z[i];
     }
+    if sgs {
+        sys.sgs(&w.r, &mut w.z, &w.inv);
+    }
+    w.p.copy_from_slice(&w.z);
     let mut rz = dot(&w.r, &w.z);
     let mut res = dot(&w.r, &w.r).sqrt() / bnorm;
     if res <= params.tol {
@@ -194,11 +245,14 @@ pub fn cg_in_place(sys: &LaplacianSystem, b: &[f64], x: &mut [f64], params: &CgP
         if res <= params.tol {
             return Ok(CgInfo { iterations: it, residual: res });
         }
-        let mut rz_new = 0.0;
-        for i in 0..n {
-            w.z[i] = w.inv[i] * w.r[i];
-            rz_new += w.r[i] * w.z[i];
+        if sgs {
+            sys.sgs(&w.r, &mut w.z, &w.inv);
+        } else {
+            for i in 0..n {
+                w.z[i] = w.inv[i] * w.r[i];
+            }
         }
+        let rz_new = dot(&w.r, &w.z);
         let beta = rz_new / rz;
         rz = rz_new;
         for i in 0..n {

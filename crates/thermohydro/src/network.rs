@@ -63,7 +63,7 @@ impl NetworkParams {
             mode: h.conductance,
             contact_radius: h.contact_radius,
             allow_isolated: h.allow_isolated,
-            cg: CgParams { tol: 1e-12, max_iter: 20000 },
+            cg: CgParams { tol: 1e-12, max_iter: 20000, ..CgParams::default() },
         }
     }
 }

@@ -327,6 +327,20 @@ pub struct TimeParams {
     pub cg_tol: f64,
     /// Implicit: CG iteration limit; default 2000.
     pub cg_max_iter: u32,
+    /// Implicit: CG preconditioner, `jacobi` or `sgs` (symmetric Gauss–Seidel); default `sgs`
+    /// (2.5–2.8× fewer CG iterations than Jacobi on the lattice benchmarks, see docs/solver.md).
+    pub preconditioner: PreconditionerKind,
+}
+
+/// CG preconditioner as named in scene files.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PreconditionerKind {
+    /// Diagonal (Jacobi).
+    Jacobi,
+    /// Symmetric Gauss–Seidel.
+    #[default]
+    Sgs,
 }
 
 impl Default for TimeParams {
@@ -343,6 +357,7 @@ impl Default for TimeParams {
             max_retries: 12,
             cg_tol: 1e-5,
             cg_max_iter: 2000,
+            preconditioner: PreconditionerKind::Sgs,
         }
     }
 }
@@ -845,6 +860,10 @@ impl Scene {
         line!("max_retries", t.max_retries, "implicit: consecutive halvings of one step");
         line!("cg_tol", f(t.cg_tol), "-; CG relative residual tolerance");
         line!("cg_max_iter", t.cg_max_iter, "CG iteration limit");
+        line!("preconditioner", toml_string(match t.preconditioner {
+            PreconditionerKind::Jacobi => "jacobi",
+            PreconditionerKind::Sgs => "sgs",
+        }), "jacobi | sgs (symmetric Gauss–Seidel)");
         let out = &self.output;
         o.push_str("\n[output]\n");
         line!("interval_min", f(out.interval_min), "min; sensor/front/diagnostics records");

@@ -179,3 +179,28 @@ fn explicit_substeps_above_its_limit_and_strict_refuses() {
     assert!(err.contains("stability limit") && err.contains("particle"), "{err}");
     assert!(err.contains(&format!("{:.6e}", limit)), "the message states the limit: {err}");
 }
+
+/// Both preconditioners solve the same implicit steps: identical results to solver tolerance,
+/// and symmetric Gauss–Seidel needs fewer CG iterations than Jacobi.
+#[test]
+fn preconditioners_agree_and_sgs_needs_fewer_iterations() {
+    let packing = frostdem_format::cubic_lattice(4, 4, 10, 1.5e-3);
+    let mut out = vec![];
+    for pc in [PreconditionerKind::Jacobi, PreconditionerKind::Sgs] {
+        let mut scene = heat_scene();
+        scene.processes = Processes::default();
+        scene.heat.conductance = ConductanceMode::HertzCalibrated;
+        scene.plates.top = Some(Plate { height_m: 0.025, temperature_c: -7.0 });
+        scene.time.scheme = Scheme::Implicit;
+        scene.time.dt_s = 300.0;
+        scene.time.duration_h = Some(1.0);
+        scene.time.preconditioner = pc;
+        scene.output.interval_min = 60.0;
+        let mut sim = Simulation::new(&scene, &packing).unwrap();
+        let res = run(&mut sim);
+        out.push((sim.state.t.clone(), res.stats.cg_iterations));
+    }
+    let dmax = out[0].0.iter().zip(&out[1].0).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    assert!(dmax < 1e-5, "temperatures differ by {dmax}");
+    assert!(out[1].1 < out[0].1, "SGS {} vs Jacobi {} CG iterations", out[1].1, out[0].1);
+}
