@@ -440,9 +440,9 @@ pub fn generate(
         }
     }
 
-    // Compaction is the added gravity of the deposition (`gravity_factor`); the column is then
-    // cut at the target height: particles poking above it are removed (the top face is cut
-    // like the cylinder's side).
+    // Compaction is the added gravity of the deposition (`gravity_factor`); the settled column
+    // is then cut at the target height: particles poking above it are removed (the top face is
+    // cut like the cylinder's side).
     let height_before = sim.column_top();
     if height_before < p.target_height_m - p.height_tolerance_m {
         return Err(PackingError::Target {
@@ -453,18 +453,23 @@ pub fn generate(
             ),
         });
     }
-    let trimmed = sim.trim_above(p.target_height_m);
 
-    // Release the frozen layers for the final rest, with the rest damping.
+    // Release the frozen layers, with the rest damping, and let the whole column settle under
+    // its full weight (it sinks by ≈ 2 mm at the default size).
     for k in 0..sim.bodies.len() {
         sim.set_frozen(k, false);
         let rb = &mut sim.world.bodies[sim.bodies[k]];
         rb.set_linear_damping(p.rest_damping_per_s as Real);
         rb.set_angular_damping(p.rest_damping_per_s as Real);
     }
-
-    // Rest.
-    let (at_rest, ke, _) = sim.settle(GenPhase::Rest, p.rest_speed_m_s, 30, p.max_rest_steps as u64, |_, _| false)?;
+    let max_rest = p.max_rest_steps as u64;
+    let (first_rest, _, _) = sim.settle(GenPhase::Rest, p.rest_speed_m_s, 30, max_rest, |_, _| false)?;
+    sim.check_inside()?;
+    let height_settled = sim.column_top();
+    // Cut at the target height, then rest again (the cut barely disturbs the column).
+    let trimmed = sim.trim_above(p.target_height_m);
+    let (second_rest, ke, _) = sim.settle(GenPhase::Rest, p.rest_speed_m_s, 30, max_rest, |_, _| false)?;
+    let at_rest = first_rest && second_rest;
     sim.check_inside()?;
     let (_, m_total, _) = sim.kinetic();
     let ke_bound = 0.5 * m_total * p.rest_speed_m_s * p.rest_speed_m_s;
@@ -591,7 +596,8 @@ pub fn generate(
         summary.insert(k.to_string(), v);
     };
     ins("column_height_m", column_height);
-    ins("height_before_trim_m", height_before);
+    ins("height_deposited_m", height_before);
+    ins("height_before_trim_m", height_settled);
     ins("particles_trimmed", trimmed as f64);
     ins("lattice_top_max_m", lattice_top_max);
     ins("kinetic_energy_j", ke);
