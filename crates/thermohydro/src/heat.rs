@@ -7,9 +7,11 @@
 //! (ρ_w (W − θ_l) = ρ_i θ_i, so this is MODEL's C_v = ρ_d c_s + ρ_w c_w θ_l + ρ_i c_ice θ_i and
 //! H_i = V_i e_i = V_i [C_v T − ρ_i L_f θ_i]).
 //!
-//! Balance, discrete in space: V_i de_i/dt = Σ_j h_ij (T_j − T_i) + Σ_plates h_ib (T_b − T_i)
-//! + Σ_j ρ_w c_w T_up,ij Q_ij, with Q_ij [m³/s] the water flux from j into i (positive = into i)
-//! and T_up the upwind temperature (T_j if Q_ij > 0, else T_i). Every exchange term is
+//! Balance, discrete in space:
+//!
+//! V_i de_i/dt = Σ_j h_ij (T_j − T_i) + Σ_plates h_ib (T_b − T_i) + Σ_j ρ_w c_w T_up,ij Q_ij,
+//!
+//! with Q_ij [m³/s] the water flux from j into i (positive = into i) and T_up the upwind temperature (T_j if Q_ij > 0, else T_i). Every exchange term is
 //! antisymmetric in (i, j), so Σ_i V_i e_i changes only by the plate heat flow.
 //! Sign convention throughout: a flow is positive INTO element i.
 

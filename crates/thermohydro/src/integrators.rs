@@ -248,7 +248,6 @@ fn update_kfr(model: &Model, s: &State, ws: &mut Workspace) {
 fn close_all(model: &Model, s: &mut State, ws: &mut Workspace, f: f64) -> u64 {
     let m = &model.mat;
     let n = model.net.n;
-    let its: u64;
     if !model.has_water_state() {
         let c = m.c_heat_only;
         for i in 0..n {
@@ -295,12 +294,11 @@ fn close_all(model: &Model, s: &mut State, ws: &mut Workspace, f: f64) -> u64 {
     };
     if par_enabled(n) {
         use rayon::prelude::*;
-        its = s.theta_l.par_chunks_mut(PAR_ELEMS).zip(s.t.par_chunks_mut(PAR_ELEMS)).zip(ws.dtde.par_chunks_mut(PAR_ELEMS)).enumerate()
-            .map(|(b, ((th, t), dd))| body(b * PAR_ELEMS, th, t, dd)).sum();
+        s.theta_l.par_chunks_mut(PAR_ELEMS).zip(s.t.par_chunks_mut(PAR_ELEMS)).zip(ws.dtde.par_chunks_mut(PAR_ELEMS)).enumerate()
+            .map(|(b, ((th, t), dd))| body(b * PAR_ELEMS, th, t, dd)).sum()
     } else {
-        its = body(0, &mut s.theta_l, &mut s.t, &mut ws.dtde);
+        body(0, &mut s.theta_l, &mut s.t, &mut ws.dtde)
     }
-    its
 }
 
 /// Explicit stability limits (heat, water) [s] with the element that sets each (sample index).

@@ -14,6 +14,11 @@
 //! it is accumulated on. Heights are reported above the sample's bottom face.
 
 #![warn(missing_docs)]
+// Index loops over parallel arrays (CSR, element fields) are the clearest form of these kernels;
+// `!(x > 0.0)` is deliberate where NaN must count as out of range.
+#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
+// Units are written in brackets ([W], [m³/s]); they are not intra-doc links.
+#![allow(rustdoc::broken_intra_doc_links)]
 
 pub mod boundary;
 pub mod diagnostics;

@@ -282,10 +282,8 @@ impl Network {
                 _ => unreachable!(),
             }
         }
-        if !params.allow_isolated {
-            if let Some(i) = degree.iter().position(|&d| d == 0) {
-                return Err(SolverError::IsolatedParticle { particle: particle[i] as usize, center: center[i] });
-            }
+        if let (false, Some(i)) = (params.allow_isolated, degree.iter().position(|&d| d == 0)) {
+            return Err(SolverError::IsolatedParticle { particle: particle[i] as usize, center: center[i] });
         }
         // CSR (counting sort by row).
         let mut row_ptr = vec![0u32; n + 1];

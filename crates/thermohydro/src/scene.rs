@@ -579,12 +579,11 @@ impl Scene {
     /// base of a relative packing path.
     pub fn from_toml_str(text: &str, path: &Path) -> Result<Scene, SceneError> {
         let mut scene: Scene = toml::from_str(text).map_err(|e| toml_error(path, text, e))?;
-        if let PackingSource::Path(p) = &mut scene.packing {
-            if p.is_relative() {
-                if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-                    *p = dir.join(&*p);
-                }
-            }
+        if let PackingSource::Path(p) = &mut scene.packing
+            && p.is_relative()
+            && let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty())
+        {
+            *p = dir.join(&*p);
         }
         scene.validate_at(path)?;
         if scene.time.duration_h.is_none() && scene.time.duration_min.is_none() {
@@ -607,10 +606,10 @@ impl Scene {
     /// [`Scene::validate`] with the file name to report.
     pub fn validate_at(&self, path: &Path) -> Result<(), SceneError> {
         let c = Check { path };
-        if let PackingSource::Path(p) = &self.packing {
-            if p.as_os_str().is_empty() {
-                return Err(ferr(path, "packing.path", "is empty; must name a packing file".into()));
-            }
+        if let PackingSource::Path(p) = &self.packing
+            && p.as_os_str().is_empty()
+        {
+            return Err(ferr(path, "packing.path", "is empty; must name a packing file".into()));
         }
         if let Some(b) = &self.plates.bottom {
             c.finite("plates.bottom.height_m", b.height_m)?;
@@ -620,11 +619,11 @@ impl Scene {
             c.finite("plates.top.height_m", t.height_m)?;
             c.temp("plates.top.temperature_c", t.temperature_c)?;
         }
-        if let (Some(b), Some(t)) = (&self.plates.bottom, &self.plates.top) {
-            if t.height_m <= b.height_m {
-                return Err(ferr(path, "plates.top.height_m", format!(
-                    "is {}; must be > plates.bottom.height_m = {}", t.height_m, b.height_m)));
-            }
+        if let (Some(b), Some(t)) = (&self.plates.bottom, &self.plates.top)
+            && t.height_m <= b.height_m
+        {
+            return Err(ferr(path, "plates.top.height_m", format!(
+                "is {}; must be > plates.bottom.height_m = {}", t.height_m, b.height_m)));
         }
         c.temp("initial.temperature_c", self.initial.temperature_c)?;
         c.ge("initial.water_content_pct", self.initial.water_content_pct, 0.0)?;
