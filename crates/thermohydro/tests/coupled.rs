@@ -218,3 +218,30 @@ fn irregular_polydisperse_packing_runs_and_conserves() {
         eprintln!("{scheme:?}: front {f} max w {} stats {:?}", res.max_water_content_pct, res.stats);
     }
 }
+
+/// A step whose Newton iteration does not converge within `max_newton` is retried with half the
+/// step; retries are counted, and when halving cannot help the error says how many were tried.
+#[test]
+fn failed_implicit_steps_are_halved_and_counted() {
+    let packing = cubic_lattice(3, 3, 12, 1.5e-3);
+    let mut scene = heat_scene();
+    scene.processes = Processes::default();
+    scene.heat.conductance = ConductanceMode::HertzCalibrated;
+    scene.plates.top = Some(Plate { height_m: 0.03, temperature_c: -7.0 });
+    scene.time.scheme = Scheme::Implicit;
+    scene.time.dt_s = 1800.0;
+    scene.time.duration_h = Some(2.0);
+    scene.time.max_newton = 3;
+    scene.output.interval_min = 60.0;
+    let mut sim = Simulation::new(&scene, &packing).unwrap();
+    let res = run(&mut sim);
+    eprintln!("{:?}", res.stats);
+    assert!(res.stats.retries > 0, "some 1800 s steps need more than 3 Newton iterations: {:?}", res.stats);
+    assert!(res.stats.substeps > res.stats.steps);
+    assert!(res.energy_residual_rel < 1e-10 && res.water_residual_rel < 1e-13);
+    scene.time.max_newton = 1; // one iteration can never also confirm convergence
+    scene.time.max_retries = 3;
+    let mut sim = Simulation::new(&scene, &packing).unwrap();
+    let e = sim.run(&mut |_| {}).unwrap_err().to_string();
+    assert!(e.contains("did not converge after 3 halvings"), "{e}");
+}
