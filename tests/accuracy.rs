@@ -1,0 +1,1 @@
+//! Accuracy study through the real binary (filled in below).
