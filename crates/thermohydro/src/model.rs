@@ -45,7 +45,7 @@ impl Curve {
                     return (w, 0.0);
                 }
                 let d = t0 - t;
-                let u = alpha * d.powf(beta);
+                let u = alpha * (beta * d.ln()).exp();
                 if u >= w { (w, 0.0) } else { (u, -beta * u / d) }
             }
             Curve::Linear { liquidus, solidus } => {

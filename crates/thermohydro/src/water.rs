@@ -21,13 +21,14 @@ pub fn suction(m: &Material, theta: f64) -> (f64, f64) {
         return (0.0, 0.0);
     }
     let th = theta.max(1e-6);
-    let x = (m.theta_s / th).powf(1.0 / m.fx_m);
+    // powers as exp(y ln x): two ln + two exp instead of two pow + one exp (faster in libm)
+    let x = ((m.theta_s / th).ln() / m.fx_m).exp();
     let ex = x.exp();
     let d = (ex - std::f64::consts::E).max(0.0);
     if d == 0.0 {
         return (0.0, 0.0);
     }
-    let s = m.fx_a * d.powf(1.0 / m.fx_n);
+    let s = m.fx_a * (d.ln() / m.fx_n).exp();
     let ds = s / (m.fx_n * d) * ex * (-x / (m.fx_m * th));
     (s, ds)
 }
