@@ -245,3 +245,25 @@ fn failed_implicit_steps_are_halved_and_counted() {
     let e = sim.run(&mut |_| {}).unwrap_err().to_string();
     assert!(e.contains("did not converge after 3 halvings"), "{e}");
 }
+
+/// Strict explicit mode refuses a step above the water stability limit and names the process.
+#[test]
+fn strict_explicit_refuses_above_the_water_limit() {
+    let packing = chain(20, 1.5e-3);
+    let mut scene = heat_scene();
+    scene.processes = Processes::default();
+    scene.heat.conductance = ConductanceMode::HertzCalibrated;
+    scene.initial.temperature_c = 5.0;
+    scene.time.scheme = Scheme::Explicit;
+    scene.time.strict = true;
+    scene.time.dt_s = 10.0; // heat limit ≈ 11.8 s, water ≈ 6.7 s on this chain
+    scene.time.duration_h = Some(1.0);
+    let mut sim = Simulation::new(&scene, &packing).unwrap();
+    let e = sim.run(&mut |_| {}).unwrap_err();
+    let msg = e.to_string();
+    assert!(matches!(e, frostdem_thermohydro::SolverError::Stability { process: "water", .. }), "{msg}");
+    assert!(msg.contains("water stability limit"), "{msg}");
+    scene.time.dt_s = 2.0;
+    let mut sim = Simulation::new(&scene, &packing).unwrap();
+    assert!(sim.run(&mut |_| {}).is_ok(), "below both limits strict mode runs");
+}
