@@ -204,8 +204,8 @@ impl Sim<'_> {
         }
         let (mut bodies, mut colliders, mut radii, mut masses, mut frozen) =
             (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
-        for k in 0..self.bodies.len() {
-            if keep[k] {
+        for (k, &kept) in keep.iter().enumerate() {
+            if kept {
                 let new_k = bodies.len();
                 self.world.colliders[self.colliders[k]].user_data = new_k as u128;
                 bodies.push(self.bodies[k]);
