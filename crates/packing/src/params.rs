@@ -14,8 +14,9 @@ use std::path::Path;
 #[serde(deny_unknown_fields, default)]
 pub struct PackingParams {
     /// Inner size of the deposition box (x, y, z) [m]. Default `[0.075, 0.075, 0.25]` (paper §4.4.1).
-    /// The side walls are frictionless and as tall as needed; `z` is the nominal box height
-    /// (the loose lattice of every stage must fit below it).
+    /// `z` is the nominal box height: the frictionless side walls extend to twice it, and the
+    /// highest point of any stage's loose lattice is recorded as `lattice_top_max_m` (0.242 m
+    /// for the default packing).
     pub box_size_m: [f64; 3],
     /// Mean particle radius r [m]. Default `0.0015` (paper §4.4.1).
     pub radius_m: f64,
