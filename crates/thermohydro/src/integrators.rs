@@ -355,7 +355,31 @@ pub struct Stepper {
     /// Counters.
     pub stats: StepStats,
     ws: Workspace,
+    hist: History,
 }
+
+/// The previous step of a BDF2 run: e^{n−1}, W^{n−1}, its step and plate heat increments.
+#[derive(Clone, Debug, Default)]
+struct History {
+    valid: bool,
+    e: Vec<f64>,
+    w: Vec<f64>,
+    h: f64,
+    db_bottom: f64,
+    db_top: f64,
+}
+
+/// Variable-step BDF2 coefficients for step h after step h_prev (ω = h/h_prev):
+/// y^{n+1} = a1 y^n − a2 y^{n−1} + h b f^{n+1}, a1 = (1+ω)²/(1+2ω), a2 = ω²/(1+2ω),
+/// b = (1+ω)/(1+2ω). a1 − a2 = 1, so Σ V y is conserved when f is antisymmetric.
+fn bdf2_coefficients(h: f64, h_prev: f64) -> (f64, f64, f64) {
+    let w = h / h_prev;
+    let d = 1.0 + 2.0 * w;
+    ((1.0 + w) * (1.0 + w) / d, w * w / d, (1.0 + w) / d)
+}
+
+/// Largest step ratio at which BDF2 is used (zero-stability needs ω < 1 + √2).
+pub const BDF2_MAX_RATIO: f64 = 2.4;
 
 impl Stepper {
     /// A stepper for a model.
@@ -365,6 +389,7 @@ impl Stepper {
             params: params.clone(),
             stats: StepStats { min_heat_limit_s: f64::INFINITY, min_water_limit_s: f64::INFINITY, ..Default::default() },
             ws: Workspace::new(model),
+            hist: History::default(),
         }
     }
 
@@ -374,7 +399,7 @@ impl Stepper {
         self.stats.steps += 1;
         match self.scheme {
             Scheme::Explicit => self.advance_explicit(model, s, dt),
-            Scheme::Implicit => self.advance_implicit(model, s, dt),
+            Scheme::Implicit | Scheme::Bdf2 => self.advance_implicit(model, s, dt),
         }
     }
 
@@ -483,6 +508,16 @@ impl Stepper {
             }
             match self.implicit_step(model, s, h) {
                 Ok(()) => {
+                    if self.scheme == Scheme::Bdf2 {
+                        let sv = self.ws.save.as_ref().expect("saved");
+                        let hist = &mut self.hist;
+                        hist.e.clone_from(&sv.e);
+                        hist.w.clone_from(&sv.w);
+                        hist.h = h;
+                        hist.db_bottom = s.heat_in_bottom_j - sv.heat_in_bottom_j;
+                        hist.db_top = s.heat_in_top_j - sv.heat_in_top_j;
+                        hist.valid = true;
+                    }
                     self.stats.substeps += 1;
                     remaining -= h;
                     s.time_s = t_end - remaining;
@@ -520,8 +555,29 @@ impl Stepper {
         let m = &model.mat;
         let n = net.n;
         let ws = &mut self.ws;
+        // BDF2 (variable step) or backward Euler: y^{n+1} = a1 y^n − a2 y^{n−1} + h b f^{n+1}.
+        let hist = &self.hist;
+        let (a2, b) = if self.scheme == Scheme::Bdf2 && hist.valid && h / hist.h <= BDF2_MAX_RATIO {
+            let (_, a2, b) = bdf2_coefficients(h, hist.h);
+            (a2, b)
+        } else {
+            (0.0, 1.0)
+        };
+        let bdf = a2 != 0.0;
+        let hb = h * b; // effective step of the implicit flux term
         if model.has_water_state() {
             update_kfr(model, s, ws);
+        }
+        if bdf && model.water {
+            // W* = a1 W^n − a2 W^{n−1} = W^n + a2 (W^n − W^{n−1}); the liquid carries the change.
+            for i in 0..n {
+                let dw = a2 * (s.w[i] - hist.w[i]);
+                s.w[i] += dw;
+                s.theta_l[i] += dw;
+                if !(s.theta_l[i] > 0.0) {
+                    return Err(format!("BDF2 extrapolation made θ_l = {} ≤ 0 at particle {}", s.theta_l[i], net.particle[i]));
+                }
+            }
         }
         ws.rate_e.iter_mut().for_each(|x| *x = 0.0);
         // ---- water ----
@@ -542,7 +598,7 @@ impl Stepper {
                 water_flux_rates(model, &s.t, ws, false);
                 let mut rmax = 0.0f64;
                 for i in 0..n {
-                    let r = net.volume[i] * (ws.theta_it[i] - s.theta_l[i]) - h * ws.rate_w[i];
+                    let r = net.volume[i] * (ws.theta_it[i] - s.theta_l[i]) - hb * ws.rate_w[i];
                     ws.resid[i] = r;
                     let free = ws.active[i] && ws.csum[i] > 0.0;
                     ws.free[i] = free;
@@ -560,7 +616,7 @@ impl Stepper {
                     ws.dx[i] = 0.0;
                 }
                 for p in 0..ws.cw.len() {
-                    ws.coef[p] = h * ws.cw[p];
+                    ws.coef[p] = hb * ws.cw[p];
                 }
                 scatter_pairs(&ws.coef, &net.csr_pair, &mut ws.coef_csr);
                 let sys = LaplacianSystem { diag: &ws.diag, coef: &ws.coef_csr, row_ptr: &net.row_ptr, col: &net.col, free: Some(&ws.free) };
@@ -583,7 +639,7 @@ impl Stepper {
             ws.rate_w.iter_mut().for_each(|x| *x = 0.0);
             water_flux_rates(model, &s.t, ws, model.heat);
             for i in 0..n {
-                let dw = h * ws.rate_w[i] / net.volume[i];
+                let dw = hb * ws.rate_w[i] / net.volume[i];
                 s.w[i] += dw;
                 s.theta_l[i] += dw;
                 if !(s.theta_l[i] > 0.0) {
@@ -592,7 +648,7 @@ impl Stepper {
             }
             if model.heat {
                 for i in 0..n {
-                    s.e[i] += h * ws.rate_e[i] / net.volume[i];
+                    s.e[i] += hb * ws.rate_e[i] / net.volume[i];
                 }
             }
         }
@@ -605,11 +661,18 @@ impl Stepper {
             return Ok(());
         }
         // ---- heat + phase change ----
+        if bdf {
+            // e* = a1 e^n − a2 e^{n−1} (+ advected heat, already added to s.e)
+            let sv = ws.save.as_ref().expect("the step's start state is saved");
+            for i in 0..n {
+                s.e[i] += a2 * (sv.e[i] - hist.e[i]);
+            }
+        }
         ws.e_star.copy_from_slice(&s.e);
         self.stats.closure_iterations += close_all(model, s, ws, f);
         let kfr_on = model.kfr_ratio.is_some();
         for p in 0..net.h.len() {
-            ws.coef[p] = h * net.h[p] * if kfr_on { ws.kfr[p] } else { 1.0 };
+            ws.coef[p] = hb * net.h[p] * if kfr_on { ws.kfr[p] } else { 1.0 };
         }
         scatter_pairs(&ws.coef, &net.csr_pair, &mut ws.coef_csr);
         let mut converged = false;
@@ -622,7 +685,7 @@ impl Stepper {
             add_plate_flows(&model.plates, &net.hb_bottom, &net.hb_top, &s.t, &mut ws.rate_w);
             let mut rmax = 0.0f64;
             for i in 0..n {
-                let r = net.volume[i] * (s.e[i] - ws.e_star[i]) - h * ws.rate_w[i];
+                let r = net.volume[i] * (s.e[i] - ws.e_star[i]) - hb * ws.rate_w[i];
                 ws.resid[i] = r;
                 let c = if model.has_water_state() { heat_capacity(m, s.w[i], s.theta_l[i]) } else { m.c_heat_only };
                 rmax = rmax.max(r.abs() / (net.volume[i] * c));
@@ -634,7 +697,7 @@ impl Stepper {
             for i in 0..n {
                 let d = ws.dtde[i];
                 ws.free[i] = d > 0.0;
-                let pd = h * plate_diag(&model.plates, &net.hb_bottom, &net.hb_top, i);
+                let pd = hb * plate_diag(&model.plates, &net.hb_bottom, &net.hb_top, i);
                 ws.diag[i] = if d > 0.0 { net.volume[i] / d + pd } else { 0.0 };
                 ws.rhs[i] = if d > 0.0 { -ws.resid[i] } else { 0.0 };
                 ws.dx[i] = 0.0;
@@ -646,7 +709,7 @@ impl Stepper {
             // δe_i = (−R_i − Σ_k coef (δT_i − δT_j) − h h_ib δT_i)/V_i
             for i in 0..n {
                 let dti = ws.dx[i];
-                let mut a = -ws.resid[i] - h * plate_diag(&model.plates, &net.hb_bottom, &net.hb_top, i) * dti;
+                let mut a = -ws.resid[i] - hb * plate_diag(&model.plates, &net.hb_bottom, &net.hb_top, i) * dti;
                 for k in net.row_ptr[i] as usize..net.row_ptr[i + 1] as usize {
                     a -= ws.coef_csr[k] * (dti - ws.dx[net.col[k] as usize]);
                 }
@@ -659,10 +722,12 @@ impl Stepper {
         }
         // Conservative update from the fluxes at the converged temperatures (in ws.rate_w).
         let (qb, qt) = crate::boundary::plate_flows(&model.plates, &net.hb_bottom, &net.hb_top, &s.t);
-        s.heat_in_bottom_j += h * qb;
-        s.heat_in_top_j += h * qt;
+        // plate heat with the scheme's own quadrature: ΔB^{n+1} = a2 ΔB^n + h b Q^{n+1}
+        let (db_b, db_t) = if bdf { (hist.db_bottom, hist.db_top) } else { (0.0, 0.0) };
+        s.heat_in_bottom_j += a2 * db_b + hb * qb;
+        s.heat_in_top_j += a2 * db_t + hb * qt;
         for i in 0..n {
-            s.e[i] = ws.e_star[i] + h * ws.rate_w[i] / net.volume[i];
+            s.e[i] = ws.e_star[i] + hb * ws.rate_w[i] / net.volume[i];
         }
         self.stats.closure_iterations += close_all(model, s, ws, f);
         Ok(())

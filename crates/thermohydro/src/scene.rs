@@ -20,8 +20,13 @@ pub enum Scheme {
     /// refusal in `strict` mode).
     Explicit,
     /// Backward Euler: heat with phase change by Newton, water by a mass-conservative Newton
-    /// iteration; linear systems by Jacobi-preconditioned CG.
+    /// iteration; linear systems by preconditioned CG.
     Implicit,
+    /// Variable-step BDF2 on the same Newton machinery (backward Euler for the first step and
+    /// whenever the step ratio exceeds 2.4). Second order for conduction and for migration at
+    /// fixed temperature; the water/heat splitting and the finite-rate phase-change relaxation
+    /// stay first order.
+    Bdf2,
 }
 
 impl Scheme {
@@ -30,6 +35,7 @@ impl Scheme {
         match self {
             Scheme::Explicit => "explicit",
             Scheme::Implicit => "implicit",
+            Scheme::Bdf2 => "bdf2",
         }
     }
 }
@@ -846,7 +852,7 @@ impl Scene {
         line!("segregation_temperature_c", f(w.segregation_temperature_c), "°C; T_s, no migration in colder elements");
         let t = &self.time;
         o.push_str("\n[time]\n");
-        line!("scheme", toml_string(t.scheme.name()), "explicit | implicit");
+        line!("scheme", toml_string(t.scheme.name()), "explicit | implicit (backward Euler) | bdf2");
         line!("dt_s", f(t.dt_s), "s; time step (explicit sub-steps below it when needed)");
         match (t.duration_h, t.duration_min) {
             (_, Some(m)) if t.duration_h.is_none() => { line!("duration_min", f(m), "min; run duration"); }

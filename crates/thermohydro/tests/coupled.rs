@@ -85,7 +85,7 @@ fn water_reaches_the_gravity_suction_balance() {
     scene.processes = Processes { heat: true, phase_change: true, water_migration: true };
     scene.heat.conductance = ConductanceMode::HertzCalibrated;
     scene.initial.temperature_c = 5.0;
-    for (scheme, dt) in [(Scheme::Implicit, 600.0), (Scheme::Explicit, 60.0)] {
+    for (scheme, dt) in [(Scheme::Implicit, 600.0), (Scheme::Explicit, 60.0), (Scheme::Bdf2, 600.0)] {
         scene.time.scheme = scheme;
         scene.time.dt_s = dt;
         scene.time.duration_h = Some(60.0);
@@ -118,7 +118,7 @@ fn water_reaches_the_gravity_suction_balance() {
 #[test]
 fn insulated_coupled_run_conserves_energy_and_water_to_round_off() {
     let packing = cubic_lattice(4, 4, 12, 1.5e-3);
-    for (scheme, dt, kph) in [(Scheme::Explicit, 2.0, 0.0051), (Scheme::Implicit, 60.0, 0.0051), (Scheme::Implicit, 60.0, f64::INFINITY), (Scheme::Explicit, 2.0, f64::INFINITY)] {
+    for (scheme, dt, kph) in [(Scheme::Explicit, 2.0, 0.0051), (Scheme::Implicit, 60.0, 0.0051), (Scheme::Implicit, 60.0, f64::INFINITY), (Scheme::Explicit, 2.0, f64::INFINITY), (Scheme::Bdf2, 60.0, 0.0051), (Scheme::Bdf2, 60.0, f64::INFINITY)] {
         let mut scene = heat_scene();
         scene.processes = Processes::default();
         scene.heat.conductance = ConductanceMode::HertzCalibrated;
@@ -149,7 +149,7 @@ fn plate_heat_budget_closes_and_schemes_agree() {
     let packing = cubic_lattice(3, 3, 30, 1.5e-3);
     let zmax = 30.0 * 3e-3;
     let mut fronts = vec![];
-    for (scheme, dt) in [(Scheme::Explicit, 2.0), (Scheme::Implicit, 30.0)] {
+    for (scheme, dt) in [(Scheme::Explicit, 2.0), (Scheme::Implicit, 30.0), (Scheme::Bdf2, 30.0)] {
         let mut scene = heat_scene();
         scene.processes = Processes::default();
         scene.heat.conductance = ConductanceMode::HertzCalibrated;
@@ -170,7 +170,7 @@ fn plate_heat_budget_closes_and_schemes_agree() {
         eprintln!("{scheme:?}: front {f} maxw {} at {} energy {:e} stats {:?}", res.max_water_content_pct, res.max_water_height_m, res.energy_residual_rel, res.stats);
         assert!(res.max_water_content_pct > 20.0, "water accumulates somewhere: {}", res.max_water_content_pct);
     }
-    assert!((fronts[0] - fronts[1]).abs() < 0.003, "fronts {fronts:?}");
+    assert!((fronts[0] - fronts[1]).abs() < 0.003 && (fronts[0] - fronts[2]).abs() < 0.003, "fronts {fronts:?}");
 }
 
 /// Robustness on an irregular, polydisperse packing (perturbed lattice, radii in

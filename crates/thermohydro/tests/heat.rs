@@ -204,3 +204,39 @@ fn preconditioners_agree_and_sgs_needs_fewer_iterations() {
     assert!(dmax < 1e-5, "temperatures differ by {dmax}");
     assert!(out[1].1 < out[0].1, "SGS {} vs Jacobi {} CG iterations", out[1].1, out[0].1);
 }
+
+/// BDF2 is second order: errors at dt, dt/2, dt/4 against the exact mode decay fall by 4.
+#[test]
+fn bdf2_is_second_order() {
+    let n = 10;
+    let (packing, mut scene) = eigen_setup(n);
+    let probe = Simulation::new(&scene, &packing).unwrap();
+    let h = probe.model.net.h[0];
+    let cap = probe.model.net.volume[0] * probe.model.mat.c_heat_only;
+    let lam = 2.0 * h / cap * (1.0 - (std::f64::consts::PI / n as f64).cos());
+    scene.time.scheme = Scheme::Bdf2;
+    scene.time.newton_tol = 1e-12;
+    scene.time.cg_tol = 1e-12;
+    scene.time.duration_h = None;
+    scene.time.duration_min = Some(1.0 / lam / 60.0);
+    scene.output.interval_min = scene.time.duration_min.unwrap();
+    let r = packing.particles[0].radius;
+    let mode = move |z: f64| {
+        let i = ((z / r - 1.0) / 2.0).round();
+        (std::f64::consts::PI * (i + 0.5) / n as f64).cos()
+    };
+    let mut errs = vec![];
+    for div in [10.0, 20.0, 40.0] {
+        scene.time.dt_s = 1.0 / lam / div;
+        let mut sim = Simulation::new(&scene, &packing).unwrap();
+        sim.set_initial_temperatures(|x| 1.0 + mode(x[2]));
+        let res = run(&mut sim);
+        let tend = *res.times_s.last().unwrap();
+        let exact = (-lam * tend).exp();
+        let e = (0..n).map(|i| (sim.state.t[i] - 1.0 - exact * mode(sim.model.net.center[i][2])).abs()).fold(0.0, f64::max);
+        errs.push(e);
+    }
+    let r1 = errs[0] / errs[1];
+    let r2 = errs[1] / errs[2];
+    assert!((3.4..4.6).contains(&r1) && (3.6..4.4).contains(&r2), "error ratios {r1} {r2} (errors {errs:?})");
+}
