@@ -117,10 +117,11 @@ fn main() {
     }
     let mut refres: Option<frostdem_thermohydro::RunResult> = None;
     for (is_ref, spec) in specs {
-        let (scheme, dt) = spec.split_once(':').expect("scheme:dt");
+        let (scheme, dt) = spec.split_once(':').expect("scheme:dt (explicit|implicit|bdf2)");
         scene.time.scheme = match scheme {
             "explicit" => Scheme::Explicit,
             "implicit" => Scheme::Implicit,
+            "bdf2" => Scheme::Bdf2,
             s => panic!("unknown scheme {s}"),
         };
         scene.time.dt_s = dt.parse().expect("dt");
