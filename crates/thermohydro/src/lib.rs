@@ -6,7 +6,8 @@
 //! - [`network`]: the contact network built once (volumes, Hertz conductances, CSR, k_eff test);
 //! - [`model`]: resolved material constants, the [`model::Model`] and its [`model::State`];
 //! - physics: [`heat`], [`phase_change`], [`water`], [`boundary`];
-//! - [`integrators`]: explicit and implicit time steppers; [`linalg`]: preconditioned CG;
+//! - [`integrators`]: explicit (forward Euler), implicit (backward Euler) and BDF2 time steppers;
+//!   [`linalg`]: preconditioned CG;
 //! - [`simulation`]: the run loop, [`Simulation`] and [`RunResult`];
 //! - [`diagnostics`] and [`output`].
 //!
