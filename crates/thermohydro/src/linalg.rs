@@ -1,4 +1,4 @@
-//! Jacobi-preconditioned conjugate gradients for the symmetric positive definite systems of the
+//! Preconditioned (Jacobi or symmetric Gauss–Seidel) conjugate gradients for the symmetric positive definite systems of the
 //! implicit scheme and the virtual conductivity test.
 //!
 //! The systems have the weighted-graph-Laplacian form
@@ -194,7 +194,7 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
-/// Solves A x = b by Jacobi-preconditioned CG, starting from and overwriting `x`.
+/// Solves A x = b by preconditioned CG (`params.precond`), starting from and overwriting `x`.
 /// Fixed rows get x_i = 0. Returns iterations and the relative residual, or
 /// [`CgError::NoConvergence`]. A zero right-hand side returns x = 0 immediately.
 pub fn cg_in_place(sys: &LaplacianSystem, b: &[f64], x: &mut [f64], params: &CgParams, w: &mut CgWork) -> Result<CgInfo, CgError> {

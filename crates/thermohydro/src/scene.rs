@@ -334,7 +334,7 @@ pub struct TimeParams {
     /// Implicit: CG iteration limit; default 2000.
     pub cg_max_iter: u32,
     /// Implicit: CG preconditioner, `jacobi` or `sgs` (symmetric Gauss–Seidel); default `sgs`
-    /// (2.5–2.8× fewer CG iterations than Jacobi on the lattice benchmarks, see docs/solver.md).
+    /// (2.5–3.9× fewer CG iterations than Jacobi on the lattice benchmarks, see docs/solver.md).
     pub preconditioner: PreconditionerKind,
 }
 
