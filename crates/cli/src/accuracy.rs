@@ -1,10 +1,13 @@
 //! `frostdem accuracy`: error against run time.
 //!
 //! A scene is run with each scheme at a ladder of time steps and every run is compared with a
-//! reference converged in time: backward Euler at `dt_ref/2`, where `dt_ref` is a quarter of the
-//! smallest implicit step of the ladder. A second reference run at `dt_ref` gives the reference's
-//! own step-halving difference, reported beside the errors (for a first-order scheme it
-//! estimates the error of the finer reference run).
+//! reference converged in time. Two reference runs use backward Euler at `dt_ref` and
+//! `dt_ref/2` (`dt_ref` = a quarter of the smallest implicit step of the ladder). Their
+//! difference is the reference's step-halving check, printed and reported (for a first-order
+//! scheme it estimates the error of the `dt_ref/2` run). The reference every error is measured
+//! against is their Richardson extrapolation u* = 2 u(dt_ref/2) − u(dt_ref) ([`richardson`]),
+//! which removes the first-order term of backward Euler; where the explicit ladder's errors stop
+//! falling with its step, they have reached the floor of this reference.
 //!
 //! Errors of a run against the reference (see [`compare`]):
 //! - sensors: RMS and max over every (sensor, record time) of |T_run − T_ref| [°C], the run's
@@ -46,7 +49,8 @@ pub enum Role {
     /// The reference run at `dt_ref` (its difference to [`Role::Reference`] is the reference's
     /// step-halving check).
     ReferenceCoarse,
-    /// The reference: implicit at `dt_ref/2`; every error is measured against it.
+    /// The finer reference run, implicit at `dt_ref/2`; with [`Role::ReferenceCoarse`] it gives
+    /// the extrapolated reference every error is measured against.
     Reference,
 }
 
@@ -207,6 +211,35 @@ pub fn compare(run: &RunResult, reference: &RunResult) -> Errors {
         water_rms_pct,
         water_max_pct,
     }
+}
+
+/// Richardson extrapolation of two backward-Euler runs at steps h (`coarse`) and h/2 (`fine`):
+/// every recorded value becomes 2 u_fine − u_coarse (coarse series interpolated onto the fine
+/// record times). A front present in only one run keeps the fine run's value; a profile height
+/// present in only one keeps the fine value. Everything else is the fine run's.
+pub fn richardson(fine: &RunResult, coarse: &RunResult) -> RunResult {
+    let mut r = fine.clone();
+    for (k, series) in r.sensor_temps_c.iter_mut().enumerate() {
+        let Some(cs) = coarse.sensor_temps_c.get(k) else { continue };
+        for (t, v) in fine.times_s.iter().zip(series.iter_mut()) {
+            let c = interp(&coarse.times_s, cs, *t);
+            if c.is_finite() && v.is_finite() {
+                *v = 2.0 * *v - c;
+            }
+        }
+    }
+    for (t, v) in fine.times_s.iter().zip(r.front_height_m.iter_mut()) {
+        let c = interp(&coarse.times_s, &coarse.front_height_m, *t);
+        if c.is_finite() && v.is_finite() {
+            *v = 2.0 * *v - c;
+        }
+    }
+    for (h, v) in r.water_profile_fine.heights_m.iter().zip(r.water_profile_fine.values.iter_mut()) {
+        if let Some(k) = coarse.water_profile_fine.heights_m.iter().position(|x| (x - h).abs() < 1e-12) {
+            *v = 2.0 * *v - coarse.water_profile_fine.values[k];
+        }
+    }
+    r
 }
 
 /// Differences of two profiles at the heights they share (both come from the same slicing, so
@@ -733,55 +766,27 @@ pub fn run(a: AccuracyArgs, v: Verbosity) -> Result<()> {
             dt_ref / 2.0
         ),
     );
-    let ref_run = run_one(&scene, &packing, Scheme::Implicit, dt_ref / 2.0, v).map_err(|m| {
-        anyhow::anyhow!(
-            "the reference run (implicit, dt {} s) failed: {m}",
-            dt_ref / 2.0
-        )
-    })?;
-    let (reference, ref_sim) = &ref_run;
+    let fine = run_one(&scene, &packing, Scheme::Implicit, dt_ref / 2.0, v)
+        .map_err(|m| anyhow::anyhow!("the reference run (implicit, dt {} s) failed: {m}", dt_ref / 2.0))?;
+    let coarse = run_one(&scene, &packing, Scheme::Implicit, dt_ref, v)
+        .map_err(|m| anyhow::anyhow!("the reference check run (implicit, dt {dt_ref} s) failed: {m}"))?;
+    let halving = compare(&coarse.0, &fine.0);
+    let reference = richardson(&fine.0, &coarse.0);
+    let reference = &reference;
+    let elements = fine.0.elements;
     let mut rows: Vec<RunRow> = Vec::new();
-    let push = |role: Role,
-                scheme: Scheme,
-                dt: f64,
-                r: Result<(RunResult, Simulation), String>,
-                rows: &mut Vec<RunRow>| {
-        let mut row = row_of(
-            role,
-            scheme,
-            dt,
-            r.as_ref().map(|x| &x.0).map_err(|m| m.as_str()),
-        );
+    let push = |role: Role, scheme: Scheme, dt: f64, r: Result<(RunResult, Simulation), String>, rows: &mut Vec<RunRow>| {
+        let mut row = row_of(role, scheme, dt, r.as_ref().map(|x| &x.0).map_err(|m| m.as_str()));
         if let Ok((res, sim)) = &r {
-            if role != Role::Reference {
-                row.errors = Some(compare(res, reference));
-            }
+            row.errors = Some(compare(res, reference));
             if let Some(c) = &neumann {
                 row.closed_form = neumann_error(c, sim, res);
             }
         }
         rows.push(row);
     };
-    let check = run_one(&scene, &packing, Scheme::Implicit, dt_ref, v);
-    push(
-        Role::ReferenceCoarse,
-        Scheme::Implicit,
-        dt_ref,
-        check,
-        &mut rows,
-    );
-    {
-        let mut row = row_of(
-            Role::Reference,
-            Scheme::Implicit,
-            dt_ref / 2.0,
-            Ok(reference),
-        );
-        if let Some(c) = &neumann {
-            row.closed_form = neumann_error(c, ref_sim, reference);
-        }
-        rows.push(row);
-    }
+    push(Role::ReferenceCoarse, Scheme::Implicit, dt_ref, Ok(coarse), &mut rows);
+    push(Role::Reference, Scheme::Implicit, dt_ref / 2.0, Ok(fine), &mut rows);
     // Explicit ladder (default: 2 s, then fractions of the smallest limit that run met).
     let explicit_steps = match explicit {
         Some(x) => x,
@@ -844,30 +849,19 @@ pub fn run(a: AccuracyArgs, v: Verbosity) -> Result<()> {
         "accuracy: scene {}, packing {} ({} elements), {} min simulated, records every {} min",
         a.scene.display(),
         packing_path.display(),
-        reference.elements,
+        elements,
         duration_min,
         interval_min
     );
-    let chk = rows
-        .iter()
-        .find(|r| r.role == Role::ReferenceCoarse)
-        .and_then(|r| r.errors.clone());
-    match chk {
-        Some(e) => println!(
-            "reference: implicit dt {} s; step-halving difference to dt {} s: sensors RMS {} / max {} °C, front RMS {} m, water RMS {} %",
-            dt_ref / 2.0,
-            dt_ref,
-            short(e.sensor_rms_c),
-            short(e.sensor_max_c),
-            short(e.front_rms_m),
-            short(e.water_rms_pct)
-        ),
-        None => println!(
-            "reference: implicit dt {} s; the check run at {} s failed",
-            dt_ref / 2.0,
-            dt_ref
-        ),
-    }
+    println!(
+        "reference: Richardson extrapolation of implicit runs at {dt_ref} s and {} s; their step-halving difference: sensors RMS {} / max {} °C, front RMS {} m ({} mismatches), water RMS {} %",
+        dt_ref / 2.0,
+        short(halving.sensor_rms_c),
+        short(halving.sensor_max_c),
+        short(halving.front_rms_m),
+        halving.front_mismatches,
+        short(halving.water_rms_pct)
+    );
     if let Some(c) = &neumann {
         println!(
             "closed form: Neumann front X = 2λ sqrt(α_s t), λ = {:.6}, α_s = {:.4e} m²/s, plate offset {:.4e} m",
@@ -980,6 +974,25 @@ mod tests {
         assert_eq!(z.sensor_max_c, 0.0);
         assert_eq!(z.front_max_m, 0.0);
         assert_eq!(z.front_compared, 2);
+    }
+
+    #[test]
+    fn richardson_removes_a_first_order_error() {
+        // u(h) = exact + C h: the extrapolation of h and h/2 is exact.
+        let exact = |t: f64| 10.0 - t / 60.0;
+        let run = |h: f64| {
+            let times = vec![0.0, 60.0, 120.0];
+            let s: Vec<f64> = times.iter().map(|&t| exact(t) + 0.3 * h * t / 120.0).collect();
+            let f: Vec<f64> = vec![f64::NAN, 0.05 + 1e-4 * h, 0.04 + 1e-4 * h];
+            result(times, vec![s], f, vec![20.0 + 0.01 * h, 21.0 - 0.02 * h])
+        };
+        let x = richardson(&run(1.0), &run(2.0));
+        for (t, v) in x.times_s.iter().zip(&x.sensor_temps_c[0]) {
+            assert!((v - exact(*t)).abs() < 1e-12, "{v} vs {}", exact(*t));
+        }
+        assert!(x.front_height_m[0].is_nan());
+        assert!((x.front_height_m[1] - 0.05).abs() < 1e-15 && (x.front_height_m[2] - 0.04).abs() < 1e-15);
+        assert!((x.water_profile_fine.values[0] - 20.0).abs() < 1e-12 && (x.water_profile_fine.values[1] - 21.0).abs() < 1e-12);
     }
 
     #[test]
