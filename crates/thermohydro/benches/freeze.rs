@@ -1,7 +1,7 @@
 //! Times a coupled freezing run per scheme and step.
 //!
 //! cargo bench -p frostdem-thermohydro --bench freeze -- [--packing FILE] [--hours H]
-//!     [--cold C] [--runs explicit:2,implicit:60,implicit:300] [--threads N]
+//!     [--cold C] [--runs explicit:2,implicit:60,implicit:300,bdf2:300] [--threads N]
 //!     [--cg-tol X] [--newton-tol X] [--lattice NX,NY,NZ] [--reference scheme:dt]
 //!     [--scene FILE] [--plates BOTTOM,TOP] [--jacobi]
 //!
@@ -121,9 +121,10 @@ fn main() {
         scene.time.scheme = match scheme {
             "explicit" => Scheme::Explicit,
             "implicit" => Scheme::Implicit,
-            "bdf2" => Scheme::Bdf2,
+            "bdf2" => Scheme::Implicit,
             s => panic!("unknown scheme {s}"),
         };
+        scene.time.implicit_method = if scheme == "bdf2" { ImplicitMethod::Bdf2 } else { ImplicitMethod::BackwardEuler };
         scene.time.dt_s = dt.parse().expect("dt");
         let t1 = std::time::Instant::now();
         let mut sim = Simulation::new(&scene, &packing).expect("simulation");

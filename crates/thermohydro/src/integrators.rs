@@ -393,13 +393,17 @@ impl Stepper {
         }
     }
 
+    fn bdf2(&self) -> bool {
+        self.scheme == Scheme::Implicit && self.params.implicit_method == crate::scene::ImplicitMethod::Bdf2
+    }
+
     /// Advances `s` by `dt` [s] (explicit: in sub-steps below the stability limit, or an error in
     /// strict mode; implicit: one step, halved on failure).
     pub fn advance(&mut self, model: &Model, s: &mut State, dt: f64) -> Result<(), SolverError> {
         self.stats.steps += 1;
         match self.scheme {
             Scheme::Explicit => self.advance_explicit(model, s, dt),
-            Scheme::Implicit | Scheme::Bdf2 => self.advance_implicit(model, s, dt),
+            Scheme::Implicit => self.advance_implicit(model, s, dt),
         }
     }
 
@@ -508,7 +512,7 @@ impl Stepper {
             }
             match self.implicit_step(model, s, h) {
                 Ok(()) => {
-                    if self.scheme == Scheme::Bdf2 {
+                    if self.bdf2() {
                         let sv = self.ws.save.as_ref().expect("saved");
                         let hist = &mut self.hist;
                         hist.e.clone_from(&sv.e);
@@ -554,10 +558,11 @@ impl Stepper {
         let net = &model.net;
         let m = &model.mat;
         let n = net.n;
+        let use_bdf2 = self.bdf2();
         let ws = &mut self.ws;
         // BDF2 (variable step) or backward Euler: y^{n+1} = a1 y^n − a2 y^{n−1} + h b f^{n+1}.
         let hist = &self.hist;
-        let (a2, b) = if self.scheme == Scheme::Bdf2 && hist.valid && h / hist.h <= BDF2_MAX_RATIO {
+        let (a2, b) = if use_bdf2 && hist.valid && h / hist.h <= BDF2_MAX_RATIO {
             let (_, a2, b) = bdf2_coefficients(h, hist.h);
             (a2, b)
         } else {

@@ -22,6 +22,15 @@ pub enum Scheme {
     /// Backward Euler: heat with phase change by Newton, water by a mass-conservative Newton
     /// iteration; linear systems by preconditioned CG.
     Implicit,
+}
+
+/// Time discretisation of the implicit scheme.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ImplicitMethod {
+    /// Backward Euler (first order; default).
+    #[default]
+    BackwardEuler,
     /// Variable-step BDF2 on the same Newton machinery (backward Euler for the first step and
     /// whenever the step ratio exceeds 2.4). Second order for conduction and for migration at
     /// fixed temperature; the water/heat splitting and the finite-rate phase-change relaxation
@@ -35,7 +44,6 @@ impl Scheme {
         match self {
             Scheme::Explicit => "explicit",
             Scheme::Implicit => "implicit",
-            Scheme::Bdf2 => "bdf2",
         }
     }
 }
@@ -311,6 +319,8 @@ impl Default for WaterParams {
 pub struct TimeParams {
     /// Scheme; default `explicit` (the paper's).
     pub scheme: Scheme,
+    /// Implicit scheme: `backward-euler` (default) or `bdf2`.
+    pub implicit_method: ImplicitMethod,
     /// Step [s]; default 2 (the paper's). The explicit scheme sub-steps below it when needed.
     pub dt_s: f64,
     /// Duration [h]; default 40 (when neither duration is given). Give either this or `duration_min`.
@@ -353,6 +363,7 @@ impl Default for TimeParams {
     fn default() -> Self {
         TimeParams {
             scheme: Scheme::Explicit,
+            implicit_method: ImplicitMethod::BackwardEuler,
             dt_s: 2.0,
             duration_h: None,
             duration_min: None,
@@ -852,7 +863,11 @@ impl Scene {
         line!("segregation_temperature_c", f(w.segregation_temperature_c), "°C; T_s, no migration in colder elements");
         let t = &self.time;
         o.push_str("\n[time]\n");
-        line!("scheme", toml_string(t.scheme.name()), "explicit | implicit (backward Euler) | bdf2");
+        line!("scheme", toml_string(t.scheme.name()), "explicit | implicit");
+        line!("implicit_method", toml_string(match t.implicit_method {
+            ImplicitMethod::BackwardEuler => "backward-euler",
+            ImplicitMethod::Bdf2 => "bdf2",
+        }), "implicit: backward-euler | bdf2");
         line!("dt_s", f(t.dt_s), "s; time step (explicit sub-steps below it when needed)");
         match (t.duration_h, t.duration_min) {
             (_, Some(m)) if t.duration_h.is_none() => { line!("duration_min", f(m), "min; run duration"); }

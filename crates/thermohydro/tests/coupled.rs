@@ -85,8 +85,8 @@ fn water_reaches_the_gravity_suction_balance() {
     scene.processes = Processes { heat: true, phase_change: true, water_migration: true };
     scene.heat.conductance = ConductanceMode::HertzCalibrated;
     scene.initial.temperature_c = 5.0;
-    for (scheme, dt) in [(Scheme::Implicit, 600.0), (Scheme::Explicit, 60.0), (Scheme::Bdf2, 600.0)] {
-        scene.time.scheme = scheme;
+    for (scheme, dt) in [("implicit", 600.0), ("explicit", 60.0), ("bdf2", 600.0)] {
+        set_scheme(&mut scene, scheme);
         scene.time.dt_s = dt;
         scene.time.duration_h = Some(60.0);
         scene.time.duration_min = None;
@@ -107,7 +107,7 @@ fn water_reaches_the_gravity_suction_balance() {
         assert!(th.windows(2).all(|p| p[0] > p[1]), "{scheme:?}: monotone");
         assert!(res.water_residual_rel < 1e-13, "{scheme:?}: {}", res.water_residual_rel);
         assert!(res.energy_residual_rel < 1e-12, "{scheme:?}: {}", res.energy_residual_rel);
-        if scheme == Scheme::Explicit {
+        if scheme == "explicit" {
             assert!(res.stats.substeps > res.stats.steps, "explicit water at 60 s sub-steps: {:?}", res.stats);
         }
     }
@@ -118,13 +118,13 @@ fn water_reaches_the_gravity_suction_balance() {
 #[test]
 fn insulated_coupled_run_conserves_energy_and_water_to_round_off() {
     let packing = cubic_lattice(4, 4, 12, 1.5e-3);
-    for (scheme, dt, kph) in [(Scheme::Explicit, 2.0, 0.0051), (Scheme::Implicit, 60.0, 0.0051), (Scheme::Implicit, 60.0, f64::INFINITY), (Scheme::Explicit, 2.0, f64::INFINITY), (Scheme::Bdf2, 60.0, 0.0051), (Scheme::Bdf2, 60.0, f64::INFINITY)] {
+    for (scheme, dt, kph) in [("explicit", 2.0, 0.0051), ("implicit", 60.0, 0.0051), ("implicit", 60.0, f64::INFINITY), ("explicit", 2.0, f64::INFINITY), ("bdf2", 60.0, 0.0051), ("bdf2", 60.0, f64::INFINITY)] {
         let mut scene = heat_scene();
         scene.processes = Processes::default();
         scene.heat.conductance = ConductanceMode::HertzCalibrated;
         scene.heat.frozen_conductivity = Some(2.0);
         scene.phase_change.k_ph = kph;
-        scene.time.scheme = scheme;
+        set_scheme(&mut scene, scheme);
         scene.time.dt_s = dt;
         scene.time.duration_h = Some(2.0);
         scene.output.interval_min = 30.0;
@@ -149,13 +149,13 @@ fn plate_heat_budget_closes_and_schemes_agree() {
     let packing = cubic_lattice(3, 3, 30, 1.5e-3);
     let zmax = 30.0 * 3e-3;
     let mut fronts = vec![];
-    for (scheme, dt) in [(Scheme::Explicit, 2.0), (Scheme::Implicit, 30.0), (Scheme::Bdf2, 30.0)] {
+    for (scheme, dt) in [("explicit", 2.0), ("implicit", 30.0), ("bdf2", 30.0)] {
         let mut scene = heat_scene();
         scene.processes = Processes::default();
         scene.heat.conductance = ConductanceMode::HertzCalibrated;
         scene.plates.bottom = Some(Plate { height_m: 0.006, temperature_c: 1.0 });
         scene.plates.top = Some(Plate { height_m: zmax - 0.006, temperature_c: -7.0 });
-        scene.time.scheme = scheme;
+        set_scheme(&mut scene, scheme);
         scene.time.dt_s = dt;
         scene.time.duration_h = Some(3.0);
         scene.output.interval_min = 30.0;

@@ -214,7 +214,8 @@ fn bdf2_is_second_order() {
     let h = probe.model.net.h[0];
     let cap = probe.model.net.volume[0] * probe.model.mat.c_heat_only;
     let lam = 2.0 * h / cap * (1.0 - (std::f64::consts::PI / n as f64).cos());
-    scene.time.scheme = Scheme::Bdf2;
+    scene.time.scheme = Scheme::Implicit;
+    scene.time.implicit_method = ImplicitMethod::Bdf2;
     scene.time.newton_tol = 1e-12;
     scene.time.cg_tol = 1e-12;
     scene.time.duration_h = None;

@@ -56,3 +56,9 @@ pub fn erf(x: f64) -> f64 {
 pub fn erfc(x: f64) -> f64 {
     1.0 - erf(x)
 }
+
+/// Sets the scheme by name: "explicit", "implicit" (backward Euler) or "bdf2".
+pub fn set_scheme(scene: &mut Scene, name: &str) {
+    scene.time.scheme = if name == "explicit" { Scheme::Explicit } else { Scheme::Implicit };
+    scene.time.implicit_method = if name == "bdf2" { ImplicitMethod::Bdf2 } else { ImplicitMethod::BackwardEuler };
+}
