@@ -18,8 +18,8 @@
 //! Prints one line per run: wall time, steps, sub-steps, Newton/CG iterations, front height at
 //! the end, maximum water content and the balance residuals.
 
-use frostdem_thermohydro::scene::*;
 use frostdem_thermohydro::Simulation;
+use frostdem_thermohydro::scene::*;
 use std::path::PathBuf;
 
 fn main() {
@@ -46,16 +46,31 @@ fn main() {
             }
             "--scene" => scene_file = args.next().map(PathBuf::from),
             "--plates" => {
-                let v: Vec<f64> = args.next().expect("--plates B,T").split(',').map(|x| x.parse().expect("number")).collect();
+                let v: Vec<f64> = args
+                    .next()
+                    .expect("--plates B,T")
+                    .split(',')
+                    .map(|x| x.parse().expect("number"))
+                    .collect();
                 plates = Some((v[0], v[1]));
             }
             "--cold" => cold = args.next().and_then(|v| v.parse().ok()).expect("--cold C"),
             "--runs" => runs = args.next().expect("--runs list"),
-            "--threads" => threads = args.next().and_then(|v| v.parse().ok()).expect("--threads N"),
+            "--threads" => {
+                threads = args
+                    .next()
+                    .and_then(|v| v.parse().ok())
+                    .expect("--threads N")
+            }
             "--cg-tol" => cg_tol = args.next().and_then(|v| v.parse().ok()),
             "--newton-tol" => newton_tol = args.next().and_then(|v| v.parse().ok()),
             "--lattice" => {
-                let v: Vec<usize> = args.next().expect("--lattice NX,NY,NZ").split(',').map(|x| x.parse().expect("integer")).collect();
+                let v: Vec<usize> = args
+                    .next()
+                    .expect("--lattice NX,NY,NZ")
+                    .split(',')
+                    .map(|x| x.parse().expect("integer"))
+                    .collect();
                 lattice = (v[0], v[1], v[2]);
             }
             "--reference" => reference = args.next(),
@@ -65,7 +80,10 @@ fn main() {
         }
     }
     if threads > 0 {
-        rayon::ThreadPoolBuilder::new().num_threads(threads).build_global().ok();
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build_global()
+            .ok();
     }
     let mut scene = Scene::paper(cold);
     if let Some(f) = &scene_file {
@@ -78,8 +96,14 @@ fn main() {
         }
     }
     if let Some((b, t)) = plates {
-        scene.plates.bottom = Some(Plate { height_m: b, temperature_c: 1.0 });
-        scene.plates.top = Some(Plate { height_m: t, temperature_c: cold });
+        scene.plates.bottom = Some(Plate {
+            height_m: b,
+            temperature_c: 1.0,
+        });
+        scene.plates.top = Some(Plate {
+            height_m: t,
+            temperature_c: cold,
+        });
     }
     let t0 = std::time::Instant::now();
     let packing = match &packing_path {
@@ -89,10 +113,18 @@ fn main() {
         }
         None => {
             let (nx, ny, nz) = lattice;
-            scene.packing = PackingSource::Path(format!("synthetic:cubic_lattice({nx},{ny},{nz},0.0015)").into());
+            scene.packing = PackingSource::Path(
+                format!("synthetic:cubic_lattice({nx},{ny},{nz},0.0015)").into(),
+            );
             let top = nz as f64 * 0.003 - 0.01;
-            scene.plates.top = Some(Plate { height_m: top, temperature_c: cold });
-            scene.output.sensor_heights_m = [0.09, 0.07, 0.05, 0.03, 0.01].into_iter().filter(|h| *h < top - 0.01).collect();
+            scene.plates.top = Some(Plate {
+                height_m: top,
+                temperature_c: cold,
+            });
+            scene.output.sensor_heights_m = [0.09, 0.07, 0.05, 0.03, 0.01]
+                .into_iter()
+                .filter(|h| *h < top - 0.01)
+                .collect();
             frostdem_format::cubic_lattice(nx, ny, nz, 0.0015)
         }
     };
@@ -109,22 +141,33 @@ fn main() {
     if let Some(t) = newton_tol {
         scene.time.newton_tol = t;
     }
-    println!("packing: {} particles ({}), read/built in {t_read:.2} s; {hours} h at {cold} °C",
-        packing.particles.len(), packing_path.as_ref().map_or("synthetic lattice".into(), |p| p.display().to_string()));
+    println!(
+        "packing: {} particles ({}), read/built in {t_read:.2} s; {hours} h at {cold} °C",
+        packing.particles.len(),
+        packing_path
+            .as_ref()
+            .map_or("synthetic lattice".into(), |p| p.display().to_string())
+    );
     let mut specs: Vec<(bool, String)> = runs.split(',').map(|x| (false, x.to_string())).collect();
     if let Some(r) = &reference {
         specs.insert(0, (true, r.clone()));
     }
     let mut refres: Option<frostdem_thermohydro::RunResult> = None;
     for (is_ref, spec) in specs {
-        let (scheme, dt) = spec.split_once(':').expect("scheme:dt (explicit|implicit|bdf2)");
+        let (scheme, dt) = spec
+            .split_once(':')
+            .expect("scheme:dt (explicit|implicit|bdf2)");
         scene.time.scheme = match scheme {
             "explicit" => Scheme::Explicit,
             "implicit" => Scheme::Implicit,
             "bdf2" => Scheme::Implicit,
             s => panic!("unknown scheme {s}"),
         };
-        scene.time.implicit_method = if scheme == "bdf2" { ImplicitMethod::Bdf2 } else { ImplicitMethod::BackwardEuler };
+        scene.time.implicit_method = if scheme == "bdf2" {
+            ImplicitMethod::Bdf2
+        } else {
+            ImplicitMethod::BackwardEuler
+        };
         scene.time.dt_s = dt.parse().expect("dt");
         let t1 = std::time::Instant::now();
         let mut sim = Simulation::new(&scene, &packing).expect("simulation");
@@ -139,16 +182,36 @@ fn main() {
                     }
                 }
             }
-            let dw = r.water_profile.values.iter().zip(&res.water_profile.values).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+            let dw = r
+                .water_profile
+                .values
+                .iter()
+                .zip(&res.water_profile.values)
+                .map(|(x, y)| (x - y).abs())
+                .fold(0.0, f64::max);
             let df = (r.front_height_m.last().unwrap() - res.front_height_m.last().unwrap()).abs();
             format!(" | vs reference: sensors {dt_max:.2e} K, water {dw:.2e} %, front {df:.2e} m")
         });
         println!(
             "{scheme:>8} dt={dt:>5} s: wall {:>7.2} s (network {t_build:.2} s) | elements {} k_eff_hertz {:.4e} factor {:.4e} | steps {} substeps {} retries {} newton {} (water {}) cg {} (water {}) | front {:.4} m, max w {:.2} % at {:.3} m | energy res {:.1e}, water res {:.1e} | min limits heat {:.3} s water {:.3} s",
-            res.wall_time_s, res.elements, res.k_eff_hertz, res.conductance_factor, res.stats.steps, res.stats.substeps,
-            res.stats.retries, res.stats.newton_iterations, res.stats.newton_water, res.stats.cg_iterations, res.stats.cg_water,
-            res.front_height_m.last().copied().unwrap_or(f64::NAN), res.max_water_content_pct, res.max_water_height_m,
-            res.energy_residual_rel, res.water_residual_rel, res.stats.min_heat_limit_s, res.stats.min_water_limit_s,
+            res.wall_time_s,
+            res.elements,
+            res.k_eff_hertz,
+            res.conductance_factor,
+            res.stats.steps,
+            res.stats.substeps,
+            res.stats.retries,
+            res.stats.newton_iterations,
+            res.stats.newton_water,
+            res.stats.cg_iterations,
+            res.stats.cg_water,
+            res.front_height_m.last().copied().unwrap_or(f64::NAN),
+            res.max_water_content_pct,
+            res.max_water_height_m,
+            res.energy_residual_rel,
+            res.water_residual_rel,
+            res.stats.min_heat_limit_s,
+            res.stats.min_water_limit_s,
         );
         if let Some(e) = err {
             println!("{:>8} dt={dt:>5} s:{e}", scheme);

@@ -16,7 +16,13 @@ pub struct PlateValues {
 /// Adds the plate heat flows to `rate` [W] and returns (bottom, top) totals [W].
 /// rate_i += hb_i (T_b − T_i) + ht_i (T_t − T_i).
 #[inline]
-pub fn add_plate_flows(pv: &PlateValues, hb: &[f64], ht: &[f64], t: &[f64], rate: &mut [f64]) -> (f64, f64) {
+pub fn add_plate_flows(
+    pv: &PlateValues,
+    hb: &[f64],
+    ht: &[f64],
+    t: &[f64],
+    rate: &mut [f64],
+) -> (f64, f64) {
     let (mut qb, mut qt) = (0.0, 0.0);
     if let Some(tb) = pv.bottom_c {
         for i in 0..t.len() {
@@ -41,13 +47,18 @@ pub fn add_plate_flows(pv: &PlateValues, hb: &[f64], ht: &[f64], t: &[f64], rate
 
 /// Total plate heat flows (bottom, top) [W] into the sample at temperatures `t`.
 pub fn plate_flows(pv: &PlateValues, hb: &[f64], ht: &[f64], t: &[f64]) -> (f64, f64) {
-    let qb = pv.bottom_c.map_or(0.0, |tb| hb.iter().zip(t).map(|(h, ti)| h * (tb - ti)).sum());
-    let qt = pv.top_c.map_or(0.0, |tt| ht.iter().zip(t).map(|(h, ti)| h * (tt - ti)).sum());
+    let qb = pv.bottom_c.map_or(0.0, |tb| {
+        hb.iter().zip(t).map(|(h, ti)| h * (tb - ti)).sum()
+    });
+    let qt = pv.top_c.map_or(0.0, |tt| {
+        ht.iter().zip(t).map(|(h, ti)| h * (tt - ti)).sum()
+    });
     (qb, qt)
 }
 
 /// Diagonal plate coupling of element i [W/K]: Σ_b h_ib over the plates that exist.
 #[inline]
 pub fn plate_diag(pv: &PlateValues, hb: &[f64], ht: &[f64], i: usize) -> f64 {
-    (if pv.bottom_c.is_some() { hb[i] } else { 0.0 }) + (if pv.top_c.is_some() { ht[i] } else { 0.0 })
+    (if pv.bottom_c.is_some() { hb[i] } else { 0.0 })
+        + (if pv.top_c.is_some() { ht[i] } else { 0.0 })
 }

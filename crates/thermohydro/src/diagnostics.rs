@@ -84,14 +84,28 @@ impl Groups {
         let height = net.z_top - net.z_bottom;
         let sens = sensors
             .iter()
-            .map(|&hs| (0..net.n as u32).filter(|&i| (net.height(i as usize) - hs).abs() <= 0.5 * slab).collect())
+            .map(|&hs| {
+                (0..net.n as u32)
+                    .filter(|&i| (net.height(i as usize) - hs).abs() <= 0.5 * slab)
+                    .collect()
+            })
             .collect();
         let n_coarse = ((height / coarse_m).ceil() as usize).max(1);
         let n_fine = ((height / fine_m).ceil() as usize).max(1);
         let idx = |dz: f64, nmax: usize| -> Vec<u32> {
-            (0..net.n).map(|i| ((net.height(i) / dz).floor().max(0.0) as usize).min(nmax - 1) as u32).collect()
+            (0..net.n)
+                .map(|i| ((net.height(i) / dz).floor().max(0.0) as usize).min(nmax - 1) as u32)
+                .collect()
         };
-        Groups { sensors: sens, coarse: idx(coarse_m, n_coarse), n_coarse, coarse_m, fine: idx(fine_m, n_fine), n_fine, fine_m }
+        Groups {
+            sensors: sens,
+            coarse: idx(coarse_m, n_coarse),
+            n_coarse,
+            coarse_m,
+            fine: idx(fine_m, n_fine),
+            n_fine,
+            fine_m,
+        }
     }
 }
 
@@ -106,7 +120,13 @@ pub fn slab_mean(net: &Network, members: &[u32], values: &[f64]) -> f64 {
 }
 
 /// Volume-weighted profile of `values` over slices (`index`, `n`, thickness `dz`).
-pub fn profile(net: &Network, index: &[u32], n: usize, dz: f64, values: impl Fn(usize) -> f64) -> Profile {
+pub fn profile(
+    net: &Network,
+    index: &[u32],
+    n: usize,
+    dz: f64,
+    values: impl Fn(usize) -> f64,
+) -> Profile {
     let mut s = vec![0.0; n];
     let mut v = vec![0.0; n];
     for i in 0..net.n {

@@ -15,7 +15,9 @@ pub enum SolverError {
     #[error("packing: {0}")]
     Packing(String),
     /// A sample particle has no contact at all.
-    #[error("packing: particle {particle} (centre {center:?} m) has no contact; it would be thermally isolated (set heat.allow_isolated = true to accept)")]
+    #[error(
+        "packing: particle {particle} (centre {center:?} m) has no contact; it would be thermally isolated (set heat.allow_isolated = true to accept)"
+    )]
     IsolatedParticle {
         /// Index in the packing file.
         particle: usize,
@@ -26,7 +28,9 @@ pub enum SolverError {
     #[error("virtual conductivity test: {0}")]
     Calibration(String),
     /// Explicit scheme in strict mode with a step above its stability limit.
-    #[error("explicit scheme (strict): dt = {dt_s} s exceeds safety × the {process} stability limit {limit_s:.6e} s set by particle {particle} at t = {time_s} s; use dt ≤ {allowed_s:.6e} s, sub-stepping (time.strict = false) or the implicit scheme")]
+    #[error(
+        "explicit scheme (strict): dt = {dt_s} s exceeds safety × the {process} stability limit {limit_s:.6e} s set by particle {particle} at t = {time_s} s; use dt ≤ {allowed_s:.6e} s, sub-stepping (time.strict = false) or the implicit scheme"
+    )]
     Stability {
         /// "heat" or "water".
         process: &'static str,
@@ -42,7 +46,9 @@ pub enum SolverError {
         time_s: f64,
     },
     /// The implicit scheme did not converge even after the allowed step halvings.
-    #[error("implicit step at t = {time_s} s did not converge after {retries} halvings (last dt {dt_s:e} s): {message}")]
+    #[error(
+        "implicit step at t = {time_s} s did not converge after {retries} halvings (last dt {dt_s:e} s): {message}"
+    )]
     NoConvergence {
         /// When [s].
         time_s: f64,

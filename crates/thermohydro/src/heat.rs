@@ -40,7 +40,14 @@ pub fn temperature(m: &Material, e: f64, w: f64, theta_l: f64) -> f64 {
 /// rate_i += h_p (T_j − T_i), rate_j −= h_p (T_j − T_i) for pair p = (i, j).
 /// `scale` (per pair, optional) multiplies h_p (frozen-conductivity factor).
 #[inline]
-pub fn add_conduction(pi: &[u32], pj: &[u32], h: &[f64], scale: Option<&[f64]>, t: &[f64], rate: &mut [f64]) {
+pub fn add_conduction(
+    pi: &[u32],
+    pj: &[u32],
+    h: &[f64],
+    scale: Option<&[f64]>,
+    t: &[f64],
+    rate: &mut [f64],
+) {
     match scale {
         None => {
             for p in 0..h.len() {
@@ -65,7 +72,11 @@ pub fn add_conduction(pi: &[u32], pj: &[u32], h: &[f64], scale: Option<&[f64]>, 
 /// ice share = ρ_w (W − θ_l)/(ρ_w W) = (W − θ_l)/W by mass.
 #[inline]
 pub fn frozen_factor(ratio: f64, w: f64, theta_l: f64) -> f64 {
-    if w <= 0.0 { 1.0 } else { 1.0 + (ratio - 1.0) * ((w - theta_l) / w).clamp(0.0, 1.0) }
+    if w <= 0.0 {
+        1.0
+    } else {
+        1.0 + (ratio - 1.0) * ((w - theta_l) / w).clamp(0.0, 1.0)
+    }
 }
 
 /// Pair factor from the two element factors: harmonic mean 2 f_i f_j/(f_i + f_j).

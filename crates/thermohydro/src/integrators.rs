@@ -28,7 +28,7 @@
 use crate::boundary::{add_plate_flows, plate_diag};
 use crate::error::SolverError;
 use crate::heat::{add_conduction, frozen_factor, harmonic, heat_capacity, temperature};
-use crate::linalg::{cg_in_place, scatter_pairs, CgParams, CgWork, LaplacianSystem};
+use crate::linalg::{CgParams, CgWork, LaplacianSystem, cg_in_place, scatter_pairs};
 use crate::model::{Model, State};
 use crate::phase_change::{equilibrate, relaxation_factor};
 use crate::scene::{Scheme, TimeParams};
@@ -117,7 +117,11 @@ impl Workspace {
             dphi: vec![0.0; n],
             cw: vec![0.0; np],
             csum: vec![0.0; n],
-            kfr: if model.kfr_ratio.is_some() { vec![1.0; np] } else { vec![] },
+            kfr: if model.kfr_ratio.is_some() {
+                vec![1.0; np]
+            } else {
+                vec![]
+            },
             sum_h,
             theta_old: vec![0.0; n],
             theta_it: vec![0.0; n],
@@ -145,7 +149,11 @@ fn water_prep(model: &Model, s: &State, ws: &mut Workspace) -> u64 {
         let ice = m.ice(s.w[i], s.theta_l[i]);
         ws.active[i] = s.t[i] >= m.t_seg;
         // only pairs of two migrating elements use the impedance
-        ws.half_imp[i] = if ice > 0.0 && ws.active[i] { half_impedance(m, ice) } else { 1.0 };
+        ws.half_imp[i] = if ice > 0.0 && ws.active[i] {
+            half_impedance(m, ice)
+        } else {
+            1.0
+        };
         ws.full[i] = s.theta_l[i] + ice >= m.porosity;
         nfull += ws.full[i] as u64;
     }
@@ -170,7 +178,10 @@ fn water_heads(model: &Model, theta: &[f64], ws: &mut Workspace) {
         }
     };
     if par_enabled(model.net.n) {
-        ws.phi.par_chunks_mut(PAR_ELEMS).zip(ws.dphi.par_chunks_mut(PAR_ELEMS)).enumerate()
+        ws.phi
+            .par_chunks_mut(PAR_ELEMS)
+            .zip(ws.dphi.par_chunks_mut(PAR_ELEMS))
+            .enumerate()
             .for_each(|(b, (p, d))| body(b * PAR_ELEMS, p, d));
     } else {
         body(0, &mut ws.phi, &mut ws.dphi);
@@ -294,8 +305,13 @@ fn close_all(model: &Model, s: &mut State, ws: &mut Workspace, f: f64) -> u64 {
     };
     if par_enabled(n) {
         use rayon::prelude::*;
-        s.theta_l.par_chunks_mut(PAR_ELEMS).zip(s.t.par_chunks_mut(PAR_ELEMS)).zip(ws.dtde.par_chunks_mut(PAR_ELEMS)).enumerate()
-            .map(|(b, ((th, t), dd))| body(b * PAR_ELEMS, th, t, dd)).sum()
+        s.theta_l
+            .par_chunks_mut(PAR_ELEMS)
+            .zip(s.t.par_chunks_mut(PAR_ELEMS))
+            .zip(ws.dtde.par_chunks_mut(PAR_ELEMS))
+            .enumerate()
+            .map(|(b, ((th, t), dd))| body(b * PAR_ELEMS, th, t, dd))
+            .sum()
     } else {
         body(0, &mut s.theta_l, &mut s.t, &mut ws.dtde)
     }
@@ -309,8 +325,16 @@ fn explicit_limits(model: &Model, s: &State, ws: &Workspace) -> ((f64, usize), (
     let mut heat = (f64::INFINITY, 0usize);
     if model.heat {
         for i in 0..net.n {
-            let c = if model.has_water_state() { heat_capacity(m, s.w[i], s.theta_l[i]) } else { m.c_heat_only };
-            let sh = if model.kfr_ratio.is_some() { f64::NAN } else { ws.sum_h[i] };
+            let c = if model.has_water_state() {
+                heat_capacity(m, s.w[i], s.theta_l[i])
+            } else {
+                m.c_heat_only
+            };
+            let sh = if model.kfr_ratio.is_some() {
+                f64::NAN
+            } else {
+                ws.sum_h[i]
+            };
             let sh = if sh.is_nan() {
                 // frozen conductivity: Σ h·factor
                 let mut x = plate_diag(&model.plates, &net.hb_bottom, &net.hb_top, i);
@@ -387,14 +411,19 @@ impl Stepper {
         Stepper {
             scheme: params.scheme,
             params: params.clone(),
-            stats: StepStats { min_heat_limit_s: f64::INFINITY, min_water_limit_s: f64::INFINITY, ..Default::default() },
+            stats: StepStats {
+                min_heat_limit_s: f64::INFINITY,
+                min_water_limit_s: f64::INFINITY,
+                ..Default::default()
+            },
             ws: Workspace::new(model),
             hist: History::default(),
         }
     }
 
     fn bdf2(&self) -> bool {
-        self.scheme == Scheme::Implicit && self.params.implicit_method == crate::scene::ImplicitMethod::Bdf2
+        self.scheme == Scheme::Implicit
+            && self.params.implicit_method == crate::scene::ImplicitMethod::Bdf2
     }
 
     /// Advances `s` by `dt` [s] (explicit: in sub-steps below the stability limit, or an error in
@@ -407,7 +436,12 @@ impl Stepper {
         }
     }
 
-    fn advance_explicit(&mut self, model: &Model, s: &mut State, dt: f64) -> Result<(), SolverError> {
+    fn advance_explicit(
+        &mut self,
+        model: &Model,
+        s: &mut State,
+        dt: f64,
+    ) -> Result<(), SolverError> {
         let t_end = s.time_s + dt;
         let mut remaining = dt;
         let mut nsub = 0u64;
@@ -427,7 +461,11 @@ impl Stepper {
             let ((lh, ih), (lw, iw)) = explicit_limits(model, s, ws);
             self.stats.min_heat_limit_s = self.stats.min_heat_limit_s.min(lh);
             self.stats.min_water_limit_s = self.stats.min_water_limit_s.min(lw);
-            let (lim, who, proc_) = if lh <= lw { (lh, ih, "heat") } else { (lw, iw, "water") };
+            let (lim, who, proc_) = if lh <= lw {
+                (lh, ih, "heat")
+            } else {
+                (lw, iw, "water")
+            };
             let allowed = self.params.safety * lim;
             if first && self.params.strict && dt > allowed {
                 return Err(SolverError::Stability {
@@ -460,7 +498,12 @@ impl Stepper {
     }
 
     /// One forward-Euler sub-step of size h (prerequisites of the water fluxes already computed).
-    fn explicit_substep(&mut self, model: &Model, s: &mut State, h: f64) -> Result<(), SolverError> {
+    fn explicit_substep(
+        &mut self,
+        model: &Model,
+        s: &mut State,
+        h: f64,
+    ) -> Result<(), SolverError> {
         let ws = &mut self.ws;
         let net = &model.net;
         ws.rate_e.iter_mut().for_each(|x| *x = 0.0);
@@ -469,9 +512,19 @@ impl Stepper {
             water_flux_rates(model, &s.t, ws, model.heat);
         }
         if model.heat {
-            let kfr = if model.kfr_ratio.is_some() { Some(&ws.kfr[..]) } else { None };
+            let kfr = if model.kfr_ratio.is_some() {
+                Some(&ws.kfr[..])
+            } else {
+                None
+            };
             add_conduction(&net.pair_i, &net.pair_j, &net.h, kfr, &s.t, &mut ws.rate_e);
-            let (qb, qt) = add_plate_flows(&model.plates, &net.hb_bottom, &net.hb_top, &s.t, &mut ws.rate_e);
+            let (qb, qt) = add_plate_flows(
+                &model.plates,
+                &net.hb_bottom,
+                &net.hb_top,
+                &s.t,
+                &mut ws.rate_e,
+            );
             s.heat_in_bottom_j += h * qb;
             s.heat_in_top_j += h * qt;
             for i in 0..net.n {
@@ -498,7 +551,12 @@ impl Stepper {
         Ok(())
     }
 
-    fn advance_implicit(&mut self, model: &Model, s: &mut State, dt: f64) -> Result<(), SolverError> {
+    fn advance_implicit(
+        &mut self,
+        model: &Model,
+        s: &mut State,
+        dt: f64,
+    ) -> Result<(), SolverError> {
         let t_end = s.time_s + dt;
         let mut remaining = dt;
         let mut h = dt;
@@ -536,7 +594,12 @@ impl Stepper {
                     self.stats.retries += 1;
                     halvings += 1;
                     if halvings > self.params.max_retries {
-                        return Err(SolverError::NoConvergence { time_s: s.time_s, retries: halvings - 1, dt_s: h, message: msg });
+                        return Err(SolverError::NoConvergence {
+                            time_s: s.time_s,
+                            retries: halvings - 1,
+                            dt_s: h,
+                            message: msg,
+                        });
                     }
                     h *= 0.5;
                 }
@@ -550,9 +613,15 @@ impl Stepper {
     fn implicit_step(&mut self, model: &Model, s: &mut State, h: f64) -> Result<(), String> {
         let precond = match self.params.preconditioner {
             crate::scene::PreconditionerKind::Jacobi => crate::linalg::Preconditioner::Jacobi,
-            crate::scene::PreconditionerKind::Sgs => crate::linalg::Preconditioner::SymmetricGaussSeidel,
+            crate::scene::PreconditionerKind::Sgs => {
+                crate::linalg::Preconditioner::SymmetricGaussSeidel
+            }
         };
-        let cgp = CgParams { tol: self.params.cg_tol, max_iter: self.params.cg_max_iter as usize, precond };
+        let cgp = CgParams {
+            tol: self.params.cg_tol,
+            max_iter: self.params.cg_max_iter as usize,
+            precond,
+        };
         let tol = self.params.newton_tol;
         let max_newton = self.params.max_newton;
         let net = &model.net;
@@ -580,7 +649,10 @@ impl Stepper {
                 s.w[i] += dw;
                 s.theta_l[i] += dw;
                 if !(s.theta_l[i] > 0.0) {
-                    return Err(format!("BDF2 extrapolation made θ_l = {} ≤ 0 at particle {}", s.theta_l[i], net.particle[i]));
+                    return Err(format!(
+                        "BDF2 extrapolation made θ_l = {} ≤ 0 at particle {}",
+                        s.theta_l[i], net.particle[i]
+                    ));
                 }
             }
         }
@@ -616,7 +688,11 @@ impl Stepper {
                     break;
                 }
                 for i in 0..n {
-                    ws.diag[i] = if ws.free[i] { net.volume[i] / ws.dphi[i].max(1e-3) } else { 0.0 };
+                    ws.diag[i] = if ws.free[i] {
+                        net.volume[i] / ws.dphi[i].max(1e-3)
+                    } else {
+                        0.0
+                    };
                     ws.rhs[i] = if ws.free[i] { -ws.resid[i] } else { 0.0 };
                     ws.dx[i] = 0.0;
                 }
@@ -624,21 +700,36 @@ impl Stepper {
                     ws.coef[p] = hb * ws.cw[p];
                 }
                 scatter_pairs(&ws.coef, &net.csr_pair, &mut ws.coef_csr);
-                let sys = LaplacianSystem { diag: &ws.diag, coef: &ws.coef_csr, row_ptr: &net.row_ptr, col: &net.col, free: Some(&ws.free) };
-                let info = cg_in_place(&sys, &ws.rhs, &mut ws.dx, &cgp, &mut ws.cg).map_err(|e| format!("water: {e}"))?;
+                let sys = LaplacianSystem {
+                    diag: &ws.diag,
+                    coef: &ws.coef_csr,
+                    row_ptr: &net.row_ptr,
+                    col: &net.col,
+                    free: Some(&ws.free),
+                };
+                let info = cg_in_place(&sys, &ws.rhs, &mut ws.dx, &cgp, &mut ws.cg)
+                    .map_err(|e| format!("water: {e}"))?;
                 self.stats.cg_iterations += info.iterations as u64;
                 self.stats.cg_water += info.iterations as u64;
                 self.stats.cg_solves += 1;
                 for i in 0..n {
                     if ws.free[i] {
                         let d = ws.dx[i] / ws.dphi[i].max(1e-3);
-                        let hi = (m.porosity - m.ice(s.w[i], s.theta_l[i])).min(m.theta_s);
-                        ws.theta_it[i] = (ws.theta_it[i] + d).clamp(1e-4, hi.max(1e-4));
+                        // Only θ_l ≤ θ_s bounds the iterate. The pore-full rule is applied as
+                        // it is in the explicit scheme, lagged: `water_prep` flags elements full at
+                        // the start of the step and their inflow conductances are zero. Clamping
+                        // the iterate to the free pore space as well contradicts that flag for an
+                        // element just short of full (its inflow stays open but its content cannot
+                        // rise), and Newton then stalls at a fixed residual (seen at T = T_s).
+                        let hi = m.theta_s.max(s.theta_l[i]);
+                        ws.theta_it[i] = (ws.theta_it[i] + d).clamp(1e-4, hi);
                     }
                 }
             }
             if !converged {
-                return Err(format!("water Newton did not reach {tol:e} in {max_newton} iterations"));
+                return Err(format!(
+                    "water Newton did not reach {tol:e} in {max_newton} iterations"
+                ));
             }
             // Conservative update with the final heads (computed in the last iteration).
             ws.rate_w.iter_mut().for_each(|x| *x = 0.0);
@@ -648,7 +739,10 @@ impl Stepper {
                 s.w[i] += dw;
                 s.theta_l[i] += dw;
                 if !(s.theta_l[i] > 0.0) {
-                    return Err(format!("water step made θ_l = {} ≤ 0 at particle {}", s.theta_l[i], net.particle[i]));
+                    return Err(format!(
+                        "water step made θ_l = {} ≤ 0 at particle {}",
+                        s.theta_l[i], net.particle[i]
+                    ));
                 }
             }
             if model.heat {
@@ -687,12 +781,22 @@ impl Stepper {
             ws.rate_w.iter_mut().for_each(|x| *x = 0.0); // reuse as heat rate
             let kfr = if kfr_on { Some(&ws.kfr[..]) } else { None };
             add_conduction(&net.pair_i, &net.pair_j, &net.h, kfr, &s.t, &mut ws.rate_w);
-            add_plate_flows(&model.plates, &net.hb_bottom, &net.hb_top, &s.t, &mut ws.rate_w);
+            add_plate_flows(
+                &model.plates,
+                &net.hb_bottom,
+                &net.hb_top,
+                &s.t,
+                &mut ws.rate_w,
+            );
             let mut rmax = 0.0f64;
             for i in 0..n {
                 let r = net.volume[i] * (s.e[i] - ws.e_star[i]) - hb * ws.rate_w[i];
                 ws.resid[i] = r;
-                let c = if model.has_water_state() { heat_capacity(m, s.w[i], s.theta_l[i]) } else { m.c_heat_only };
+                let c = if model.has_water_state() {
+                    heat_capacity(m, s.w[i], s.theta_l[i])
+                } else {
+                    m.c_heat_only
+                };
                 rmax = rmax.max(r.abs() / (net.volume[i] * c));
             }
             if rmax <= tol {
@@ -707,14 +811,22 @@ impl Stepper {
                 ws.rhs[i] = if d > 0.0 { -ws.resid[i] } else { 0.0 };
                 ws.dx[i] = 0.0;
             }
-            let sys = LaplacianSystem { diag: &ws.diag, coef: &ws.coef_csr, row_ptr: &net.row_ptr, col: &net.col, free: Some(&ws.free) };
-            let info = cg_in_place(&sys, &ws.rhs, &mut ws.dx, &cgp, &mut ws.cg).map_err(|e| format!("heat: {e}"))?;
+            let sys = LaplacianSystem {
+                diag: &ws.diag,
+                coef: &ws.coef_csr,
+                row_ptr: &net.row_ptr,
+                col: &net.col,
+                free: Some(&ws.free),
+            };
+            let info = cg_in_place(&sys, &ws.rhs, &mut ws.dx, &cgp, &mut ws.cg)
+                .map_err(|e| format!("heat: {e}"))?;
             self.stats.cg_iterations += info.iterations as u64;
             self.stats.cg_solves += 1;
             // δe_i = (−R_i − Σ_k coef (δT_i − δT_j) − h h_ib δT_i)/V_i
             for i in 0..n {
                 let dti = ws.dx[i];
-                let mut a = -ws.resid[i] - hb * plate_diag(&model.plates, &net.hb_bottom, &net.hb_top, i) * dti;
+                let mut a = -ws.resid[i]
+                    - hb * plate_diag(&model.plates, &net.hb_bottom, &net.hb_top, i) * dti;
                 for k in net.row_ptr[i] as usize..net.row_ptr[i + 1] as usize {
                     a -= ws.coef_csr[k] * (dti - ws.dx[net.col[k] as usize]);
                 }
@@ -723,12 +835,19 @@ impl Stepper {
             self.stats.closure_iterations += close_all(model, s, ws, f);
         }
         if !converged {
-            return Err(format!("heat Newton did not reach {tol:e} K in {max_newton} iterations"));
+            return Err(format!(
+                "heat Newton did not reach {tol:e} K in {max_newton} iterations"
+            ));
         }
         // Conservative update from the fluxes at the converged temperatures (in ws.rate_w).
-        let (qb, qt) = crate::boundary::plate_flows(&model.plates, &net.hb_bottom, &net.hb_top, &s.t);
+        let (qb, qt) =
+            crate::boundary::plate_flows(&model.plates, &net.hb_bottom, &net.hb_top, &s.t);
         // plate heat with the scheme's own quadrature: ΔB^{n+1} = a2 ΔB^n + h b Q^{n+1}
-        let (db_b, db_t) = if bdf { (hist.db_bottom, hist.db_top) } else { (0.0, 0.0) };
+        let (db_b, db_t) = if bdf {
+            (hist.db_bottom, hist.db_top)
+        } else {
+            (0.0, 0.0)
+        };
         s.heat_in_bottom_j += a2 * db_b + hb * qb;
         s.heat_in_top_j += a2 * db_t + hb * qt;
         for i in 0..n {

@@ -35,7 +35,11 @@ pub struct CgParams {
 
 impl Default for CgParams {
     fn default() -> Self {
-        CgParams { tol: 1e-10, max_iter: 2000, precond: Preconditioner::Jacobi }
+        CgParams {
+            tol: 1e-10,
+            max_iter: 2000,
+            precond: Preconditioner::Jacobi,
+        }
     }
 }
 
@@ -52,7 +56,9 @@ pub struct CgInfo {
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum CgError {
     /// The residual did not reach the tolerance within the iteration limit.
-    #[error("CG did not converge: relative residual {residual:e} > tol {tol:e} after {iterations} iterations")]
+    #[error(
+        "CG did not converge: relative residual {residual:e} > tol {tol:e} after {iterations} iterations"
+    )]
     NoConvergence {
         /// Iterations taken.
         iterations: usize,
@@ -106,7 +112,9 @@ impl LaplacianSystem<'_> {
         let n = self.diag.len();
         if n > 2 * PAR_ROWS && rayon::current_num_threads() > 1 {
             use rayon::prelude::*;
-            y.par_chunks_mut(PAR_ROWS).enumerate().for_each(|(c, ys)| self.apply_rows(x, ys, c * PAR_ROWS));
+            y.par_chunks_mut(PAR_ROWS)
+                .enumerate()
+                .for_each(|(c, ys)| self.apply_rows(x, ys, c * PAR_ROWS));
         } else {
             self.apply_rows(x, y, 0);
         }
@@ -185,7 +193,13 @@ pub struct CgWork {
 impl CgWork {
     /// Work arrays for `n` unknowns.
     pub fn new(n: usize) -> Self {
-        CgWork { r: vec![0.0; n], z: vec![0.0; n], p: vec![0.0; n], q: vec![0.0; n], inv: vec![0.0; n] }
+        CgWork {
+            r: vec![0.0; n],
+            z: vec![0.0; n],
+            p: vec![0.0; n],
+            q: vec![0.0; n],
+            inv: vec![0.0; n],
+        }
     }
 }
 
@@ -197,7 +211,13 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 /// Solves A x = b by preconditioned CG (`params.precond`), starting from and overwriting `x`.
 /// Fixed rows get x_i = 0. Returns iterations and the relative residual, or
 /// [`CgError::NoConvergence`]. A zero right-hand side returns x = 0 immediately.
-pub fn cg_in_place(sys: &LaplacianSystem, b: &[f64], x: &mut [f64], params: &CgParams, w: &mut CgWork) -> Result<CgInfo, CgError> {
+pub fn cg_in_place(
+    sys: &LaplacianSystem,
+    b: &[f64],
+    x: &mut [f64],
+    params: &CgParams,
+    w: &mut CgWork,
+) -> Result<CgInfo, CgError> {
     let n = b.len();
     if w.r.len() != n {
         *w = CgWork::new(n);
@@ -207,10 +227,19 @@ pub fn cg_in_place(sys: &LaplacianSystem, b: &[f64], x: &mut [f64], params: &CgP
             x[i] = 0.0;
         }
     }
-    let bnorm = b.iter().enumerate().filter(|(i, _)| sys.is_free(*i)).map(|(_, v)| v * v).sum::<f64>().sqrt();
+    let bnorm = b
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| sys.is_free(*i))
+        .map(|(_, v)| v * v)
+        .sum::<f64>()
+        .sqrt();
     if bnorm == 0.0 {
         x.iter_mut().for_each(|v| *v = 0.0);
-        return Ok(CgInfo { iterations: 0, residual: 0.0 });
+        return Ok(CgInfo {
+            iterations: 0,
+            residual: 0.0,
+        });
     }
     sys.jacobi(&mut w.inv);
     sys.apply(x, &mut w.q);
@@ -226,13 +255,20 @@ pub fn cg_in_place(sys: &LaplacianSystem, b: &[f64], x: &mut [f64], params: &CgP
     let mut rz = dot(&w.r, &w.z);
     let mut res = dot(&w.r, &w.r).sqrt() / bnorm;
     if res <= params.tol {
-        return Ok(CgInfo { iterations: 0, residual: res });
+        return Ok(CgInfo {
+            iterations: 0,
+            residual: res,
+        });
     }
     for it in 1..=params.max_iter {
         sys.apply(&w.p, &mut w.q);
         let pq = dot(&w.p, &w.q);
         if pq <= 0.0 || !pq.is_finite() {
-            return Err(CgError::NoConvergence { iterations: it, residual: res, tol: params.tol });
+            return Err(CgError::NoConvergence {
+                iterations: it,
+                residual: res,
+                tol: params.tol,
+            });
         }
         let alpha = rz / pq;
         let mut rr = 0.0;
@@ -243,7 +279,10 @@ pub fn cg_in_place(sys: &LaplacianSystem, b: &[f64], x: &mut [f64], params: &CgP
         }
         res = rr.sqrt() / bnorm;
         if res <= params.tol {
-            return Ok(CgInfo { iterations: it, residual: res });
+            return Ok(CgInfo {
+                iterations: it,
+                residual: res,
+            });
         }
         if sgs {
             sys.sgs(&w.r, &mut w.z, &w.inv);
@@ -259,5 +298,9 @@ pub fn cg_in_place(sys: &LaplacianSystem, b: &[f64], x: &mut [f64], params: &CgP
             w.p[i] = w.z[i] + beta * w.p[i];
         }
     }
-    Err(CgError::NoConvergence { iterations: params.max_iter, residual: res, tol: params.tol })
+    Err(CgError::NoConvergence {
+        iterations: params.max_iter,
+        residual: res,
+        tol: params.tol,
+    })
 }

@@ -59,7 +59,11 @@ impl Curve {
                 }
             }
             Curve::Step { tf } => {
-                if t > tf { (w, 0.0) } else { (0.0, 0.0) }
+                if t > tf {
+                    (w, 0.0)
+                } else {
+                    (0.0, 0.0)
+                }
             }
         }
     }
@@ -69,7 +73,11 @@ impl Curve {
     pub fn onset(&self, w: f64) -> f64 {
         match *self {
             Curve::AndersonTice { alpha, beta, t0 } => {
-                if w <= 0.0 { t0 } else { t0 - (w / alpha).powf(1.0 / beta) }
+                if w <= 0.0 {
+                    t0
+                } else {
+                    t0 - (w / alpha).powf(1.0 / beta)
+                }
             }
             Curve::Linear { liquidus, .. } => liquidus,
             Curve::Step { tf } => tf,
@@ -140,13 +148,19 @@ impl Material {
                     }
                     _ => p.freezing_temperature_c,
                 };
-                Curve::AndersonTice { alpha: p.alpha, beta: p.beta, t0 }
+                Curve::AndersonTice {
+                    alpha: p.alpha,
+                    beta: p.beta,
+                    t0,
+                }
             }
             CurveKind::Linear => {
                 let (liquidus, solidus) = scene.linear_curve_bounds();
                 Curve::Linear { liquidus, solidus }
             }
-            CurveKind::Step => Curve::Step { tf: p.freezing_temperature_c },
+            CurveKind::Step => Curve::Step {
+                tf: p.freezing_temperature_c,
+            },
         };
         let c_dry = rho_d * s.solid_specific_heat;
         let c_liq = s.water_density * s.water_specific_heat;
@@ -239,8 +253,20 @@ impl State {
     pub fn initial(model: &Model, t0: f64) -> State {
         let n = model.net.n;
         let m = &model.mat;
-        let (w, theta_l) = if model.has_water_state() { (vec![m.theta0; n], vec![m.theta0; n]) } else { (vec![], vec![]) };
-        let mut s = State { time_s: 0.0, e: vec![0.0; n], t: vec![t0; n], w, theta_l, heat_in_bottom_j: 0.0, heat_in_top_j: 0.0 };
+        let (w, theta_l) = if model.has_water_state() {
+            (vec![m.theta0; n], vec![m.theta0; n])
+        } else {
+            (vec![], vec![])
+        };
+        let mut s = State {
+            time_s: 0.0,
+            e: vec![0.0; n],
+            t: vec![t0; n],
+            w,
+            theta_l,
+            heat_in_bottom_j: 0.0,
+            heat_in_top_j: 0.0,
+        };
         s.set_temperatures(model, |_| t0);
         s
     }
@@ -255,7 +281,11 @@ impl State {
             self.t[i] = t;
             if model.has_water_state() {
                 let w = self.w[i];
-                let th = if model.phase { m.curve.unfrozen(t, w).0 } else { w };
+                let th = if model.phase {
+                    m.curve.unfrozen(t, w).0
+                } else {
+                    w
+                };
                 self.theta_l[i] = th;
                 self.e[i] = crate::heat::enthalpy_density(m, t, w, th);
             } else {
@@ -266,16 +296,30 @@ impl State {
 
     /// Ice content of element i [-] (0 without water state).
     pub fn ice(&self, model: &Model, i: usize) -> f64 {
-        if self.w.is_empty() { 0.0 } else { model.mat.ice(self.w[i], self.theta_l[i]) }
+        if self.w.is_empty() {
+            0.0
+        } else {
+            model.mat.ice(self.w[i], self.theta_l[i])
+        }
     }
 
     /// Total enthalpy Σ V_i e_i [J].
     pub fn enthalpy(&self, model: &Model) -> f64 {
-        self.e.iter().zip(&model.net.volume).map(|(e, v)| e * v).sum()
+        self.e
+            .iter()
+            .zip(&model.net.volume)
+            .map(|(e, v)| e * v)
+            .sum()
     }
 
     /// Total water mass ρ_w Σ V_i W_i [kg] (0 without water state).
     pub fn water_mass(&self, model: &Model) -> f64 {
-        model.mat.rho_w * self.w.iter().zip(&model.net.volume).map(|(w, v)| w * v).sum::<f64>()
+        model.mat.rho_w
+            * self
+                .w
+                .iter()
+                .zip(&model.net.volume)
+                .map(|(w, v)| w * v)
+                .sum::<f64>()
     }
 }

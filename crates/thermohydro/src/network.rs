@@ -14,7 +14,7 @@
 //! - Water transport factor G_ij = h_ij/K [m].
 
 use crate::error::SolverError;
-use crate::linalg::{cg_in_place, CgInfo, CgParams, CgWork, LaplacianSystem};
+use crate::linalg::{CgInfo, CgParams, CgWork, LaplacianSystem, cg_in_place};
 use crate::scene::{ConductanceMode, ContactRadius, Scene};
 use frostdem_format::PackingFile;
 
@@ -57,13 +57,21 @@ impl NetworkParams {
             bottom_below_m: scene.plates.bottom.as_ref().map(|p| p.height_m),
             top_above_m: scene.plates.top.as_ref().map(|p| p.height_m),
             conductivity: h.conductivity,
-            solid_conductivity: maxwell_eucken_solid(h.conductivity, h.air_conductivity, h.air_fraction),
+            solid_conductivity: maxwell_eucken_solid(
+                h.conductivity,
+                h.air_conductivity,
+                h.air_fraction,
+            ),
             effective_modulus: h.effective_modulus_pa,
             min_radius_factor: h.min_contact_radius_factor,
             mode: h.conductance,
             contact_radius: h.contact_radius,
             allow_isolated: h.allow_isolated,
-            cg: CgParams { tol: 1e-12, max_iter: 20000, ..CgParams::default() },
+            cg: CgParams {
+                tol: 1e-12,
+                max_iter: 20000,
+                ..CgParams::default()
+            },
         }
     }
 }
@@ -211,20 +219,37 @@ impl Network {
         if n == 0 {
             return Err(SolverError::Packing(format!(
                 "no sample particles: all {np} particles lie in the plates (bottom z < {:?}, top z > {:?})",
-                params.bottom_below_m, params.top_above_m)));
+                params.bottom_below_m, params.top_above_m
+            )));
         }
-        let center: Vec<[f64; 3]> = particle.iter().map(|&k| packing.particles[k as usize].center).collect();
-        let radius: Vec<f64> = particle.iter().map(|&k| packing.particles[k as usize].radius).collect();
+        let center: Vec<[f64; 3]> = particle
+            .iter()
+            .map(|&k| packing.particles[k as usize].center)
+            .collect();
+        let radius: Vec<f64> = particle
+            .iter()
+            .map(|&k| packing.particles[k as usize].radius)
+            .collect();
         // Bulk volume.
         let c = &packing.container;
         let (area, z_lo0, z_hi0) = match &c.cylinder {
-            Some(cyl) => (std::f64::consts::PI * cyl.radius * cyl.radius, cyl.z_min, cyl.z_max),
-            None => (c.box_size[0] * c.box_size[1], 0.0, c.column_height.max(1e-300)),
+            Some(cyl) => (
+                std::f64::consts::PI * cyl.radius * cyl.radius,
+                cyl.z_min,
+                cyl.z_max,
+            ),
+            None => (
+                c.box_size[0] * c.box_size[1],
+                0.0,
+                c.column_height.max(1e-300),
+            ),
         };
         let z_bottom = params.bottom_below_m.unwrap_or(z_lo0);
         let z_top = params.top_above_m.unwrap_or(z_hi0);
         if !(z_top > z_bottom) {
-            return Err(SolverError::Packing(format!("sample height is not positive (bottom face {z_bottom} m, top face {z_top} m)")));
+            return Err(SolverError::Packing(format!(
+                "sample height is not positive (bottom face {z_bottom} m, top face {z_top} m)"
+            )));
         }
         let v_sample = area * (z_top - z_bottom);
         let r3: f64 = radius.iter().map(|r| r * r * r).sum();
@@ -243,7 +268,10 @@ impl Network {
             if !matches!(ri, Role::Sample(_)) && !matches!(rj, Role::Sample(_)) {
                 continue;
             }
-            let (a_r, b_r) = (packing.particles[ct.i as usize].radius, packing.particles[ct.j as usize].radius);
+            let (a_r, b_r) = (
+                packing.particles[ct.i as usize].radius,
+                packing.particles[ct.j as usize].radius,
+            );
             let rstar = a_r * b_r / (a_r + b_r);
             let mut a = match (params.contact_radius, ct.normal_force) {
                 (ContactRadius::Auto | ContactRadius::Force, Some(f)) => {
@@ -252,7 +280,9 @@ impl Network {
                 }
                 (ContactRadius::Force, None) => {
                     return Err(SolverError::Packing(format!(
-                        "contacts[{k}] ({}, {}) has no normal_force but heat.contact_radius = \"force\"", ct.i, ct.j)));
+                        "contacts[{k}] ({}, {}) has no normal_force but heat.contact_radius = \"force\"",
+                        ct.i, ct.j
+                    )));
                 }
                 _ => (rstar * ct.overlap.max(0.0)).sqrt(),
             };
@@ -283,7 +313,10 @@ impl Network {
             }
         }
         if let (false, Some(i)) = (params.allow_isolated, degree.iter().position(|&d| d == 0)) {
-            return Err(SolverError::IsolatedParticle { particle: particle[i] as usize, center: center[i] });
+            return Err(SolverError::IsolatedParticle {
+                particle: particle[i] as usize,
+                center: center[i],
+            });
         }
         // CSR (counting sort by row).
         let mut row_ptr = vec![0u32; n + 1];
@@ -346,10 +379,14 @@ impl Network {
             }
             (Ok(t), ConductanceMode::HertzCalibrated) => {
                 return Err(SolverError::Calibration(format!(
-                    "k_eff = {} W/(m·K): the bands are not connected through the network; use heat.conductance = \"hertz-paper\"", t.k_eff)));
+                    "k_eff = {} W/(m·K): the bands are not connected through the network; use heat.conductance = \"hertz-paper\"",
+                    t.k_eff
+                )));
             }
             (Err(e), ConductanceMode::HertzCalibrated) => {
-                return Err(SolverError::Calibration(format!("{e}; use heat.conductance = \"hertz-paper\"")));
+                return Err(SolverError::Calibration(format!(
+                    "{e}; use heat.conductance = \"hertz-paper\""
+                )));
             }
             _ => {}
         }
@@ -379,7 +416,13 @@ impl Network {
     pub fn conductance_summary(&self) -> ConductanceSummary {
         let mut hs = self.h.clone();
         hs.sort_by(|a, b| a.total_cmp(b));
-        let pick = |q: f64| if hs.is_empty() { f64::NAN } else { hs[((hs.len() - 1) as f64 * q).round() as usize] };
+        let pick = |q: f64| {
+            if hs.is_empty() {
+                f64::NAN
+            } else {
+                hs[((hs.len() - 1) as f64 * q).round() as usize]
+            }
+        };
         ConductanceSummary {
             contacts: self.h.len(),
             plate_contacts: self.plate_contacts,
@@ -399,22 +442,43 @@ impl Network {
 /// k_eff = q L/(A ΔT) with q the heat flow leaving the hot band, L the distance between the two
 /// bands' mean heights and A the cross-section. For a simple cubic lattice of spacing d with
 /// conductance h per bond this is exactly h/d.
-pub fn effective_conductivity(net: &Network, h: &[f64], cg: &CgParams) -> Result<KEffTest, SolverError> {
+pub fn effective_conductivity(
+    net: &Network,
+    h: &[f64],
+    cg: &CgParams,
+) -> Result<KEffTest, SolverError> {
     let n = net.n;
-    let zmin = net.center.iter().map(|c| c[2]).fold(f64::INFINITY, f64::min);
-    let zmax = net.center.iter().map(|c| c[2]).fold(f64::NEG_INFINITY, f64::max);
+    let zmin = net
+        .center
+        .iter()
+        .map(|c| c[2])
+        .fold(f64::INFINITY, f64::min);
+    let zmax = net
+        .center
+        .iter()
+        .map(|c| c[2])
+        .fold(f64::NEG_INFINITY, f64::max);
     let rmean = net.radius.iter().sum::<f64>() / n as f64;
     // band: 1 = hot (bottom), 2 = cold (top), 0 = free
     let band: Vec<u8> = net
         .center
         .iter()
-        .map(|c| if c[2] < zmin + rmean { 1 } else if c[2] > zmax - rmean { 2 } else { 0 })
+        .map(|c| {
+            if c[2] < zmin + rmean {
+                1
+            } else if c[2] > zmax - rmean {
+                2
+            } else {
+                0
+            }
+        })
         .collect();
     let n_bottom = band.iter().filter(|&&b| b == 1).count();
     let n_top = band.iter().filter(|&&b| b == 2).count();
     if n_bottom == 0 || n_top == 0 || zmax - zmin < 2.0 * rmean {
         return Err(SolverError::Calibration(format!(
-            "the sample ({n} elements, heights {zmin:.4}..{zmax:.4} m) is too thin for two separate bands")));
+            "the sample ({n} elements, heights {zmin:.4}..{zmax:.4} m) is too thin for two separate bands"
+        )));
     }
     let fixed_t = |i: usize| if band[i] == 1 { 1.0 } else { 0.0 };
     let free: Vec<bool> = band.iter().map(|&b| b == 0).collect();
@@ -431,7 +495,13 @@ pub fn effective_conductivity(net: &Network, h: &[f64], cg: &CgParams) -> Result
     let diag = vec![0.0; n];
     let mut coef = vec![0.0; net.col.len()];
     crate::linalg::scatter_pairs(h, &net.csr_pair, &mut coef);
-    let sys = LaplacianSystem { diag: &diag, coef: &coef, row_ptr: &net.row_ptr, col: &net.col, free: Some(&free) };
+    let sys = LaplacianSystem {
+        diag: &diag,
+        coef: &coef,
+        row_ptr: &net.row_ptr,
+        col: &net.col,
+        free: Some(&free),
+    };
     let mut x = vec![0.0; n];
     let mut work = CgWork::new(n);
     let info = cg_in_place(&sys, &b, &mut x, cg, &mut work)?;
@@ -447,10 +517,23 @@ pub fn effective_conductivity(net: &Network, h: &[f64], cg: &CgParams) -> Result
         }
     }
     let mean_z = |k: u8| {
-        let (s, c) = net.center.iter().zip(&band).filter(|(_, b)| **b == k).fold((0.0, 0usize), |(s, c), (x, _)| (s + x[2], c + 1));
+        let (s, c) = net
+            .center
+            .iter()
+            .zip(&band)
+            .filter(|(_, b)| **b == k)
+            .fold((0.0, 0usize), |(s, c), (x, _)| (s + x[2], c + 1));
         s / c as f64
     };
     let length = mean_z(2) - mean_z(1);
     let k_eff = q * length / net.area;
-    Ok(KEffTest { k_eff, flux_w: q, length_m: length, area_m2: net.area, n_bottom, n_top, cg: info })
+    Ok(KEffTest {
+        k_eff,
+        flux_w: q,
+        length_m: length,
+        area_m2: net.area,
+        n_bottom,
+        n_top,
+        cg: info,
+    })
 }

@@ -21,15 +21,27 @@ use std::io::Write;
 use std::path::Path;
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> SolverError + '_ {
-    move |source| SolverError::Io { path: path.to_path_buf(), source }
+    move |source| SolverError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
 }
 
 fn num(x: f64) -> String {
-    if x.is_finite() { format!("{x}") } else { String::new() }
+    if x.is_finite() {
+        format!("{x}")
+    } else {
+        String::new()
+    }
 }
 
 /// Writes every output of a run into `dir` (created if needed).
-pub fn write_run(dir: &Path, scene: &Scene, result: &RunResult, sim: &Simulation) -> Result<(), SolverError> {
+pub fn write_run(
+    dir: &Path,
+    scene: &Scene,
+    result: &RunResult,
+    sim: &Simulation,
+) -> Result<(), SolverError> {
     std::fs::create_dir_all(dir).map_err(io_err(dir))?;
     let p = dir.join("sensors.csv");
     write_atomic_with(&p, |w| {
@@ -60,7 +72,10 @@ pub fn write_run(dir: &Path, scene: &Scene, result: &RunResult, sim: &Simulation
     let p = dir.join("water_profile.csv");
     write_atomic_with(&p, |w| {
         writeln!(w, "slice_m,height_m,water_content_pct")?;
-        for (dz, prof) in [(scene.output.slice_m, &result.water_profile), (scene.output.fine_slice_m, &result.water_profile_fine)] {
+        for (dz, prof) in [
+            (scene.output.slice_m, &result.water_profile),
+            (scene.output.fine_slice_m, &result.water_profile_fine),
+        ] {
             for (h, v) in prof.heights_m.iter().zip(&prof.values) {
                 writeln!(w, "{dz},{h},{}", num(*v))?;
             }
@@ -71,7 +86,12 @@ pub fn write_run(dir: &Path, scene: &Scene, result: &RunResult, sim: &Simulation
     let p = dir.join("temperature_profile.csv");
     write_atomic_with(&p, |w| {
         writeln!(w, "height_m,temperature_c")?;
-        for (h, v) in result.temperature_profile.heights_m.iter().zip(&result.temperature_profile.values) {
+        for (h, v) in result
+            .temperature_profile
+            .heights_m
+            .iter()
+            .zip(&result.temperature_profile.values)
+        {
             writeln!(w, "{h},{}", num(*v))?;
         }
         Ok(())
@@ -130,10 +150,16 @@ pub fn write_vtk(dir: &Path, result: &RunResult, sim: &Simulation) -> Result<(),
     let p = dir.join("run.pvd");
     write_atomic_with(&p, |w| {
         writeln!(w, "<?xml version=\"1.0\"?>")?;
-        writeln!(w, "<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">")?;
+        writeln!(
+            w,
+            "<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">"
+        )?;
         writeln!(w, "  <Collection>")?;
         for (t, f) in &entries {
-            writeln!(w, "    <DataSet timestep=\"{t}\" group=\"\" part=\"0\" file=\"{f}\"/>")?;
+            writeln!(
+                w,
+                "    <DataSet timestep=\"{t}\" group=\"\" part=\"0\" file=\"{f}\"/>"
+            )?;
         }
         writeln!(w, "  </Collection>")?;
         writeln!(w, "</VTKFile>")
@@ -148,17 +174,30 @@ fn write_vtp(w: &mut dyn Write, snap: &Snapshot, sim: &Simulation) -> std::io::R
     let pv = &sim.model.plates;
     let geo = &sim.particle_geometry;
     writeln!(w, "<?xml version=\"1.0\"?>")?;
-    writeln!(w, "<VTKFile type=\"PolyData\" version=\"0.1\" byte_order=\"LittleEndian\">")?;
+    writeln!(
+        w,
+        "<VTKFile type=\"PolyData\" version=\"0.1\" byte_order=\"LittleEndian\">"
+    )?;
     writeln!(w, "<PolyData>")?;
-    writeln!(w, "<FieldData><DataArray type=\"Float64\" Name=\"TimeValue\" NumberOfTuples=\"1\" format=\"ascii\">{}</DataArray></FieldData>", snap.time_s)?;
-    writeln!(w, "<Piece NumberOfPoints=\"{np}\" NumberOfVerts=\"{np}\" NumberOfLines=\"0\" NumberOfStrips=\"0\" NumberOfPolys=\"0\">")?;
+    writeln!(
+        w,
+        "<FieldData><DataArray type=\"Float64\" Name=\"TimeValue\" NumberOfTuples=\"1\" format=\"ascii\">{}</DataArray></FieldData>",
+        snap.time_s
+    )?;
+    writeln!(
+        w,
+        "<Piece NumberOfPoints=\"{np}\" NumberOfVerts=\"{np}\" NumberOfLines=\"0\" NumberOfStrips=\"0\" NumberOfPolys=\"0\">"
+    )?;
     let field = |k: usize, f: &dyn Fn(usize) -> f64, plate: &dyn Fn(Role) -> f64| -> f64 {
         match roles[k] {
             Role::Sample(i) => f(i as usize),
             r => plate(r),
         }
     };
-    writeln!(w, "<Points><DataArray type=\"Float64\" NumberOfComponents=\"3\" format=\"ascii\">")?;
+    writeln!(
+        w,
+        "<Points><DataArray type=\"Float64\" NumberOfComponents=\"3\" format=\"ascii\">"
+    )?;
     for k in 0..np {
         let c = match roles[k] {
             Role::Sample(i) => net.center[i as usize],
@@ -167,28 +206,39 @@ fn write_vtp(w: &mut dyn Write, snap: &Snapshot, sim: &Simulation) -> std::io::R
         writeln!(w, "{} {} {}", c[0], c[1], c[2])?;
     }
     writeln!(w, "</DataArray></Points>")?;
-    writeln!(w, "<Verts><DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">")?;
+    writeln!(
+        w,
+        "<Verts><DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">"
+    )?;
     for k in 0..np {
         write!(w, "{k} ")?;
     }
-    writeln!(w, "\n</DataArray><DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">")?;
+    writeln!(
+        w,
+        "\n</DataArray><DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">"
+    )?;
     for k in 0..np {
         write!(w, "{} ", k + 1)?;
     }
     writeln!(w, "\n</DataArray></Verts>")?;
     writeln!(w, "<PointData Scalars=\"temperature_c\">")?;
     let mut arr = |name: &str, f: &dyn Fn(usize) -> f64| -> std::io::Result<()> {
-        writeln!(w, "<DataArray type=\"Float64\" Name=\"{name}\" format=\"ascii\">")?;
+        writeln!(
+            w,
+            "<DataArray type=\"Float64\" Name=\"{name}\" format=\"ascii\">"
+        )?;
         for k in 0..np {
             write!(w, "{} ", f(k))?;
         }
         writeln!(w, "\n</DataArray>")
     };
     let zero = |_r: Role| 0.0;
-    arr("temperature_c", &|k| field(k, &|i| snap.temperature_c[i], &|r| match r {
-        Role::Bottom => pv.bottom_c.unwrap_or(f64::NAN),
-        _ => pv.top_c.unwrap_or(f64::NAN),
-    }))?;
+    arr("temperature_c", &|k| {
+        field(k, &|i| snap.temperature_c[i], &|r| match r {
+            Role::Bottom => pv.bottom_c.unwrap_or(f64::NAN),
+            _ => pv.top_c.unwrap_or(f64::NAN),
+        })
+    })?;
     arr("radius_m", &|k| match roles[k] {
         Role::Sample(i) => net.radius[i as usize],
         _ => geo[k].1,
@@ -202,7 +252,13 @@ fn write_vtp(w: &mut dyn Write, snap: &Snapshot, sim: &Simulation) -> std::io::R
         let m = &sim.model.mat;
         arr("theta_l", &|k| field(k, &|i| snap.theta_l[i], &zero))?;
         arr("theta_i", &|k| field(k, &|i| snap.theta_i[i], &zero))?;
-        arr("water_content_pct", &|k| field(k, &|i| 100.0 * (m.rho_w * snap.theta_l[i] + m.rho_i * snap.theta_i[i]) / m.rho_d, &zero))?;
+        arr("water_content_pct", &|k| {
+            field(
+                k,
+                &|i| 100.0 * (m.rho_w * snap.theta_l[i] + m.rho_i * snap.theta_i[i]) / m.rho_d,
+                &zero,
+            )
+        })?;
     }
     writeln!(w, "</PointData>")?;
     writeln!(w, "</Piece>")?;

@@ -33,7 +33,11 @@ pub struct Closure {
 /// Relaxation factor f = exp(−k_ph Δt) (0 for k_ph = ∞).
 #[inline]
 pub fn relaxation_factor(k_ph: f64, dt: f64) -> f64 {
-    if k_ph.is_infinite() { 0.0 } else { (-k_ph * dt).exp() }
+    if k_ph.is_infinite() {
+        0.0
+    } else {
+        (-k_ph * dt).exp()
+    }
 }
 
 /// Solves the end-of-step water state and temperature of one element from its enthalpy density
@@ -43,7 +47,12 @@ pub fn relaxation_factor(k_ph: f64, dt: f64) -> f64 {
 pub fn equilibrate(m: &Material, e: f64, w: f64, theta_old: f64, f: f64, guess: f64) -> Closure {
     if w <= 0.0 {
         let c = m.c_dry;
-        return Closure { theta_l: 0.0, t: e / c, dt_de: 1.0 / c, iterations: 0 };
+        return Closure {
+            theta_l: 0.0,
+            t: e / c,
+            dt_de: 1.0 / c,
+            iterations: 0,
+        };
     }
     let dc = m.c_liq - m.c_ice_eq;
     let c_w = m.c_dry + m.c_ice_eq * w;
@@ -56,7 +65,12 @@ pub fn equilibrate(m: &Material, e: f64, w: f64, theta_old: f64, f: f64, guess: 
             _ => m.curve.unfrozen(t, w).0 >= w,
         };
         if liquid {
-            return Closure { theta_l: w, t, dt_de: 1.0 / c, iterations: 0 };
+            return Closure {
+                theta_l: w,
+                t,
+                dt_de: 1.0 / c,
+                iterations: 0,
+            };
         }
     }
     let theta_old = theta_old.min(w);
@@ -76,14 +90,22 @@ pub fn equilibrate(m: &Material, e: f64, w: f64, theta_old: f64, f: f64, guess: 
         if q.abs() < 1e-15 {
             break;
         }
-        if q > 0.0 { lo = th } else { hi = th }
+        if q > 0.0 {
+            lo = th
+        } else {
+            hi = th
+        }
         if hi - lo <= 1e-15 * w.max(1e-300) || it >= 200 {
             break;
         }
         let dtdth = -(m.latent + dc * t) / c;
         let dq = (1.0 - f) * du * dtdth - 1.0;
         let newton = th - q / dq;
-        let next = if newton > lo && newton < hi { newton } else { 0.5 * (lo + hi) };
+        let next = if newton > lo && newton < hi {
+            newton
+        } else {
+            0.5 * (lo + hi)
+        };
         if (next - th).abs() <= 1e-16 {
             break;
         }
@@ -98,5 +120,10 @@ pub fn equilibrate(m: &Material, e: f64, w: f64, theta_old: f64, f: f64, guess: 
         let (_, du) = m.curve.unfrozen(t, w);
         1.0 / (c + (m.latent + dc * t) * (1.0 - f) * du)
     };
-    Closure { theta_l: th, t, dt_de, iterations: it }
+    Closure {
+        theta_l: th,
+        t,
+        dt_de,
+        iterations: it,
+    }
 }

@@ -94,7 +94,10 @@ pub struct Initial {
 
 impl Default for Initial {
     fn default() -> Self {
-        Initial { temperature_c: 10.0, water_content_pct: 20.0 }
+        Initial {
+            temperature_c: 10.0,
+            water_content_pct: 20.0,
+        }
     }
 }
 
@@ -113,7 +116,11 @@ pub struct Processes {
 
 impl Default for Processes {
     fn default() -> Self {
-        Processes { heat: true, phase_change: true, water_migration: true }
+        Processes {
+            heat: true,
+            phase_change: true,
+            water_migration: true,
+        }
     }
 }
 
@@ -500,7 +507,11 @@ impl SceneError {
 }
 
 fn ferr(path: &Path, field: &str, message: String) -> SceneError {
-    SceneError::Field { path: path.to_path_buf(), field: field.to_string(), message }
+    SceneError::Field {
+        path: path.to_path_buf(),
+        field: field.to_string(),
+        message,
+    }
 }
 
 /// Turns a toml deserialisation error into a [`SceneError`] naming the field.
@@ -509,7 +520,9 @@ fn toml_error(path: &Path, text: &str, mut e: toml::de::Error) -> SceneError {
     // The key path is only printed when the input is not attached.
     e.set_input(None);
     let shown = e.to_string();
-    let keys = shown.lines().find_map(|l| l.strip_prefix("in `").and_then(|r| r.strip_suffix('`')));
+    let keys = shown
+        .lines()
+        .find_map(|l| l.strip_prefix("in `").and_then(|r| r.strip_suffix('`')));
     let unknown = message
         .strip_prefix("unknown field `")
         .and_then(|r| r.split('`').next())
@@ -521,16 +534,25 @@ fn toml_error(path: &Path, text: &str, mut e: toml::de::Error) -> SceneError {
         (None, None) => None,
     };
     let message = if field.as_deref() == Some("packing") && !message.starts_with("unknown field") {
-        format!("{message}; must hold either `path = \"...\"` or a [packing.generate] table (exactly one)")
+        format!(
+            "{message}; must hold either `path = \"...\"` or a [packing.generate] table (exactly one)"
+        )
     } else {
         message
     };
     match field {
-        Some(field) => SceneError::Field { path: path.to_path_buf(), field, message },
+        Some(field) => SceneError::Field {
+            path: path.to_path_buf(),
+            field,
+            message,
+        },
         None => {
             let mut e2 = e;
             e2.set_input(Some(text));
-            SceneError::Syntax { path: path.to_path_buf(), message: e2.to_string().replace('\n', " ") }
+            SceneError::Syntax {
+                path: path.to_path_buf(),
+                message: e2.to_string().replace('\n', " "),
+            }
         }
     }
 }
@@ -542,23 +564,55 @@ struct Check<'a> {
 
 impl Check<'_> {
     fn finite(&self, field: &str, x: f64) -> Result<(), SceneError> {
-        if x.is_finite() { Ok(()) } else { Err(ferr(self.path, field, format!("is {x}; must be a finite number"))) }
+        if x.is_finite() {
+            Ok(())
+        } else {
+            Err(ferr(
+                self.path,
+                field,
+                format!("is {x}; must be a finite number"),
+            ))
+        }
     }
     fn gt(&self, field: &str, x: f64, lo: f64) -> Result<(), SceneError> {
         self.finite(field, x)?;
-        if x > lo { Ok(()) } else { Err(ferr(self.path, field, format!("is {x}; must be > {lo}"))) }
+        if x > lo {
+            Ok(())
+        } else {
+            Err(ferr(self.path, field, format!("is {x}; must be > {lo}")))
+        }
     }
     fn ge(&self, field: &str, x: f64, lo: f64) -> Result<(), SceneError> {
         self.finite(field, x)?;
-        if x >= lo { Ok(()) } else { Err(ferr(self.path, field, format!("is {x}; must be ≥ {lo}"))) }
+        if x >= lo {
+            Ok(())
+        } else {
+            Err(ferr(self.path, field, format!("is {x}; must be ≥ {lo}")))
+        }
     }
     fn range(&self, field: &str, x: f64, lo: f64, hi: f64) -> Result<(), SceneError> {
         self.finite(field, x)?;
-        if x >= lo && x <= hi { Ok(()) } else { Err(ferr(self.path, field, format!("is {x}; must be in [{lo}, {hi}]"))) }
+        if x >= lo && x <= hi {
+            Ok(())
+        } else {
+            Err(ferr(
+                self.path,
+                field,
+                format!("is {x}; must be in [{lo}, {hi}]"),
+            ))
+        }
     }
     fn open(&self, field: &str, x: f64, lo: f64, hi: f64) -> Result<(), SceneError> {
         self.finite(field, x)?;
-        if x > lo && x < hi { Ok(()) } else { Err(ferr(self.path, field, format!("is {x}; must be in ({lo}, {hi})"))) }
+        if x > lo && x < hi {
+            Ok(())
+        } else {
+            Err(ferr(
+                self.path,
+                field,
+                format!("is {x}; must be in ({lo}, {hi})"),
+            ))
+        }
     }
     fn temp(&self, field: &str, x: f64) -> Result<(), SceneError> {
         self.range(field, x, -100.0, 100.0)
@@ -578,8 +632,14 @@ impl Scene {
         Scene {
             packing: PackingSource::Generate(toml::Table::new()),
             plates: Plates {
-                bottom: Some(Plate { height_m: 0.01, temperature_c: 1.0 }),
-                top: Some(Plate { height_m: 0.16, temperature_c: cold_end_c }),
+                bottom: Some(Plate {
+                    height_m: 0.01,
+                    temperature_c: 1.0,
+                }),
+                top: Some(Plate {
+                    height_m: 0.16,
+                    temperature_c: cold_end_c,
+                }),
             },
             initial: Initial::default(),
             processes: Processes::default(),
@@ -587,7 +647,10 @@ impl Scene {
             heat: HeatParams::default(),
             phase_change: PhaseChangeParams::default(),
             water: WaterParams::default(),
-            time: TimeParams { duration_h: Some(40.0), ..TimeParams::default() },
+            time: TimeParams {
+                duration_h: Some(40.0),
+                ..TimeParams::default()
+            },
             output: OutputParams::default(),
         }
     }
@@ -611,7 +674,10 @@ impl Scene {
 
     /// Reads, parses and validates a scene file.
     pub fn from_file(path: &Path) -> Result<Scene, SceneError> {
-        let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io { path: path.to_path_buf(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
         Scene::from_toml_str(&text, path)
     }
 
@@ -626,7 +692,11 @@ impl Scene {
         if let PackingSource::Path(p) = &self.packing
             && p.as_os_str().is_empty()
         {
-            return Err(ferr(path, "packing.path", "is empty; must name a packing file".into()));
+            return Err(ferr(
+                path,
+                "packing.path",
+                "is empty; must name a packing file".into(),
+            ));
         }
         if let Some(b) = &self.plates.bottom {
             c.finite("plates.bottom.height_m", b.height_m)?;
@@ -639,11 +709,21 @@ impl Scene {
         if let (Some(b), Some(t)) = (&self.plates.bottom, &self.plates.top)
             && t.height_m <= b.height_m
         {
-            return Err(ferr(path, "plates.top.height_m", format!(
-                "is {}; must be > plates.bottom.height_m = {}", t.height_m, b.height_m)));
+            return Err(ferr(
+                path,
+                "plates.top.height_m",
+                format!(
+                    "is {}; must be > plates.bottom.height_m = {}",
+                    t.height_m, b.height_m
+                ),
+            ));
         }
         c.temp("initial.temperature_c", self.initial.temperature_c)?;
-        c.ge("initial.water_content_pct", self.initial.water_content_pct, 0.0)?;
+        c.ge(
+            "initial.water_content_pct",
+            self.initial.water_content_pct,
+            0.0,
+        )?;
         let s = &self.soil;
         c.gt("soil.solid_density", s.solid_density, 0.0)?;
         c.open("soil.porosity", s.porosity, 0.0, 1.0)?;
@@ -653,28 +733,45 @@ impl Scene {
         c.gt("soil.water_specific_heat", s.water_specific_heat, 0.0)?;
         c.gt("soil.ice_specific_heat", s.ice_specific_heat, 0.0)?;
         c.ge("soil.gravity", s.gravity, 0.0)?;
-        let theta0 = self.initial.water_content_pct / 100.0 * (1.0 - s.porosity) * s.solid_density / s.water_density;
+        let theta0 = self.initial.water_content_pct / 100.0 * (1.0 - s.porosity) * s.solid_density
+            / s.water_density;
         if theta0 > s.porosity {
-            return Err(ferr(path, "initial.water_content_pct", format!(
-                "is {}; the water (θ0 = {theta0:.4}) must fit the pore space θ_s = {}",
-                self.initial.water_content_pct, s.porosity)));
+            return Err(ferr(
+                path,
+                "initial.water_content_pct",
+                format!(
+                    "is {}; the water (θ0 = {theta0:.4}) must fit the pore space θ_s = {}",
+                    self.initial.water_content_pct, s.porosity
+                ),
+            ));
         }
         let h = &self.heat;
         c.gt("heat.conductivity", h.conductivity, 0.0)?;
         c.gt("heat.air_conductivity", h.air_conductivity, 0.0)?;
         c.open("heat.air_fraction", h.air_fraction, 0.0, 1.0)?;
         c.gt("heat.effective_modulus_pa", h.effective_modulus_pa, 0.0)?;
-        c.gt("heat.min_contact_radius_factor", h.min_contact_radius_factor, 0.0)?;
+        c.gt(
+            "heat.min_contact_radius_factor",
+            h.min_contact_radius_factor,
+            0.0,
+        )?;
         if let Some(k) = h.frozen_conductivity {
             c.gt("heat.frozen_conductivity", k, 0.0)?;
         }
         let p = &self.phase_change;
         c.gt("phase_change.latent_heat", p.latent_heat, 0.0)?;
-        c.temp("phase_change.freezing_temperature_c", p.freezing_temperature_c)?;
+        c.temp(
+            "phase_change.freezing_temperature_c",
+            p.freezing_temperature_c,
+        )?;
         c.gt("phase_change.alpha", p.alpha, 0.0)?;
         c.finite("phase_change.beta", p.beta)?;
         if p.beta >= 0.0 {
-            return Err(ferr(path, "phase_change.beta", format!("is {}; must be < 0", p.beta)));
+            return Err(ferr(
+                path,
+                "phase_change.beta",
+                format!("is {}; must be < 0", p.beta),
+            ));
         }
         if let Some(l) = p.liquidus_c {
             c.temp("phase_change.liquidus_c", l)?;
@@ -685,28 +782,51 @@ impl Scene {
         if p.curve == CurveKind::Linear {
             let (l, sol) = self.linear_curve_bounds();
             if sol >= l {
-                return Err(ferr(path, "phase_change.solidus_c", format!("is {sol}; must be < the liquidus {l}")));
+                return Err(ferr(
+                    path,
+                    "phase_change.solidus_c",
+                    format!("is {sol}; must be < the liquidus {l}"),
+                ));
             }
         }
         if p.k_ph.is_nan() || p.k_ph < 0.0 {
-            return Err(ferr(path, "phase_change.k_ph", format!("is {}; must be ≥ 0 (inf = equilibrium)", p.k_ph)));
+            return Err(ferr(
+                path,
+                "phase_change.k_ph",
+                format!("is {}; must be ≥ 0 (inf = equilibrium)", p.k_ph),
+            ));
         }
         let w = &self.water;
         c.gt("water.fx_a_kpa", w.fx_a_kpa, 0.0)?;
         c.gt("water.fx_n", w.fx_n, 0.0)?;
         c.gt("water.fx_m", w.fx_m, 0.0)?;
         c.range("water.theta_s", w.theta_s, 1e-6, 1.0)?;
-        c.ge("water.hydraulic_conductivity", w.hydraulic_conductivity, 0.0)?;
+        c.ge(
+            "water.hydraulic_conductivity",
+            w.hydraulic_conductivity,
+            0.0,
+        )?;
         c.finite("water.impedance_f", w.impedance_f)?;
         if w.impedance_f > 0.0 {
-            return Err(ferr(path, "water.impedance_f", format!("is {}; must be ≤ 0", w.impedance_f)));
+            return Err(ferr(
+                path,
+                "water.impedance_f",
+                format!("is {}; must be ≤ 0", w.impedance_f),
+            ));
         }
-        c.temp("water.segregation_temperature_c", w.segregation_temperature_c)?;
+        c.temp(
+            "water.segregation_temperature_c",
+            w.segregation_temperature_c,
+        )?;
         let t = &self.time;
         c.gt("time.dt_s", t.dt_s, 0.0)?;
         match (t.duration_h, t.duration_min) {
             (Some(_), Some(_)) => {
-                return Err(ferr(path, "time.duration_min", "is given together with time.duration_h; give one".into()));
+                return Err(ferr(
+                    path,
+                    "time.duration_min",
+                    "is given together with time.duration_h; give one".into(),
+                ));
             }
             (Some(d), None) => c.gt("time.duration_h", d, 0.0)?,
             (None, Some(d)) => c.gt("time.duration_min", d, 0.0)?,
@@ -722,7 +842,11 @@ impl Scene {
             return Err(ferr(path, "time.cg_max_iter", "is 0; must be ≥ 1".into()));
         }
         if t.max_retries > 60 {
-            return Err(ferr(path, "time.max_retries", format!("is {}; must be ≤ 60", t.max_retries)));
+            return Err(ferr(
+                path,
+                "time.max_retries",
+                format!("is {}; must be ≤ 60", t.max_retries),
+            ));
         }
         let o = &self.output;
         c.gt("output.interval_min", o.interval_min, 0.0)?;
@@ -741,7 +865,10 @@ impl Scene {
     /// (liquidus, solidus) of the linear curve [°C] with defaults applied.
     pub fn linear_curve_bounds(&self) -> (f64, f64) {
         let tf = self.phase_change.freezing_temperature_c;
-        (self.phase_change.liquidus_c.unwrap_or(tf), self.phase_change.solidus_c.unwrap_or(tf - 1.0))
+        (
+            self.phase_change.liquidus_c.unwrap_or(tf),
+            self.phase_change.solidus_c.unwrap_or(tf - 1.0),
+        )
     }
 
     /// Renders the fully resolved scene as TOML, every parameter commented with its unit and
@@ -759,7 +886,11 @@ impl Scene {
         match &self.packing {
             PackingSource::Path(p) => {
                 o.push_str("[packing]\n");
-                line!("path", toml_string(&p.to_string_lossy()), "packing file (JSON, frostdem-format)");
+                line!(
+                    "path",
+                    toml_string(&p.to_string_lossy()),
+                    "packing file (JSON, frostdem-format)"
+                );
             }
             PackingSource::Generate(t) => {
                 o.push_str("# generator parameters, resolved by the packing crate (empty = its defaults)\n");
@@ -782,67 +913,151 @@ impl Scene {
         }
         if let Some(p) = &self.plates.bottom {
             o.push_str("[plates.bottom]\n");
-            line!("height_m", f(p.height_m), "m; particles with centre z below this are the bottom plate");
+            line!(
+                "height_m",
+                f(p.height_m),
+                "m; particles with centre z below this are the bottom plate"
+            );
             line!("temperature_c", f(p.temperature_c), "°C; fixed");
         }
         if let Some(p) = &self.plates.top {
             o.push_str("[plates.top]\n");
-            line!("height_m", f(p.height_m), "m; particles with centre z above this are the top plate");
+            line!(
+                "height_m",
+                f(p.height_m),
+                "m; particles with centre z above this are the top plate"
+            );
             line!("temperature_c", f(p.temperature_c), "°C; fixed");
         }
         o.push_str("\n[initial]\n");
-        line!("temperature_c", f(self.initial.temperature_c), "°C; initial temperature T0");
-        line!("water_content_pct", f(self.initial.water_content_pct), "%; initial mass water content w0 (all liquid)");
+        line!(
+            "temperature_c",
+            f(self.initial.temperature_c),
+            "°C; initial temperature T0"
+        );
+        line!(
+            "water_content_pct",
+            f(self.initial.water_content_pct),
+            "%; initial mass water content w0 (all liquid)"
+        );
         o.push_str("\n[processes]\n");
-        line!("heat", b(self.processes.heat), "heat conduction + advected sensible heat");
-        line!("phase_change", b(self.processes.phase_change), "ice formation / melting");
-        line!("water_migration", b(self.processes.water_migration), "liquid water migration");
+        line!(
+            "heat",
+            b(self.processes.heat),
+            "heat conduction + advected sensible heat"
+        );
+        line!(
+            "phase_change",
+            b(self.processes.phase_change),
+            "ice formation / melting"
+        );
+        line!(
+            "water_migration",
+            b(self.processes.water_migration),
+            "liquid water migration"
+        );
         let s = &self.soil;
         o.push_str("\n[soil]\n");
         line!("solid_density", f(s.solid_density), "kg/m³; ρ_s");
         line!("porosity", f(s.porosity), "-; φ = θ_s of the pore space");
         line!("water_density", f(s.water_density), "kg/m³; ρ_w");
         line!("ice_density", f(s.ice_density), "kg/m³; ρ_i");
-        line!("solid_specific_heat", f(s.solid_specific_heat), "J/(kg·K); c_s");
-        line!("water_specific_heat", f(s.water_specific_heat), "J/(kg·K); c_w");
-        line!("ice_specific_heat", f(s.ice_specific_heat), "J/(kg·K); c_ice");
+        line!(
+            "solid_specific_heat",
+            f(s.solid_specific_heat),
+            "J/(kg·K); c_s"
+        );
+        line!(
+            "water_specific_heat",
+            f(s.water_specific_heat),
+            "J/(kg·K); c_w"
+        );
+        line!(
+            "ice_specific_heat",
+            f(s.ice_specific_heat),
+            "J/(kg·K); c_ice"
+        );
         line!("gravity", f(s.gravity), "m/s²; g");
         let h = &self.heat;
         o.push_str("\n[heat]\n");
-        line!("conductivity", f(h.conductivity), "W/(m·K); measured K, target of hertz-calibrated");
-        line!("air_conductivity", f(h.air_conductivity), "W/(m·K); k_2 in Maxwell–Eucken");
-        line!("air_fraction", f(h.air_fraction), "-; v_2 in Maxwell–Eucken (v_1 = 1 − v_2)");
-        line!("effective_modulus_pa", f(h.effective_modulus_pa), "Pa; E* in the Hertz contact radius");
-        line!("min_contact_radius_factor", f(h.min_contact_radius_factor), "-; a_min = factor · R*");
-        line!("conductance", toml_string(match h.conductance {
-            ConductanceMode::HertzCalibrated => "hertz-calibrated",
-            ConductanceMode::HertzPaper => "hertz-paper",
-        }), "hertz-calibrated (scaled so k_eff = K) | hertz-paper");
-        line!("contact_radius", toml_string(match h.contact_radius {
-            ContactRadius::Auto => "auto",
-            ContactRadius::Force => "force",
-            ContactRadius::Overlap => "overlap",
-        }), "auto (force if present, else overlap) | force | overlap");
+        line!(
+            "conductivity",
+            f(h.conductivity),
+            "W/(m·K); measured K, target of hertz-calibrated"
+        );
+        line!(
+            "air_conductivity",
+            f(h.air_conductivity),
+            "W/(m·K); k_2 in Maxwell–Eucken"
+        );
+        line!(
+            "air_fraction",
+            f(h.air_fraction),
+            "-; v_2 in Maxwell–Eucken (v_1 = 1 − v_2)"
+        );
+        line!(
+            "effective_modulus_pa",
+            f(h.effective_modulus_pa),
+            "Pa; E* in the Hertz contact radius"
+        );
+        line!(
+            "min_contact_radius_factor",
+            f(h.min_contact_radius_factor),
+            "-; a_min = factor · R*"
+        );
+        line!(
+            "conductance",
+            toml_string(match h.conductance {
+                ConductanceMode::HertzCalibrated => "hertz-calibrated",
+                ConductanceMode::HertzPaper => "hertz-paper",
+            }),
+            "hertz-calibrated (scaled so k_eff = K) | hertz-paper"
+        );
+        line!(
+            "contact_radius",
+            toml_string(match h.contact_radius {
+                ContactRadius::Auto => "auto",
+                ContactRadius::Force => "force",
+                ContactRadius::Overlap => "overlap",
+            }),
+            "auto (force if present, else overlap) | force | overlap"
+        );
         match h.frozen_conductivity {
             Some(k) => { line!("frozen_conductivity", f(k), "W/(m·K); K_fr, linear in the ice share"); }
             None => o.push_str("# frozen_conductivity = 1.32       # W/(m·K); K_fr (unset: conductivity independent of ice)\n"),
         }
-        line!("allow_isolated", b(h.allow_isolated), "accept sample particles without contacts");
+        line!(
+            "allow_isolated",
+            b(h.allow_isolated),
+            "accept sample particles without contacts"
+        );
         let p = &self.phase_change;
         o.push_str("\n[phase_change]\n");
         line!("latent_heat", f(p.latent_heat), "J/kg; L_f");
-        line!("freezing_temperature_c", f(p.freezing_temperature_c), "°C; T_f, where ice first forms");
-        line!("curve", toml_string(match p.curve {
-            CurveKind::AndersonTice => "anderson-tice",
-            CurveKind::Linear => "linear",
-            CurveKind::Step => "step",
-        }), "anderson-tice | linear | step");
+        line!(
+            "freezing_temperature_c",
+            f(p.freezing_temperature_c),
+            "°C; T_f, where ice first forms"
+        );
+        line!(
+            "curve",
+            toml_string(match p.curve {
+                CurveKind::AndersonTice => "anderson-tice",
+                CurveKind::Linear => "linear",
+                CurveKind::Step => "step",
+            }),
+            "anderson-tice | linear | step"
+        );
         line!("alpha", f(p.alpha), "-; Anderson–Tice α");
         line!("beta", f(p.beta), "-; Anderson–Tice β (< 0)");
-        line!("origin", toml_string(match p.origin {
-            CurveOrigin::Fitted => "fitted",
-            CurveOrigin::FreezingPoint => "freezing-point",
-        }), "fitted (θ_u(T_f) = θ0) | freezing-point (T_0 = T_f)");
+        line!(
+            "origin",
+            toml_string(match p.origin {
+                CurveOrigin::Fitted => "fitted",
+                CurveOrigin::FreezingPoint => "freezing-point",
+            }),
+            "fitted (θ_u(T_f) = θ0) | freezing-point (T_0 = T_f)"
+        );
         match p.liquidus_c {
             Some(x) => { line!("liquidus_c", f(x), "°C; linear curve: θ_u = W above"); }
             None => o.push_str("# liquidus_c = <T_f>             # °C; linear curve: θ_u = W above (default T_f)\n"),
@@ -851,47 +1066,131 @@ impl Scene {
             Some(x) => { line!("solidus_c", f(x), "°C; linear curve: θ_u = 0 below"); }
             None => o.push_str("# solidus_c = <T_f - 1>          # °C; linear curve: θ_u = 0 below (default T_f − 1)\n"),
         }
-        line!("k_ph", f(p.k_ph), "1/s; relaxation rate towards the curve (inf = equilibrium)");
+        line!(
+            "k_ph",
+            f(p.k_ph),
+            "1/s; relaxation rate towards the curve (inf = equilibrium)"
+        );
         let w = &self.water;
         o.push_str("\n[water]\n");
         line!("fx_a_kpa", f(w.fx_a_kpa), "kPa; Fredlund–Xing a");
         line!("fx_n", f(w.fx_n), "-; Fredlund–Xing n");
         line!("fx_m", f(w.fx_m), "-; Fredlund–Xing m");
-        line!("theta_s", f(w.theta_s), "-; saturated volumetric water content");
-        line!("hydraulic_conductivity", f(w.hydraulic_conductivity), "m/s; K_s");
+        line!(
+            "theta_s",
+            f(w.theta_s),
+            "-; saturated volumetric water content"
+        );
+        line!(
+            "hydraulic_conductivity",
+            f(w.hydraulic_conductivity),
+            "m/s; K_s"
+        );
         line!("impedance_f", f(w.impedance_f), "-; F in I = 10^(F θ_ice)");
-        line!("segregation_temperature_c", f(w.segregation_temperature_c), "°C; T_s, no migration in colder elements");
+        line!(
+            "segregation_temperature_c",
+            f(w.segregation_temperature_c),
+            "°C; T_s, no migration in colder elements"
+        );
         let t = &self.time;
         o.push_str("\n[time]\n");
-        line!("scheme", toml_string(t.scheme.name()), "explicit | implicit");
-        line!("implicit_method", toml_string(match t.implicit_method {
-            ImplicitMethod::BackwardEuler => "backward-euler",
-            ImplicitMethod::Bdf2 => "bdf2",
-        }), "implicit: backward-euler | bdf2");
-        line!("dt_s", f(t.dt_s), "s; time step (explicit sub-steps below it when needed)");
+        line!(
+            "scheme",
+            toml_string(t.scheme.name()),
+            "explicit | implicit"
+        );
+        line!(
+            "implicit_method",
+            toml_string(match t.implicit_method {
+                ImplicitMethod::BackwardEuler => "backward-euler",
+                ImplicitMethod::Bdf2 => "bdf2",
+            }),
+            "implicit: backward-euler | bdf2"
+        );
+        line!(
+            "dt_s",
+            f(t.dt_s),
+            "s; time step (explicit sub-steps below it when needed)"
+        );
         match (t.duration_h, t.duration_min) {
-            (_, Some(m)) if t.duration_h.is_none() => { line!("duration_min", f(m), "min; run duration"); }
-            _ => { line!("duration_h", f(t.duration_s() / 3600.0), "h; run duration (or duration_min)"); }
+            (_, Some(m)) if t.duration_h.is_none() => {
+                line!("duration_min", f(m), "min; run duration");
+            }
+            _ => {
+                line!(
+                    "duration_h",
+                    f(t.duration_s() / 3600.0),
+                    "h; run duration (or duration_min)"
+                );
+            }
         }
-        line!("safety", f(t.safety), "-; explicit sub-step ≤ safety × stability limit");
-        line!("strict", b(t.strict), "explicit: refuse instead of sub-stepping");
-        line!("newton_tol", f(t.newton_tol), "K (energy) and - (θ); implicit Newton tolerance");
-        line!("max_newton", t.max_newton, "implicit: Newton iterations before dt/2 retry");
-        line!("max_retries", t.max_retries, "implicit: consecutive halvings of one step");
+        line!(
+            "safety",
+            f(t.safety),
+            "-; explicit sub-step ≤ safety × stability limit"
+        );
+        line!(
+            "strict",
+            b(t.strict),
+            "explicit: refuse instead of sub-stepping"
+        );
+        line!(
+            "newton_tol",
+            f(t.newton_tol),
+            "K (energy) and - (θ); implicit Newton tolerance"
+        );
+        line!(
+            "max_newton",
+            t.max_newton,
+            "implicit: Newton iterations before dt/2 retry"
+        );
+        line!(
+            "max_retries",
+            t.max_retries,
+            "implicit: consecutive halvings of one step"
+        );
         line!("cg_tol", f(t.cg_tol), "-; CG relative residual tolerance");
         line!("cg_max_iter", t.cg_max_iter, "CG iteration limit");
-        line!("preconditioner", toml_string(match t.preconditioner {
-            PreconditionerKind::Jacobi => "jacobi",
-            PreconditionerKind::Sgs => "sgs",
-        }), "jacobi | sgs (symmetric Gauss–Seidel)");
+        line!(
+            "preconditioner",
+            toml_string(match t.preconditioner {
+                PreconditionerKind::Jacobi => "jacobi",
+                PreconditionerKind::Sgs => "sgs",
+            }),
+            "jacobi | sgs (symmetric Gauss–Seidel)"
+        );
         let out = &self.output;
         o.push_str("\n[output]\n");
-        line!("interval_min", f(out.interval_min), "min; sensor/front/diagnostics records");
-        line!("snapshot_min", list(&out.snapshot_min), "min; VTK snapshot times (end always added)");
-        line!("sensor_heights_m", list(&out.sensor_heights_m), "m above the sample's bottom face");
-        line!("sensor_slab_m", f(out.sensor_slab_m), "m; slab thickness a sensor averages over");
-        line!("slice_m", f(out.slice_m), "m; coarse water-content slices (lab cut)");
-        line!("fine_slice_m", f(out.fine_slice_m), "m; fine profile slices and front detection");
+        line!(
+            "interval_min",
+            f(out.interval_min),
+            "min; sensor/front/diagnostics records"
+        );
+        line!(
+            "snapshot_min",
+            list(&out.snapshot_min),
+            "min; VTK snapshot times (end always added)"
+        );
+        line!(
+            "sensor_heights_m",
+            list(&out.sensor_heights_m),
+            "m above the sample's bottom face"
+        );
+        line!(
+            "sensor_slab_m",
+            f(out.sensor_slab_m),
+            "m; slab thickness a sensor averages over"
+        );
+        line!(
+            "slice_m",
+            f(out.slice_m),
+            "m; coarse water-content slices (lab cut)"
+        );
+        line!(
+            "fine_slice_m",
+            f(out.fine_slice_m),
+            "m; fine profile slices and front detection"
+        );
         o
     }
 }

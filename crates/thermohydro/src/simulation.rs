@@ -1,8 +1,10 @@
 //! The run loop: builds the model from a scene and a packing, steps it to the end, records
 //! sensors, front, diagnostics and snapshots, and returns a [`RunResult`].
 
-use crate::boundary::{plate_flows, PlateValues};
-use crate::diagnostics::{extremes, front_height, profile, slab_mean, DiagnosticsRow, Groups, Profile};
+use crate::boundary::{PlateValues, plate_flows};
+use crate::diagnostics::{
+    DiagnosticsRow, Groups, Profile, extremes, front_height, profile, slab_mean,
+};
 use crate::error::SolverError;
 use crate::integrators::{StepStats, Stepper};
 use crate::model::{Material, Model, State};
@@ -132,15 +134,35 @@ impl Simulation {
             heat: p.heat,
             phase: p.phase_change,
             water: p.water_migration,
-            kfr_ratio: scene.heat.frozen_conductivity.map(|k| k / scene.heat.conductivity),
+            kfr_ratio: scene
+                .heat
+                .frozen_conductivity
+                .map(|k| k / scene.heat.conductivity),
             net,
         };
         let state = State::initial(&model, scene.initial.temperature_c);
         let stepper = Stepper::new(&model, &scene.time);
         let o = &scene.output;
-        let groups = Groups::new(&model.net, &o.sensor_heights_m, o.sensor_slab_m, o.slice_m, o.fine_slice_m);
-        let particle_geometry = packing.particles.iter().map(|p| (p.center, p.radius)).collect();
-        Ok(Simulation { scene: scene.clone(), model, state, stepper, particle_geometry, groups })
+        let groups = Groups::new(
+            &model.net,
+            &o.sensor_heights_m,
+            o.sensor_slab_m,
+            o.slice_m,
+            o.fine_slice_m,
+        );
+        let particle_geometry = packing
+            .particles
+            .iter()
+            .map(|p| (p.center, p.radius))
+            .collect();
+        Ok(Simulation {
+            scene: scene.clone(),
+            model,
+            state,
+            stepper,
+            particle_geometry,
+            groups,
+        })
     }
 
     /// Replaces the initial temperatures by a function of the element centre [m] → °C (for
@@ -155,7 +177,14 @@ impl Simulation {
         let end = self.scene.time.duration_s();
         let dt = self.scene.time.dt_s;
         let interval = self.scene.output.interval_min * 60.0;
-        let mut snaps: Vec<f64> = self.scene.output.snapshot_min.iter().map(|m| m * 60.0).filter(|&t| t <= end).collect();
+        let mut snaps: Vec<f64> = self
+            .scene
+            .output
+            .snapshot_min
+            .iter()
+            .map(|m| m * 60.0)
+            .filter(|&t| t <= end)
+            .collect();
         snaps.push(end);
         snaps.sort_by(|a, b| a.total_cmp(b));
         snaps.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
@@ -163,7 +192,15 @@ impl Simulation {
         let m0 = self.state.water_mass(&self.model);
         let e_scale: f64 = (0..self.model.net.n)
             .map(|i| {
-                let c = if self.state.w.is_empty() { self.model.mat.c_heat_only } else { crate::heat::heat_capacity(&self.model.mat, self.state.w[i], self.state.theta_l[i]) };
+                let c = if self.state.w.is_empty() {
+                    self.model.mat.c_heat_only
+                } else {
+                    crate::heat::heat_capacity(
+                        &self.model.mat,
+                        self.state.w[i],
+                        self.state.theta_l[i],
+                    )
+                };
                 c * self.model.net.volume[i]
             })
             .sum::<f64>();
@@ -178,7 +215,13 @@ impl Simulation {
                 self.record(&mut rec, h0, m0, e_scale);
                 k_out += 1;
                 next_out = t0 + k_out as f64 * interval;
-                progress(&Progress { time_s: t, end_s: end, steps: self.stepper.stats.steps, substeps: self.stepper.stats.substeps, retries: self.stepper.stats.retries });
+                progress(&Progress {
+                    time_s: t,
+                    end_s: end,
+                    steps: self.stepper.stats.steps,
+                    substeps: self.stepper.stats.substeps,
+                    retries: self.stepper.stats.retries,
+                });
             }
             while next_snap < snaps.len() && t >= snaps[next_snap] - 1e-9 {
                 rec.snapshots.push(self.snapshot());
@@ -198,10 +241,20 @@ impl Simulation {
             }
         }
         // the end always gets a record
-        if rec.times.last().is_none_or(|&t| (t - self.state.time_s).abs() > 1e-9) {
+        if rec
+            .times
+            .last()
+            .is_none_or(|&t| (t - self.state.time_s).abs() > 1e-9)
+        {
             self.record(&mut rec, h0, m0, e_scale);
             let st = &self.stepper.stats;
-            progress(&Progress { time_s: self.state.time_s, end_s: end, steps: st.steps, substeps: st.substeps, retries: st.retries });
+            progress(&Progress {
+                time_s: self.state.time_s,
+                end_s: end,
+                steps: st.steps,
+                substeps: st.substeps,
+                retries: st.retries,
+            });
         }
         let wall = start.elapsed().as_secs_f64();
         Ok(self.finish(rec, wall))
@@ -209,8 +262,19 @@ impl Simulation {
 
     fn snapshot(&self) -> Snapshot {
         let s = &self.state;
-        let ice = if s.w.is_empty() { vec![] } else { (0..self.model.net.n).map(|i| s.ice(&self.model, i)).collect() };
-        Snapshot { time_s: s.time_s, temperature_c: s.t.clone(), theta_l: s.theta_l.clone(), theta_i: ice }
+        let ice = if s.w.is_empty() {
+            vec![]
+        } else {
+            (0..self.model.net.n)
+                .map(|i| s.ice(&self.model, i))
+                .collect()
+        };
+        Snapshot {
+            time_s: s.time_s,
+            temperature_c: s.t.clone(),
+            theta_l: s.theta_l.clone(),
+            theta_i: ice,
+        }
     }
 
     fn record(&self, rec: &mut Recorder, h0: f64, m0: f64, e_scale: f64) {
@@ -220,7 +284,13 @@ impl Simulation {
         for (k, g) in self.groups.sensors.iter().enumerate() {
             rec.sensors[k].push(slab_mean(net, g, &s.t));
         }
-        let tp = profile(net, &self.groups.fine, self.groups.n_fine, self.groups.fine_m, |i| s.t[i]);
+        let tp = profile(
+            net,
+            &self.groups.fine,
+            self.groups.n_fine,
+            self.groups.fine_m,
+            |i| s.t[i],
+        );
         rec.front.push(front_height(&tp, self.model.mat.t_freeze));
         let (qb, qt) = plate_flows(&self.model.plates, &net.hb_bottom, &net.hb_top, &s.t);
         rec.qb.push(qb);
@@ -275,7 +345,11 @@ impl Simulation {
         let m = &self.model.mat;
         let has_w = !s.w.is_empty();
         let wp = |idx: &[u32], n: usize, dz: f64| {
-            if has_w { profile(net, idx, n, dz, |i| m.mass_water_pct(s.w[i])) } else { Profile::default() }
+            if has_w {
+                profile(net, idx, n, dz, |i| m.mass_water_pct(s.w[i]))
+            } else {
+                Profile::default()
+            }
         };
         let water_profile = wp(&g.coarse, g.n_coarse, g.coarse_m);
         let water_profile_fine = wp(&g.fine, g.n_fine, g.fine_m);
@@ -332,6 +406,14 @@ struct Recorder {
 
 impl Recorder {
     fn new(nsensors: usize) -> Self {
-        Recorder { times: vec![], sensors: vec![vec![]; nsensors], front: vec![], qb: vec![], qt: vec![], diag: vec![], snapshots: vec![] }
+        Recorder {
+            times: vec![],
+            sensors: vec![vec![]; nsensors],
+            front: vec![],
+            qb: vec![],
+            qt: vec![],
+            diag: vec![],
+            snapshots: vec![],
+        }
     }
 }

@@ -3,8 +3,8 @@
 mod common;
 use common::*;
 use frostdem_format::{chain, cubic_lattice};
-use frostdem_thermohydro::scene::*;
 use frostdem_thermohydro::Simulation;
+use frostdem_thermohydro::scene::*;
 
 /// Two-phase Neumann problem: λ from
 /// e^{−λ²}/erf λ − (k_l/k_s) sqrt(α_s/α_l) (T_i − T_f)/(T_f − T_c) e^{−λ² α_s/α_l}/erfc(λ sqrt(α_s/α_l))
@@ -13,7 +13,8 @@ fn neumann_lambda(cs: f64, cl: f64, k: f64, lv: f64, tc: f64, tf: f64, ti: f64) 
     let (als, all) = (k / cs, k / cl);
     let nu = (als / all).sqrt();
     let f = |l: f64| {
-        (-l * l).exp() / erf(l) - nu * (ti - tf) / (tf - tc) * (-l * l * nu * nu).exp() / erfc(l * nu)
+        (-l * l).exp() / erf(l)
+            - nu * (ti - tf) / (tf - tc) * (-l * l * nu * nu).exp() / erfc(l * nu)
             - l * std::f64::consts::PI.sqrt() * lv / (cs * (tf - tc))
     };
     let (mut a, mut b) = (1e-6, 3.0);
@@ -36,13 +37,20 @@ fn neumann_two_phase_freezing_front() {
     let nn = 160;
     let packing = chain(nn, r);
     let mut scene = heat_scene();
-    scene.processes = Processes { heat: true, phase_change: true, water_migration: false };
+    scene.processes = Processes {
+        heat: true,
+        phase_change: true,
+        water_migration: false,
+    };
     scene.heat.conductance = ConductanceMode::HertzCalibrated;
     scene.phase_change.curve = CurveKind::Step;
     scene.phase_change.freezing_temperature_c = 0.0;
     scene.phase_change.k_ph = f64::INFINITY;
     scene.initial.temperature_c = 4.0;
-    scene.plates.bottom = Some(Plate { height_m: d, temperature_c: -10.0 });
+    scene.plates.bottom = Some(Plate {
+        height_m: d,
+        temperature_c: -10.0,
+    });
     let probe = Simulation::new(&scene, &packing).unwrap();
     let net = &probe.model.net;
     let m = &probe.model.mat;
@@ -56,7 +64,10 @@ fn neumann_two_phase_freezing_front() {
     let lam = neumann_lambda(cs, cl, k, lv, -10.0, 0.0, 4.0);
     let front = |t: f64| 2.0 * lam * (k / cs * t).sqrt();
     let t_end = 6.0 * 3600.0;
-    assert!(front(t_end) < 0.3 * nn as f64 * d, "the far end stays undisturbed");
+    assert!(
+        front(t_end) < 0.3 * nn as f64 * d,
+        "the far end stays undisturbed"
+    );
     for (scheme, dt) in [(Scheme::Explicit, 2.0), (Scheme::Implicit, 10.0)] {
         for t in [t_end / 4.0, t_end] {
             scene.time.scheme = scheme;
@@ -66,11 +77,16 @@ fn neumann_two_phase_freezing_front() {
             scene.output.interval_min = t / 60.0;
             let mut sim = Simulation::new(&scene, &packing).unwrap();
             run(&mut sim);
-            let frozen: f64 = (0..sim.model.net.n).map(|i| (w - sim.state.theta_l[i]) / w).sum();
+            let frozen: f64 = (0..sim.model.net.n)
+                .map(|i| (w - sim.state.theta_l[i]) / w)
+                .sum();
             let x = 0.5 * d + d * frozen;
             let exact = front(t);
             eprintln!("{scheme:?} dt={dt} t={t}: front {x:.5} m vs Neumann {exact:.5} m");
-            assert!((x / exact - 1.0).abs() < 0.01, "{scheme:?} t={t}: front {x} vs Neumann {exact}");
+            assert!(
+                (x / exact - 1.0).abs() < 0.01,
+                "{scheme:?} t={t}: front {x} vs Neumann {exact}"
+            );
         }
     }
 }
@@ -82,7 +98,11 @@ fn water_reaches_the_gravity_suction_balance() {
     let r = 1.5e-3;
     let packing = chain(40, r);
     let mut scene = heat_scene();
-    scene.processes = Processes { heat: true, phase_change: true, water_migration: true };
+    scene.processes = Processes {
+        heat: true,
+        phase_change: true,
+        water_migration: true,
+    };
     scene.heat.conductance = ConductanceMode::HertzCalibrated;
     scene.initial.temperature_c = 5.0;
     for (scheme, dt) in [("implicit", 600.0), ("explicit", 60.0), ("bdf2", 600.0)] {
@@ -95,20 +115,53 @@ fn water_reaches_the_gravity_suction_balance() {
         let res = run(&mut sim);
         let m = &sim.model.mat;
         let phi: Vec<f64> = (0..sim.model.net.n)
-            .map(|i| frostdem_thermohydro::water::head(m, sim.state.theta_l[i], sim.model.net.center[i][2]).0)
+            .map(|i| {
+                frostdem_thermohydro::water::head(
+                    m,
+                    sim.state.theta_l[i],
+                    sim.model.net.center[i][2],
+                )
+                .0
+            })
             .collect();
         let mean = phi.iter().sum::<f64>() / phi.len() as f64;
         let spread = phi.iter().map(|p| (p - mean).abs()).fold(0.0, f64::max);
         let th0 = &sim.state.theta_l;
-        eprintln!("{scheme:?}: head spread {spread:e} m, θ bottom {} top {}, water res {:e}, stats {:?}", th0[0], th0[th0.len()-1], res.water_residual_rel, res.stats);
-        assert!(spread < 1e-5, "{scheme:?}: head spread {spread} m (column 0.12 m)");
+        eprintln!(
+            "{scheme:?}: head spread {spread:e} m, θ bottom {} top {}, water res {:e}, stats {:?}",
+            th0[0],
+            th0[th0.len() - 1],
+            res.water_residual_rel,
+            res.stats
+        );
+        assert!(
+            spread < 1e-5,
+            "{scheme:?}: head spread {spread} m (column 0.12 m)"
+        );
         let th = &sim.state.theta_l;
-        assert!(th[0] > th[th.len() - 1] + 1e-5, "{scheme:?}: wetter at the bottom: {} vs {}", th[0], th[th.len() - 1]);
+        assert!(
+            th[0] > th[th.len() - 1] + 1e-5,
+            "{scheme:?}: wetter at the bottom: {} vs {}",
+            th[0],
+            th[th.len() - 1]
+        );
         assert!(th.windows(2).all(|p| p[0] > p[1]), "{scheme:?}: monotone");
-        assert!(res.water_residual_rel < 1e-13, "{scheme:?}: {}", res.water_residual_rel);
-        assert!(res.energy_residual_rel < 1e-12, "{scheme:?}: {}", res.energy_residual_rel);
+        assert!(
+            res.water_residual_rel < 1e-13,
+            "{scheme:?}: {}",
+            res.water_residual_rel
+        );
+        assert!(
+            res.energy_residual_rel < 1e-12,
+            "{scheme:?}: {}",
+            res.energy_residual_rel
+        );
         if scheme == "explicit" {
-            assert!(res.stats.substeps > res.stats.steps, "explicit water at 60 s sub-steps: {:?}", res.stats);
+            assert!(
+                res.stats.substeps > res.stats.steps,
+                "explicit water at 60 s sub-steps: {:?}",
+                res.stats
+            );
         }
     }
 }
@@ -118,7 +171,14 @@ fn water_reaches_the_gravity_suction_balance() {
 #[test]
 fn insulated_coupled_run_conserves_energy_and_water_to_round_off() {
     let packing = cubic_lattice(4, 4, 12, 1.5e-3);
-    for (scheme, dt, kph) in [("explicit", 2.0, 0.0051), ("implicit", 60.0, 0.0051), ("implicit", 60.0, f64::INFINITY), ("explicit", 2.0, f64::INFINITY), ("bdf2", 60.0, 0.0051), ("bdf2", 60.0, f64::INFINITY)] {
+    for (scheme, dt, kph) in [
+        ("explicit", 2.0, 0.0051),
+        ("implicit", 60.0, 0.0051),
+        ("implicit", 60.0, f64::INFINITY),
+        ("explicit", 2.0, f64::INFINITY),
+        ("bdf2", 60.0, 0.0051),
+        ("bdf2", 60.0, f64::INFINITY),
+    ] {
         let mut scene = heat_scene();
         scene.processes = Processes::default();
         scene.heat.conductance = ConductanceMode::HertzCalibrated;
@@ -131,13 +191,28 @@ fn insulated_coupled_run_conserves_energy_and_water_to_round_off() {
         let mut sim = Simulation::new(&scene, &packing).unwrap();
         sim.set_initial_temperatures(|x| 5.0 - 13.0 * x[2] / 0.036);
         let res = run(&mut sim);
-        let ice: f64 = (0..sim.model.net.n).map(|i| sim.state.ice(&sim.model, i)).sum();
+        let ice: f64 = (0..sim.model.net.n)
+            .map(|i| sim.state.ice(&sim.model, i))
+            .sum();
         assert!(ice > 0.1, "ice formed");
         assert_eq!(res.boundary_heat_j, 0.0);
-        eprintln!("{scheme:?} k_ph={kph}: energy {:e} water {:e} ice {ice}", res.energy_residual_rel, res.water_residual_rel);
-        assert!(res.energy_residual_rel < 1e-12, "{scheme:?} k_ph={kph}: energy {}", res.energy_residual_rel);
-        assert!(res.water_residual_rel < 1e-13, "{scheme:?} k_ph={kph}: water {}", res.water_residual_rel);
-        let moved = (0..sim.model.net.n).map(|i| (sim.state.w[i] - sim.model.mat.theta0).abs()).fold(0.0, f64::max);
+        eprintln!(
+            "{scheme:?} k_ph={kph}: energy {:e} water {:e} ice {ice}",
+            res.energy_residual_rel, res.water_residual_rel
+        );
+        assert!(
+            res.energy_residual_rel < 1e-12,
+            "{scheme:?} k_ph={kph}: energy {}",
+            res.energy_residual_rel
+        );
+        assert!(
+            res.water_residual_rel < 1e-13,
+            "{scheme:?} k_ph={kph}: water {}",
+            res.water_residual_rel
+        );
+        let moved = (0..sim.model.net.n)
+            .map(|i| (sim.state.w[i] - sim.model.mat.theta0).abs())
+            .fold(0.0, f64::max);
         assert!(moved > 1e-4, "{scheme:?}: water migrated ({moved})");
     }
 }
@@ -153,24 +228,54 @@ fn plate_heat_budget_closes_and_schemes_agree() {
         let mut scene = heat_scene();
         scene.processes = Processes::default();
         scene.heat.conductance = ConductanceMode::HertzCalibrated;
-        scene.plates.bottom = Some(Plate { height_m: 0.006, temperature_c: 1.0 });
-        scene.plates.top = Some(Plate { height_m: zmax - 0.006, temperature_c: -7.0 });
+        scene.plates.bottom = Some(Plate {
+            height_m: 0.006,
+            temperature_c: 1.0,
+        });
+        scene.plates.top = Some(Plate {
+            height_m: zmax - 0.006,
+            temperature_c: -7.0,
+        });
         set_scheme(&mut scene, scheme);
         scene.time.dt_s = dt;
         scene.time.duration_h = Some(3.0);
         scene.output.interval_min = 30.0;
         let mut sim = Simulation::new(&scene, &packing).unwrap();
         let res = run(&mut sim);
-        assert!(res.boundary_heat_j < 0.0, "net heat leaves through the cold plate");
-        assert!(res.energy_residual_rel < 1e-10, "{scheme:?}: {}", res.energy_residual_rel);
-        assert!(res.water_residual_rel < 1e-13, "{scheme:?}: {}", res.water_residual_rel);
+        assert!(
+            res.boundary_heat_j < 0.0,
+            "net heat leaves through the cold plate"
+        );
+        assert!(
+            res.energy_residual_rel < 1e-10,
+            "{scheme:?}: {}",
+            res.energy_residual_rel
+        );
+        assert!(
+            res.water_residual_rel < 1e-13,
+            "{scheme:?}: {}",
+            res.water_residual_rel
+        );
         let f = *res.front_height_m.last().unwrap();
-        assert!(f.is_finite() && f > 0.0 && f < zmax - 0.012, "{scheme:?}: front {f}");
+        assert!(
+            f.is_finite() && f > 0.0 && f < zmax - 0.012,
+            "{scheme:?}: front {f}"
+        );
         fronts.push(f);
-        eprintln!("{scheme:?}: front {f} maxw {} at {} energy {:e} stats {:?}", res.max_water_content_pct, res.max_water_height_m, res.energy_residual_rel, res.stats);
-        assert!(res.max_water_content_pct > 20.0, "water accumulates somewhere: {}", res.max_water_content_pct);
+        eprintln!(
+            "{scheme:?}: front {f} maxw {} at {} energy {:e} stats {:?}",
+            res.max_water_content_pct, res.max_water_height_m, res.energy_residual_rel, res.stats
+        );
+        assert!(
+            res.max_water_content_pct > 20.0,
+            "water accumulates somewhere: {}",
+            res.max_water_content_pct
+        );
     }
-    assert!((fronts[0] - fronts[1]).abs() < 0.003 && (fronts[0] - fronts[2]).abs() < 0.003, "fronts {fronts:?}");
+    assert!(
+        (fronts[0] - fronts[1]).abs() < 0.003 && (fronts[0] - fronts[2]).abs() < 0.003,
+        "fronts {fronts:?}"
+    );
 }
 
 /// Robustness on an irregular, polydisperse packing (perturbed lattice, radii in
@@ -178,7 +283,7 @@ fn plate_heat_budget_closes_and_schemes_agree() {
 /// both schemes runs without retries failing, conserves water and closes the energy budget.
 #[test]
 fn irregular_polydisperse_packing_runs_and_conserves() {
-    use frostdem_format::{packing_from_particles, Particle};
+    use frostdem_format::{Particle, packing_from_particles};
     let mut seed = 12345u64;
     let mut rnd = move || {
         seed ^= seed << 13;
@@ -192,8 +297,15 @@ fn irregular_polydisperse_packing_runs_and_conserves() {
         for j in 0..4 {
             for i in 0..4 {
                 let r = 1.5e-3 * (0.7 + 0.6 * rnd());
-                let c = [d * (i as f64 + 0.5) + 0.4e-3 * (rnd() - 0.5), d * (j as f64 + 0.5) + 0.4e-3 * (rnd() - 0.5), d * (k as f64 + 0.5) + 0.4e-3 * (rnd() - 0.5)];
-                ps.push(Particle { center: c, radius: r });
+                let c = [
+                    d * (i as f64 + 0.5) + 0.4e-3 * (rnd() - 0.5),
+                    d * (j as f64 + 0.5) + 0.4e-3 * (rnd() - 0.5),
+                    d * (k as f64 + 0.5) + 0.4e-3 * (rnd() - 0.5),
+                ];
+                ps.push(Particle {
+                    center: c,
+                    radius: r,
+                });
             }
         }
     }
@@ -202,8 +314,14 @@ fn irregular_polydisperse_packing_runs_and_conserves() {
         let mut scene = heat_scene();
         scene.processes = Processes::default();
         scene.heat.conductance = ConductanceMode::HertzCalibrated;
-        scene.plates.bottom = Some(Plate { height_m: 0.006, temperature_c: 1.0 });
-        scene.plates.top = Some(Plate { height_m: 0.066, temperature_c: -10.0 });
+        scene.plates.bottom = Some(Plate {
+            height_m: 0.006,
+            temperature_c: 1.0,
+        });
+        scene.plates.top = Some(Plate {
+            height_m: 0.066,
+            temperature_c: -10.0,
+        });
         scene.time.scheme = scheme;
         scene.time.dt_s = dt;
         scene.time.duration_h = Some(1.5);
@@ -211,11 +329,22 @@ fn irregular_polydisperse_packing_runs_and_conserves() {
         let mut sim = Simulation::new(&scene, &packing).unwrap();
         assert!((sim.model.net.k_eff() - 1.32).abs() < 1e-9);
         let res = run(&mut sim);
-        assert!(res.energy_residual_rel < 1e-10, "{scheme:?}: {}", res.energy_residual_rel);
-        assert!(res.water_residual_rel < 1e-13, "{scheme:?}: {}", res.water_residual_rel);
+        assert!(
+            res.energy_residual_rel < 1e-10,
+            "{scheme:?}: {}",
+            res.energy_residual_rel
+        );
+        assert!(
+            res.water_residual_rel < 1e-13,
+            "{scheme:?}: {}",
+            res.water_residual_rel
+        );
         let f = *res.front_height_m.last().unwrap();
         assert!(f > 0.0 && f < 0.06, "{scheme:?}: front {f}");
-        eprintln!("{scheme:?}: front {f} max w {} stats {:?}", res.max_water_content_pct, res.stats);
+        eprintln!(
+            "{scheme:?}: front {f} max w {} stats {:?}",
+            res.max_water_content_pct, res.stats
+        );
     }
 }
 
@@ -227,7 +356,10 @@ fn failed_implicit_steps_are_halved_and_counted() {
     let mut scene = heat_scene();
     scene.processes = Processes::default();
     scene.heat.conductance = ConductanceMode::HertzCalibrated;
-    scene.plates.top = Some(Plate { height_m: 0.03, temperature_c: -7.0 });
+    scene.plates.top = Some(Plate {
+        height_m: 0.03,
+        temperature_c: -7.0,
+    });
     scene.time.scheme = Scheme::Implicit;
     scene.time.dt_s = 1800.0;
     scene.time.duration_h = Some(2.0);
@@ -236,7 +368,11 @@ fn failed_implicit_steps_are_halved_and_counted() {
     let mut sim = Simulation::new(&scene, &packing).unwrap();
     let res = run(&mut sim);
     eprintln!("{:?}", res.stats);
-    assert!(res.stats.retries > 0, "some 1800 s steps need more than 3 Newton iterations: {:?}", res.stats);
+    assert!(
+        res.stats.retries > 0,
+        "some 1800 s steps need more than 3 Newton iterations: {:?}",
+        res.stats
+    );
     assert!(res.stats.substeps > res.stats.steps);
     assert!(res.energy_residual_rel < 1e-10 && res.water_residual_rel < 1e-13);
     scene.time.max_newton = 1; // one iteration can never also confirm convergence
@@ -261,9 +397,65 @@ fn strict_explicit_refuses_above_the_water_limit() {
     let mut sim = Simulation::new(&scene, &packing).unwrap();
     let e = sim.run(&mut |_| {}).unwrap_err();
     let msg = e.to_string();
-    assert!(matches!(e, frostdem_thermohydro::SolverError::Stability { process: "water", .. }), "{msg}");
+    assert!(
+        matches!(
+            e,
+            frostdem_thermohydro::SolverError::Stability {
+                process: "water",
+                ..
+            }
+        ),
+        "{msg}"
+    );
     assert!(msg.contains("water stability limit"), "{msg}");
     scene.time.dt_s = 2.0;
     let mut sim = Simulation::new(&scene, &packing).unwrap();
-    assert!(sim.run(&mut |_| {}).is_ok(), "below both limits strict mode runs");
+    assert!(
+        sim.run(&mut |_| {}).is_ok(),
+        "below both limits strict mode runs"
+    );
+}
+
+/// Regression: on a generated packing, elements reach T_s just short of pore-full (freezing in
+/// place leaves θ_l + θ_i a hair below φ). Backward Euler's water Newton used to clamp such an
+/// element's content to its free pore space while the lagged pore-full flag still let water in,
+/// so the residual could not fall and every halving failed (at 28,400 s for −5 °C with 60 s
+/// steps). All three paper cold ends must now run 40 h, converge without retries running out,
+/// keep θ_l within (0, θ_s], and conserve.
+#[test]
+fn implicit_water_newton_converges_near_pore_full_on_a_generated_packing() {
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/small-column.json");
+    let packing = frostdem_format::read_packing(&path).unwrap();
+    for cold in [-5.0, -7.0, -10.0] {
+        let mut scene = Scene::paper(cold);
+        scene.plates.top = Some(Plate {
+            height_m: packing.container.column_height - 0.02,
+            temperature_c: cold,
+        });
+        scene.time.scheme = Scheme::Implicit;
+        scene.time.dt_s = 60.0;
+        scene.output.interval_min = 60.0;
+        scene.output.snapshot_min = vec![];
+        let mut sim = Simulation::new(&scene, &packing).unwrap();
+        let res = sim
+            .run(&mut |_| {})
+            .unwrap_or_else(|e| panic!("{cold} °C: {e}"));
+        assert!(
+            res.water_residual_rel < 1e-12,
+            "{cold}: water {}",
+            res.water_residual_rel
+        );
+        assert!(
+            res.energy_residual_rel < 1e-10,
+            "{cold}: energy {}",
+            res.energy_residual_rel
+        );
+        for row in &res.diagnostics {
+            assert!(
+                row.theta_l_min > 0.0 && row.theta_l_max <= 0.512 + 1e-12,
+                "{cold}: θ_l out of (0, θ_s]: {row:?}"
+            );
+        }
+    }
 }

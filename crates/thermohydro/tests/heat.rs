@@ -2,8 +2,8 @@
 mod common;
 use common::*;
 use frostdem_format::chain;
-use frostdem_thermohydro::scene::*;
 use frostdem_thermohydro::Simulation;
+use frostdem_thermohydro::scene::*;
 
 /// Two particles of different size: T1 − T2 decays as exp(−h (1/C1 + 1/C2) t), C_i = V_i C_v.
 #[test]
@@ -19,7 +19,10 @@ fn two_particles_exchange_heat_exponentially() {
         let h = net.h[0];
         let c = sim.model.mat.c_heat_only;
         let (c1, c2) = (net.volume[0] * c, net.volume[1] * c);
-        assert!((net.volume[1] / net.volume[0] - 3.375).abs() < 1e-12, "volumes ∝ r³");
+        assert!(
+            (net.volume[1] / net.volume[0] - 3.375).abs() < 1e-12,
+            "volumes ∝ r³"
+        );
         let rate = h * (1.0 / c1 + 1.0 / c2);
         let tau = 1.0 / rate;
         scene.time.dt_s = 1e-3 * tau;
@@ -34,9 +37,15 @@ fn two_particles_exchange_heat_exponentially() {
         let t = &sim.state.t;
         let expect = 10.0 * (-rate * res.times_s.last().unwrap()).exp();
         let got = t[1] - t[0];
-        assert!((got / expect - 1.0).abs() < 2e-3, "{scheme:?}: ΔT {got} vs exact {expect}");
+        assert!(
+            (got / expect - 1.0).abs() < 2e-3,
+            "{scheme:?}: ΔT {got} vs exact {expect}"
+        );
         let mean = (c1 * t[0] + c2 * t[1]) / (c1 + c2);
-        assert!((mean - mean0).abs() < 1e-12, "{scheme:?}: the heat-capacity-weighted mean is conserved");
+        assert!(
+            (mean - mean0).abs() < 1e-12,
+            "{scheme:?}: the heat-capacity-weighted mean is conserved"
+        );
     }
 }
 
@@ -79,7 +88,10 @@ fn chain_eigenmode_decays_at_the_discrete_eigenvalue() {
             }
             let amp = num / den;
             let measured = -amp.ln() / tend;
-            assert!((measured / lam - 1.0).abs() < 1.5e-3, "{scheme:?} k={k}: rate {measured} vs λ {lam}");
+            assert!(
+                (measured / lam - 1.0).abs() < 1.5e-3,
+                "{scheme:?} k={k}: rate {measured} vs λ {lam}"
+            );
         }
     }
 }
@@ -92,8 +104,14 @@ fn steady_conduction_is_linear_with_exact_flux() {
     let r = 1.5e-3;
     let packing = chain(nn, r);
     let mut scene = heat_scene();
-    scene.plates.bottom = Some(Plate { height_m: 2.0 * r, temperature_c: 4.0 });
-    scene.plates.top = Some(Plate { height_m: 2.0 * r * (nn as f64 - 1.0), temperature_c: -6.0 });
+    scene.plates.bottom = Some(Plate {
+        height_m: 2.0 * r,
+        temperature_c: 4.0,
+    });
+    scene.plates.top = Some(Plate {
+        height_m: 2.0 * r * (nn as f64 - 1.0),
+        temperature_c: -6.0,
+    });
     scene.time.scheme = Scheme::Implicit;
     let probe = Simulation::new(&scene, &packing).unwrap();
     let h = probe.model.net.h[0];
@@ -108,14 +126,22 @@ fn steady_conduction_is_linear_with_exact_flux() {
     let bonds = (nn - 1) as f64;
     for i in 0..nn - 2 {
         let exact = 4.0 + (-10.0) * (i + 1) as f64 / bonds;
-        assert!((sim.state.t[i] - exact).abs() < 1e-8, "element {i}: {} vs {exact}", sim.state.t[i]);
+        assert!(
+            (sim.state.t[i] - exact).abs() < 1e-8,
+            "element {i}: {} vs {exact}",
+            sim.state.t[i]
+        );
     }
     let q = h * 10.0 / bonds;
     let qb = *res.bottom_heat_flow_w.last().unwrap();
     let qt = *res.top_heat_flow_w.last().unwrap();
     assert!((qb / q - 1.0).abs() < 1e-8, "bottom flow {qb} vs {q}");
     assert!((qt / -q - 1.0).abs() < 1e-8, "top flow {qt} vs {}", -q);
-    assert!(res.energy_residual_rel < 1e-10, "{}", res.energy_residual_rel);
+    assert!(
+        res.energy_residual_rel < 1e-10,
+        "{}",
+        res.energy_residual_rel
+    );
 }
 
 /// Backward Euler is first order: errors at dt, dt/2, dt/4 against the exact mode decay halve.
@@ -144,12 +170,17 @@ fn backward_euler_is_first_order() {
         let res = run(&mut sim);
         let tend = *res.times_s.last().unwrap();
         let exact = (-lam * tend).exp();
-        let e = (0..n).map(|i| (sim.state.t[i] - 1.0 - exact * mode(sim.model.net.center[i][2])).abs()).fold(0.0, f64::max);
+        let e = (0..n)
+            .map(|i| (sim.state.t[i] - 1.0 - exact * mode(sim.model.net.center[i][2])).abs())
+            .fold(0.0, f64::max);
         errs.push(e);
     }
     let r1 = errs[0] / errs[1];
     let r2 = errs[1] / errs[2];
-    assert!((1.8..2.2).contains(&r1) && (1.85..2.15).contains(&r2), "error ratios {r1} {r2} (errors {errs:?})");
+    assert!(
+        (1.8..2.2).contains(&r1) && (1.85..2.15).contains(&r2),
+        "error ratios {r1} {r2} (errors {errs:?})"
+    );
 }
 
 /// Explicit scheme: a step 10× its limit is sub-stepped (and stays accurate); strict mode refuses
@@ -170,14 +201,35 @@ fn explicit_substeps_above_its_limit_and_strict_refuses() {
     let mut sim = Simulation::new(&scene, &packing).unwrap();
     sim.set_initial_temperatures(|x| if x[2] < 0.01 { -5.0 } else { 5.0 });
     let res = run(&mut sim);
-    assert!((res.stats.min_heat_limit_s / limit - 1.0).abs() < 1e-12, "limit {} vs {limit}", res.stats.min_heat_limit_s);
-    assert!(res.stats.substeps >= 11 * res.stats.steps, "{:?}", res.stats);
-    assert!(sim.state.t.iter().all(|t| t.is_finite() && (-5.0..=5.0).contains(t)), "bounded: {:?}", sim.state.t);
+    assert!(
+        (res.stats.min_heat_limit_s / limit - 1.0).abs() < 1e-12,
+        "limit {} vs {limit}",
+        res.stats.min_heat_limit_s
+    );
+    assert!(
+        res.stats.substeps >= 11 * res.stats.steps,
+        "{:?}",
+        res.stats
+    );
+    assert!(
+        sim.state
+            .t
+            .iter()
+            .all(|t| t.is_finite() && (-5.0..=5.0).contains(t)),
+        "bounded: {:?}",
+        sim.state.t
+    );
     scene.time.strict = true;
     let mut sim = Simulation::new(&scene, &packing).unwrap();
     let err = sim.run(&mut |_| {}).unwrap_err().to_string();
-    assert!(err.contains("stability limit") && err.contains("particle"), "{err}");
-    assert!(err.contains(&format!("{:.6e}", limit)), "the message states the limit: {err}");
+    assert!(
+        err.contains("stability limit") && err.contains("particle"),
+        "{err}"
+    );
+    assert!(
+        err.contains(&format!("{:.6e}", limit)),
+        "the message states the limit: {err}"
+    );
 }
 
 /// Both preconditioners solve the same implicit steps: identical results to solver tolerance,
@@ -190,7 +242,10 @@ fn preconditioners_agree_and_sgs_needs_fewer_iterations() {
         let mut scene = heat_scene();
         scene.processes = Processes::default();
         scene.heat.conductance = ConductanceMode::HertzCalibrated;
-        scene.plates.top = Some(Plate { height_m: 0.025, temperature_c: -7.0 });
+        scene.plates.top = Some(Plate {
+            height_m: 0.025,
+            temperature_c: -7.0,
+        });
         scene.time.scheme = Scheme::Implicit;
         scene.time.dt_s = 300.0;
         scene.time.duration_h = Some(1.0);
@@ -200,9 +255,19 @@ fn preconditioners_agree_and_sgs_needs_fewer_iterations() {
         let res = run(&mut sim);
         out.push((sim.state.t.clone(), res.stats.cg_iterations));
     }
-    let dmax = out[0].0.iter().zip(&out[1].0).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    let dmax = out[0]
+        .0
+        .iter()
+        .zip(&out[1].0)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
     assert!(dmax < 1e-5, "temperatures differ by {dmax}");
-    assert!(out[1].1 < out[0].1, "SGS {} vs Jacobi {} CG iterations", out[1].1, out[0].1);
+    assert!(
+        out[1].1 < out[0].1,
+        "SGS {} vs Jacobi {} CG iterations",
+        out[1].1,
+        out[0].1
+    );
 }
 
 /// BDF2 is second order: errors at dt, dt/2, dt/4 against the exact mode decay fall by 4.
@@ -234,10 +299,15 @@ fn bdf2_is_second_order() {
         let res = run(&mut sim);
         let tend = *res.times_s.last().unwrap();
         let exact = (-lam * tend).exp();
-        let e = (0..n).map(|i| (sim.state.t[i] - 1.0 - exact * mode(sim.model.net.center[i][2])).abs()).fold(0.0, f64::max);
+        let e = (0..n)
+            .map(|i| (sim.state.t[i] - 1.0 - exact * mode(sim.model.net.center[i][2])).abs())
+            .fold(0.0, f64::max);
         errs.push(e);
     }
     let r1 = errs[0] / errs[1];
     let r2 = errs[1] / errs[2];
-    assert!((3.4..4.6).contains(&r1) && (3.6..4.4).contains(&r2), "error ratios {r1} {r2} (errors {errs:?})");
+    assert!(
+        (3.4..4.6).contains(&r1) && (3.6..4.4).contains(&r2),
+        "error ratios {r1} {r2} (errors {errs:?})"
+    );
 }

@@ -1,8 +1,10 @@
 //! Network: virtual conductivity test, Maxwell–Eucken, calibration, isolated particles.
 mod common;
 use common::*;
-use frostdem_format::{cubic_lattice, packing_from_particles, Particle};
-use frostdem_thermohydro::network::{effective_conductivity, maxwell_eucken_solid, Network, NetworkParams};
+use frostdem_format::{Particle, cubic_lattice, packing_from_particles};
+use frostdem_thermohydro::network::{
+    Network, NetworkParams, effective_conductivity, maxwell_eucken_solid,
+};
 use frostdem_thermohydro::scene::*;
 use frostdem_thermohydro::{Simulation, SolverError};
 
@@ -30,7 +32,12 @@ fn cubic_lattice_conductivity_is_h_over_d() {
     assert!((h - params.solid_conductivity * 0.05 * r / 2.0).abs() < 1e-15);
     let d = 2.0 * r;
     let t = effective_conductivity(&net, &net.h, &params.cg).unwrap();
-    assert!((t.k_eff / (h / d) - 1.0).abs() < 1e-9, "k_eff {} vs h/d {}", t.k_eff, h / d);
+    assert!(
+        (t.k_eff / (h / d) - 1.0).abs() < 1e-9,
+        "k_eff {} vs h/d {}",
+        t.k_eff,
+        h / d
+    );
     assert_eq!((t.n_bottom, t.n_top), (20, 20));
     // calibrated: one factor brings k_eff to K and the pattern is kept
     params.mode = ConductanceMode::HertzCalibrated;
@@ -48,8 +55,14 @@ fn contact_radius_from_overlap_and_force() {
     let delta = 1e-5;
     let mut p = packing_from_particles(
         vec![
-            Particle { center: [r, r, r], radius: r },
-            Particle { center: [r, r, 3.0 * r - delta], radius: r },
+            Particle {
+                center: [r, r, r],
+                radius: r,
+            },
+            Particle {
+                center: [r, r, 3.0 * r - delta],
+                radius: r,
+            },
         ],
         1e-9,
         "overlap",
@@ -60,7 +73,11 @@ fn contact_radius_from_overlap_and_force() {
     let net = Network::build(&p, &params).unwrap();
     let rstar = r / 2.0;
     let expect = params.solid_conductivity * (rstar * delta).sqrt();
-    assert!((net.h[0] / expect - 1.0).abs() < 1e-6, "{} vs {expect}", net.h[0]);
+    assert!(
+        (net.h[0] / expect - 1.0).abs() < 1e-6,
+        "{} vs {expect}",
+        net.h[0]
+    );
     p.contacts[0].normal_force = Some(2.0);
     let net = Network::build(&p, &params).unwrap();
     let a = (3.0 * 2.0 * rstar / (4.0 * params.effective_modulus)).cbrt();
@@ -73,16 +90,28 @@ fn isolated_particle_is_an_error_naming_it_unless_allowed() {
     let r = 1e-3;
     let p = packing_from_particles(
         vec![
-            Particle { center: [r, r, r], radius: r },
-            Particle { center: [r, r, 3.0 * r], radius: r },
-            Particle { center: [r, r, 10.0 * r], radius: r },
+            Particle {
+                center: [r, r, r],
+                radius: r,
+            },
+            Particle {
+                center: [r, r, 3.0 * r],
+                radius: r,
+            },
+            Particle {
+                center: [r, r, 10.0 * r],
+                radius: r,
+            },
         ],
         1e-9,
         "isolated",
     );
     let mut scene = heat_scene();
     let e = Simulation::new(&scene, &p).unwrap_err();
-    assert!(matches!(e, SolverError::IsolatedParticle { particle: 2, .. }), "{e}");
+    assert!(
+        matches!(e, SolverError::IsolatedParticle { particle: 2, .. }),
+        "{e}"
+    );
     assert!(e.to_string().contains("particle 2"), "{e}");
     scene.heat.allow_isolated = true;
     assert!(Simulation::new(&scene, &p).is_ok());

@@ -2,9 +2,9 @@
 mod common;
 use common::*;
 use frostdem_format::cubic_lattice;
+use frostdem_thermohydro::Simulation;
 use frostdem_thermohydro::output::write_run;
 use frostdem_thermohydro::scene::*;
-use frostdem_thermohydro::Simulation;
 
 #[test]
 fn write_run_produces_all_files_consistent_with_the_result() {
@@ -12,8 +12,14 @@ fn write_run_produces_all_files_consistent_with_the_result() {
     let mut scene = heat_scene();
     scene.processes = Processes::default();
     scene.heat.conductance = ConductanceMode::HertzCalibrated;
-    scene.plates.bottom = Some(Plate { height_m: 0.004, temperature_c: 1.0 });
-    scene.plates.top = Some(Plate { height_m: 0.056, temperature_c: -7.0 });
+    scene.plates.bottom = Some(Plate {
+        height_m: 0.004,
+        temperature_c: 1.0,
+    });
+    scene.plates.top = Some(Plate {
+        height_m: 0.056,
+        temperature_c: -7.0,
+    });
     scene.time.scheme = Scheme::Implicit;
     scene.time.dt_s = 60.0;
     scene.time.duration_h = Some(1.0);
@@ -22,14 +28,19 @@ fn write_run_produces_all_files_consistent_with_the_result() {
     scene.output.sensor_heights_m = vec![0.04, 0.02, 0.5];
     let mut sim = Simulation::new(&scene, &packing).unwrap();
     let mut calls = 0;
-    let res = sim.run(&mut |p| {
-        calls += 1;
-        assert!(p.time_s <= p.end_s);
-    }).unwrap();
+    let res = sim
+        .run(&mut |p| {
+            calls += 1;
+            assert!(p.time_s <= p.end_s);
+        })
+        .unwrap();
     assert_eq!(res.times_s.len(), 5, "records at 0, 15, 30, 45, 60 min");
     assert_eq!(calls, 5);
     assert_eq!(res.snapshots.len(), 3, "0, 30 min and the end");
-    assert!(res.sensor_temps_c[2].iter().all(|t| t.is_nan()), "a sensor outside the sample reads NaN");
+    assert!(
+        res.sensor_temps_c[2].iter().all(|t| t.is_nan()),
+        "a sensor outside the sample reads NaN"
+    );
     let dir = tempfile::tempdir().unwrap();
     write_run(dir.path(), &scene, &res, &sim).unwrap();
     let read = |n: &str| std::fs::read_to_string(dir.path().join(n)).unwrap();
@@ -42,12 +53,18 @@ fn write_run_produces_all_files_consistent_with_the_result() {
     assert!((last[1].parse::<f64>().unwrap() - res.sensor_temps_c[0][4]).abs() < 1e-12);
     assert_eq!(read("front.csv").lines().count(), 6);
     let wp = read("water_profile.csv");
-    assert_eq!(wp.lines().count(), 1 + res.water_profile.values.len() + res.water_profile_fine.values.len());
+    assert_eq!(
+        wp.lines().count(),
+        1 + res.water_profile.values.len() + res.water_profile_fine.values.len()
+    );
     assert!(read("temperature_profile.csv").starts_with("height_m,temperature_c\n"));
     assert_eq!(read("diagnostics.csv").lines().count(), 6);
     let summary: serde_json::Value = serde_json::from_str(&read("summary.json")).unwrap();
     assert_eq!(summary["scheme"], "implicit");
-    assert!((summary["max_water_content_pct"].as_f64().unwrap() - res.max_water_content_pct).abs() < 1e-12);
+    assert!(
+        (summary["max_water_content_pct"].as_f64().unwrap() - res.max_water_content_pct).abs()
+            < 1e-12
+    );
     assert!(summary["k_eff_w_per_m_k"].as_f64().unwrap() > 0.0);
     assert!(summary["stats"]["newton_iterations"].as_u64().unwrap() > 0);
     let back = Scene::from_toml_str(&read("scene.toml"), &dir.path().join("scene.toml")).unwrap();
@@ -60,7 +77,13 @@ fn write_run_produces_all_files_consistent_with_the_result() {
     assert!(vtp.contains(&format!("NumberOfPoints=\"{}\"", packing.particles.len())));
     assert!(vtp.contains("Name=\"theta_i\""));
     // no temporary files left behind
-    assert!(std::fs::read_dir(dir.path()).unwrap().all(|e| !e.unwrap().file_name().to_string_lossy().ends_with(".tmp")));
+    assert!(
+        std::fs::read_dir(dir.path()).unwrap().all(|e| !e
+            .unwrap()
+            .file_name()
+            .to_string_lossy()
+            .ends_with(".tmp"))
+    );
 }
 
 /// A heat-only scene allocates no water state.

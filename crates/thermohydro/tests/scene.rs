@@ -21,13 +21,19 @@ fn minimal_scene_uses_model_defaults() {
 fn unknown_field_is_named_with_its_table() {
     let e = parse(&format!("{MIN}[heat]\nk_sss = 1.0\n")).unwrap_err();
     assert_eq!(e.field(), Some("heat.k_sss"), "{e}");
-    assert!(e.to_string().starts_with("scene.toml: field heat.k_sss:"), "{e}");
+    assert!(
+        e.to_string().starts_with("scene.toml: field heat.k_sss:"),
+        "{e}"
+    );
     let e = parse(&format!("bogus = 1\n{MIN}")).unwrap_err();
     assert_eq!(e.field(), Some("bogus"), "{e}");
     let e = parse(&format!("{MIN}extra = 1\n")).unwrap_err();
     assert_eq!(e.field(), Some("packing"), "{e}");
     assert!(e.to_string().contains("packing.generate"), "{e}");
-    let e = parse(&format!("{MIN}[plates.top]\nheight_m = 0.16\ntemperature_c = -7\ncolour = 1\n")).unwrap_err();
+    let e = parse(&format!(
+        "{MIN}[plates.top]\nheight_m = 0.16\ntemperature_c = -7\ncolour = 1\n"
+    ))
+    .unwrap_err();
     assert_eq!(e.field(), Some("plates.top.colour"), "{e}");
 }
 
@@ -42,12 +48,18 @@ fn wrong_type_is_named() {
 #[test]
 fn out_of_range_and_nan_are_named() {
     let e = parse(&format!("{MIN}[phase_change]\nk_ph = -1\n")).unwrap_err();
-    assert_eq!(e.to_string(), "scene.toml: field phase_change.k_ph: is -1; must be ≥ 0 (inf = equilibrium)");
+    assert_eq!(
+        e.to_string(),
+        "scene.toml: field phase_change.k_ph: is -1; must be ≥ 0 (inf = equilibrium)"
+    );
     let e = parse(&format!("{MIN}[initial]\ntemperature_c = nan\n")).unwrap_err();
     assert_eq!(e.field(), Some("initial.temperature_c"), "{e}");
     assert!(e.to_string().contains("finite"), "{e}");
     let e = parse(&format!("{MIN}[heat]\nconductivity = -1.0\n")).unwrap_err();
-    assert_eq!(e.to_string(), "scene.toml: field heat.conductivity: is -1; must be > 0");
+    assert_eq!(
+        e.to_string(),
+        "scene.toml: field heat.conductivity: is -1; must be > 0"
+    );
     let e = parse(&format!("{MIN}[time]\nduration_h = 1\nduration_min = 3\n")).unwrap_err();
     assert_eq!(e.field(), Some("time.duration_min"), "{e}");
     let e = parse(&format!("{MIN}[plates.bottom]\nheight_m = 0.2\ntemperature_c = 1\n[plates.top]\nheight_m = 0.1\ntemperature_c = -7\n")).unwrap_err();
@@ -66,7 +78,10 @@ fn k_ph_inf_is_the_equilibrium_limit() {
 fn documented_toml_round_trips_and_documents_units() {
     for mut s in [Scene::paper(-7.0), Scene::paper(-10.0)] {
         let text = s.to_documented_toml();
-        assert!(text.contains("k_ph = 0.0051") && text.contains("1/s"), "{text}");
+        assert!(
+            text.contains("k_ph = 0.0051") && text.contains("1/s"),
+            "{text}"
+        );
         assert!(text.contains("W/(m·K)") && text.contains("°C"));
         let back = parse(&text).unwrap();
         assert_eq!(back, s);
@@ -89,7 +104,9 @@ fn relative_packing_path_is_resolved_against_the_scene_file() {
     assert_eq!(s.packing, PackingSource::Path("runs/a/p.json".into()));
     let g = Scene::from_toml_str("[packing.generate]\nseed = 3\n", Path::new("s.toml")).unwrap();
     match g.packing {
-        PackingSource::Generate(t) => assert_eq!(t.get("seed").and_then(|v| v.as_integer()), Some(3)),
+        PackingSource::Generate(t) => {
+            assert_eq!(t.get("seed").and_then(|v| v.as_integer()), Some(3))
+        }
         other => panic!("{other:?}"),
     }
     // nested generator tables stay under [packing.generate] in the documented TOML

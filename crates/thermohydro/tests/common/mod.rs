@@ -1,5 +1,5 @@
 #![allow(dead_code)]
-use frostdem_format::{packing_from_particles, Particle, PackingFile};
+use frostdem_format::{PackingFile, Particle, packing_from_particles};
 use frostdem_thermohydro::scene::*;
 use frostdem_thermohydro::{RunResult, Simulation};
 
@@ -8,7 +8,11 @@ pub fn heat_scene() -> Scene {
     let mut s = Scene::paper(-7.0);
     s.packing = PackingSource::Path("unused.json".into());
     s.plates = Plates::default();
-    s.processes = Processes { heat: true, phase_change: false, water_migration: false };
+    s.processes = Processes {
+        heat: true,
+        phase_change: false,
+        water_migration: false,
+    };
     s.heat.conductance = ConductanceMode::HertzPaper;
     s.output.snapshot_min = vec![];
     s.output.sensor_heights_m = vec![];
@@ -22,8 +26,14 @@ pub fn run(sim: &mut Simulation) -> RunResult {
 pub fn two_particles(r1: f64, r2: f64) -> PackingFile {
     packing_from_particles(
         vec![
-            Particle { center: [r2, r2, r1], radius: r1 },
-            Particle { center: [r2, r2, 2.0 * r1 + r2], radius: r2 },
+            Particle {
+                center: [r2, r2, r1],
+                radius: r1,
+            },
+            Particle {
+                center: [r2, r2, 2.0 * r1 + r2],
+                radius: r2,
+            },
         ],
         1e-9,
         "pair",
@@ -59,6 +69,14 @@ pub fn erfc(x: f64) -> f64 {
 
 /// Sets the scheme by name: "explicit", "implicit" (backward Euler) or "bdf2".
 pub fn set_scheme(scene: &mut Scene, name: &str) {
-    scene.time.scheme = if name == "explicit" { Scheme::Explicit } else { Scheme::Implicit };
-    scene.time.implicit_method = if name == "bdf2" { ImplicitMethod::Bdf2 } else { ImplicitMethod::BackwardEuler };
+    scene.time.scheme = if name == "explicit" {
+        Scheme::Explicit
+    } else {
+        Scheme::Implicit
+    };
+    scene.time.implicit_method = if name == "bdf2" {
+        ImplicitMethod::Bdf2
+    } else {
+        ImplicitMethod::BackwardEuler
+    };
 }
