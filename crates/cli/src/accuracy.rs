@@ -611,7 +611,8 @@ pub fn table_text(rows: &[RunRow]) -> String {
 }
 
 /// Work–precision chart: error (from `err`) against wall time, log–log, one curve per scheme
-/// (ladder runs with a positive error only), the reference check as a separate point.
+/// (ladder runs with a positive error only), the two reference runs as separate points (their
+/// error is against their own extrapolation, i.e. the step-halving difference).
 pub fn work_precision_chart(
     rows: &[RunRow],
     title: &str,
@@ -631,21 +632,23 @@ pub fn work_precision_chart(
         pts.sort_by(|a, b| a.0.total_cmp(&b.0));
         if !pts.is_empty() {
             chart.series.push(Series::line_points(
-                format!("{} (backward Euler)", scheme.name())
-                    .replace("explicit (backward Euler)", "explicit (forward Euler)"),
+                match scheme {
+                    Scheme::Explicit => "explicit (forward Euler)",
+                    Scheme::Implicit => "implicit (backward Euler)",
+                },
                 pts,
             ));
         }
     }
     let check: Vec<(f64, f64)> = rows
         .iter()
-        .filter(|r| r.role == Role::ReferenceCoarse)
+        .filter(|r| r.role != Role::Ladder)
         .filter_map(|r| r.errors.as_ref().map(|e| (r.wall_time_s.max(1e-4), err(e))))
         .filter(|(_, e)| e.is_finite() && *e > 0.0)
         .collect();
     if !check.is_empty() {
         chart.series.push(Series::points(
-            "reference check (dt_ref vs dt_ref/2)",
+            "reference runs dt_ref, dt_ref/2 (implicit)",
             check,
         ));
     }
