@@ -10,14 +10,26 @@ fn repo() -> PathBuf {
 }
 
 fn frostdem(args: &[&str], dir: &Path) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_frostdem")).args(args).current_dir(dir).output().expect("run frostdem")
+    Command::new(env!("CARGO_BIN_EXE_frostdem"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("run frostdem")
 }
 
 /// accuracy.csv as rows of (column name → value).
 fn read_csv(path: &Path) -> Vec<std::collections::HashMap<String, String>> {
     let mut r = csv::Reader::from_path(path).expect("accuracy.csv");
     let headers = r.headers().unwrap().clone();
-    r.records().map(|rec| headers.iter().zip(rec.unwrap().iter()).map(|(h, v)| (h.to_string(), v.to_string())).collect()).collect()
+    r.records()
+        .map(|rec| {
+            headers
+                .iter()
+                .zip(rec.unwrap().iter())
+                .map(|(h, v)| (h.to_string(), v.to_string()))
+                .collect()
+        })
+        .collect()
 }
 
 fn num(row: &std::collections::HashMap<String, String>, col: &str) -> f64 {
@@ -31,40 +43,102 @@ fn num(row: &std::collections::HashMap<String, String>, col: &str) -> f64 {
 fn backward_euler_is_first_order_and_errors_fall_with_dt() {
     let tmp = tempfile::TempDir::new().unwrap();
     let scene = repo().join("fixtures/scenes/accuracy-tiny.toml");
-    let out = frostdem(&["-q", "accuracy", "--scene", scene.to_str().unwrap(), "--out", "study", "--implicit-dt", "120,60,30,15"], tmp.path());
+    let out = frostdem(
+        &[
+            "-q",
+            "accuracy",
+            "--scene",
+            scene.to_str().unwrap(),
+            "--out",
+            "study",
+            "--implicit-dt",
+            "120,60,30,15",
+        ],
+        tmp.path(),
+    );
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "exit {:?}\n{}\n{}", out.status, stdout, String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "exit {:?}\n{}\n{}",
+        out.status,
+        stdout,
+        String::from_utf8_lossy(&out.stderr)
+    );
     assert!(stdout.contains("step-halving difference"), "{stdout}");
     let dir = tmp.path().join("study");
-    for f in ["accuracy.csv", "work-precision.svg", "work-precision.png", "work-precision-front.svg", "work-precision-front.png"] {
-        assert!(dir.join(f).metadata().map(|m| m.len() > 0).unwrap_or(false), "{f} written");
+    for f in [
+        "accuracy.csv",
+        "work-precision.svg",
+        "work-precision.png",
+        "work-precision-front.svg",
+        "work-precision-front.png",
+    ] {
+        assert!(
+            dir.join(f).metadata().map(|m| m.len() > 0).unwrap_or(false),
+            "{f} written"
+        );
     }
     let rows = read_csv(&dir.join("accuracy.csv"));
-    assert_eq!(rows.len(), 2 + 4 + 4, "2 reference runs, 4 explicit, 4 implicit");
+    assert_eq!(
+        rows.len(),
+        2 + 4 + 4,
+        "2 reference runs, 4 explicit, 4 implicit"
+    );
     for r in &rows {
         assert_eq!(r["status"], "ok", "{r:?}");
-        assert!(num(r, "energy_residual_rel") < 1e-10 && num(r, "water_residual_rel") < 1e-12, "balances: {r:?}");
+        assert!(
+            num(r, "energy_residual_rel") < 1e-10 && num(r, "water_residual_rel") < 1e-12,
+            "balances: {r:?}"
+        );
     }
     let ladder = |scheme: &str| -> Vec<&std::collections::HashMap<String, String>> {
-        let mut v: Vec<_> = rows.iter().filter(|r| r["role"] == "ladder" && r["scheme"] == scheme).collect();
+        let mut v: Vec<_> = rows
+            .iter()
+            .filter(|r| r["role"] == "ladder" && r["scheme"] == scheme)
+            .collect();
         v.sort_by(|a, b| num(b, "effective_dt_s").total_cmp(&num(a, "effective_dt_s")));
         v
     };
     let imp = ladder("implicit");
     assert_eq!(imp.len(), 4);
     for w in imp.windows(2) {
-        for col in ["sensor_rms_c", "sensor_max_c", "front_rms_m", "water_rms_pct"] {
-            assert!(num(w[1], col) < num(w[0], col), "implicit {col} falls with dt: {} s {} vs {} s {}", w[0]["dt_s"], w[0][col], w[1]["dt_s"], w[1][col]);
+        for col in [
+            "sensor_rms_c",
+            "sensor_max_c",
+            "front_rms_m",
+            "water_rms_pct",
+        ] {
+            assert!(
+                num(w[1], col) < num(w[0], col),
+                "implicit {col} falls with dt: {} s {} vs {} s {}",
+                w[0]["dt_s"],
+                w[0][col],
+                w[1]["dt_s"],
+                w[1][col]
+            );
         }
         let p = num(w[1], "order_sensor");
-        assert!((0.7..=1.3).contains(&p), "backward Euler sensor order {p} at dt {} s", w[1]["dt_s"]);
+        assert!(
+            (0.7..=1.3).contains(&p),
+            "backward Euler sensor order {p} at dt {} s",
+            w[1]["dt_s"]
+        );
         let pw = num(w[1], "order_water");
-        assert!((0.7..=1.3).contains(&pw), "backward Euler water order {pw} at dt {} s", w[1]["dt_s"]);
+        assert!(
+            (0.7..=1.3).contains(&pw),
+            "backward Euler water order {pw} at dt {} s",
+            w[1]["dt_s"]
+        );
     }
     let exp = ladder("explicit");
     assert_eq!(exp.len(), 4);
     for w in exp.windows(2) {
-        assert!(num(w[1], "sensor_rms_c") < num(w[0], "sensor_rms_c"), "explicit sensor error falls with dt: {:?} {:?}", w[0], w[1]);
+        assert!(
+            num(w[1], "sensor_rms_c") < num(w[0], "sensor_rms_c"),
+            "explicit sensor error falls with dt: {:?} {:?}",
+            w[0],
+            w[1]
+        );
     }
     // The sub-stepped 2 s explicit run really ran below its limit: its mean step is < 2 s.
     let e2 = exp.iter().find(|r| r["dt_s"] == "2").unwrap();
@@ -72,7 +146,10 @@ fn backward_euler_is_first_order_and_errors_fall_with_dt() {
     // The extrapolated reference is much closer than the fine reference run's own error.
     let fine = rows.iter().find(|r| r["role"] == "reference").unwrap();
     let best = exp.last().unwrap();
-    assert!(num(best, "sensor_rms_c") < 0.1 * num(fine, "sensor_rms_c"), "reference floor: {best:?} vs {fine:?}");
+    assert!(
+        num(best, "sensor_rms_c") < 0.1 * num(fine, "sensor_rms_c"),
+        "reference floor: {best:?} vs {fine:?}"
+    );
 }
 
 /// The Neumann (Stefan) chain: every run's front is compared with X = 2λ sqrt(α_s t); the
@@ -82,24 +159,56 @@ fn backward_euler_is_first_order_and_errors_fall_with_dt() {
 fn neumann_chain_front_matches_the_closed_form() {
     let tmp = tempfile::TempDir::new().unwrap();
     let scene = repo().join("fixtures/scenes/neumann-chain.toml");
-    let out = frostdem(&["-q", "accuracy", "--scene", scene.to_str().unwrap(), "--out", "n", "--implicit-dt", "300,150,75", "--explicit-dt", "2"], tmp.path());
+    let out = frostdem(
+        &[
+            "-q",
+            "accuracy",
+            "--scene",
+            scene.to_str().unwrap(),
+            "--out",
+            "n",
+            "--implicit-dt",
+            "300,150,75",
+            "--explicit-dt",
+            "2",
+        ],
+        tmp.path(),
+    );
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     assert!(stdout.contains("closed form: Neumann"), "{stdout}");
     let rows = read_csv(&tmp.path().join("n/accuracy.csv"));
     let mut imp: Vec<_> = rows.iter().filter(|r| r["scheme"] == "implicit").collect();
     imp.sort_by(|a, b| num(b, "dt_s").total_cmp(&num(a, "dt_s")));
     for r in &rows {
         let rel = num(r, "closed_form_front_max_rel");
-        assert!(rel.is_finite() && rel < 0.02, "front within 2 % of Neumann: {r:?}");
+        assert!(
+            rel.is_finite() && rel < 0.02,
+            "front within 2 % of Neumann: {r:?}"
+        );
     }
     let best = rows.iter().find(|r| r["role"] == "reference").unwrap();
-    assert!(num(best, "closed_form_front_max_rel") < 0.01, "the converged front is within 1 %: {best:?}");
+    assert!(
+        num(best, "closed_form_front_max_rel") < 0.01,
+        "the converged front is within 1 %: {best:?}"
+    );
     let imp: Vec<_> = imp.into_iter().filter(|r| r["role"] == "ladder").collect();
     assert_eq!(imp.len(), 3);
     for w in imp.windows(2) {
-        assert!(num(w[1], "closed_form_front_rms_m") < num(w[0], "closed_form_front_rms_m"), "distance to Neumann falls with dt: {:?} {:?}", w[0], w[1]);
-        assert!(num(w[1], "sensor_rms_c") < num(w[0], "sensor_rms_c"), "sensor error falls with dt");
+        assert!(
+            num(w[1], "closed_form_front_rms_m") < num(w[0], "closed_form_front_rms_m"),
+            "distance to Neumann falls with dt: {:?} {:?}",
+            w[0],
+            w[1]
+        );
+        assert!(
+            num(w[1], "sensor_rms_c") < num(w[0], "sensor_rms_c"),
+            "sensor error falls with dt"
+        );
     }
 }
 
@@ -108,14 +217,26 @@ fn neumann_chain_front_matches_the_closed_form() {
 fn bad_input_is_exit_2_naming_the_cause() {
     let tmp = tempfile::TempDir::new().unwrap();
     let scene = repo().join("fixtures/scenes/accuracy-tiny.toml");
-    let out = frostdem(&["accuracy", "--scene", scene.to_str().unwrap(), "--implicit-dt", "60,-1"], tmp.path());
+    let out = frostdem(
+        &[
+            "accuracy",
+            "--scene",
+            scene.to_str().unwrap(),
+            "--implicit-dt",
+            "60,-1",
+        ],
+        tmp.path(),
+    );
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("--implicit-dt") && err.contains("-1"), "{err}");
     let out = frostdem(&["accuracy", "--scene", "nope.toml"], tmp.path());
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("nope.toml"));
-    assert!(!tmp.path().join("frostdem-accuracy").exists(), "nothing written on an input error");
+    assert!(
+        !tmp.path().join("frostdem-accuracy").exists(),
+        "nothing written on an input error"
+    );
 }
 
 /// fixtures/scenes/chain-160.json is the synthetic chain of 160 spheres of r = 1.5 mm

@@ -389,9 +389,17 @@ fn run_or_clear_water_newton_error(name: &str, s: &Scene, p: &PackingFile) {
         Err(e) => {
             let msg = e.to_string();
             print_error(name, s, &msg);
-            assert!(matches!(e, SolverError::NoConvergence { .. }) && msg.contains("water Newton") && msg.contains("halvings"), "{name}: {msg}");
+            assert!(
+                matches!(e, SolverError::NoConvergence { .. })
+                    && msg.contains("water Newton")
+                    && msg.contains("halvings"),
+                "{name}: {msg}"
+            );
             // the state it stopped in is still admissible
-            assert!(sim.state.t.iter().all(|t| t.is_finite()) && sim.state.theta_l.iter().all(|&l| l > 0.0));
+            assert!(
+                sim.state.t.iter().all(|t| t.is_finite())
+                    && sim.state.theta_l.iter().all(|&l| l > 0.0)
+            );
         }
     }
 }
@@ -545,13 +553,21 @@ fn nearly_dry_theta0_0_02() {
     let mut s = base(Scheme::Explicit);
     s.initial.water_content_pct = 0.02 / 1.3176 * 100.0;
     s.time.strict = true;
-    let err = Simulation::new(&s, &p).unwrap().run(&mut |_| {}).unwrap_err();
+    let err = Simulation::new(&s, &p)
+        .unwrap()
+        .run(&mut |_| {})
+        .unwrap_err();
     let msg = err.to_string();
     print_error("θ0 = 0.02 (near dry), strict", &s, &msg);
     match err {
-        SolverError::Stability { process, limit_s, .. } => {
+        SolverError::Stability {
+            process, limit_s, ..
+        } => {
             assert_eq!(process, "water", "{msg}");
-            assert!(limit_s < 1e-9, "a dry soil's water limit is tiny: {limit_s}");
+            assert!(
+                limit_s < 1e-9,
+                "a dry soil's water limit is tiny: {limit_s}"
+            );
         }
         other => panic!("expected a refusal, got {other}"),
     }
@@ -645,7 +661,11 @@ fn conductance_contrast_1e6() {
         x = x
             .wrapping_mul(6364136223846793005)
             .wrapping_add(1442695040888963407);
-        c.normal_force = Some(if (x >> 33) % 2 == 0 { 1.0 } else { 1e-18 });
+        c.normal_force = Some(if (x >> 33).is_multiple_of(2) {
+            1.0
+        } else {
+            1e-18
+        });
     }
     for sc in SCHEMES {
         let mut s = lattice_scene(sc, nz, r);
@@ -713,9 +733,9 @@ fn particle_without_contact() {
     assert_eq!(p.coordination()[extra], 0);
     for sc in SCHEMES {
         let mut s = lattice_scene(sc, nz, r);
-        let err = Simulation::new(&s, &p)
-            .err()
-            .expect("isolated particle refused");
+        let Err(err) = Simulation::new(&s, &p) else {
+            panic!("isolated particle accepted")
+        };
         let msg = err.to_string();
         print_error("particle without contact", &s, &msg);
         assert!(
@@ -791,4 +811,3 @@ fn explicit_refuses_or_substeps_above_its_limit() {
         other => panic!("expected a stability refusal, got {other}"),
     }
 }
-

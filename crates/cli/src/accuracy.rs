@@ -220,7 +220,9 @@ pub fn compare(run: &RunResult, reference: &RunResult) -> Errors {
 pub fn richardson(fine: &RunResult, coarse: &RunResult) -> RunResult {
     let mut r = fine.clone();
     for (k, series) in r.sensor_temps_c.iter_mut().enumerate() {
-        let Some(cs) = coarse.sensor_temps_c.get(k) else { continue };
+        let Some(cs) = coarse.sensor_temps_c.get(k) else {
+            continue;
+        };
         for (t, v) in fine.times_s.iter().zip(series.iter_mut()) {
             let c = interp(&coarse.times_s, cs, *t);
             if c.is_finite() && v.is_finite() {
@@ -234,8 +236,18 @@ pub fn richardson(fine: &RunResult, coarse: &RunResult) -> RunResult {
             *v = 2.0 * *v - c;
         }
     }
-    for (h, v) in r.water_profile_fine.heights_m.iter().zip(r.water_profile_fine.values.iter_mut()) {
-        if let Some(k) = coarse.water_profile_fine.heights_m.iter().position(|x| (x - h).abs() < 1e-12) {
+    for (h, v) in r
+        .water_profile_fine
+        .heights_m
+        .iter()
+        .zip(r.water_profile_fine.values.iter_mut())
+    {
+        if let Some(k) = coarse
+            .water_profile_fine
+            .heights_m
+            .iter()
+            .position(|x| (x - h).abs() < 1e-12)
+        {
             *v = 2.0 * *v - coarse.water_profile_fine.values[k];
         }
     }
@@ -769,17 +781,31 @@ pub fn run(a: AccuracyArgs, v: Verbosity) -> Result<()> {
             dt_ref / 2.0
         ),
     );
-    let fine = run_one(&scene, &packing, Scheme::Implicit, dt_ref / 2.0, v)
-        .map_err(|m| anyhow::anyhow!("the reference run (implicit, dt {} s) failed: {m}", dt_ref / 2.0))?;
-    let coarse = run_one(&scene, &packing, Scheme::Implicit, dt_ref, v)
-        .map_err(|m| anyhow::anyhow!("the reference check run (implicit, dt {dt_ref} s) failed: {m}"))?;
+    let fine = run_one(&scene, &packing, Scheme::Implicit, dt_ref / 2.0, v).map_err(|m| {
+        anyhow::anyhow!(
+            "the reference run (implicit, dt {} s) failed: {m}",
+            dt_ref / 2.0
+        )
+    })?;
+    let coarse = run_one(&scene, &packing, Scheme::Implicit, dt_ref, v).map_err(|m| {
+        anyhow::anyhow!("the reference check run (implicit, dt {dt_ref} s) failed: {m}")
+    })?;
     let halving = compare(&coarse.0, &fine.0);
     let reference = richardson(&fine.0, &coarse.0);
     let reference = &reference;
     let elements = fine.0.elements;
     let mut rows: Vec<RunRow> = Vec::new();
-    let push = |role: Role, scheme: Scheme, dt: f64, r: Result<(RunResult, Simulation), String>, rows: &mut Vec<RunRow>| {
-        let mut row = row_of(role, scheme, dt, r.as_ref().map(|x| &x.0).map_err(|m| m.as_str()));
+    let push = |role: Role,
+                scheme: Scheme,
+                dt: f64,
+                r: Result<(RunResult, Simulation), String>,
+                rows: &mut Vec<RunRow>| {
+        let mut row = row_of(
+            role,
+            scheme,
+            dt,
+            r.as_ref().map(|x| &x.0).map_err(|m| m.as_str()),
+        );
         if let Ok((res, sim)) = &r {
             row.errors = Some(compare(res, reference));
             if let Some(c) = &neumann {
@@ -788,8 +814,20 @@ pub fn run(a: AccuracyArgs, v: Verbosity) -> Result<()> {
         }
         rows.push(row);
     };
-    push(Role::ReferenceCoarse, Scheme::Implicit, dt_ref, Ok(coarse), &mut rows);
-    push(Role::Reference, Scheme::Implicit, dt_ref / 2.0, Ok(fine), &mut rows);
+    push(
+        Role::ReferenceCoarse,
+        Scheme::Implicit,
+        dt_ref,
+        Ok(coarse),
+        &mut rows,
+    );
+    push(
+        Role::Reference,
+        Scheme::Implicit,
+        dt_ref / 2.0,
+        Ok(fine),
+        &mut rows,
+    );
     // Explicit ladder (default: 2 s, then fractions of the smallest limit that run met).
     let explicit_steps = match explicit {
         Some(x) => x,
@@ -985,7 +1023,10 @@ mod tests {
         let exact = |t: f64| 10.0 - t / 60.0;
         let run = |h: f64| {
             let times = vec![0.0, 60.0, 120.0];
-            let s: Vec<f64> = times.iter().map(|&t| exact(t) + 0.3 * h * t / 120.0).collect();
+            let s: Vec<f64> = times
+                .iter()
+                .map(|&t| exact(t) + 0.3 * h * t / 120.0)
+                .collect();
             let f: Vec<f64> = vec![f64::NAN, 0.05 + 1e-4 * h, 0.04 + 1e-4 * h];
             result(times, vec![s], f, vec![20.0 + 0.01 * h, 21.0 - 0.02 * h])
         };
@@ -994,8 +1035,14 @@ mod tests {
             assert!((v - exact(*t)).abs() < 1e-12, "{v} vs {}", exact(*t));
         }
         assert!(x.front_height_m[0].is_nan());
-        assert!((x.front_height_m[1] - 0.05).abs() < 1e-15 && (x.front_height_m[2] - 0.04).abs() < 1e-15);
-        assert!((x.water_profile_fine.values[0] - 20.0).abs() < 1e-12 && (x.water_profile_fine.values[1] - 21.0).abs() < 1e-12);
+        assert!(
+            (x.front_height_m[1] - 0.05).abs() < 1e-15
+                && (x.front_height_m[2] - 0.04).abs() < 1e-15
+        );
+        assert!(
+            (x.water_profile_fine.values[0] - 20.0).abs() < 1e-12
+                && (x.water_profile_fine.values[1] - 21.0).abs() < 1e-12
+        );
     }
 
     #[test]
