@@ -70,10 +70,11 @@ pub struct ReproduceArgs {
     /// Output directory (one sub-directory per test, plus `report.md` and `plots/`).
     #[arg(long, value_name = "DIR", default_value = "frostdem-reproduce")]
     pub out: PathBuf,
-    /// Time-integration scheme for the three runs [default: the scene's, implicit].
+    /// Time-integration scheme for the three runs [default: implicit].
     #[arg(long, value_enum)]
     pub scheme: Option<SchemeArg>,
-    /// Time step [s] [default: the scene's].
+    /// Time step [s] [default: 300; the explicit scheme sub-steps below it at its stability
+    /// limit].
     #[arg(long, value_name = "S")]
     pub dt: Option<f64>,
     /// A packing file to use instead of the paper's generated packing.

@@ -63,8 +63,18 @@ fn apply_overrides(
 
 /// Runs one simulation with a progress bar in simulated minutes.
 pub fn run_with_progress(sim: &mut Simulation, label: &str, v: Verbosity) -> Result<RunResult> {
+    run_with_progress_in(None, sim, label, v)
+}
+
+/// [`run_with_progress`] with the bar in a group of bars shown together.
+fn run_with_progress_in(
+    multi: Option<&indicatif::MultiProgress>,
+    sim: &mut Simulation,
+    label: &str,
+    v: Verbosity,
+) -> Result<RunResult> {
     let end_min = (sim.scene.time.duration_s() / 60.0).ceil() as u64;
-    let mut bar = Progress::new(v, label, end_min, "min");
+    let mut bar = Progress::new_in(multi, v, label, end_min, "min");
     let started = Instant::now();
     let result = sim.run(&mut |p| {
         let msg = format!(
@@ -160,6 +170,11 @@ fn adapt_plates(scene: &mut Scene, packing: &PackingFile, v: Verbosity) {
     }
 }
 
+/// Default time step of `frostdem reproduce` [s]: backward Euler at this step runs the three
+/// 40 h tests in a few minutes on 2 cores; `docs/accuracy.md` gives its error against a
+/// converged reference (the paper's explicit 2 s step would take about 40 min per test here).
+pub const REPRODUCE_DT_S: f64 = 300.0;
+
 /// `frostdem reproduce`.
 pub fn reproduce(a: ReproduceArgs, v: Verbosity) -> Result<()> {
     let started = Instant::now();
@@ -174,15 +189,37 @@ pub fn reproduce(a: ReproduceArgs, v: Verbosity) -> Result<()> {
             scene.time.duration_h = None;
             scene.time.duration_min = Some(m);
         }
-        apply_overrides(&mut scene, Path::new("(the paper's scene)"), a.scheme, a.dt)?;
+        let scheme = a.scheme.or(Some(crate::args::SchemeArg::Implicit));
+        let dt = a.dt.or(Some(REPRODUCE_DT_S));
+        apply_overrides(&mut scene, Path::new("(the paper's scene)"), scheme, dt)?;
         let sim = Simulation::new(&scene, &packing)
             .with_context(|| format!("the paper's scene at {} °C", row.cold_end_c))?;
         sims.push((row, scene, sim));
     }
+    // The three tests are independent: run them at the same time (the solver's inner loops are
+    // mostly serial, so this is what uses both cores of a small machine).
+    let multi = indicatif::MultiProgress::new();
+    let outcomes: Vec<Result<RunResult>> = std::thread::scope(|scope| {
+        let handles: Vec<_> = sims
+            .iter_mut()
+            .map(|(row, _, sim)| {
+                let label = format!("{} °C", row.cold_end_c);
+                let multi = &multi;
+                scope.spawn(move || run_with_progress_in(Some(multi), sim, &label, v))
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| {
+                h.join()
+                    .unwrap_or_else(|_| Err(anyhow::anyhow!("a freezing run panicked")))
+            })
+            .collect()
+    });
     let mut results = Vec::new();
-    for (row, scene, sim) in &mut sims {
-        let label = format!("{} °C", row.cold_end_c);
-        let result = run_with_progress(sim, &label, v)?;
+    for ((row, scene, sim), outcome) in sims.iter().zip(outcomes) {
+        let result =
+            outcome.with_context(|| format!("the paper's scene at {} °C", row.cold_end_c))?;
         let dir = format!("cold-end-{}c", -row.cold_end_c as i64);
         output::write_run(&a.out.join(&dir), scene, &result, sim)?;
         results.push((*row, result, dir));

@@ -1,6 +1,6 @@
 //! Progress on stderr: a bar on a terminal, a periodic log line otherwise, nothing with `-q`.
 
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
 use std::time::{Duration, Instant};
 
@@ -35,9 +35,25 @@ pub struct Progress {
 impl Progress {
     /// A reporter for a step named `label` measured in `total` units of `unit`.
     pub fn new(verbosity: Verbosity, label: &str, total: u64, unit: &str) -> Progress {
+        Progress::new_in(None, verbosity, label, total, unit)
+    }
+
+    /// A reporter whose bar is one of several shown together (`multi`), for steps that run at
+    /// the same time.
+    pub fn new_in(
+        multi: Option<&MultiProgress>,
+        verbosity: Verbosity,
+        label: &str,
+        total: u64,
+        unit: &str,
+    ) -> Progress {
         let on_terminal = std::io::stderr().is_terminal();
         let bar = (verbosity != Verbosity::Quiet && on_terminal).then(|| {
             let bar = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
+            let bar = match multi {
+                Some(m) => m.add(bar),
+                None => bar,
+            };
             let template =
                 format!("{{prefix:>12}} [{{bar:30}}] {{pos}}/{{len}} {unit} {{msg}} (ETA {{eta}})");
             bar.set_style(
