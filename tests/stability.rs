@@ -343,37 +343,25 @@ fn cold_end_minus_40() {
     }
 }
 
-/// Warm end +40 °C. The explicit run must pass the checks; the implicit one either passes them
-/// or stops with the solver's clear NoConvergence error naming the water Newton iteration (the
-/// solver bug of docs/stability.md: an ice-expanded pore-full element; the ignored test below
-/// demands success).
+/// Warm end +40 °C, both schemes must pass the checks. Regression case of the solver bug found
+/// here (docs/stability.md, fixed in 2d4a3c4): at t ≈ 2221 s element 112 of the tiny fixture is
+/// at T = −1.56 °C (above T_s, still migrating) with θ_l + θ_i = 0.5134 > φ = 0.512 (9 % ice
+/// expansion, no heave); the implicit water Newton clamped θ_l ≤ φ − θ_i below its
+/// start-of-step value and failed with NoConvergence after 12 halvings.
 #[test]
 fn warm_end_plus_40() {
     let p = tiny();
     for sc in SCHEMES {
         let mut s = base(sc);
         s.plates.bottom.as_mut().unwrap().temperature_c = 40.0;
-        match sc {
-            Scheme::Explicit => {
-                let (_, _, rep) = run_case("warm end +40 °C", &s, &p, &[]);
-                assert!(rep.t_max > 20.0, "the sample warms: {}", rep.t_max);
-            }
-            Scheme::Implicit => run_or_clear_water_newton_error("warm end +40 °C", &s, &p),
-        }
+        let (_, res, rep) = run_case("warm end +40 °C", &s, &p, &[]);
+        assert!(rep.t_max > 20.0, "the sample warms: {}", rep.t_max);
+        assert!(
+            res.stats.max_pore_full > 0,
+            "{sc:?}: an element gets pore-full by ice expansion: {:?}",
+            res.stats
+        );
     }
-}
-
-/// Solver bug (docs/stability.md): at t ≈ 2221 s element 112 of the tiny fixture is at
-/// T = −1.56 °C (above T_s, still migrating) with θ_l + θ_i = 0.5134 > φ = 0.512 (the 9 % ice
-/// expansion, no heave); the implicit water Newton clamps θ_l ≤ φ − θ_i = 0.2323 < θ_l^n =
-/// 0.2337, so its residual cannot fall below ≈ 1.4e-3 at any step and the step fails after 12
-/// halvings.
-#[test]
-#[ignore = "solver bug: implicit water Newton clamps θ_l below its start-of-step value in an ice-expanded pore-full element (NoConvergence at t = 2221 s)"]
-fn warm_end_plus_40_implicit_finishes() {
-    let mut s = base(Scheme::Implicit);
-    s.plates.bottom.as_mut().unwrap().temperature_c = 40.0;
-    run_case("warm end +40 °C", &s, &tiny(), &[]);
 }
 
 /// Runs a case that must finish and pass the checks, or fail with the implicit scheme's
