@@ -2,7 +2,8 @@
 //!
 //! A scene is run with each scheme at a ladder of time steps and every run is compared with a
 //! reference converged in time. Two reference runs use backward Euler at `dt_ref` and
-//! `dt_ref/2` (`dt_ref` = a quarter of the smallest implicit step of the ladder). Their
+//! `dt_ref/2` (`dt_ref` = a quarter of the smallest implicit step of the ladder; always
+//! backward Euler, while the implicit ladder uses the scene's `time.implicit_method`). Their
 //! difference is the reference's step-halving check, printed and reported (for a first-order
 //! scheme it estimates the error of the `dt_ref/2` run). The reference every error is measured
 //! against is their Richardson extrapolation u* = 2 u(dt_ref/2) − u(dt_ref) ([`richardson`]),
@@ -37,7 +38,7 @@ use crate::progress::{Verbosity, log};
 use anyhow::{Context, Result, bail};
 use frostdem_format::PackingFile;
 use frostdem_report::plot::{Chart, Series, write_chart};
-use frostdem_thermohydro::scene::{CurveKind, Scene, Scheme};
+use frostdem_thermohydro::scene::{CurveKind, ImplicitMethod, Scene, Scheme};
 use frostdem_thermohydro::{RunResult, Simulation};
 use std::fmt::Write as _;
 
@@ -624,11 +625,13 @@ pub fn table_text(rows: &[RunRow]) -> String {
 
 /// Work–precision chart: error (from `err`) against wall time, log–log, one curve per scheme
 /// (ladder runs with a positive error only), the two reference runs as separate points (their
-/// error is against their own extrapolation, i.e. the step-halving difference).
+/// error is against their own extrapolation, i.e. the step-halving difference); `implicit_label`
+/// names the implicit curve.
 pub fn work_precision_chart(
     rows: &[RunRow],
     title: &str,
     y_label: &str,
+    implicit_label: &str,
     err: fn(&Errors) -> f64,
 ) -> Chart {
     let mut chart = Chart::new(title, "wall time [s]", y_label);
@@ -646,7 +649,7 @@ pub fn work_precision_chart(
             chart.series.push(Series::line_points(
                 match scheme {
                     Scheme::Explicit => "explicit (forward Euler)",
-                    Scheme::Implicit => "implicit (backward Euler)",
+                    Scheme::Implicit => implicit_label,
                 },
                 pts,
             ));
@@ -781,13 +784,17 @@ pub fn run(a: AccuracyArgs, v: Verbosity) -> Result<()> {
             dt_ref / 2.0
         ),
     );
-    let fine = run_one(&scene, &packing, Scheme::Implicit, dt_ref / 2.0, v).map_err(|m| {
+    // The reference is always backward Euler (the extrapolation assumes a first-order error),
+    // whatever `time.implicit_method` the scene's implicit ladder uses.
+    let mut ref_scene = scene.clone();
+    ref_scene.time.implicit_method = ImplicitMethod::BackwardEuler;
+    let fine = run_one(&ref_scene, &packing, Scheme::Implicit, dt_ref / 2.0, v).map_err(|m| {
         anyhow::anyhow!(
             "the reference run (implicit, dt {} s) failed: {m}",
             dt_ref / 2.0
         )
     })?;
-    let coarse = run_one(&scene, &packing, Scheme::Implicit, dt_ref, v).map_err(|m| {
+    let coarse = run_one(&ref_scene, &packing, Scheme::Implicit, dt_ref, v).map_err(|m| {
         anyhow::anyhow!("the reference check run (implicit, dt {dt_ref} s) failed: {m}")
     })?;
     let halving = compare(&coarse.0, &fine.0);
@@ -870,10 +877,15 @@ pub fn run(a: AccuracyArgs, v: Verbosity) -> Result<()> {
     let csv = out.join("accuracy.csv");
     frostdem_format::write_atomic(&csv, csv_text(&rows).as_bytes())
         .with_context(|| format!("{}: cannot write", csv.display()))?;
+    let implicit_label = match scene.time.implicit_method {
+        ImplicitMethod::BackwardEuler => "implicit (backward Euler)",
+        ImplicitMethod::Bdf2 => "implicit (BDF2)",
+    };
     let chart = work_precision_chart(
         &rows,
         "Work–precision: sensor temperatures",
         "sensor RMS error vs reference [°C]",
+        implicit_label,
         |e| e.sensor_rms_c,
     );
     write_chart(&out.join("work-precision"), &chart)
@@ -882,6 +894,7 @@ pub fn run(a: AccuracyArgs, v: Verbosity) -> Result<()> {
         &rows,
         "Work–precision: freezing front",
         "front RMS error vs reference [m]",
+        implicit_label,
         |e| e.front_rms_m,
     );
     write_chart(&out.join("work-precision-front"), &chart)
