@@ -138,13 +138,14 @@ pub struct StatsArgs {
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
-    /// Height of the top of the bottom plate [m] (particles below are plate) [default: 0.01].
-    #[arg(long, value_name = "M", default_value_t = 0.01)]
-    pub bottom_plate: f64,
+    /// Height of the top of the bottom plate [m] (particles below are plate) [default: the
+    /// paper's proportion, column height / 18: 0.01 m for its 0.18 m column].
+    #[arg(long, value_name = "M")]
+    pub bottom_plate: Option<f64>,
     /// Thickness of the top plate [m] (particles above column height minus this are plate)
-    /// [default: 0.02].
-    #[arg(long, value_name = "M", default_value_t = 0.02)]
-    pub top_plate: f64,
+    /// [default: the paper's proportion, column height / 9: 0.02 m for its 0.18 m column].
+    #[arg(long, value_name = "M")]
+    pub top_plate: Option<f64>,
     /// For two packings: exit with code 1 if a Kolmogorov–Smirnov statistic exceeds this
     /// (a comparison beyond tolerance) [default: no check].
     #[arg(long, value_name = "D")]

@@ -164,7 +164,7 @@ fn pack(a: PackArgs, v: Verbosity) -> Result<()> {
         frostdem_format::write_packing(out, &packing)?;
         log(v, format!("packing written to {}", out.display()));
     }
-    let stats = crate::stats_cmd::packing_stats(&packing, &path, 0.01, 0.02)?;
+    let stats = crate::stats_cmd::packing_stats(&packing, &path, None, None)?;
     if a.json {
         println!(
             "{}",

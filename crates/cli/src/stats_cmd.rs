@@ -15,12 +15,18 @@ use std::path::Path;
 /// distribution [W/K] and effective conductivity [W/(m·K)] of the solver's default network
 /// (`hertz-paper`, unscaled, so that packings can be compared; the calibration factor that
 /// `hertz-calibrated` would apply is reported too).
+///
+/// Plates default to the paper's proportions of the column (bottom 1/18, top 1/9 of its height:
+/// 0.01 m and 0.02 m of 0.18 m), so short test columns have plates too.
 pub fn packing_stats(
     packing: &PackingFile,
     path: &Path,
-    bottom_plate: f64,
-    top_plate: f64,
+    bottom_plate: Option<f64>,
+    top_plate: Option<f64>,
 ) -> Result<PackingStats> {
+    let height = packing.container.column_height;
+    let bottom_plate = bottom_plate.unwrap_or(height / 18.0);
+    let top_plate = top_plate.unwrap_or(height / 9.0);
     let opt = StatsOptions {
         z_bottom_plate: bottom_plate,
         top_plate_gap: top_plate,
@@ -32,7 +38,7 @@ pub fn packing_stats(
         .unwrap_or_else(|| path.display().to_string());
     let mut stats =
         base_stats(&name, packing, &opt).with_context(|| format!("{}", path.display()))?;
-    let top = packing.container.column_height - top_plate;
+    let top = height - top_plate;
     let params = NetworkParams {
         bottom_below_m: Some(bottom_plate),
         top_above_m: Some(top),
