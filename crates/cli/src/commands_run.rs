@@ -205,7 +205,16 @@ pub fn reproduce(a: ReproduceArgs, v: Verbosity) -> Result<()> {
             .map(|(row, _, sim)| {
                 let label = format!("{} °C", row.cold_end_c);
                 let multi = &multi;
-                scope.spawn(move || run_with_progress_in(Some(multi), sim, &label, v))
+                // One thread each: the solver's rayon loops would otherwise oversubscribe the
+                // cores three times over (rayon's idle workers spin), which halved throughput.
+                scope.spawn(
+                    move || match rayon::ThreadPoolBuilder::new().num_threads(1).build() {
+                        Ok(pool) => {
+                            pool.install(|| run_with_progress_in(Some(multi), sim, &label, v))
+                        }
+                        Err(_) => run_with_progress_in(Some(multi), sim, &label, v),
+                    },
+                )
             })
             .collect();
         handles
