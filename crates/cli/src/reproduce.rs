@@ -1,7 +1,7 @@
 //! The reproduction report: the paper's figures redrawn from FrostDEM's runs and its Table 4 and
 //! §5.1 statements beside FrostDEM's numbers.
 
-use frostdem_report::plot::{Chart, Marker, RefLine, Series, write_chart};
+use frostdem_report::plot::{Chart, Marker, PALETTE, RefLine, Series, write_chart};
 use frostdem_thermohydro::RunResult;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -183,8 +183,9 @@ pub fn write_plots(plots_dir: &Path, tests: &[Test]) -> anyhow::Result<Vec<Strin
         "water content [%]",
         "height [m]",
     );
-    chart.swap_axes = false;
-    for t in tests {
+    for (k, t) in tests.iter().enumerate() {
+        // One colour per test for its fine profile, its 1 cm slices and the paper's maximum.
+        let color = PALETTE[k % PALETTE.len()];
         let p = &t.result.water_profile_fine;
         let pts = p
             .heights_m
@@ -192,10 +193,9 @@ pub fn write_plots(plots_dir: &Path, tests: &[Test]) -> anyhow::Result<Vec<Strin
             .zip(&p.values)
             .map(|(h, w)| (*w, *h))
             .collect();
-        chart.series.push(Series::line(
-            format!("{} °C, 2 mm slices", t.paper.cold_end_c),
-            pts,
-        ));
+        chart.series.push(
+            Series::line(format!("{} °C, 2 mm slices", t.paper.cold_end_c), pts).with_color(color),
+        );
         let p = &t.result.water_profile;
         let pts = p
             .heights_m
@@ -203,15 +203,18 @@ pub fn write_plots(plots_dir: &Path, tests: &[Test]) -> anyhow::Result<Vec<Strin
             .zip(&p.values)
             .map(|(h, w)| (*w, *h))
             .collect();
-        chart.series.push(Series::points(
-            format!("{} °C, 1 cm slices", t.paper.cold_end_c),
-            pts,
-        ));
+        chart.series.push(
+            Series::points(
+                format!("{} °C, 1 cm slices (lab cut)", t.paper.cold_end_c),
+                pts,
+            )
+            .with_color(color),
+        );
         chart.markers.push(Marker {
             x: t.paper.max_water_pct,
             y: t.paper.max_water_height_m,
             label: format!("paper max {} °C", t.paper.cold_end_c),
-            color: None,
+            color: Some(color),
         });
     }
     write_chart(&plots_dir.join("fig9-water-content"), &chart)?;
