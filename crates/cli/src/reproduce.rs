@@ -108,6 +108,24 @@ fn fmt_diff(ours: Option<f64>, theirs: Option<f64>, digits: usize) -> String {
     }
 }
 
+/// A series over time [min] from values sampled at `times_s` [s].
+fn over_time(times_s: &[f64], values: &[f64]) -> Vec<(f64, f64)> {
+    times_s
+        .iter()
+        .zip(values)
+        .map(|(t, y)| (t / 60.0, *y))
+        .collect()
+}
+
+/// A profile as (value, height) points, height on the vertical axis as in the paper's figures.
+fn along_height(p: &frostdem_thermohydro::Profile) -> Vec<(f64, f64)> {
+    p.heights_m
+        .iter()
+        .zip(&p.values)
+        .map(|(h, v)| (*v, *h))
+        .collect()
+}
+
 /// Writes the four figures (SVG and PNG) into `plots_dir`; returns their file stems.
 pub fn write_plots(plots_dir: &Path, tests: &[Test]) -> anyhow::Result<Vec<String>> {
     let mut stems = Vec::new();
@@ -130,13 +148,7 @@ pub fn write_plots(plots_dir: &Path, tests: &[Test]) -> anyhow::Result<Vec<Strin
         .iter()
         .zip(&t7.result.sensor_temps_c)
     {
-        let pts = t7
-            .result
-            .times_s
-            .iter()
-            .zip(temps)
-            .map(|(t, y)| (t / 60.0, *y))
-            .collect();
+        let pts = over_time(&t7.result.times_s, temps);
         chart.series.push(Series::line(format!("{h:.2} m"), pts));
     }
     chart.hlines.push(RefLine {
@@ -154,13 +166,7 @@ pub fn write_plots(plots_dir: &Path, tests: &[Test]) -> anyhow::Result<Vec<Strin
         "front height [m]",
     );
     for t in tests {
-        let pts = t
-            .result
-            .times_s
-            .iter()
-            .zip(&t.result.front_height_m)
-            .map(|(s, h)| (s / 60.0, *h))
-            .collect();
+        let pts = over_time(&t.result.times_s, &t.result.front_height_m);
         chart.series.push(Series::line(
             format!("cold end {} °C", t.paper.cold_end_c),
             pts,
@@ -186,23 +192,11 @@ pub fn write_plots(plots_dir: &Path, tests: &[Test]) -> anyhow::Result<Vec<Strin
     for (k, t) in tests.iter().enumerate() {
         // One colour per test for its fine profile, its 1 cm slices and the paper's maximum.
         let color = PALETTE[k % PALETTE.len()];
-        let p = &t.result.water_profile_fine;
-        let pts = p
-            .heights_m
-            .iter()
-            .zip(&p.values)
-            .map(|(h, w)| (*w, *h))
-            .collect();
+        let pts = along_height(&t.result.water_profile_fine);
         chart.series.push(
             Series::line(format!("{} °C, 2 mm slices", t.paper.cold_end_c), pts).with_color(color),
         );
-        let p = &t.result.water_profile;
-        let pts = p
-            .heights_m
-            .iter()
-            .zip(&p.values)
-            .map(|(h, w)| (*w, *h))
-            .collect();
+        let pts = along_height(&t.result.water_profile);
         chart.series.push(
             Series::points(
                 format!("{} °C, 1 cm slices (lab cut)", t.paper.cold_end_c),
@@ -227,13 +221,7 @@ pub fn write_plots(plots_dir: &Path, tests: &[Test]) -> anyhow::Result<Vec<Strin
         "height [m]",
     );
     for t in tests {
-        let p = &t.result.temperature_profile;
-        let pts = p
-            .heights_m
-            .iter()
-            .zip(&p.values)
-            .map(|(h, v)| (*v, *h))
-            .collect();
+        let pts = along_height(&t.result.temperature_profile);
         chart.series.push(Series::line(
             format!("cold end {} °C", t.paper.cold_end_c),
             pts,
