@@ -533,8 +533,8 @@ fn nearly_saturated_theta0_0_50() {
 
 /// θ0 = 0.02 (w0 = 1.52 %), nearly dry: suction ≈ 2e12 Pa, dφ/dθ huge. The explicit water limit
 /// is ≈ 3e-12 s: strict explicit refuses naming it (sub-stepping explicit would need ≈ 1e12
-/// sub-steps per 2 s step and is not run: the solver has no cap on sub-steps, see
-/// docs/stability.md). The implicit scheme finishes or stops with its clear water-Newton error.
+/// sub-steps per 2 s step: `time.max_substeps` (default 1e5) stops it with an error naming the
+/// limit). The implicit scheme finishes or stops with its clear water-Newton error.
 #[test]
 fn nearly_dry_theta0_0_02() {
     let p = tiny();
@@ -558,6 +558,29 @@ fn nearly_dry_theta0_0_02() {
             );
         }
         other => panic!("expected a refusal, got {other}"),
+    }
+    // Without strict mode the sub-step cap stops the run with the limit in the message
+    // instead of ~1e12 sub-steps.
+    let mut s = base(Scheme::Explicit);
+    s.initial.water_content_pct = 0.02 / 1.3176 * 100.0;
+    let err = Simulation::new(&s, &p)
+        .unwrap()
+        .run(&mut |_| {})
+        .unwrap_err();
+    let msg = err.to_string();
+    print_error("θ0 = 0.02 (near dry), sub-stepping", &s, &msg);
+    match err {
+        SolverError::TooManySubsteps {
+            process,
+            needed,
+            max,
+            ..
+        } => {
+            assert_eq!(process, "water", "{msg}");
+            assert!(needed > max as f64 && max == s.time.max_substeps, "{msg}");
+            assert!(msg.contains("time.max_substeps"), "{msg}");
+        }
+        other => panic!("expected the sub-step cap, got {other}"),
     }
     let mut s = base(Scheme::Implicit);
     s.initial.water_content_pct = 0.02 / 1.3176 * 100.0;

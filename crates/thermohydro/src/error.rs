@@ -45,6 +45,27 @@ pub enum SolverError {
         /// When [s].
         time_s: f64,
     },
+    /// Explicit scheme: the stability limit would need more than `time.max_substeps` sub-steps
+    /// in one scene step.
+    #[error(
+        "explicit scheme: the {process} stability limit {limit_s:.3e} s set by particle {particle} at t = {time_s} s would need {needed:.3e} sub-steps of the {dt_s} s step (time.max_substeps = {max}); use the implicit scheme or raise time.max_substeps"
+    )]
+    TooManySubsteps {
+        /// "heat" or "water".
+        process: &'static str,
+        /// The scene step [s].
+        dt_s: f64,
+        /// The limit [s].
+        limit_s: f64,
+        /// Sub-steps the step would need.
+        needed: f64,
+        /// `time.max_substeps`.
+        max: u64,
+        /// Packing index of the particle that sets the limit.
+        particle: usize,
+        /// When [s].
+        time_s: f64,
+    },
     /// The implicit scheme did not converge even after the allowed step halvings.
     #[error(
         "implicit step at t = {time_s} s did not converge after {retries} halvings (last dt {dt_s:e} s): {message}"

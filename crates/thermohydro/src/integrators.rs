@@ -482,6 +482,17 @@ impl Stepper {
                 remaining
             } else {
                 let k = (remaining / allowed).ceil();
+                if nsub as f64 + k > self.params.max_substeps as f64 {
+                    return Err(SolverError::TooManySubsteps {
+                        process: proc_,
+                        dt_s: dt,
+                        limit_s: lim,
+                        needed: nsub as f64 + k,
+                        max: self.params.max_substeps,
+                        particle: model.net.particle[who] as usize,
+                        time_s: s.time_s,
+                    });
+                }
                 remaining / k
             };
             self.explicit_substep(model, s, h)?;

@@ -338,6 +338,10 @@ pub struct TimeParams {
     pub safety: f64,
     /// Explicit: refuse (error) instead of sub-stepping when dt exceeds safety × limit; default false.
     pub strict: bool,
+    /// Explicit: most sub-steps one scene step may take; a state whose stability limit would
+    /// need more (a nearly dry soil: the suction curve's slope makes the water limit ~1e-12 s)
+    /// stops with an error naming the limit instead of running for ever; default 100000.
+    pub max_substeps: u64,
     /// Implicit: Newton tolerance on the energy residual in kelvin-equivalent, |R_i|/(V_i C_v,i)
     /// [K], and on the water residual in volumetric content [-]; default 1e-8.
     pub newton_tol: f64,
@@ -376,6 +380,7 @@ impl Default for TimeParams {
             duration_min: None,
             safety: 0.9,
             strict: false,
+            max_substeps: 100_000,
             newton_tol: 1e-8,
             max_newton: 40,
             max_retries: 12,
@@ -841,6 +846,9 @@ impl Scene {
         if t.cg_max_iter == 0 {
             return Err(ferr(path, "time.cg_max_iter", "is 0; must be ≥ 1".into()));
         }
+        if t.max_substeps == 0 {
+            return Err(ferr(path, "time.max_substeps", "is 0; must be ≥ 1".into()));
+        }
         if t.max_retries > 60 {
             return Err(ferr(
                 path,
@@ -1133,6 +1141,11 @@ impl Scene {
             "strict",
             b(t.strict),
             "explicit: refuse instead of sub-stepping"
+        );
+        line!(
+            "max_substeps",
+            t.max_substeps,
+            "explicit: most sub-steps per step before an error"
         );
         line!(
             "newton_tol",
