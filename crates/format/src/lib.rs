@@ -24,9 +24,9 @@ pub use atomic::{write_atomic, write_atomic_with};
 
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
 #[cfg(test)]
 use std::io::Write;
+use std::path::{Path, PathBuf};
 
 /// The schema version this crate reads and writes. A file with another version is refused.
 pub const SCHEMA_VERSION: u32 = 1;
@@ -70,7 +70,10 @@ pub struct Units {
 
 impl Default for Units {
     fn default() -> Self {
-        Units { length: "m".into(), force: "N".into() }
+        Units {
+            length: "m".into(),
+            force: "N".into(),
+        }
     }
 }
 
@@ -249,15 +252,20 @@ impl PackingFile {
 
 /// Reads and validates a packing file.
 pub fn read_packing(path: &Path) -> Result<PackingFile, FormatError> {
-    let bytes = std::fs::read(path).map_err(|source| FormatError::Io { path: path.to_path_buf(), source })?;
+    let bytes = std::fs::read(path).map_err(|source| FormatError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
     PackingFile::from_json_slice(&bytes, path)
 }
 
 /// Validates and writes a packing file atomically (temporary file, then rename).
 pub fn write_packing(path: &Path, packing: &PackingFile) -> Result<(), FormatError> {
     packing.validate(path)?;
-    write_atomic(path, &packing.to_json_bytes())
-        .map_err(|source| FormatError::Io { path: path.to_path_buf(), source })
+    write_atomic(path, &packing.to_json_bytes()).map_err(|source| FormatError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
 }
 
 #[cfg(test)]

@@ -2,17 +2,27 @@
 //! same file format as generated packings, with generator name `"synthetic"`; contacts come from a
 //! cell-list search (no parry3d, so the solver's tests need no geometry engine).
 
-use crate::{params_hash, Contact, Container, Generator, PackingFile, Particle, Units, SCHEMA_VERSION};
+use crate::{
+    Contact, Container, Generator, PackingFile, Particle, SCHEMA_VERSION, Units, params_hash,
+};
 use std::collections::{BTreeMap, HashMap};
 
 /// Builds a packing from particles, with contacts for every pair whose surfaces are within
 /// `gap_tolerance` [m] (overlap ≥ −gap_tolerance), found with a uniform cell list. `label` is
 /// recorded as the generator parameters. Normal forces are left unset.
-pub fn packing_from_particles(particles: Vec<Particle>, gap_tolerance: f64, label: &str) -> PackingFile {
+pub fn packing_from_particles(
+    particles: Vec<Particle>,
+    gap_tolerance: f64,
+    label: &str,
+) -> PackingFile {
     let r_max = particles.iter().map(|p| p.radius).fold(0.0, f64::max);
     let cell = (2.0 * r_max + gap_tolerance).max(1e-12);
     let key = |x: &[f64; 3]| -> (i64, i64, i64) {
-        ((x[0] / cell).floor() as i64, (x[1] / cell).floor() as i64, (x[2] / cell).floor() as i64)
+        (
+            (x[0] / cell).floor() as i64,
+            (x[1] / cell).floor() as i64,
+            (x[2] / cell).floor() as i64,
+        )
     };
     let mut grid: HashMap<(i64, i64, i64), Vec<u32>> = HashMap::new();
     for (k, p) in particles.iter().enumerate() {
@@ -34,11 +44,22 @@ pub fn packing_from_particles(particles: Vec<Particle>, gap_tolerance: f64, labe
         near.sort_unstable();
         for j in near {
             let q = &particles[j as usize];
-            let branch = [q.center[0] - p.center[0], q.center[1] - p.center[1], q.center[2] - p.center[2]];
-            let dist = (branch[0] * branch[0] + branch[1] * branch[1] + branch[2] * branch[2]).sqrt();
+            let branch = [
+                q.center[0] - p.center[0],
+                q.center[1] - p.center[1],
+                q.center[2] - p.center[2],
+            ];
+            let dist =
+                (branch[0] * branch[0] + branch[1] * branch[1] + branch[2] * branch[2]).sqrt();
             let overlap = p.radius + q.radius - dist;
             if overlap >= -gap_tolerance {
-                contacts.push(Contact { i: i as u32, j, overlap, branch, normal_force: None });
+                contacts.push(Contact {
+                    i: i as u32,
+                    j,
+                    overlap,
+                    branch,
+                    normal_force: None,
+                });
             }
         }
     }
@@ -78,7 +99,10 @@ pub fn packing_from_particles(particles: Vec<Particle>, gap_tolerance: f64, labe
 /// 2·radius), the first centred at `z = radius`.
 pub fn chain(n: usize, radius: f64) -> PackingFile {
     let particles = (0..n)
-        .map(|k| Particle { center: [radius, radius, radius * (1.0 + 2.0 * k as f64)], radius })
+        .map(|k| Particle {
+            center: [radius, radius, radius * (1.0 + 2.0 * k as f64)],
+            radius,
+        })
         .collect();
     packing_from_particles(particles, radius * 1e-6, &format!("chain n={n} r={radius}"))
 }
@@ -92,9 +116,16 @@ pub fn cubic_lattice(nx: usize, ny: usize, nz: usize, radius: f64) -> PackingFil
         for j in 0..ny {
             for i in 0..nx {
                 let c = |m: usize| radius * (1.0 + 2.0 * m as f64);
-                particles.push(Particle { center: [c(i), c(j), c(k)], radius });
+                particles.push(Particle {
+                    center: [c(i), c(j), c(k)],
+                    radius,
+                });
             }
         }
     }
-    packing_from_particles(particles, radius * 1e-6, &format!("cubic {nx}x{ny}x{nz} r={radius}"))
+    packing_from_particles(
+        particles,
+        radius * 1e-6,
+        &format!("cubic {nx}x{ny}x{nz} r={radius}"),
+    )
 }

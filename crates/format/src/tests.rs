@@ -24,7 +24,10 @@ fn lattice_has_the_six_neighbour_contacts() {
     // 3 directions × 2 bonds per line × 9 lines.
     assert_eq!(p.contacts.len(), 54);
     let z = p.coordination();
-    assert_eq!(z[13], 6, "the centre particle of a 3×3×3 lattice has six neighbours");
+    assert_eq!(
+        z[13], 6,
+        "the centre particle of a 3×3×3 lattice has six neighbours"
+    );
     assert_eq!(z[0], 3, "a corner has three");
     for c in &p.contacts {
         assert!(c.overlap.abs() < 1e-15);
@@ -45,7 +48,8 @@ fn round_trip_is_exact_and_byte_stable() {
 #[test]
 fn truncated_file_is_a_syntax_error_naming_the_file() {
     let bytes = sample().to_json_bytes();
-    let e = PackingFile::from_json_slice(&bytes[..bytes.len() / 2], Path::new("cut.json")).unwrap_err();
+    let e =
+        PackingFile::from_json_slice(&bytes[..bytes.len() / 2], Path::new("cut.json")).unwrap_err();
     assert!(matches!(e, FormatError::Syntax { .. }), "{e}");
     assert!(e.to_string().starts_with("cut.json: "), "{e}");
 }
@@ -54,7 +58,10 @@ fn truncated_file_is_a_syntax_error_naming_the_file() {
 fn wrong_schema_version_is_named() {
     let e = mutate(|v| v["schema_version"] = 7.into());
     assert_eq!(e.field(), Some("schema_version"));
-    assert!(e.to_string().contains("supports only schema version 1"), "{e}");
+    assert!(
+        e.to_string().contains("supports only schema version 1"),
+        "{e}"
+    );
     let e = mutate(|v| {
         v.as_object_mut().unwrap().remove("schema_version");
     });
@@ -120,7 +127,11 @@ fn failed_atomic_write_leaves_no_file() {
     });
     assert!(r.is_err());
     assert!(!path.exists());
-    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "no temporary file left behind");
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        0,
+        "no temporary file left behind"
+    );
 }
 
 #[test]

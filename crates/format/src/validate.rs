@@ -1,21 +1,32 @@
 //! Validation of a parsed packing: every error names the field and what is allowed.
 
-use crate::{FormatError, PackingFile, GEOMETRY_TOLERANCE, SCHEMA_VERSION};
+use crate::{FormatError, GEOMETRY_TOLERANCE, PackingFile, SCHEMA_VERSION};
 use std::collections::HashSet;
 use std::path::Path;
 
 fn field_err(path: &Path, field: impl Into<String>, message: impl Into<String>) -> FormatError {
-    FormatError::Field { path: path.to_path_buf(), field: field.into(), message: message.into() }
+    FormatError::Field {
+        path: path.to_path_buf(),
+        field: field.into(),
+        message: message.into(),
+    }
 }
 
 /// Checks `schema_version` before the full parse, so a file of another version gets an error
 /// about its version rather than about whatever field changed.
-pub(crate) fn check_schema_version(value: &serde_json::Value, path: &Path) -> Result<(), FormatError> {
+pub(crate) fn check_schema_version(
+    value: &serde_json::Value,
+    path: &Path,
+) -> Result<(), FormatError> {
     let Some(object) = value.as_object() else {
         return Err(field_err(path, "(root)", "expected a JSON object"));
     };
     match object.get("schema_version") {
-        None => Err(field_err(path, "schema_version", format!("missing; this reader needs {SCHEMA_VERSION}"))),
+        None => Err(field_err(
+            path,
+            "schema_version",
+            format!("missing; this reader needs {SCHEMA_VERSION}"),
+        )),
         Some(v) if v.as_u64() == Some(SCHEMA_VERSION as u64) => Ok(()),
         Some(v) => Err(field_err(
             path,
@@ -26,27 +37,61 @@ pub(crate) fn check_schema_version(value: &serde_json::Value, path: &Path) -> Re
 }
 
 fn finite(path: &Path, field: &str, x: f64) -> Result<(), FormatError> {
-    if x.is_finite() { Ok(()) } else { Err(field_err(path, field, format!("is {x}; must be a finite number"))) }
+    if x.is_finite() {
+        Ok(())
+    } else {
+        Err(field_err(
+            path,
+            field,
+            format!("is {x}; must be a finite number"),
+        ))
+    }
 }
 
 pub(crate) fn validate(p: &PackingFile, path: &Path) -> Result<(), FormatError> {
     if p.schema_version != SCHEMA_VERSION {
-        return Err(field_err(path, "schema_version", format!("is {}; must be {SCHEMA_VERSION}", p.schema_version)));
+        return Err(field_err(
+            path,
+            "schema_version",
+            format!("is {}; must be {SCHEMA_VERSION}", p.schema_version),
+        ));
     }
     if p.units.length != "m" {
-        return Err(field_err(path, "units.length", format!("is {:?}; must be \"m\"", p.units.length)));
+        return Err(field_err(
+            path,
+            "units.length",
+            format!("is {:?}; must be \"m\"", p.units.length),
+        ));
     }
     if p.units.force != "N" {
-        return Err(field_err(path, "units.force", format!("is {:?}; must be \"N\"", p.units.force)));
+        return Err(field_err(
+            path,
+            "units.force",
+            format!("is {:?}; must be \"N\"", p.units.force),
+        ));
     }
-    if p.generator.params_hash.len() != 64 || !p.generator.params_hash.bytes().all(|b| b.is_ascii_hexdigit()) {
-        return Err(field_err(path, "generator.params_hash", "must be 64 hexadecimal digits (SHA-256)"));
+    if p.generator.params_hash.len() != 64
+        || !p
+            .generator
+            .params_hash
+            .bytes()
+            .all(|b| b.is_ascii_hexdigit())
+    {
+        return Err(field_err(
+            path,
+            "generator.params_hash",
+            "must be 64 hexadecimal digits (SHA-256)",
+        ));
     }
     let c = &p.container;
     for (k, &s) in c.box_size.iter().enumerate() {
         finite(path, &format!("container.box_size[{k}]"), s)?;
         if s <= 0.0 {
-            return Err(field_err(path, format!("container.box_size[{k}]"), format!("is {s}; must be > 0")));
+            return Err(field_err(
+                path,
+                format!("container.box_size[{k}]"),
+                format!("is {s}; must be > 0"),
+            ));
         }
     }
     finite(path, "container.column_height", c.column_height)?;
@@ -54,18 +99,36 @@ pub(crate) fn validate(p: &PackingFile, path: &Path) -> Result<(), FormatError> 
         return Err(field_err(path, "container.column_height", "must be ≥ 0"));
     }
     if let Some(cyl) = &c.cylinder {
-        for (name, x) in [("axis[0]", cyl.axis[0]), ("axis[1]", cyl.axis[1]), ("z_min", cyl.z_min), ("z_max", cyl.z_max), ("radius", cyl.radius)] {
+        for (name, x) in [
+            ("axis[0]", cyl.axis[0]),
+            ("axis[1]", cyl.axis[1]),
+            ("z_min", cyl.z_min),
+            ("z_max", cyl.z_max),
+            ("radius", cyl.radius),
+        ] {
             finite(path, &format!("container.cylinder.{name}"), x)?;
         }
         if cyl.radius <= 0.0 {
-            return Err(field_err(path, "container.cylinder.radius", format!("is {}; must be > 0", cyl.radius)));
+            return Err(field_err(
+                path,
+                "container.cylinder.radius",
+                format!("is {}; must be > 0", cyl.radius),
+            ));
         }
         if cyl.z_max <= cyl.z_min {
-            return Err(field_err(path, "container.cylinder.z_max", "must be > container.cylinder.z_min"));
+            return Err(field_err(
+                path,
+                "container.cylinder.z_max",
+                "must be > container.cylinder.z_min",
+            ));
         }
     }
     if p.particles.is_empty() {
-        return Err(field_err(path, "particles", "is empty; a packing needs at least one particle"));
+        return Err(field_err(
+            path,
+            "particles",
+            "is empty; a packing needs at least one particle",
+        ));
     }
     if p.particles.len() > u32::MAX as usize {
         return Err(field_err(path, "particles", "more than 2^32 − 1 particles"));
@@ -76,7 +139,11 @@ pub(crate) fn validate(p: &PackingFile, path: &Path) -> Result<(), FormatError> 
         }
         finite(path, &format!("particles[{k}].radius"), q.radius)?;
         if q.radius <= 0.0 {
-            return Err(field_err(path, format!("particles[{k}].radius"), format!("is {}; must be > 0", q.radius)));
+            return Err(field_err(
+                path,
+                format!("particles[{k}].radius"),
+                format!("is {}; must be > 0", q.radius),
+            ));
         }
     }
     for (k, v) in &p.summary {
@@ -87,16 +154,35 @@ pub(crate) fn validate(p: &PackingFile, path: &Path) -> Result<(), FormatError> 
     for (k, ct) in p.contacts.iter().enumerate() {
         let f = |name: &str| format!("contacts[{k}].{name}");
         if ct.i >= n {
-            return Err(field_err(path, f("i"), format!("is {}; must be < {n} (the number of particles)", ct.i)));
+            return Err(field_err(
+                path,
+                f("i"),
+                format!("is {}; must be < {n} (the number of particles)", ct.i),
+            ));
         }
         if ct.j >= n {
-            return Err(field_err(path, f("j"), format!("is {}; must be < {n} (the number of particles)", ct.j)));
+            return Err(field_err(
+                path,
+                f("j"),
+                format!("is {}; must be < {n} (the number of particles)", ct.j),
+            ));
         }
         if ct.i >= ct.j {
-            return Err(field_err(path, f("j"), format!("is {}; must be > i = {} (each pair once, i < j)", ct.j, ct.i)));
+            return Err(field_err(
+                path,
+                f("j"),
+                format!(
+                    "is {}; must be > i = {} (each pair once, i < j)",
+                    ct.j, ct.i
+                ),
+            ));
         }
         if !seen.insert((ct.i, ct.j)) {
-            return Err(field_err(path, f("j"), format!("duplicate contact ({}, {})", ct.i, ct.j)));
+            return Err(field_err(
+                path,
+                f("j"),
+                format!("duplicate contact ({}, {})", ct.i, ct.j),
+            ));
         }
         finite(path, &f("overlap"), ct.overlap)?;
         for (a, &x) in ct.branch.iter().enumerate() {
@@ -107,20 +193,36 @@ pub(crate) fn validate(p: &PackingFile, path: &Path) -> Result<(), FormatError> 
         for a in 0..3 {
             let b = pj.center[a] - pi.center[a];
             if (b - ct.branch[a]).abs() > GEOMETRY_TOLERANCE {
-                return Err(field_err(path, f(&format!("branch[{a}]")), format!(
-                    "is {}; must equal x_j − x_i = {b} within {GEOMETRY_TOLERANCE} m", ct.branch[a])));
+                return Err(field_err(
+                    path,
+                    f(&format!("branch[{a}]")),
+                    format!(
+                        "is {}; must equal x_j − x_i = {b} within {GEOMETRY_TOLERANCE} m",
+                        ct.branch[a]
+                    ),
+                ));
             }
             dist2 += b * b;
         }
         let overlap = pi.radius + pj.radius - dist2.sqrt();
         if (overlap - ct.overlap).abs() > GEOMETRY_TOLERANCE {
-            return Err(field_err(path, f("overlap"), format!(
-                "is {}; must equal r_i + r_j − |x_j − x_i| = {overlap} within {GEOMETRY_TOLERANCE} m", ct.overlap)));
+            return Err(field_err(
+                path,
+                f("overlap"),
+                format!(
+                    "is {}; must equal r_i + r_j − |x_j − x_i| = {overlap} within {GEOMETRY_TOLERANCE} m",
+                    ct.overlap
+                ),
+            ));
         }
         if let Some(force) = ct.normal_force {
             finite(path, &f("normal_force"), force)?;
             if force < 0.0 {
-                return Err(field_err(path, f("normal_force"), format!("is {force}; must be ≥ 0")));
+                return Err(field_err(
+                    path,
+                    f("normal_force"),
+                    format!("is {force}; must be ≥ 0"),
+                ));
             }
         }
     }

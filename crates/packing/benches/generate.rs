@@ -5,7 +5,7 @@
 //! instead of the defaults), `FROSTDEM_PACKING_OUT` (where to write the packing; default
 //! `target/default-packing.json` in the workspace).
 
-use frostdem_packing::{generate, GenPhase, PackingParams};
+use frostdem_packing::{GenPhase, PackingParams, generate};
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -26,18 +26,24 @@ fn cpu_time_s() -> Option<f64> {
 }
 
 fn main() {
-    let seed: u64 = std::env::var("FROSTDEM_SEED").ok().and_then(|s| s.parse().ok()).unwrap_or(1);
+    let seed: u64 = std::env::var("FROSTDEM_SEED")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(1);
     let params = match std::env::var_os("FROSTDEM_PARAMS") {
         Some(path) => {
             let path = PathBuf::from(path);
-            let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            let text = std::fs::read_to_string(&path)
+                .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
             PackingParams::from_toml_str(&text, &path).unwrap_or_else(|e| panic!("{e}"))
         }
         None => PackingParams::default(),
     };
-    let out = std::env::var_os("FROSTDEM_PACKING_OUT").map(PathBuf::from).unwrap_or_else(|| {
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../target/default-packing.json")
-    });
+    let out = std::env::var_os("FROSTDEM_PACKING_OUT")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| {
+            PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../target/default-packing.json")
+        });
     let start = Instant::now();
     let mut last = -1.0f64;
     let mut last_phase = None;
@@ -47,8 +53,15 @@ fn main() {
             last_phase = Some(p.phase);
             eprintln!(
                 "[{:7.1} s] {:?} stage {}/{} step {} t={:.3} s KE={:.3e} J moving {} / {}",
-                p.wall_time_s, p.phase, p.stage, p.stages, p.step, p.sim_time_s, p.kinetic_energy_j,
-                p.moving_particles, p.particles
+                p.wall_time_s,
+                p.phase,
+                p.stage,
+                p.stages,
+                p.step,
+                p.sim_time_s,
+                p.kinetic_energy_j,
+                p.moving_particles,
+                p.particles
             );
         }
         let _ = GenPhase::Done;
@@ -66,6 +79,14 @@ fn main() {
     }
     println!("wall_time_s = {wall:.2}");
     println!("cpu_time_s = {:.2}", cpu_time_s().unwrap_or(f64::NAN));
-    println!("peak_rss_mib = {:.1}", peak_rss_kib().unwrap_or(0) as f64 / 1024.0);
-    println!("threads = {}", std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+    println!(
+        "peak_rss_mib = {:.1}",
+        peak_rss_kib().unwrap_or(0) as f64 / 1024.0
+    );
+    println!(
+        "threads = {}",
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    );
 }

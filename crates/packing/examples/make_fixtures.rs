@@ -2,7 +2,7 @@
 //!
 //! `cargo run --release -p frostdem-packing --example make_fixtures`
 
-use frostdem_packing::{generate, PackingParams, GENERATOR_VERSION};
+use frostdem_packing::{GENERATOR_VERSION, PackingParams, generate};
 use std::path::PathBuf;
 
 /// Seed of every fixture.

@@ -2,8 +2,12 @@
 //! version. A hit is validated (full `read_packing` validation plus the generator identity) and
 //! returned without running rapier; a corrupt or mismatching file is reported and regenerated.
 
-use crate::{generate, GenProgress, PackingError, PackingParams, GENERATOR_NAME, GENERATOR_VERSION};
-use frostdem_format::{params_hash, read_packing, sha256_hex, write_packing, FormatError, PackingFile};
+use crate::{
+    GENERATOR_NAME, GENERATOR_VERSION, GenProgress, PackingError, PackingParams, generate,
+};
+use frostdem_format::{
+    FormatError, PackingFile, params_hash, read_packing, sha256_hex, write_packing,
+};
 use std::path::{Path, PathBuf};
 
 /// What [`Cache::get_or_generate`] did.
@@ -64,15 +68,25 @@ impl Cache {
 
     /// Where the packing for `(params, seed)` is (or would be) stored.
     pub fn path_for(&self, params: &PackingParams, seed: u64) -> PathBuf {
-        self.dir.join(format!("packing-{}.json", &Cache::key(params, seed)[..32]))
+        self.dir
+            .join(format!("packing-{}.json", &Cache::key(params, seed)[..32]))
     }
 
     /// Checks that a cached file is a valid packing made by this generator version from exactly
     /// these parameters and seed; `Err(reason)` otherwise (`Ok(None)` if there is no file).
-    fn load(&self, path: &Path, params: &PackingParams, seed: u64) -> Result<Option<PackingFile>, String> {
+    fn load(
+        &self,
+        path: &Path,
+        params: &PackingParams,
+        seed: u64,
+    ) -> Result<Option<PackingFile>, String> {
         let packing = match read_packing(path) {
             Ok(p) => p,
-            Err(FormatError::Io { source, .. }) if source.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+            Err(FormatError::Io { source, .. })
+                if source.kind() == std::io::ErrorKind::NotFound =>
+            {
+                return Ok(None);
+            }
             Err(e) => return Err(e.to_string()),
         };
         let g = &packing.generator;
@@ -86,14 +100,25 @@ impl Cache {
             ));
         }
         if g.seed != seed {
-            return Err(format!("{}: seed {} instead of {seed}", path.display(), g.seed));
+            return Err(format!(
+                "{}: seed {} instead of {seed}",
+                path.display(),
+                g.seed
+            ));
         }
         if g.params != params_json {
-            return Err(format!("{}: generator parameters differ from the requested ones", path.display()));
+            return Err(format!(
+                "{}: generator parameters differ from the requested ones",
+                path.display()
+            ));
         }
         let expected = params_hash(GENERATOR_NAME, GENERATOR_VERSION, &params_json);
         if g.params_hash != expected {
-            return Err(format!("{}: params_hash {} does not match {expected}", path.display(), g.params_hash));
+            return Err(format!(
+                "{}: params_hash {} does not match {expected}",
+                path.display(),
+                g.params_hash
+            ));
         }
         Ok(Some(packing))
     }

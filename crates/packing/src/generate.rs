@@ -1,8 +1,9 @@
 //! The generator: staged deposition under added gravity, top cut, rest, cylinder cut, contacts (see `docs/packing.md`).
 
-use crate::{PackingError, PackingParams, GENERATOR_NAME, GENERATOR_VERSION, PHYSICS_VERSIONS};
+use crate::{GENERATOR_NAME, GENERATOR_VERSION, PHYSICS_VERSIONS, PackingError, PackingParams};
 use frostdem_format::{
-    params_hash, Contact, Container, Cylinder, Generator, PackingFile, Particle, Units, SCHEMA_VERSION,
+    Contact, Container, Cylinder, Generator, PackingFile, Particle, SCHEMA_VERSION, Units,
+    params_hash,
 };
 use parry3d::bounding_volume::Aabb;
 use parry3d::partitioning::{Bvh, BvhBuildStrategy};
@@ -88,8 +89,15 @@ impl Sim<'_> {
             let w = rb.angvel();
             let m = self.masses[k];
             let r = self.radii[k];
-            ke_t += 0.5 * m * (v.x as f64 * v.x as f64 + v.y as f64 * v.y as f64 + v.z as f64 * v.z as f64);
-            ke_r += 0.5 * 0.4 * m * r * r * (w.x as f64 * w.x as f64 + w.y as f64 * w.y as f64 + w.z as f64 * w.z as f64);
+            ke_t += 0.5
+                * m
+                * (v.x as f64 * v.x as f64 + v.y as f64 * v.y as f64 + v.z as f64 * v.z as f64);
+            ke_r += 0.5
+                * 0.4
+                * m
+                * r
+                * r
+                * (w.x as f64 * w.x as f64 + w.y as f64 * w.y as f64 + w.z as f64 * w.z as f64);
             m_sum += m;
             n += 1;
         }
@@ -152,11 +160,15 @@ impl Sim<'_> {
     }
 
     fn highest_center(&self) -> f64 {
-        (0..self.bodies.len()).map(|k| self.pos(k)[2]).fold(0.0, f64::max)
+        (0..self.bodies.len())
+            .map(|k| self.pos(k)[2])
+            .fold(0.0, f64::max)
     }
 
     fn column_top(&self) -> f64 {
-        (0..self.bodies.len()).map(|k| self.pos(k)[2] + self.radii[k]).fold(0.0, f64::max)
+        (0..self.bodies.len())
+            .map(|k| self.pos(k)[2] + self.radii[k])
+            .fold(0.0, f64::max)
     }
 
     fn check_inside(&self) -> Result<(), PackingError> {
@@ -197,7 +209,9 @@ impl Sim<'_> {
 
     /// Removes every particle whose top is above `height`; returns how many.
     fn trim_above(&mut self, height: f64) -> usize {
-        let keep: Vec<bool> = (0..self.bodies.len()).map(|k| self.pos(k)[2] + self.radii[k] <= height).collect();
+        let keep: Vec<bool> = (0..self.bodies.len())
+            .map(|k| self.pos(k)[2] + self.radii[k] <= height)
+            .collect();
         let removed = keep.iter().filter(|&&k| !k).count();
         if removed == 0 {
             return 0;
@@ -217,7 +231,13 @@ impl Sim<'_> {
                 self.world.remove_body(self.bodies[k]);
             }
         }
-        (self.bodies, self.colliders, self.radii, self.masses, self.frozen) = (bodies, colliders, radii, masses, frozen);
+        (
+            self.bodies,
+            self.colliders,
+            self.radii,
+            self.masses,
+            self.frozen,
+        ) = (bodies, colliders, radii, masses, frozen);
         removed
     }
 }
@@ -283,7 +303,11 @@ pub fn find_contacts(particles: &[Particle], gap_tolerance: f64) -> Vec<Contact>
     let aabbs: Vec<Aabb> = particles
         .iter()
         .map(|q| {
-            let c = Vector::new(q.center[0] as Real, q.center[1] as Real, q.center[2] as Real);
+            let c = Vector::new(
+                q.center[0] as Real,
+                q.center[1] as Real,
+                q.center[2] as Real,
+            );
             let r = (q.radius + loosen) as Real;
             Aabb::from_half_extents(c, Vector::splat(r))
         })
@@ -297,11 +321,22 @@ pub fn find_contacts(particles: &[Particle], gap_tolerance: f64) -> Vec<Contact>
         near.sort_unstable();
         for &j in &near {
             let q = &particles[j as usize];
-            let branch = [q.center[0] - p.center[0], q.center[1] - p.center[1], q.center[2] - p.center[2]];
-            let dist = (branch[0] * branch[0] + branch[1] * branch[1] + branch[2] * branch[2]).sqrt();
+            let branch = [
+                q.center[0] - p.center[0],
+                q.center[1] - p.center[1],
+                q.center[2] - p.center[2],
+            ];
+            let dist =
+                (branch[0] * branch[0] + branch[1] * branch[1] + branch[2] * branch[2]).sqrt();
             let overlap = p.radius + q.radius - dist;
             if overlap >= -gap_tolerance {
-                contacts.push(Contact { i: i as u32, j, overlap, branch, normal_force: None });
+                contacts.push(Contact {
+                    i: i as u32,
+                    j,
+                    overlap,
+                    branch,
+                    normal_force: None,
+                });
             }
         }
     }
@@ -314,7 +349,11 @@ fn median(v: &mut [f64]) -> f64 {
     }
     v.sort_by(|a, b| a.total_cmp(b));
     let n = v.len();
-    if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) }
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
 }
 
 /// Generates a packing: staged rapier3d deposition under added gravity, cut of the column at
@@ -336,7 +375,9 @@ pub fn generate(
     let g = p.gravity_factor * p.standard_gravity_m_s2;
     let (r_min, r_max) = p.radius_range();
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let radii: Vec<f64> = (0..n_total).map(|_| r_min + (r_max - r_min) * rng.random::<f64>()).collect();
+    let radii: Vec<f64> = (0..n_total)
+        .map(|_| r_min + (r_max - r_min) * rng.random::<f64>())
+        .collect();
     let masses: Vec<f64> = radii
         .iter()
         .map(|r| p.particle_density_kg_m3 * 4.0 / 3.0 * std::f64::consts::PI * r * r * r)
@@ -349,12 +390,16 @@ pub fn generate(
         let ip = &mut world.integration_parameters;
         ip.dt = p.dt_s as Real;
         ip.num_solver_iterations = p.solver_iterations as usize;
-        let soft = SpringCoefficients::new(p.contact_natural_frequency_hz as Real, p.contact_damping_ratio as Real);
+        let soft = SpringCoefficients::new(
+            p.contact_natural_frequency_hz as Real,
+            p.contact_damping_ratio as Real,
+        );
         ip.contact_softness = soft;
         ip.static_contact_softness = soft;
         ip.length_unit = p.length_unit_m as Real;
         // Rapier scales these by `length_unit`; the parameters are absolute.
-        ip.normalized_max_corrective_velocity = (p.max_corrective_velocity_m_s / p.length_unit_m) as Real;
+        ip.normalized_max_corrective_velocity =
+            (p.max_corrective_velocity_m_s / p.length_unit_m) as Real;
         ip.normalized_max_linear_velocity = (p.max_linear_velocity_m_s / p.length_unit_m) as Real;
     }
     let [lx, ly, lz] = p.box_size_m;
@@ -368,11 +413,61 @@ pub fn generate(
             .restitution(0.0)
             .restitution_combine_rule(CoefficientCombineRule::Min)
     };
-    let floor = world.insert_collider(wall(lx / 2.0 + t, ly / 2.0 + t, t / 2.0, lx / 2.0, ly / 2.0, -t / 2.0), None);
-    world.insert_collider(wall(t / 2.0, ly / 2.0 + t, wall_h / 2.0, -t / 2.0, ly / 2.0, wall_h / 2.0), None);
-    world.insert_collider(wall(t / 2.0, ly / 2.0 + t, wall_h / 2.0, lx + t / 2.0, ly / 2.0, wall_h / 2.0), None);
-    world.insert_collider(wall(lx / 2.0 + t, t / 2.0, wall_h / 2.0, lx / 2.0, -t / 2.0, wall_h / 2.0), None);
-    world.insert_collider(wall(lx / 2.0 + t, t / 2.0, wall_h / 2.0, lx / 2.0, ly + t / 2.0, wall_h / 2.0), None);
+    let floor = world.insert_collider(
+        wall(
+            lx / 2.0 + t,
+            ly / 2.0 + t,
+            t / 2.0,
+            lx / 2.0,
+            ly / 2.0,
+            -t / 2.0,
+        ),
+        None,
+    );
+    world.insert_collider(
+        wall(
+            t / 2.0,
+            ly / 2.0 + t,
+            wall_h / 2.0,
+            -t / 2.0,
+            ly / 2.0,
+            wall_h / 2.0,
+        ),
+        None,
+    );
+    world.insert_collider(
+        wall(
+            t / 2.0,
+            ly / 2.0 + t,
+            wall_h / 2.0,
+            lx + t / 2.0,
+            ly / 2.0,
+            wall_h / 2.0,
+        ),
+        None,
+    );
+    world.insert_collider(
+        wall(
+            lx / 2.0 + t,
+            t / 2.0,
+            wall_h / 2.0,
+            lx / 2.0,
+            -t / 2.0,
+            wall_h / 2.0,
+        ),
+        None,
+    );
+    world.insert_collider(
+        wall(
+            lx / 2.0 + t,
+            t / 2.0,
+            wall_h / 2.0,
+            lx / 2.0,
+            ly + t / 2.0,
+            wall_h / 2.0,
+        ),
+        None,
+    );
 
     let mut sim = Sim {
         p,
@@ -397,7 +492,11 @@ pub fn generate(
     for stage in 0..stages {
         sim.stage = stage as u32 + 1;
         let n_stage = n_total / stages + usize::from(stage < n_total % stages);
-        let base = if sim.bodies.is_empty() { 0.0 } else { sim.column_top() } + p.lattice_gap_m;
+        let base = if sim.bodies.is_empty() {
+            0.0
+        } else {
+            sim.column_top()
+        } + p.lattice_gap_m;
         let points = lattice([lx, ly], s, r_max, base, n_stage);
         let mut lattice_top = base;
         for pt in points {
@@ -408,7 +507,11 @@ pub fn generate(
             let jx = room * (2.0 * rng.random::<f64>() - 1.0);
             let jy = room * (2.0 * rng.random::<f64>() - 1.0);
             let body = RigidBodyBuilder::dynamic()
-                .translation(Vector::new((pt[0] + jx) as Real, (pt[1] + jy) as Real, pt[2] as Real))
+                .translation(Vector::new(
+                    (pt[0] + jx) as Real,
+                    (pt[1] + jy) as Real,
+                    pt[2] as Real,
+                ))
                 .linear_damping(p.linear_damping_per_s as Real)
                 .angular_damping(p.angular_damping_per_s as Real)
                 .can_sleep(false);
@@ -427,8 +530,13 @@ pub fn generate(
         // Fall time of the lattice's top over its own height, plus margin.
         let fall = (2.0 * (lattice_top - base + s) / g).sqrt();
         let min_steps = (fall / p.dt_s).ceil() as u64 + 20;
-        let (_settled, _ke, _n) =
-            sim.settle(GenPhase::Deposit, p.settle_speed_m_s, min_steps, p.max_stage_steps as u64, |_, _| false)?;
+        let (_settled, _ke, _n) = sim.settle(
+            GenPhase::Deposit,
+            p.settle_speed_m_s,
+            min_steps,
+            p.max_stage_steps as u64,
+            |_, _| false,
+        )?;
         sim.check_inside()?;
         if p.freeze_depth_m > 0.0 {
             let cut = sim.highest_center() - p.freeze_depth_m;
@@ -463,12 +571,14 @@ pub fn generate(
         rb.set_angular_damping(p.rest_damping_per_s as Real);
     }
     let max_rest = p.max_rest_steps as u64;
-    let (first_rest, _, _) = sim.settle(GenPhase::Rest, p.rest_speed_m_s, 30, max_rest, |_, _| false)?;
+    let (first_rest, _, _) =
+        sim.settle(GenPhase::Rest, p.rest_speed_m_s, 30, max_rest, |_, _| false)?;
     sim.check_inside()?;
     let height_settled = sim.column_top();
     // Cut at the target height, then rest again (the cut barely disturbs the column).
     let trimmed = sim.trim_above(p.target_height_m);
-    let (second_rest, ke, _) = sim.settle(GenPhase::Rest, p.rest_speed_m_s, 30, max_rest, |_, _| false)?;
+    let (second_rest, ke, _) =
+        sim.settle(GenPhase::Rest, p.rest_speed_m_s, 30, max_rest, |_, _| false)?;
     let at_rest = first_rest && second_rest;
     sim.check_inside()?;
     let (_, m_total, _) = sim.kinetic();
@@ -501,7 +611,10 @@ pub fn generate(
                 floor_impulse += impulse;
                 continue;
             }
-            let (Some(a), Some(b)) = (sim.world.colliders.get(c1), sim.world.colliders.get(c2)) else { continue };
+            let (Some(a), Some(b)) = (sim.world.colliders.get(c1), sim.world.colliders.get(c2))
+            else {
+                continue;
+            };
             if a.parent().is_none() || b.parent().is_none() {
                 continue; // a wall
             }
@@ -516,7 +629,9 @@ pub fn generate(
     if ke > ke_bound {
         return Err(PackingError::Target {
             parameter: "rest_speed_m_s".into(),
-            message: format!("kinetic energy {ke:.3e} J rose above the rest bound {ke_bound:.3e} J while measuring forces"),
+            message: format!(
+                "kinetic energy {ke:.3e} J rose above the rest bound {ke_bound:.3e} J while measuring forces"
+            ),
         });
     }
     let weight = m_total * sim.g;
@@ -524,8 +639,12 @@ pub fn generate(
 
     // Final state.
     let column_height = sim.column_top();
-    let all: Vec<Particle> =
-        (0..sim.bodies.len()).map(|k| Particle { center: sim.pos(k), radius: sim.radii[k] }).collect();
+    let all: Vec<Particle> = (0..sim.bodies.len())
+        .map(|k| Particle {
+            center: sim.pos(k),
+            radius: sim.radii[k],
+        })
+        .collect();
     if (column_height - p.target_height_m).abs() > p.height_tolerance_m {
         let parameter = "particle_count";
         return Err(PackingError::Target {
@@ -575,7 +694,8 @@ pub fn generate(
     }
     for c in &mut contacts {
         let (i, j) = (kept[c.i as usize] as u32, kept[c.j as usize] as u32);
-        c.normal_force = Some((pair_impulse.get(&(i, j)).copied().unwrap_or(0.0) / force_time).max(0.0));
+        c.normal_force =
+            Some((pair_impulse.get(&(i, j)).copied().unwrap_or(0.0) / force_time).max(0.0));
     }
 
     // Summary.
@@ -611,17 +731,64 @@ pub fn generate(
     ins("solid_fraction", v_kept / cyl_vol);
     ins("solid_fraction_box", v_all / (lx * ly * column_height));
     ins("contacts", n_c);
-    ins("mean_coordination", if particles.is_empty() { 0.0 } else { 2.0 * n_c / particles.len() as f64 });
-    ins("particles_without_contact", z.iter().filter(|&&k| k == 0).count() as f64);
+    ins(
+        "mean_coordination",
+        if particles.is_empty() {
+            0.0
+        } else {
+            2.0 * n_c / particles.len() as f64
+        },
+    );
+    ins(
+        "particles_without_contact",
+        z.iter().filter(|&&k| k == 0).count() as f64,
+    );
     ins("rattlers_removed", rattlers as f64);
-    ins("contacts_with_gap", contacts.iter().filter(|c| c.overlap < 0.0).count() as f64);
-    ins("contacts_with_force", forces.iter().filter(|&&f| f > 0.0).count() as f64);
-    ins("overlap_mean_m", if n_c > 0.0 { overlaps.iter().sum::<f64>() / n_c } else { 0.0 });
-    ins("overlap_max_m", overlaps.iter().copied().fold(f64::NEG_INFINITY, f64::max).max(0.0));
-    ins("overlap_min_m", overlaps.iter().copied().fold(f64::INFINITY, f64::min).min(0.0));
+    ins(
+        "contacts_with_gap",
+        contacts.iter().filter(|c| c.overlap < 0.0).count() as f64,
+    );
+    ins(
+        "contacts_with_force",
+        forces.iter().filter(|&&f| f > 0.0).count() as f64,
+    );
+    ins(
+        "overlap_mean_m",
+        if n_c > 0.0 {
+            overlaps.iter().sum::<f64>() / n_c
+        } else {
+            0.0
+        },
+    );
+    ins(
+        "overlap_max_m",
+        overlaps
+            .iter()
+            .copied()
+            .fold(f64::NEG_INFINITY, f64::max)
+            .max(0.0),
+    );
+    ins(
+        "overlap_min_m",
+        overlaps
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min)
+            .min(0.0),
+    );
     ins("overlap_median_m", median(&mut overlaps));
-    ins("normal_force_mean_n", if n_c > 0.0 { forces.iter().sum::<f64>() / n_c } else { 0.0 });
-    ins("normal_force_max_n", forces.iter().copied().fold(0.0, f64::max));
+    ins(
+        "normal_force_mean_n",
+        if n_c > 0.0 {
+            forces.iter().sum::<f64>() / n_c
+        } else {
+            0.0
+        },
+    );
+    ins(
+        "normal_force_max_n",
+        forces.iter().copied().fold(0.0, f64::max),
+    );
     ins("normal_force_median_n", median(&mut forces));
     ins("steps", sim.step as f64);
     ins("simulated_time_s", sim.step as f64 * dt);
@@ -637,9 +804,16 @@ pub fn generate(
             seed,
             params: params_json,
             params_hash: hash,
-            versions: PHYSICS_VERSIONS.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect(),
+            versions: PHYSICS_VERSIONS
+                .iter()
+                .map(|(k, v)| (k.to_string(), v.to_string()))
+                .collect(),
         },
-        container: Container { box_size: p.box_size_m, column_height, cylinder: Some(cylinder) },
+        container: Container {
+            box_size: p.box_size_m,
+            column_height,
+            cylinder: Some(cylinder),
+        },
         particles,
         contacts,
         summary,

@@ -22,7 +22,7 @@ mod params;
 
 pub use cache::{Cache, CacheOutcome};
 pub use error::PackingError;
-pub use generate::{cut_cylinder, find_contacts, generate, GenPhase, GenProgress};
+pub use generate::{GenPhase, GenProgress, cut_cylinder, find_contacts, generate};
 pub use params::PackingParams;
 
 /// Name recorded as `generator.name` in packing files.

@@ -158,7 +158,11 @@ impl Default for PackingParams {
 }
 
 fn bad(source: &Path, field: &str, message: String) -> PackingError {
-    PackingError::Params { origin: source.to_path_buf(), field: field.to_string(), message }
+    PackingError::Params {
+        origin: source.to_path_buf(),
+        field: field.to_string(),
+        message,
+    }
 }
 
 impl PackingParams {
@@ -167,7 +171,11 @@ impl PackingParams {
     /// fixtures). Everything else is the default.
     pub fn scaled_column(diameter_m: f64, height_m: f64, particle_count: u32) -> PackingParams {
         PackingParams {
-            box_size_m: [diameter_m, diameter_m, (height_m * 25.0 / 18.0).max(height_m + 0.02)],
+            box_size_m: [
+                diameter_m,
+                diameter_m,
+                (height_m * 25.0 / 18.0).max(height_m + 0.02),
+            ],
             cylinder_diameter_m: diameter_m,
             target_height_m: height_m,
             particle_count,
@@ -178,16 +186,19 @@ impl PackingParams {
     /// Parses a TOML document whose top level is the parameter table; `source` names the
     /// document in error messages.
     pub fn from_toml_str(text: &str, source: &Path) -> Result<PackingParams, PackingError> {
-        let table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
-            bad(source, "(toml)", e.to_string())
-        })?;
+        let table: toml::Table = text
+            .parse()
+            .map_err(|e: toml::de::Error| bad(source, "(toml)", e.to_string()))?;
         PackingParams::from_toml_table(&table, source)
     }
 
     /// Builds parameters from a TOML table (for example the `[packing]` table of a scene),
     /// refusing unknown fields, filling missing ones with their defaults, and validating.
     /// Errors name the field; `source` names the file in messages.
-    pub fn from_toml_table(table: &toml::Table, source: &Path) -> Result<PackingParams, PackingError> {
+    pub fn from_toml_table(
+        table: &toml::Table,
+        source: &Path,
+    ) -> Result<PackingParams, PackingError> {
         let value = toml::Value::Table(table.clone());
         let params: PackingParams = serde_path_to_error::deserialize(value).map_err(|e| {
             let field = e.path().to_string();
@@ -218,14 +229,22 @@ impl PackingParams {
             if x.is_finite() && x > 0.0 {
                 Ok(())
             } else {
-                Err(bad(src, name, format!("is {x}; must be a finite number > 0")))
+                Err(bad(
+                    src,
+                    name,
+                    format!("is {x}; must be a finite number > 0"),
+                ))
             }
         };
         let nonneg = |name: &str, x: f64| -> Result<(), PackingError> {
             if x.is_finite() && x >= 0.0 {
                 Ok(())
             } else {
-                Err(bad(src, name, format!("is {x}; must be a finite number ≥ 0")))
+                Err(bad(
+                    src,
+                    name,
+                    format!("is {x}; must be a finite number ≥ 0"),
+                ))
             }
         };
         for (k, &s) in self.box_size_m.iter().enumerate() {
@@ -234,13 +253,21 @@ impl PackingParams {
         pos("radius_m", self.radius_m)?;
         nonneg("inhomogeneity", self.inhomogeneity)?;
         if self.inhomogeneity >= 1.0 {
-            return Err(bad(src, "inhomogeneity", format!("is {}; must be in [0, 1)", self.inhomogeneity)));
+            return Err(bad(
+                src,
+                "inhomogeneity",
+                format!("is {}; must be in [0, 1)", self.inhomogeneity),
+            ));
         }
         if self.particle_count == 0 {
             return Err(bad(src, "particle_count", "is 0; must be ≥ 1".into()));
         }
         if self.stages == 0 || self.stages > self.particle_count {
-            return Err(bad(src, "stages", format!("is {}; must be in [1, particle_count]", self.stages)));
+            return Err(bad(
+                src,
+                "stages",
+                format!("is {}; must be in [1, particle_count]", self.stages),
+            ));
         }
         pos("gravity_factor", self.gravity_factor)?;
         pos("standard_gravity_m_s2", self.standard_gravity_m_s2)?;
@@ -257,23 +284,37 @@ impl PackingParams {
         nonneg("lattice_gap_m", self.lattice_gap_m)?;
         pos("lattice_spacing_factor", self.lattice_spacing_factor)?;
         if self.lattice_spacing_factor <= 1.0 {
-            return Err(bad(src, "lattice_spacing_factor", format!("is {}; must be > 1", self.lattice_spacing_factor)));
+            return Err(bad(
+                src,
+                "lattice_spacing_factor",
+                format!("is {}; must be > 1", self.lattice_spacing_factor),
+            ));
         }
         pos("dt_s", self.dt_s)?;
         if self.solver_iterations == 0 {
             return Err(bad(src, "solver_iterations", "is 0; must be ≥ 1".into()));
         }
-        pos("contact_natural_frequency_hz", self.contact_natural_frequency_hz)?;
+        pos(
+            "contact_natural_frequency_hz",
+            self.contact_natural_frequency_hz,
+        )?;
         pos("contact_damping_ratio", self.contact_damping_ratio)?;
         pos("length_unit_m", self.length_unit_m)?;
-        pos("max_corrective_velocity_m_s", self.max_corrective_velocity_m_s)?;
+        pos(
+            "max_corrective_velocity_m_s",
+            self.max_corrective_velocity_m_s,
+        )?;
         pos("max_linear_velocity_m_s", self.max_linear_velocity_m_s)?;
         if self.force_average_steps == 0 {
             return Err(bad(src, "force_average_steps", "is 0; must be ≥ 1".into()));
         }
         nonneg("restitution", self.restitution)?;
         if self.restitution > 1.0 {
-            return Err(bad(src, "restitution", format!("is {}; must be in [0, 1]", self.restitution)));
+            return Err(bad(
+                src,
+                "restitution",
+                format!("is {}; must be in [0, 1]", self.restitution),
+            ));
         }
         nonneg("linear_damping_per_s", self.linear_damping_per_s)?;
         nonneg("angular_damping_per_s", self.angular_damping_per_s)?;
@@ -290,26 +331,51 @@ impl PackingParams {
         // Cross-field checks.
         let d_max = 2.0 * self.radius_m * (1.0 + self.inhomogeneity);
         if self.box_size_m[0] < 2.0 * d_max || self.box_size_m[1] < 2.0 * d_max {
-            return Err(bad(src, "box_size_m", format!(
-                "is {:?}; the box must be at least two largest diameters ({d_max} m each) wide", self.box_size_m)));
+            return Err(bad(
+                src,
+                "box_size_m",
+                format!(
+                    "is {:?}; the box must be at least two largest diameters ({d_max} m each) wide",
+                    self.box_size_m
+                ),
+            ));
         }
         if self.cylinder_diameter_m > self.box_size_m[0].min(self.box_size_m[1]) {
-            return Err(bad(src, "cylinder_diameter_m", format!(
-                "is {}; must fit in the box ({} × {} m)", self.cylinder_diameter_m, self.box_size_m[0], self.box_size_m[1])));
+            return Err(bad(
+                src,
+                "cylinder_diameter_m",
+                format!(
+                    "is {}; must fit in the box ({} × {} m)",
+                    self.cylinder_diameter_m, self.box_size_m[0], self.box_size_m[1]
+                ),
+            ));
         }
         if self.target_height_m >= self.box_size_m[2] {
-            return Err(bad(src, "target_height_m", format!(
-                "is {}; must be below the box height {}", self.target_height_m, self.box_size_m[2])));
+            return Err(bad(
+                src,
+                "target_height_m",
+                format!(
+                    "is {}; must be below the box height {}",
+                    self.target_height_m, self.box_size_m[2]
+                ),
+            ));
         }
         if self.height_tolerance_m >= self.target_height_m {
-            return Err(bad(src, "height_tolerance_m", "must be smaller than target_height_m".into()));
+            return Err(bad(
+                src,
+                "height_tolerance_m",
+                "must be smaller than target_height_m".into(),
+            ));
         }
         Ok(())
     }
 
     /// Smallest and largest particle radius [m]: `r(1 − c)` and `r(1 + c)`.
     pub fn radius_range(&self) -> (f64, f64) {
-        (self.radius_m * (1.0 - self.inhomogeneity), self.radius_m * (1.0 + self.inhomogeneity))
+        (
+            self.radius_m * (1.0 - self.inhomogeneity),
+            self.radius_m * (1.0 + self.inhomogeneity),
+        )
     }
 
     /// The parameters as a JSON value (what the packing file records and the cache hashes).

@@ -1,7 +1,7 @@
 //! Tests of the packing generator on tiny columns (run in release: `cargo test -p frostdem-packing --release`).
 
-use frostdem_format::{read_packing, write_packing, Cylinder, PackingFile, Particle};
-use frostdem_packing::{cut_cylinder, find_contacts, generate, Cache, CacheOutcome, PackingParams};
+use frostdem_format::{Cylinder, PackingFile, Particle, read_packing, write_packing};
+use frostdem_packing::{Cache, CacheOutcome, PackingParams, cut_cylinder, find_contacts, generate};
 use std::path::Path;
 use std::sync::OnceLock;
 
@@ -22,7 +22,10 @@ fn radii_within_bounds_and_uniform() {
     let (lo, hi) = params.radius_range();
     let mut r: Vec<f64> = p.particles.iter().map(|q| q.radius).collect();
     assert!(r.len() > 100);
-    assert!(r.iter().all(|&x| x >= lo && x <= hi), "radius out of [{lo}, {hi}]");
+    assert!(
+        r.iter().all(|&x| x >= lo && x <= hi),
+        "radius out of [{lo}, {hi}]"
+    );
     // Kolmogorov–Smirnov against uniform [lo, hi] (α = 0.01).
     r.sort_by(|a, b| a.total_cmp(b));
     let n = r.len() as f64;
@@ -34,27 +37,50 @@ fn radii_within_bounds_and_uniform() {
             (f - k as f64 / n).abs().max(((k + 1) as f64 / n - f).abs())
         })
         .fold(0.0, f64::max);
-    assert!(d < 1.63 / n.sqrt(), "KS statistic {d} too large for n = {n}");
+    assert!(
+        d < 1.63 / n.sqrt(),
+        "KS statistic {d} too large for n = {n}"
+    );
     // Moments: mean r, variance (hi − lo)²/12.
     let mean = r.iter().sum::<f64>() / n;
     let var = r.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / n;
-    assert!((mean - params.radius_m).abs() < 0.05 * params.radius_m, "mean radius {mean}");
+    assert!(
+        (mean - params.radius_m).abs() < 0.05 * params.radius_m,
+        "mean radius {mean}"
+    );
     let var_u = (hi - lo) * (hi - lo) / 12.0;
-    assert!((var / var_u - 1.0).abs() < 0.3, "radius variance {var} vs {var_u}");
+    assert!(
+        (var / var_u - 1.0).abs() < 0.3,
+        "radius variance {var} vs {var_u}"
+    );
 }
 
 #[test]
 fn cut_keeps_exactly_the_centres_inside() {
     // Random points in and around a cylinder: the parry3d test agrees with the f64 geometry
     // (up to f32 rounding, 1e-6 m).
-    let cyl = Cylinder { axis: [0.0375, 0.0375], radius: 0.0375, z_min: 0.0, z_max: 0.18 };
+    let cyl = Cylinder {
+        axis: [0.0375, 0.0375],
+        radius: 0.0375,
+        z_min: 0.0,
+        z_max: 0.18,
+    };
     let mut s = 12345u64;
     let mut next = || {
-        s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         (s >> 11) as f64 / (1u64 << 53) as f64
     };
     let pts: Vec<Particle> = (0..20_000)
-        .map(|_| Particle { center: [0.08 * next() - 0.0025, 0.08 * next() - 0.0025, 0.2 * next() - 0.01], radius: 0.001 })
+        .map(|_| Particle {
+            center: [
+                0.08 * next() - 0.0025,
+                0.08 * next() - 0.0025,
+                0.2 * next() - 0.01,
+            ],
+            radius: 0.001,
+        })
         .collect();
     let kept = cut_cylinder(&pts, &cyl);
     let mut is_kept = vec![false; pts.len()];
@@ -63,15 +89,24 @@ fn cut_keeps_exactly_the_centres_inside() {
     }
     let eps = 1e-6;
     for (k, q) in pts.iter().enumerate() {
-        let rho = ((q.center[0] - cyl.axis[0]).powi(2) + (q.center[1] - cyl.axis[1]).powi(2)).sqrt();
+        let rho =
+            ((q.center[0] - cyl.axis[0]).powi(2) + (q.center[1] - cyl.axis[1]).powi(2)).sqrt();
         let z = q.center[2];
         let inside = rho < cyl.radius - eps && z > cyl.z_min + eps && z < cyl.z_max - eps;
         let outside = rho > cyl.radius + eps || z < cyl.z_min - eps || z > cyl.z_max + eps;
         if inside {
-            assert!(is_kept[k], "centre {:?} inside the cylinder was removed", q.center);
+            assert!(
+                is_kept[k],
+                "centre {:?} inside the cylinder was removed",
+                q.center
+            );
         }
         if outside {
-            assert!(!is_kept[k], "centre {:?} outside the cylinder was kept", q.center);
+            assert!(
+                !is_kept[k],
+                "centre {:?} outside the cylinder was kept",
+                q.center
+            );
         }
     }
     // And in the generated packing every kept centre is inside the recorded cylinder.
@@ -88,14 +123,32 @@ fn column_height_and_plate_layers() {
     let p = tiny();
     let params = tiny_params();
     let h = p.container.column_height;
-    assert!((h - params.target_height_m).abs() <= params.height_tolerance_m, "column height {h}");
-    let top = p.particles.iter().map(|q| q.center[2] + q.radius).fold(0.0, f64::max);
+    assert!(
+        (h - params.target_height_m).abs() <= params.height_tolerance_m,
+        "column height {h}"
+    );
+    let top = p
+        .particles
+        .iter()
+        .map(|q| q.center[2] + q.radius)
+        .fold(0.0, f64::max);
     assert!(top <= h + 1e-12);
     // The paper's plates (0–0.01 m and 0.16–0.18 m of 0.18 m), scaled to this column.
     let scale = params.target_height_m / 0.18;
-    let bottom = p.particles.iter().filter(|q| q.center[2] < 0.01 * scale).count();
-    let upper = p.particles.iter().filter(|q| q.center[2] > 0.16 * scale).count();
-    assert!(bottom > 5 && upper > 5, "plate layers: {bottom} bottom, {upper} top particles");
+    let bottom = p
+        .particles
+        .iter()
+        .filter(|q| q.center[2] < 0.01 * scale)
+        .count();
+    let upper = p
+        .particles
+        .iter()
+        .filter(|q| q.center[2] > 0.16 * scale)
+        .count();
+    assert!(
+        bottom > 5 && upper > 5,
+        "plate layers: {bottom} bottom, {upper} top particles"
+    );
     assert!(p.summary["kinetic_energy_j"] <= p.summary["kinetic_energy_bound_j"]);
 }
 
@@ -108,7 +161,10 @@ fn contacts_match_brute_force_and_are_symmetric() {
     for i in 0..n {
         for j in i + 1..n {
             let (a, b) = (&p.particles[i], &p.particles[j]);
-            let d = ((b.center[0] - a.center[0]).powi(2) + (b.center[1] - a.center[1]).powi(2) + (b.center[2] - a.center[2]).powi(2)).sqrt();
+            let d = ((b.center[0] - a.center[0]).powi(2)
+                + (b.center[1] - a.center[1]).powi(2)
+                + (b.center[2] - a.center[2]).powi(2))
+            .sqrt();
             if a.radius + b.radius - d >= -tol {
                 brute.push((i as u32, j as u32));
             }
@@ -127,7 +183,10 @@ fn contacts_match_brute_force_and_are_symmetric() {
     let again = find_contacts(&p.particles, tol);
     assert_eq!(again.len(), p.contacts.len());
     // Coordination numbers are plausible for a settled pile.
-    assert!(p.coordination().iter().all(|&z| z > 0), "every particle has a contact (rattlers removed)");
+    assert!(
+        p.coordination().iter().all(|&z| z > 0),
+        "every particle has a contact (rattlers removed)"
+    );
     let z = p.summary["mean_coordination"];
     assert!(z > 3.0 && z < 10.0, "mean coordination {z}");
 }
@@ -137,7 +196,10 @@ fn weight_balances_floor_reaction() {
     let s = &tiny().summary;
     let (w, f) = (s["weight_n"], s["floor_reaction_n"]);
     assert!(w > 0.0);
-    assert!((f - w).abs() / w <= 0.02, "weight {w} N, floor reaction {f} N");
+    assert!(
+        (f - w).abs() / w <= 0.02,
+        "weight {w} N, floor reaction {f} N"
+    );
     assert!((s["force_balance_rel_error"] - (f - w).abs() / w).abs() < 1e-12);
 }
 
@@ -151,7 +213,8 @@ fn file_round_trip() {
 }
 
 fn param_error_field(text: &str) -> String {
-    let err = PackingParams::from_toml_str(text, Path::new("scene.toml")).expect_err("must be refused");
+    let err =
+        PackingParams::from_toml_str(text, Path::new("scene.toml")).expect_err("must be refused");
     let msg = err.to_string();
     assert!(msg.contains("scene.toml"), "message names the file: {msg}");
     err.field().expect("error names a field").to_string()
@@ -165,10 +228,23 @@ fn params_validation_names_the_field() {
     assert_eq!(param_error_field("inhomogeneity = -0.1"), "inhomogeneity");
     assert_eq!(param_error_field("friction = nan"), "friction");
     assert_eq!(param_error_field("dt_s = \"fast\""), "dt_s");
-    assert_eq!(param_error_field("box_size_m = [0.075, 0.0, 0.25]"), "box_size_m[1]");
+    assert_eq!(
+        param_error_field("box_size_m = [0.075, 0.0, 0.25]"),
+        "box_size_m[1]"
+    );
     // Defaults and a partial table are fine; integers are accepted for floats.
-    let p = PackingParams::from_toml_str("radius_m = 0.0015\ntarget_height_m = 0.18\nstages = 5\nfriction = 0", Path::new("x.toml")).unwrap();
-    assert_eq!(p, PackingParams { friction: 0.0, ..PackingParams::default() });
+    let p = PackingParams::from_toml_str(
+        "radius_m = 0.0015\ntarget_height_m = 0.18\nstages = 5\nfriction = 0",
+        Path::new("x.toml"),
+    )
+    .unwrap();
+    assert_eq!(
+        p,
+        PackingParams {
+            friction: 0.0,
+            ..PackingParams::default()
+        }
+    );
     PackingParams::default().validate().unwrap();
 }
 
@@ -178,21 +254,34 @@ fn cache_hit_miss_and_corruption() {
     let cache = Cache::new(dir.path());
     let params = tiny_params();
     let mut steps = 0u64;
-    let (a, path, outcome) = cache.get_or_generate(&params, 7, &mut |p| steps = p.step).unwrap();
+    let (a, path, outcome) = cache
+        .get_or_generate(&params, 7, &mut |p| steps = p.step)
+        .unwrap();
     assert_eq!(outcome, CacheOutcome::Miss);
     assert!(steps > 0);
     assert!(path.starts_with(dir.path()));
     let mut ran = false;
-    let (b, path2, outcome) = cache.get_or_generate(&params, 7, &mut |_| ran = true).unwrap();
+    let (b, path2, outcome) = cache
+        .get_or_generate(&params, 7, &mut |_| ran = true)
+        .unwrap();
     assert_eq!(outcome, CacheOutcome::Hit);
     assert!(!ran, "a hit must not run rapier");
-    assert!(a == b && path == path2, "hit differs from the generated packing");
+    assert!(
+        a == b && path == path2,
+        "hit differs from the generated packing"
+    );
     // Truncate the cached file: detected and regenerated.
     let bytes = std::fs::read(&path).unwrap();
     std::fs::write(&path, &bytes[..bytes.len() / 2]).unwrap();
     let (c, _, outcome) = cache.get_or_generate(&params, 7, &mut |_| {}).unwrap();
-    assert!(matches!(outcome, CacheOutcome::Regenerated { .. }), "{outcome:?}");
-    assert!(std::fs::read(&path).unwrap() == bytes, "regenerated file is identical");
+    assert!(
+        matches!(outcome, CacheOutcome::Regenerated { .. }),
+        "{outcome:?}"
+    );
+    assert!(
+        std::fs::read(&path).unwrap() == bytes,
+        "regenerated file is identical"
+    );
     // A file of other parameters under this key is refused too.
     let mut other = c.clone();
     other.generator.seed = 8;
@@ -219,6 +308,7 @@ fn same_seed_same_bytes_other_seed_other_packing() {
 #[test]
 fn too_few_particles_is_an_error_naming_particle_count() {
     let params = PackingParams::scaled_column(0.015, 0.03, 60);
-    let err = generate(&params, 1, &mut |_| {}).expect_err("60 particles cannot make a 30 mm column");
+    let err =
+        generate(&params, 1, &mut |_| {}).expect_err("60 particles cannot make a 30 mm column");
     assert_eq!(err.field(), Some("particle_count"), "{err}");
 }

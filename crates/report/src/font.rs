@@ -21,14 +21,21 @@ fn be16(d: &[u8], o: usize) -> Option<u16> {
     Some(u16::from_be_bytes([*d.get(o)?, *d.get(o + 1)?]))
 }
 fn be32(d: &[u8], o: usize) -> Option<u32> {
-    Some(u32::from_be_bytes([*d.get(o)?, *d.get(o + 1)?, *d.get(o + 2)?, *d.get(o + 3)?]))
+    Some(u32::from_be_bytes([
+        *d.get(o)?,
+        *d.get(o + 1)?,
+        *d.get(o + 2)?,
+        *d.get(o + 3)?,
+    ]))
 }
 
 fn table(d: &[u8], tag: &[u8; 4]) -> Option<usize> {
     let n = be16(d, 4)? as usize;
     (0..n).find_map(|i| {
         let rec = 12 + 16 * i;
-        (d.get(rec..rec + 4)? == tag).then(|| be32(d, rec + 8).map(|o| o as usize)).flatten()
+        (d.get(rec..rec + 4)? == tag)
+            .then(|| be32(d, rec + 8).map(|o| o as usize))
+            .flatten()
     })
 }
 
@@ -81,13 +88,21 @@ fn parse(d: &[u8]) -> Option<Metrics> {
         }
     }
     let fallback = advances['0' as usize].max(1);
-    Some(Metrics { units_per_em, advances, fallback })
+    Some(Metrics {
+        units_per_em,
+        advances,
+        fallback,
+    })
 }
 
 fn metrics() -> &'static Metrics {
     static M: OnceLock<Metrics> = OnceLock::new();
     M.get_or_init(|| {
-        parse(FONT_DATA).unwrap_or(Metrics { units_per_em: 1000.0, advances: Vec::new(), fallback: 600 })
+        parse(FONT_DATA).unwrap_or(Metrics {
+            units_per_em: 1000.0,
+            advances: Vec::new(),
+            fallback: 600,
+        })
     })
 }
 

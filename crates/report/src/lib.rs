@@ -10,4 +10,4 @@ mod font;
 pub mod plot;
 pub mod stats;
 
-pub use font::{text_width, FONT_FAMILY};
+pub use font::{FONT_FAMILY, text_width};

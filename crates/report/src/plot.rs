@@ -14,7 +14,7 @@
 //! [`Chart::swap_axes`]: the points stay `(height, value)` and every `x_*` field keeps describing
 //! the height, but the height is drawn on the vertical axis.
 
-use crate::font::{text_width, FONT_FAMILY};
+use crate::font::{FONT_FAMILY, text_width};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -72,8 +72,14 @@ pub enum Shape {
 }
 
 /// Shapes given to series without one, in turn (so curves differ by more than colour).
-pub const SHAPES: [Shape; 6] =
-    [Shape::Circle, Shape::Square, Shape::TriangleUp, Shape::Diamond, Shape::TriangleDown, Shape::Cross];
+pub const SHAPES: [Shape; 6] = [
+    Shape::Circle,
+    Shape::Square,
+    Shape::TriangleUp,
+    Shape::Diamond,
+    Shape::TriangleDown,
+    Shape::Cross,
+];
 
 /// One curve of a chart.
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -97,15 +103,30 @@ pub struct Series {
 impl Series {
     /// A line series.
     pub fn line(label: impl Into<String>, points: Vec<(f64, f64)>) -> Series {
-        Series { label: label.into(), points, style: Style::Line, ..Series::default() }
+        Series {
+            label: label.into(),
+            points,
+            style: Style::Line,
+            ..Series::default()
+        }
     }
     /// A series of markers without a line.
     pub fn points(label: impl Into<String>, points: Vec<(f64, f64)>) -> Series {
-        Series { label: label.into(), points, style: Style::Points, ..Series::default() }
+        Series {
+            label: label.into(),
+            points,
+            style: Style::Points,
+            ..Series::default()
+        }
     }
     /// A line with a marker at each point (for example one curve of a work–precision plot).
     pub fn line_points(label: impl Into<String>, points: Vec<(f64, f64)>) -> Series {
-        Series { label: label.into(), points, style: Style::LineAndPoints, ..Series::default() }
+        Series {
+            label: label.into(),
+            points,
+            style: Style::LineAndPoints,
+            ..Series::default()
+        }
     }
     /// Sets the colour.
     pub fn with_color(mut self, color: Color) -> Series {
@@ -229,8 +250,17 @@ impl Default for Chart {
 
 impl Chart {
     /// An empty 800 × 500 px chart with a title and axis labels (give units in the labels).
-    pub fn new(title: impl Into<String>, x_label: impl Into<String>, y_label: impl Into<String>) -> Chart {
-        Chart { title: title.into(), x_label: x_label.into(), y_label: y_label.into(), ..Chart::default() }
+    pub fn new(
+        title: impl Into<String>,
+        x_label: impl Into<String>,
+        y_label: impl Into<String>,
+    ) -> Chart {
+        Chart {
+            title: title.into(),
+            x_label: x_label.into(),
+            y_label: y_label.into(),
+            ..Chart::default()
+        }
     }
 
     /// Adds a series (builder style).
@@ -242,14 +272,30 @@ impl Chart {
     /// Checks what [`render_svg`] would otherwise silently replace: the size must be positive
     /// and finite, fixed ranges finite with `min < max` (and `min > 0` on a logarithmic axis).
     pub fn validate(&self) -> Result<(), PlotError> {
-        if !(self.width.is_finite() && self.height.is_finite() && self.width > 0.0 && self.height > 0.0) {
-            return Err(PlotError::InvalidSize { width: self.width, height: self.height });
+        if !(self.width.is_finite()
+            && self.height.is_finite()
+            && self.width > 0.0
+            && self.height > 0.0)
+        {
+            return Err(PlotError::InvalidSize {
+                width: self.width,
+                height: self.height,
+            });
         }
-        for (axis, range, log) in [("x", self.x_range, self.x_log), ("y", self.y_range, self.y_log)] {
+        for (axis, range, log) in [
+            ("x", self.x_range, self.x_log),
+            ("y", self.y_range, self.y_log),
+        ] {
             if let Some((lo, hi)) = range
-                && !(lo.is_finite() && hi.is_finite() && lo < hi && (!log || lo > 0.0)) {
-                    return Err(PlotError::InvalidRange { axis, min: lo, max: hi, log });
-                }
+                && !(lo.is_finite() && hi.is_finite() && lo < hi && (!log || lo > 0.0))
+            {
+                return Err(PlotError::InvalidRange {
+                    axis,
+                    min: lo,
+                    max: hi,
+                    log,
+                });
+            }
         }
         Ok(())
     }
@@ -381,8 +427,14 @@ pub fn linear_ticks(lo: f64, hi: f64, max_ticks: usize, expand: bool) -> Ticks {
         step = nice_step(step * 1.5);
     }
     // Round-off may put an end a hair inside the data; the data end is then the axis end.
-    let (min, max) =
-        if expand { (((lo / step).floor() * step).min(lo), ((hi / step).ceil() * step).max(hi)) } else { (lo, hi) };
+    let (min, max) = if expand {
+        (
+            ((lo / step).floor() * step).min(lo),
+            ((hi / step).ceil() * step).max(hi),
+        )
+    } else {
+        (lo, hi)
+    };
     let eps = 1e-9 * step;
     let first = (min / step - 1e-9).ceil() as i64;
     let last = (max / step + 1e-9).floor() as i64;
@@ -392,7 +444,14 @@ pub fn linear_ticks(lo: f64, hi: f64, max_ticks: usize, expand: bool) -> Ticks {
             if v.abs() < eps { 0.0 } else { v }
         })
         .collect();
-    Ticks { min, max, major, minor: Vec::new(), step, log: false }
+    Ticks {
+        min,
+        max,
+        major,
+        minor: Vec::new(),
+        step,
+        log: false,
+    }
 }
 
 /// Ticks for a logarithmic axis showing `[lo, hi]` (both > 0): major ticks at decades 10^k
@@ -424,8 +483,10 @@ pub fn log_ticks(lo: f64, hi: f64, max_ticks: usize, expand: bool) -> Ticks {
     let step = n_dec.div_ceil(max_ticks.max(2)).max(1) as i64;
     let pow = |k: i64| 10f64.powi(k as i32);
     let inside = |v: f64| v >= lo * (1.0 - 1e-9) && v <= hi * (1.0 + 1e-9);
-    let mut major: Vec<f64> =
-        (d_first..=d_last).filter(|k| k.rem_euclid(step) == 0).map(pow).collect();
+    let mut major: Vec<f64> = (d_first..=d_last)
+        .filter(|k| k.rem_euclid(step) == 0)
+        .map(pow)
+        .collect();
     let mut minor = Vec::new();
     if step == 1 {
         let few = major.len() < 3;
@@ -443,7 +504,14 @@ pub fn log_ticks(lo: f64, hi: f64, max_ticks: usize, expand: bool) -> Ticks {
         }
         major.sort_by(f64::total_cmp);
     }
-    Ticks { min: lo, max: hi, major, minor, step: step as f64, log: true }
+    Ticks {
+        min: lo,
+        max: hi,
+        major,
+        minor,
+        step: step as f64,
+        log: true,
+    }
 }
 
 /// Replaces a leading '-' by the typographic minus sign.
@@ -493,29 +561,49 @@ struct Label {
 
 impl Label {
     fn width(&self, size: f64) -> f64 {
-        text_width(&self.text, size) + self.sup.as_ref().map_or(0.0, |s| text_width(s, 0.7 * size) + 1.0)
+        text_width(&self.text, size)
+            + self
+                .sup
+                .as_ref()
+                .map_or(0.0, |s| text_width(s, 0.7 * size) + 1.0)
     }
     fn svg(&self) -> String {
         match &self.sup {
             None => esc(&self.text),
-            Some(s) => format!("{}<tspan dy=\"-0.45em\" font-size=\"70%\">{}</tspan>", esc(&self.text), esc(s)),
+            Some(s) => format!(
+                "{}<tspan dy=\"-0.45em\" font-size=\"70%\">{}</tspan>",
+                esc(&self.text),
+                esc(s)
+            ),
         }
     }
 }
 
 fn tick_labels(t: &Ticks) -> Vec<Label> {
     if t.log {
-        let plain = t.major.iter().all(|&v| (1e-3 * (1.0 - 1e-9)..=1e4 * (1.0 + 1e-9)).contains(&v));
+        let plain = t
+            .major
+            .iter()
+            .all(|&v| (1e-3 * (1.0 - 1e-9)..=1e4 * (1.0 + 1e-9)).contains(&v));
         t.major
             .iter()
             .map(|&v| {
                 let (text, exp) = log_label(v, plain);
-                Label { text, sup: exp.map(|k| minus(k.to_string())) }
+                Label {
+                    text,
+                    sup: exp.map(|k| minus(k.to_string())),
+                }
             })
             .collect()
     } else {
         let max_abs = t.major.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        t.major.iter().map(|&v| Label { text: linear_label(v, t.step, max_abs), sup: None }).collect()
+        t.major
+            .iter()
+            .map(|&v| Label {
+                text: linear_label(v, t.step, max_abs),
+                sup: None,
+            })
+            .collect()
     }
 }
 
@@ -565,15 +653,29 @@ fn extent(values: impl Iterator<Item = f64>, log: bool) -> Option<(f64, f64)> {
     r
 }
 
-fn make_ticks(range: Option<(f64, f64)>, data: Option<(f64, f64)>, log: bool, max_ticks: usize) -> Ticks {
-    let valid = |r: (f64, f64)| r.0.is_finite() && r.1.is_finite() && r.0 < r.1 && (!log || r.0 > 0.0);
+fn make_ticks(
+    range: Option<(f64, f64)>,
+    data: Option<(f64, f64)>,
+    log: bool,
+    max_ticks: usize,
+) -> Ticks {
+    let valid =
+        |r: (f64, f64)| r.0.is_finite() && r.1.is_finite() && r.0 < r.1 && (!log || r.0 > 0.0);
     match range.filter(|r| valid(*r)) {
         Some((lo, hi)) => {
-            if log { log_ticks(lo, hi, max_ticks, false) } else { linear_ticks(lo, hi, max_ticks, false) }
+            if log {
+                log_ticks(lo, hi, max_ticks, false)
+            } else {
+                linear_ticks(lo, hi, max_ticks, false)
+            }
         }
         None => {
             let (lo, hi) = data.unwrap_or(if log { (1.0, 10.0) } else { (0.0, 1.0) });
-            if log { log_ticks(lo, hi, max_ticks, true) } else { linear_ticks(lo, hi, max_ticks, true) }
+            if log {
+                log_ticks(lo, hi, max_ticks, true)
+            } else {
+                linear_ticks(lo, hi, max_ticks, true)
+            }
         }
     }
 }
@@ -604,7 +706,11 @@ fn f(v: f64) -> String {
 /// The font size (at most `size`, at least 60 % of it) at which `text` fits in `room` px.
 fn fit_size(text: &str, size: f64, room: f64) -> f64 {
     let w = text_width(text, size);
-    if w <= room || w <= 0.0 { size } else { (size * room / w).max(0.6 * size) }
+    if w <= room || w <= 0.0 {
+        size
+    } else {
+        (size * room / w).max(0.6 * size)
+    }
 }
 
 fn marker_path(shape: Shape, x: f64, y: f64, r: f64) -> String {
@@ -622,19 +728,55 @@ fn marker_path(shape: Shape, x: f64, y: f64, r: f64) -> String {
         }
         Shape::TriangleUp => {
             let s = 1.2 * r;
-            format!("M{} {}L{} {}L{} {}Z", f(x), f(y - s), f(x + s * 0.866), f(y + s * 0.5), f(x - s * 0.866), f(y + s * 0.5))
+            format!(
+                "M{} {}L{} {}L{} {}Z",
+                f(x),
+                f(y - s),
+                f(x + s * 0.866),
+                f(y + s * 0.5),
+                f(x - s * 0.866),
+                f(y + s * 0.5)
+            )
         }
         Shape::TriangleDown => {
             let s = 1.2 * r;
-            format!("M{} {}L{} {}L{} {}Z", f(x), f(y + s), f(x + s * 0.866), f(y - s * 0.5), f(x - s * 0.866), f(y - s * 0.5))
+            format!(
+                "M{} {}L{} {}L{} {}Z",
+                f(x),
+                f(y + s),
+                f(x + s * 0.866),
+                f(y - s * 0.5),
+                f(x - s * 0.866),
+                f(y - s * 0.5)
+            )
         }
         Shape::Diamond => {
             let s = 1.25 * r;
-            format!("M{} {}L{} {}L{} {}L{} {}Z", f(x), f(y - s), f(x + s), f(y), f(x), f(y + s), f(x - s), f(y))
+            format!(
+                "M{} {}L{} {}L{} {}L{} {}Z",
+                f(x),
+                f(y - s),
+                f(x + s),
+                f(y),
+                f(x),
+                f(y + s),
+                f(x - s),
+                f(y)
+            )
         }
         Shape::Cross => {
             let s = r;
-            format!("M{} {}L{} {}M{} {}L{} {}", f(x - s), f(y - s), f(x + s), f(y + s), f(x - s), f(y + s), f(x + s), f(y - s))
+            format!(
+                "M{} {}L{} {}M{} {}L{} {}",
+                f(x - s),
+                f(y - s),
+                f(x + s),
+                f(y + s),
+                f(x - s),
+                f(y + s),
+                f(x + s),
+                f(y - s)
+            )
         }
     }
 }
@@ -701,8 +843,19 @@ fn layout(chart: &Chart, legend_size: Option<(f64, f64)>, w: f64, h: f64) -> Lay
     let data_x = extent(all_x, chart.x_log);
     let data_y = extent(all_y, chart.y_log);
 
-    let top = if chart.title.is_empty() { 16.0 } else { 16.0 + TITLE_SIZE * 1.5 };
-    let bottom = TICK_LEN + 6.0 + TICK_SIZE * 1.25 + if chart.x_label.is_empty() { 8.0 } else { 8.0 + LABEL_SIZE * 1.4 };
+    let top = if chart.title.is_empty() {
+        16.0
+    } else {
+        16.0 + TITLE_SIZE * 1.5
+    };
+    let bottom = TICK_LEN
+        + 6.0
+        + TICK_SIZE * 1.25
+        + if chart.x_label.is_empty() {
+            8.0
+        } else {
+            8.0 + LABEL_SIZE * 1.4
+        };
     let mut right = 24.0;
     let outside = legend_size.is_some();
     if let Some((lw, _)) = legend_size {
@@ -710,9 +863,24 @@ fn layout(chart: &Chart, legend_size: Option<(f64, f64)>, w: f64, h: f64) -> Lay
     }
     // The y tick labels decide the left margin; the plot height decides the y ticks.
     let plot_h = (h - top - bottom).max(40.0);
-    let y_ticks = make_ticks(chart.y_range, data_y, chart.y_log, ((plot_h / 45.0) as usize).clamp(3, 11));
-    let y_label_w = tick_labels(&y_ticks).iter().map(|l| l.width(TICK_SIZE)).fold(0.0, f64::max);
-    let left = 12.0 + if chart.y_label.is_empty() { 0.0 } else { LABEL_SIZE * 1.4 } + y_label_w + TICK_LEN + 6.0;
+    let y_ticks = make_ticks(
+        chart.y_range,
+        data_y,
+        chart.y_log,
+        ((plot_h / 45.0) as usize).clamp(3, 11),
+    );
+    let y_label_w = tick_labels(&y_ticks)
+        .iter()
+        .map(|l| l.width(TICK_SIZE))
+        .fold(0.0, f64::max);
+    let left =
+        12.0 + if chart.y_label.is_empty() {
+            0.0
+        } else {
+            LABEL_SIZE * 1.4
+        } + y_label_w
+            + TICK_LEN
+            + 6.0;
     // x ticks: as many as fit without labels touching.
     let plot_w = (w - left - right).max(40.0);
     let mut max_x = ((plot_w / 70.0) as usize).clamp(3, 12);
@@ -720,7 +888,10 @@ fn layout(chart: &Chart, legend_size: Option<(f64, f64)>, w: f64, h: f64) -> Lay
     loop {
         x_ticks = make_ticks(chart.x_range, data_x, chart.x_log, max_x);
         let labels = tick_labels(&x_ticks);
-        let widest = labels.iter().map(|l| l.width(TICK_SIZE)).fold(0.0, f64::max);
+        let widest = labels
+            .iter()
+            .map(|l| l.width(TICK_SIZE))
+            .fold(0.0, f64::max);
         let n = labels.len().max(1) as f64;
         if n * (widest + 14.0) <= plot_w || max_x <= 2 {
             break;
@@ -728,26 +899,52 @@ fn layout(chart: &Chart, legend_size: Option<(f64, f64)>, w: f64, h: f64) -> Lay
         max_x -= 1;
     }
     // The last x label may stick out to the right of the plot.
-    let plot = Rect { x0: left, y0: top, x1: left + plot_w, y1: top + plot_h };
+    let plot = Rect {
+        x0: left,
+        y0: top,
+        x1: left + plot_w,
+        y1: top + plot_h,
+    };
     let legend = legend_size.map(|(lw, lh)| {
         let _ = outside;
-        Rect { x0: plot.x1 + 12.0, y0: plot.y0, x1: plot.x1 + 12.0 + lw, y1: plot.y0 + lh }
+        Rect {
+            x0: plot.x1 + 12.0,
+            y0: plot.y0,
+            x1: plot.x1 + 12.0 + lw,
+            y1: plot.y0 + lh,
+        }
     });
     Layout {
         plot,
-        x: Axis { ticks: x_ticks, p0: plot.x0, p1: plot.x1 },
-        y: Axis { ticks: y_ticks, p0: plot.y1, p1: plot.y0 },
+        x: Axis {
+            ticks: x_ticks,
+            p0: plot.x0,
+            p1: plot.x1,
+        },
+        y: Axis {
+            ticks: y_ticks,
+            p0: plot.y1,
+            p1: plot.y0,
+        },
         legend,
     }
 }
 
 fn legend_entries(chart: &Chart) -> Vec<usize> {
-    (0..chart.series.len()).filter(|&k| !chart.series[k].label.is_empty()).collect()
+    (0..chart.series.len())
+        .filter(|&k| !chart.series[k].label.is_empty())
+        .collect()
 }
 
 fn legend_size(chart: &Chart, entries: &[usize]) -> (f64, f64) {
-    let text = entries.iter().map(|&k| text_width(&chart.series[k].label, LEGEND_SIZE)).fold(0.0, f64::max);
-    (2.0 * LEGEND_PAD + LEGEND_SAMPLE + 6.0 + text, 2.0 * LEGEND_PAD + LEGEND_ROW * entries.len() as f64 - 4.0)
+    let text = entries
+        .iter()
+        .map(|&k| text_width(&chart.series[k].label, LEGEND_SIZE))
+        .fold(0.0, f64::max);
+    (
+        2.0 * LEGEND_PAD + LEGEND_SAMPLE + 6.0 + text,
+        2.0 * LEGEND_PAD + LEGEND_ROW * entries.len() as f64 - 4.0,
+    )
 }
 
 /// Pixel positions sampled along everything drawn in the plot (points, and segments every few
@@ -792,13 +989,31 @@ fn drawn_samples(chart: &Chart, l: &Layout) -> Vec<(f64, f64)> {
             }
         }
     };
-    for line in chart.hlines.iter().filter(|r| !r.label.is_empty() && l.y.ok(r.value)) {
+    for line in chart
+        .hlines
+        .iter()
+        .filter(|r| !r.label.is_empty() && l.y.ok(r.value))
+    {
         let w = text_width(&line.label, NOTE_SIZE);
-        label_box(l.plot.x1 - 4.0 - w, l.y.px(line.value) - 4.0 - NOTE_SIZE, w, NOTE_SIZE);
+        label_box(
+            l.plot.x1 - 4.0 - w,
+            l.y.px(line.value) - 4.0 - NOTE_SIZE,
+            w,
+            NOTE_SIZE,
+        );
     }
-    for line in chart.vlines.iter().filter(|r| !r.label.is_empty() && l.x.ok(r.value)) {
+    for line in chart
+        .vlines
+        .iter()
+        .filter(|r| !r.label.is_empty() && l.x.ok(r.value))
+    {
         let w = text_width(&line.label, NOTE_SIZE);
-        label_box(l.x.px(line.value) - 4.0 - NOTE_SIZE, l.plot.y0 + 6.0, NOTE_SIZE, w);
+        label_box(
+            l.x.px(line.value) - 4.0 - NOTE_SIZE,
+            l.plot.y0 + 6.0,
+            NOTE_SIZE,
+            w,
+        );
     }
     out
 }
@@ -822,7 +1037,12 @@ fn place_legend(chart: &Chart, l: &Layout, size: (f64, f64), pos: LegendPosition
     let (w, h) = size;
     let p = l.plot;
     let m = 8.0;
-    let at = |x0: f64, y0: f64| Rect { x0, y0, x1: x0 + w, y1: y0 + h };
+    let at = |x0: f64, y0: f64| Rect {
+        x0,
+        y0,
+        x1: x0 + w,
+        y1: y0 + h,
+    };
     let tr = at(p.x1 - m - w, p.y0 + m);
     let tl = at(p.x0 + m, p.y0 + m);
     let br = at(p.x1 - m - w, p.y1 - m - h);
@@ -842,7 +1062,12 @@ fn place_legend(chart: &Chart, l: &Layout, size: (f64, f64), pos: LegendPosition
             let hard = drawn_samples(chart, l);
             let soft = ref_line_samples(chart, l);
             let count = |r: &Rect, pts: &[(f64, f64)]| {
-                let g = Rect { x0: r.x0 - 5.0, y0: r.y0 - 5.0, x1: r.x1 + 5.0, y1: r.y1 + 5.0 };
+                let g = Rect {
+                    x0: r.x0 - 5.0,
+                    y0: r.y0 - 5.0,
+                    x1: r.x1 + 5.0,
+                    y1: r.y1 + 5.0,
+                };
                 pts.iter().filter(|(x, y)| g.contains(*x, *y)).count()
             };
             // No data under the legend; among such places, the one crossing the fewest
@@ -859,8 +1084,16 @@ fn place_legend(chart: &Chart, l: &Layout, size: (f64, f64), pos: LegendPosition
 ///
 /// Fixed ranges that [`Chart::validate`] would refuse are ignored (the data range is used).
 pub fn render_svg(chart: &Chart) -> String {
-    let w = if chart.width.is_finite() && chart.width > 0.0 { chart.width } else { 800.0 };
-    let h = if chart.height.is_finite() && chart.height > 0.0 { chart.height } else { 500.0 };
+    let w = if chart.width.is_finite() && chart.width > 0.0 {
+        chart.width
+    } else {
+        800.0
+    };
+    let h = if chart.height.is_finite() && chart.height > 0.0 {
+        chart.height
+    } else {
+        500.0
+    };
     svg_sized(chart, w, h)
 }
 
@@ -898,7 +1131,10 @@ fn svg_sized(chart_in: &Chart, w: f64, h: f64) -> String {
         f(p.y1 - p.y0 + 12.0)
     );
     // Grid.
-    let _ = write!(s, "<g class=\"grid\" stroke=\"#e3e3e3\" stroke-width=\"1\" fill=\"none\">");
+    let _ = write!(
+        s,
+        "<g class=\"grid\" stroke=\"#e3e3e3\" stroke-width=\"1\" fill=\"none\">"
+    );
     for &v in &l.x.ticks.major {
         let x = l.x.px(v);
         let _ = write!(s, "<path d=\"M{} {}V{}\"/>", f(x), f(p.y0), f(p.y1));
@@ -917,7 +1153,10 @@ fn svg_sized(chart_in: &Chart, w: f64, h: f64) -> String {
         f(p.x1 - p.x0),
         f(p.y1 - p.y0)
     );
-    let _ = write!(s, "<g class=\"ticks\" stroke=\"#000000\" stroke-width=\"1\" fill=\"none\"><path d=\"");
+    let _ = write!(
+        s,
+        "<g class=\"ticks\" stroke=\"#000000\" stroke-width=\"1\" fill=\"none\"><path d=\""
+    );
     for &v in &l.x.ticks.major {
         let _ = write!(s, "M{} {}v{}", f(l.x.px(v)), f(p.y1), TICK_LEN);
     }
@@ -932,7 +1171,10 @@ fn svg_sized(chart_in: &Chart, w: f64, h: f64) -> String {
     }
     let _ = writeln!(s, "\"/></g>");
     // Tick labels.
-    let _ = write!(s, "<g class=\"tick-labels\" font-size=\"{TICK_SIZE}\" fill=\"#000000\">");
+    let _ = write!(
+        s,
+        "<g class=\"tick-labels\" font-size=\"{TICK_SIZE}\" fill=\"#000000\">"
+    );
     for (v, lab) in l.x.ticks.major.iter().zip(tick_labels(&l.x.ticks)) {
         let _ = write!(
             s,
@@ -1039,10 +1281,20 @@ fn svg_sized(chart_in: &Chart, w: f64, h: f64) -> String {
                     pen_down = false;
                     continue;
                 }
-                let _ = write!(d, "{}{} {}", if pen_down { "L" } else { "M" }, f(l.x.px(x)), f(l.y.px(y)));
+                let _ = write!(
+                    d,
+                    "{}{} {}",
+                    if pen_down { "L" } else { "M" },
+                    f(l.x.px(x)),
+                    f(l.y.px(y))
+                );
                 pen_down = true;
             }
-            let dash = if st.dashed { " stroke-dasharray=\"8 5\"" } else { "" };
+            let dash = if st.dashed {
+                " stroke-dasharray=\"8 5\""
+            } else {
+                ""
+            };
             let _ = writeln!(
                 s,
                 "<path class=\"series\" data-series=\"{k}\" d=\"{d}\" fill=\"none\" stroke=\"{c}\" stroke-width=\"2\" stroke-linejoin=\"round\" stroke-linecap=\"round\"{dash}/>"
@@ -1060,7 +1312,10 @@ fn svg_sized(chart_in: &Chart, w: f64, h: f64) -> String {
             } else {
                 format!("fill=\"{c}\" stroke=\"#ffffff\" stroke-width=\"0.8\"")
             };
-            let _ = writeln!(s, "<path class=\"series-points\" data-series=\"{k}\" d=\"{d}\" {paint}/>");
+            let _ = writeln!(
+                s,
+                "<path class=\"series-points\" data-series=\"{k}\" d=\"{d}\" {paint}/>"
+            );
         }
     }
     let _ = writeln!(s, "</g>");
@@ -1088,8 +1343,16 @@ fn svg_sized(chart_in: &Chart, w: f64, h: f64) -> String {
         if !m.label.is_empty() {
             let tw = text_width(&m.label, NOTE_SIZE);
             let right_side = x + 9.0 + tw <= p.x1 - 2.0;
-            let (tx, anchor) = if right_side { (x + 9.0, "start") } else { (x - 9.0, "end") };
-            let ty = if y - 9.0 - NOTE_SIZE > p.y0 { y - 9.0 } else { y + 9.0 + NOTE_SIZE };
+            let (tx, anchor) = if right_side {
+                (x + 9.0, "start")
+            } else {
+                (x - 9.0, "end")
+            };
+            let ty = if y - 9.0 - NOTE_SIZE > p.y0 {
+                y - 9.0
+            } else {
+                y + 9.0 + NOTE_SIZE
+            };
             let _ = write!(
                 notes,
                 "<text x=\"{}\" y=\"{}\" font-size=\"{NOTE_SIZE}\" text-anchor=\"{anchor}\" fill=\"{c}\" stroke=\"#ffffff\" stroke-width=\"3\" paint-order=\"stroke\">{}</text>",
@@ -1117,7 +1380,11 @@ fn svg_sized(chart_in: &Chart, w: f64, h: f64) -> String {
             let cy = r.y0 + LEGEND_PAD + LEGEND_ROW * row as f64 + 0.5 * (LEGEND_ROW - 4.0);
             let x0 = r.x0 + LEGEND_PAD;
             if st.line {
-                let dash = if st.dashed { " stroke-dasharray=\"8 5\"" } else { "" };
+                let dash = if st.dashed {
+                    " stroke-dasharray=\"8 5\""
+                } else {
+                    ""
+                };
                 let _ = write!(
                     s,
                     "<path d=\"M{} {}h{LEGEND_SAMPLE}\" stroke=\"{c}\" stroke-width=\"2\"{dash}/>",
@@ -1131,7 +1398,11 @@ fn svg_sized(chart_in: &Chart, w: f64, h: f64) -> String {
                 } else {
                     format!("fill=\"{c}\"")
                 };
-                let _ = write!(s, "<path d=\"{}\" {paint}/>", marker_path(st.shape, x0 + 0.5 * LEGEND_SAMPLE, cy, 4.0));
+                let _ = write!(
+                    s,
+                    "<path d=\"{}\" {paint}/>",
+                    marker_path(st.shape, x0 + 0.5 * LEGEND_SAMPLE, cy, 4.0)
+                );
             }
             let _ = write!(
                 s,
@@ -1166,7 +1437,10 @@ fn svg_sized(chart_in: &Chart, w: f64, h: f64) -> String {
 pub fn render_png(chart: &Chart, width_px: u32, height_px: u32) -> Result<Vec<u8>, PlotError> {
     chart.validate()?;
     if width_px == 0 || height_px == 0 || width_px > 20_000 || height_px > 20_000 {
-        return Err(PlotError::InvalidSize { width: width_px as f64, height: height_px as f64 });
+        return Err(PlotError::InvalidSize {
+            width: width_px as f64,
+            height: height_px as f64,
+        });
     }
     let lw = chart.width;
     let lh = lw * height_px as f64 / width_px as f64;
@@ -1176,13 +1450,23 @@ pub fn render_png(chart: &Chart, width_px: u32, height_px: u32) -> Result<Vec<u8
         fontdb: crate::font::fontdb(),
         ..resvg::usvg::Options::default()
     };
-    let tree = resvg::usvg::Tree::from_str(&svg, &opt).map_err(|e| PlotError::Svg(e.to_string()))?;
-    let mut pixmap = resvg::tiny_skia::Pixmap::new(width_px, height_px)
-        .ok_or(PlotError::InvalidSize { width: width_px as f64, height: height_px as f64 })?;
+    let tree =
+        resvg::usvg::Tree::from_str(&svg, &opt).map_err(|e| PlotError::Svg(e.to_string()))?;
+    let mut pixmap =
+        resvg::tiny_skia::Pixmap::new(width_px, height_px).ok_or(PlotError::InvalidSize {
+            width: width_px as f64,
+            height: height_px as f64,
+        })?;
     pixmap.fill(resvg::tiny_skia::Color::WHITE);
     let scale = width_px as f32 / lw as f32;
-    resvg::render(&tree, resvg::tiny_skia::Transform::from_scale(scale, scale), &mut pixmap.as_mut());
-    pixmap.encode_png().map_err(|e| PlotError::Png(e.to_string()))
+    resvg::render(
+        &tree,
+        resvg::tiny_skia::Transform::from_scale(scale, scale),
+        &mut pixmap.as_mut(),
+    );
+    pixmap
+        .encode_png()
+        .map_err(|e| PlotError::Png(e.to_string()))
 }
 
 fn with_suffix(stem: &Path, suffix: &str) -> PathBuf {
@@ -1197,10 +1481,15 @@ fn with_suffix(stem: &Path, suffix: &str) -> PathBuf {
 pub fn write_chart(path_stem: &Path, chart: &Chart) -> Result<(), PlotError> {
     chart.validate()?;
     let svg = render_svg(chart);
-    let png = render_png(chart, (2.0 * chart.width).round() as u32, (2.0 * chart.height).round() as u32)?;
+    let png = render_png(
+        chart,
+        (2.0 * chart.width).round() as u32,
+        (2.0 * chart.height).round() as u32,
+    )?;
     for (suffix, bytes) in [(".svg", svg.as_bytes()), (".png", png.as_slice())] {
         let path = with_suffix(path_stem, suffix);
-        frostdem_format::write_atomic(&path, bytes).map_err(|source| PlotError::Io { path, source })?;
+        frostdem_format::write_atomic(&path, bytes)
+            .map_err(|source| PlotError::Io { path, source })?;
     }
     Ok(())
 }

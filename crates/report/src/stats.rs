@@ -102,7 +102,9 @@ pub enum StatsError {
         top: f64,
     },
     /// The container has no positive cross-section or height.
-    #[error("the container has cross-section {area} m² and height range [{z_min}, {z_max}] m: no volume")]
+    #[error(
+        "the container has cross-section {area} m² and height range [{z_min}, {z_max}] m: no volume"
+    )]
     DegenerateContainer {
         /// Cross-section \[m²\].
         area: f64,
@@ -183,10 +185,23 @@ pub fn summarize(values: &[f64]) -> Summary {
     let n = v.len();
     if n == 0 {
         let nan = f64::NAN;
-        return Summary { count: 0, min: nan, p05: nan, median: nan, p95: nan, max: nan, mean: nan, std: nan };
+        return Summary {
+            count: 0,
+            min: nan,
+            p05: nan,
+            median: nan,
+            p95: nan,
+            max: nan,
+            mean: nan,
+            std: nan,
+        };
     }
     let mean = v.iter().sum::<f64>() / n as f64;
-    let std = if n > 1 { (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt() } else { 0.0 };
+    let std = if n > 1 {
+        (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt()
+    } else {
+        0.0
+    };
     Summary {
         count: n,
         min: v[0],
@@ -308,7 +323,13 @@ pub struct Slab {
 
 /// The solid-fraction profile of `packing` over `[z_min, z_max]` \[m\] in slabs of `thickness` \[m\]
 /// (the last one may be thinner), for a container cross-section `area` \[m²\].
-pub fn solid_fraction_profile(packing: &PackingFile, area: f64, z_min: f64, z_max: f64, thickness: f64) -> Vec<Slab> {
+pub fn solid_fraction_profile(
+    packing: &PackingFile,
+    area: f64,
+    z_min: f64,
+    z_max: f64,
+    thickness: f64,
+) -> Vec<Slab> {
     if !(thickness > 0.0 && z_max > z_min && area > 0.0) {
         return Vec::new();
     }
@@ -316,8 +337,17 @@ pub fn solid_fraction_profile(packing: &PackingFile, area: f64, z_min: f64, z_ma
     let mut slabs: Vec<Slab> = (0..n)
         .map(|k| {
             let lo = z_min + k as f64 * thickness;
-            let hi = if k + 1 == n { z_max } else { z_min + (k + 1) as f64 * thickness };
-            Slab { z_min: lo, z_max: hi, particle_volume: 0.0, solid_fraction: 0.0 }
+            let hi = if k + 1 == n {
+                z_max
+            } else {
+                z_min + (k + 1) as f64 * thickness
+            };
+            Slab {
+                z_min: lo,
+                z_max: hi,
+                particle_volume: 0.0,
+                solid_fraction: 0.0,
+            }
         })
         .collect();
     for p in &packing.particles {
@@ -372,7 +402,9 @@ pub fn rattlers(candidate: &[bool], contacts: &[(usize, usize)], threshold: u32)
         adj[j].push(i);
     }
     let mut rattler = vec![false; n];
-    let mut stack: Vec<usize> = (0..n).filter(|&k| candidate[k] && z[k] < threshold).collect();
+    let mut stack: Vec<usize> = (0..n)
+        .filter(|&k| candidate[k] && z[k] < threshold)
+        .collect();
     for &k in &stack {
         rattler[k] = true;
     }
@@ -446,7 +478,8 @@ pub fn symmetric_eigenvalues(a: &[[f64; 3]; 3]) -> [f64; 3] {
             b[i][j] = (a[i][j] - if i == j { q } else { 0.0 }) / p;
         }
     }
-    let det = b[0][0] * (b[1][1] * b[2][2] - b[1][2] * b[2][1]) - b[0][1] * (b[1][0] * b[2][2] - b[1][2] * b[2][0])
+    let det = b[0][0] * (b[1][1] * b[2][2] - b[1][2] * b[2][1])
+        - b[0][1] * (b[1][0] * b[2][2] - b[1][2] * b[2][0])
         + b[0][2] * (b[1][0] * b[2][1] - b[1][1] * b[2][0]);
     let phi = (det / 2.0).clamp(-1.0, 1.0).acos() / 3.0;
     let e1 = q + 2.0 * p * phi.cos();
@@ -458,14 +491,25 @@ pub fn symmetric_eigenvalues(a: &[[f64; 3]; 3]) -> [f64; 3] {
 }
 
 fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
 }
 
 /// Unit eigenvector of symmetric `a` for eigenvalue `e` (the largest cross product of two rows
 /// of A − eI); for a repeated eigenvalue any vector of its space.
 fn eigenvector(a: &[[f64; 3]; 3], e: f64) -> [f64; 3] {
-    let rows: Vec<[f64; 3]> =
-        (0..3).map(|i| [a[i][0] - if i == 0 { e } else { 0.0 }, a[i][1] - if i == 1 { e } else { 0.0 }, a[i][2] - if i == 2 { e } else { 0.0 }]).collect();
+    let rows: Vec<[f64; 3]> = (0..3)
+        .map(|i| {
+            [
+                a[i][0] - if i == 0 { e } else { 0.0 },
+                a[i][1] - if i == 1 { e } else { 0.0 },
+                a[i][2] - if i == 2 { e } else { 0.0 },
+            ]
+        })
+        .collect();
     let norm = |v: [f64; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
     let mut best = [0.0; 3];
     for (i, j) in [(0, 1), (0, 2), (1, 2)] {
@@ -476,11 +520,19 @@ fn eigenvector(a: &[[f64; 3]; 3], e: f64) -> [f64; 3] {
     }
     if norm(best) < 1e-12 {
         // A − eI has rank ≤ 1: any vector orthogonal to its non-zero row, or any vector.
-        let r = rows.iter().copied().max_by(|x, y| norm(*x).total_cmp(&norm(*y))).unwrap_or([0.0; 3]);
+        let r = rows
+            .iter()
+            .copied()
+            .max_by(|x, y| norm(*x).total_cmp(&norm(*y)))
+            .unwrap_or([0.0; 3]);
         if norm(r) < 1e-12 {
             return [0.0, 0.0, 1.0];
         }
-        let t = if r[0].abs() < 0.9 * norm(r) { [1.0, 0.0, 0.0] } else { [0.0, 1.0, 0.0] };
+        let t = if r[0].abs() < 0.9 * norm(r) {
+            [1.0, 0.0, 0.0]
+        } else {
+            [0.0, 1.0, 0.0]
+        };
         best = cross(r, t);
     }
     let n = norm(best);
@@ -557,7 +609,12 @@ pub struct Distribution {
 impl Distribution {
     /// A distribution of `values` (its summary computed here).
     pub fn new(name: impl Into<String>, unit: impl Into<String>, values: Vec<f64>) -> Distribution {
-        Distribution { name: name.into(), unit: unit.into(), summary: summarize(&values), values }
+        Distribution {
+            name: name.into(),
+            unit: unit.into(),
+            summary: summarize(&values),
+            values,
+        }
     }
 }
 
@@ -625,7 +682,12 @@ pub struct PackingStats {
 impl PackingStats {
     /// Adds a distribution (for example `("contact_conductance", "W/K", values)` from the
     /// solver); a distribution of the same name is replaced.
-    pub fn add_distribution(&mut self, name: impl Into<String>, unit: impl Into<String>, values: Vec<f64>) {
+    pub fn add_distribution(
+        &mut self,
+        name: impl Into<String>,
+        unit: impl Into<String>,
+        values: Vec<f64>,
+    ) {
         let d = Distribution::new(name, unit, values);
         match self.distributions.iter_mut().find(|x| x.name == d.name) {
             Some(slot) => *slot = d,
@@ -636,7 +698,11 @@ impl PackingStats {
     /// Adds a scalar (for example `("effective_conductivity", "W/(m K)", k)`); a scalar of the
     /// same name is replaced.
     pub fn add_scalar(&mut self, name: impl Into<String>, unit: impl Into<String>, value: f64) {
-        let s = Scalar { name: name.into(), unit: unit.into(), value };
+        let s = Scalar {
+            name: name.into(),
+            unit: unit.into(),
+            value,
+        };
         match self.extra_scalars.iter_mut().find(|x| x.name == s.name) {
             Some(slot) => *slot = s,
             None => self.extra_scalars.push(s),
@@ -651,24 +717,40 @@ impl PackingStats {
     /// Every scalar of the statistics as `(name, unit, value)`, in table order (counts as
     /// floats). Distribution summaries and the profile are not included.
     pub fn scalars(&self) -> Vec<Scalar> {
-        let s = |name: &str, unit: &str, value: f64| Scalar { name: name.into(), unit: unit.into(), value };
+        let s = |name: &str, unit: &str, value: f64| Scalar {
+            name: name.into(),
+            unit: unit.into(),
+            value,
+        };
         let mut v = vec![
             s("particle_count", "-", self.particle_count as f64),
             s("sample_count", "-", self.sample_count as f64),
             s("bottom_plate_count", "-", self.bottom_plate_count as f64),
             s("top_plate_count", "-", self.top_plate_count as f64),
             s("contact_count", "-", self.contact_count as f64),
-            s("sample_contact_count", "-", self.sample_contact_count as f64),
+            s(
+                "sample_contact_count",
+                "-",
+                self.sample_contact_count as f64,
+            ),
             s("column_height", "m", self.column_height),
             s("z_bottom_plate", "m", self.z_bottom_plate),
             s("z_top_plate", "m", self.z_top_plate),
             s("solid_fraction", "-", self.solid_fraction),
             s("sample_solid_fraction", "-", self.sample_solid_fraction),
             s("coordination_mean", "-", self.coordination.mean),
-            s("coordination_mean_without_rattlers", "-", self.coordination.mean_without_rattlers),
+            s(
+                "coordination_mean_without_rattlers",
+                "-",
+                self.coordination.mean_without_rattlers,
+            ),
             s("rattler_count", "-", self.coordination.rattler_count as f64),
             s("rattler_fraction", "-", self.coordination.rattler_fraction),
-            s("under_coordinated_count", "-", self.coordination.under_coordinated_count as f64),
+            s(
+                "under_coordinated_count",
+                "-",
+                self.coordination.under_coordinated_count as f64,
+            ),
         ];
         if let Some(f) = &self.fabric {
             v.extend([
@@ -686,11 +768,20 @@ impl PackingStats {
 }
 
 /// Computes the statistics of `packing`, labelled `name` (see the module documentation).
-pub fn packing_stats(name: &str, packing: &PackingFile, opt: &StatsOptions) -> Result<PackingStats, StatsError> {
+pub fn packing_stats(
+    name: &str,
+    packing: &PackingFile,
+    opt: &StatsOptions,
+) -> Result<PackingStats, StatsError> {
     let n = packing.particles.len();
     for (index, c) in packing.contacts.iter().enumerate() {
         if c.i as usize >= n || c.j as usize >= n {
-            return Err(StatsError::ContactIndex { index, i: c.i, j: c.j, count: n });
+            return Err(StatsError::ContactIndex {
+                index,
+                i: c.i,
+                j: c.j,
+                count: n,
+            });
         }
     }
     let cont = &packing.container;
@@ -698,48 +789,77 @@ pub fn packing_stats(name: &str, packing: &PackingFile, opt: &StatsOptions) -> R
     let z_bottom_plate = opt.z_bottom_plate;
     let z_top_plate = opt.z_top_plate.unwrap_or(column_height - opt.top_plate_gap);
     if !(z_bottom_plate.is_finite() && z_top_plate.is_finite() && z_top_plate > z_bottom_plate) {
-        return Err(StatsError::PlatesOutOfOrder { bottom: z_bottom_plate, top: z_top_plate });
+        return Err(StatsError::PlatesOutOfOrder {
+            bottom: z_bottom_plate,
+            top: z_top_plate,
+        });
     }
     if opt.slab_thickness.is_none() && opt.slab_count == 0 {
-        return Err(StatsError::InvalidOption { option: "slab_count", message: "must be at least 1".into() });
+        return Err(StatsError::InvalidOption {
+            option: "slab_count",
+            message: "must be at least 1".into(),
+        });
     }
     if let Some(t) = opt.slab_thickness
-        && !(t > 0.0 && t.is_finite()) {
-            return Err(StatsError::InvalidOption { option: "slab_thickness", message: format!("must be > 0 m, got {t}") });
-        }
+        && !(t > 0.0 && t.is_finite())
+    {
+        return Err(StatsError::InvalidOption {
+            option: "slab_thickness",
+            message: format!("must be > 0 m, got {t}"),
+        });
+    }
     let (area, z_min, z_max) = match &cont.cylinder {
         Some(c) => (PI * c.radius * c.radius, c.z_min, c.z_max),
         None => (cont.box_size[0] * cont.box_size[1], 0.0, column_height),
     };
-    if !(area > 0.0 && area.is_finite() && z_max > z_min && z_min.is_finite() && z_max.is_finite()) {
+    if !(area > 0.0 && area.is_finite() && z_max > z_min && z_min.is_finite() && z_max.is_finite())
+    {
         return Err(StatsError::DegenerateContainer { area, z_min, z_max });
     }
 
     // Plates and sample.
     let zc: Vec<f64> = packing.particles.iter().map(|p| p.center[2]).collect();
-    let in_sample: Vec<bool> = zc.iter().map(|&z| z >= z_bottom_plate && z <= z_top_plate).collect();
+    let in_sample: Vec<bool> = zc
+        .iter()
+        .map(|&z| z >= z_bottom_plate && z <= z_top_plate)
+        .collect();
     let bottom_plate_count = zc.iter().filter(|&&z| z < z_bottom_plate).count();
     let top_plate_count = zc.iter().filter(|&&z| z > z_top_plate).count();
     let sample_count = in_sample.iter().filter(|&&s| s).count();
 
     // Solid fraction.
     let volume_in = |lo: f64, hi: f64| -> f64 {
-        packing.particles.iter().map(|p| sphere_slab_volume(p.center[2], p.radius, lo, hi)).sum()
+        packing
+            .particles
+            .iter()
+            .map(|p| sphere_slab_volume(p.center[2], p.radius, lo, hi))
+            .sum()
     };
     let reference_volume = area * (z_max - z_min);
     let particle_volume = volume_in(z_min, z_max);
-    let sample_solid_fraction = volume_in(z_bottom_plate, z_top_plate) / (area * (z_top_plate - z_bottom_plate));
-    let thickness = opt.slab_thickness.unwrap_or((z_max - z_min) / opt.slab_count as f64);
+    let sample_solid_fraction =
+        volume_in(z_bottom_plate, z_top_plate) / (area * (z_top_plate - z_bottom_plate));
+    let thickness = opt
+        .slab_thickness
+        .unwrap_or((z_max - z_min) / opt.slab_count as f64);
     let profile = solid_fraction_profile(packing, area, z_min, z_max, thickness);
 
     // Contacts and coordination.
-    let contacts: Vec<&frostdem_format::Contact> =
-        packing.contacts.iter().filter(|c| counted(c, opt.min_overlap)).collect();
-    let sample_contacts: Vec<&&frostdem_format::Contact> =
-        contacts.iter().filter(|c| in_sample[c.i as usize] || in_sample[c.j as usize]).collect();
+    let contacts: Vec<&frostdem_format::Contact> = packing
+        .contacts
+        .iter()
+        .filter(|c| counted(c, opt.min_overlap))
+        .collect();
+    let sample_contacts: Vec<&&frostdem_format::Contact> = contacts
+        .iter()
+        .filter(|c| in_sample[c.i as usize] || in_sample[c.j as usize])
+        .collect();
     let z_all = coordination_numbers(packing, opt.min_overlap);
     let z_sample: Vec<u32> = (0..n).filter(|&k| in_sample[k]).map(|k| z_all[k]).collect();
-    let pairs: Vec<(usize, usize)> = contacts.iter().map(|c| (c.i as usize, c.j as usize)).collect();
+    let pairs: Vec<(usize, usize)> = contacts
+        .iter()
+        .map(|c| (c.i as usize, c.j as usize))
+        .collect();
     let rattler = rattlers(&in_sample, &pairs, opt.rattler_threshold);
     let rattler_count = (0..n).filter(|&k| in_sample[k] && rattler[k]).count();
     let backbone_contacts: usize = pairs
@@ -753,12 +873,27 @@ pub fn packing_stats(name: &str, packing: &PackingFile, opt: &StatsOptions) -> R
         histogram[z as usize] += 1;
     }
     let coordination = Coordination {
-        mean: if sample_count > 0 { z_sample.iter().map(|&z| z as f64).sum::<f64>() / sample_count as f64 } else { f64::NAN },
-        mean_without_rattlers: if backbone > 0 { backbone_contacts as f64 / backbone as f64 } else { f64::NAN },
+        mean: if sample_count > 0 {
+            z_sample.iter().map(|&z| z as f64).sum::<f64>() / sample_count as f64
+        } else {
+            f64::NAN
+        },
+        mean_without_rattlers: if backbone > 0 {
+            backbone_contacts as f64 / backbone as f64
+        } else {
+            f64::NAN
+        },
         rattler_threshold: opt.rattler_threshold,
         rattler_count,
-        rattler_fraction: if sample_count > 0 { rattler_count as f64 / sample_count as f64 } else { f64::NAN },
-        under_coordinated_count: z_sample.iter().filter(|&&z| z < opt.rattler_threshold).count(),
+        rattler_fraction: if sample_count > 0 {
+            rattler_count as f64 / sample_count as f64
+        } else {
+            f64::NAN
+        },
+        under_coordinated_count: z_sample
+            .iter()
+            .filter(|&&z| z < opt.rattler_threshold)
+            .count(),
         histogram,
     };
     let fabric = fabric(sample_contacts.iter().map(|c| c.branch));
@@ -767,12 +902,29 @@ pub fn packing_stats(name: &str, packing: &PackingFile, opt: &StatsOptions) -> R
         Distribution::new(
             "radius",
             "m",
-            packing.particles.iter().zip(&in_sample).filter(|(_, s)| **s).map(|(p, _)| p.radius).collect(),
+            packing
+                .particles
+                .iter()
+                .zip(&in_sample)
+                .filter(|(_, s)| **s)
+                .map(|(p, _)| p.radius)
+                .collect(),
         ),
-        Distribution::new("coordination", "-", z_sample.iter().map(|&z| z as f64).collect()),
-        Distribution::new("overlap", "m", sample_contacts.iter().map(|c| c.overlap).collect()),
+        Distribution::new(
+            "coordination",
+            "-",
+            z_sample.iter().map(|&z| z as f64).collect(),
+        ),
+        Distribution::new(
+            "overlap",
+            "m",
+            sample_contacts.iter().map(|c| c.overlap).collect(),
+        ),
     ];
-    let forces: Vec<f64> = sample_contacts.iter().filter_map(|c| c.normal_force).collect();
+    let forces: Vec<f64> = sample_contacts
+        .iter()
+        .filter_map(|c| c.normal_force)
+        .collect();
     if !forces.is_empty() {
         distributions.push(Distribution::new("normal_force", "N", forces));
     }
@@ -852,7 +1004,10 @@ pub struct Comparison {
 /// Compares two packings' statistics (`b − a`).
 pub fn compare(a: &PackingStats, b: &PackingStats) -> Comparison {
     let (sa, sb) = (a.scalars(), b.scalars());
-    let mut names: Vec<(String, String)> = sa.iter().map(|s| (s.name.clone(), s.unit.clone())).collect();
+    let mut names: Vec<(String, String)> = sa
+        .iter()
+        .map(|s| (s.name.clone(), s.unit.clone()))
+        .collect();
     for s in &sb {
         if !names.iter().any(|(n, _)| *n == s.name) {
             names.push((s.name.clone(), s.unit.clone()));
@@ -863,10 +1018,20 @@ pub fn compare(a: &PackingStats, b: &PackingStats) -> Comparison {
         .into_iter()
         .map(|(name, unit)| {
             let (x, y) = (get(&sa, &name), get(&sb, &name));
-            ScalarDiff { name, unit, a: x, b: y, diff: y - x }
+            ScalarDiff {
+                name,
+                unit,
+                a: x,
+                b: y,
+                diff: y - x,
+            }
         })
         .collect();
-    let mut dnames: Vec<(String, String)> = a.distributions.iter().map(|d| (d.name.clone(), d.unit.clone())).collect();
+    let mut dnames: Vec<(String, String)> = a
+        .distributions
+        .iter()
+        .map(|d| (d.name.clone(), d.unit.clone()))
+        .collect();
     for d in &b.distributions {
         if !dnames.iter().any(|(n, _)| *n == d.name) {
             dnames.push((d.name.clone(), d.unit.clone()));
@@ -882,10 +1047,21 @@ pub fn compare(a: &PackingStats, b: &PackingStats) -> Comparison {
             };
             let med = |d: Option<&Distribution>| d.map_or(f64::NAN, |d| d.summary.median);
             let mean = |d: Option<&Distribution>| d.map_or(f64::NAN, |d| d.summary.mean);
-            DistributionDiff { median_diff: med(db) - med(da), mean_diff: mean(db) - mean(da), name, unit, ks }
+            DistributionDiff {
+                median_diff: med(db) - med(da),
+                mean_diff: mean(db) - mean(da),
+                name,
+                unit,
+                ks,
+            }
         })
         .collect();
-    Comparison { a: a.name.clone(), b: b.name.clone(), scalars, distributions }
+    Comparison {
+        a: a.name.clone(),
+        b: b.name.clone(),
+        scalars,
+        distributions,
+    }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -906,7 +1082,11 @@ pub fn format_number(v: f64) -> String {
     if (1e-3..1e6).contains(&a) {
         let decimals = (3 - a.log10().floor() as i64).max(0) as usize;
         let s = format!("{v:.decimals$}");
-        if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.').to_string() } else { s }
+        if s.contains('.') {
+            s.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            s
+        }
     } else {
         format!("{v:.3e}")
     }
@@ -919,7 +1099,11 @@ struct Table {
 }
 
 fn label(name: &str, unit: &str) -> String {
-    if unit == "-" || unit.is_empty() { name.to_string() } else { format!("{name} [{unit}]") }
+    if unit == "-" || unit.is_empty() {
+        name.to_string()
+    } else {
+        format!("{name} [{unit}]")
+    }
 }
 
 fn build_table(stats: &[PackingStats]) -> Table {
@@ -944,9 +1128,17 @@ fn build_table(stats: &[PackingStats]) -> Table {
         r.resize(width, String::new());
         rows.push((true, r));
     };
-    let get_scalar = |s: &PackingStats, name: &str| s.scalars().into_iter().find(|x| x.name == name).map(|x| x.value);
+    let get_scalar = |s: &PackingStats, name: &str| {
+        s.scalars()
+            .into_iter()
+            .find(|x| x.name == name)
+            .map(|x| x.value)
+    };
     let push_scalar = |rows: &mut Vec<(bool, Vec<String>)>, name: &str, unit: &str, key: &str| {
-        let vals: Vec<f64> = stats.iter().map(|s| get_scalar(s, key).unwrap_or(f64::NAN)).collect();
+        let vals: Vec<f64> = stats
+            .iter()
+            .map(|s| get_scalar(s, key).unwrap_or(f64::NAN))
+            .collect();
         let mut r = vec![label(name, unit)];
         r.extend(vals.iter().map(|v| format_number(*v)));
         if two {
@@ -973,14 +1165,33 @@ fn build_table(stats: &[PackingStats]) -> Table {
     push_scalar(&mut rows, "top plate z", "m", "z_top_plate");
     section(&mut rows, "solid fraction");
     push_scalar(&mut rows, "overall", "-", "solid_fraction");
-    push_scalar(&mut rows, "sample (between plates)", "-", "sample_solid_fraction");
+    push_scalar(
+        &mut rows,
+        "sample (between plates)",
+        "-",
+        "sample_solid_fraction",
+    );
     section(&mut rows, "coordination (sample)");
     push_scalar(&mut rows, "mean Z", "-", "coordination_mean");
-    push_scalar(&mut rows, "mean Z without rattlers", "-", "coordination_mean_without_rattlers");
+    push_scalar(
+        &mut rows,
+        "mean Z without rattlers",
+        "-",
+        "coordination_mean_without_rattlers",
+    );
     push_scalar(&mut rows, "rattlers", "-", "rattler_count");
     push_scalar(&mut rows, "rattler fraction", "-", "rattler_fraction");
-    push_scalar(&mut rows, "under-coordinated (one pass)", "-", "under_coordinated_count");
-    let zmax = stats.iter().map(|s| s.coordination.histogram.len()).max().unwrap_or(0);
+    push_scalar(
+        &mut rows,
+        "under-coordinated (one pass)",
+        "-",
+        "under_coordinated_count",
+    );
+    let zmax = stats
+        .iter()
+        .map(|s| s.coordination.histogram.len())
+        .max()
+        .unwrap_or(0);
     for k in 0..zmax {
         let vals: Vec<f64> = stats
             .iter()
@@ -1005,7 +1216,12 @@ fn build_table(stats: &[PackingStats]) -> Table {
         push_scalar(&mut rows, "F3", "-", "fabric_f3");
         push_scalar(&mut rows, "F_zz", "-", "fabric_fzz");
         push_scalar(&mut rows, "a = 15/2 (F1 − F3)", "-", "fabric_anisotropy");
-        push_scalar(&mut rows, "a_d = 15/2 √(3/2 F':F')", "-", "fabric_deviatoric_anisotropy");
+        push_scalar(
+            &mut rows,
+            "a_d = 15/2 √(3/2 F':F')",
+            "-",
+            "fabric_deviatoric_anisotropy",
+        );
     }
     // Distributions, in first-seen order.
     let mut dnames: Vec<(String, String)> = Vec::new();
@@ -1020,10 +1236,15 @@ fn build_table(stats: &[PackingStats]) -> Table {
         let mut title = vec![format!("distribution: {}", label(name, unit))];
         title.resize(width, String::new());
         if let Some(c) = &cmp
-            && let Some(ks) = c.distributions.iter().find(|d| d.name == *name).and_then(|d| d.ks) {
-                title[width - 2] = format_number(ks.d);
-                title[width - 1] = format_number(ks.p_value);
-            }
+            && let Some(ks) = c
+                .distributions
+                .iter()
+                .find(|d| d.name == *name)
+                .and_then(|d| d.ks)
+        {
+            title[width - 2] = format_number(ks.d);
+            title[width - 1] = format_number(ks.p_value);
+        }
         rows.push((true, title));
         type Pick = fn(&Summary) -> f64;
         let fields: [(&str, Pick); 8] = [
@@ -1037,7 +1258,10 @@ fn build_table(stats: &[PackingStats]) -> Table {
             ("std", |s| s.std),
         ];
         for (field, pick) in fields {
-            let vals: Vec<f64> = stats.iter().map(|s| s.distribution(name).map_or(f64::NAN, |d| pick(&d.summary))).collect();
+            let vals: Vec<f64> = stats
+                .iter()
+                .map(|s| s.distribution(name).map_or(f64::NAN, |d| pick(&d.summary)))
+                .collect();
             let mut r = vec![format!("  {field}")];
             r.extend(vals.iter().map(|v| format_number(*v)));
             if two {
@@ -1076,10 +1300,15 @@ fn build_table(stats: &[PackingStats]) -> Table {
                 })
             });
             let name = match (same, slabs[0]) {
-                (true, Some(s)) => format!("z {}–{} m", format_number(s.z_min), format_number(s.z_max)),
+                (true, Some(s)) => {
+                    format!("z {}–{} m", format_number(s.z_min), format_number(s.z_max))
+                }
                 _ => format!("slab {} of {nslab} (own heights)", k + 1),
             };
-            let vals: Vec<f64> = slabs.iter().map(|s| s.map_or(f64::NAN, |s| s.solid_fraction)).collect();
+            let vals: Vec<f64> = slabs
+                .iter()
+                .map(|s| s.map_or(f64::NAN, |s| s.solid_fraction))
+                .collect();
             let mut r = vec![name];
             r.extend(vals.iter().map(|v| format_number(*v)));
             if two {
@@ -1147,17 +1376,34 @@ pub fn render_markdown(stats: &[PackingStats]) -> String {
     let t = build_table(stats);
     let cell = |s: &str| s.replace('|', "\\|");
     let mut out = String::new();
-    let _ = writeln!(out, "| {} |", t.header.iter().map(|h| cell(h)).collect::<Vec<_>>().join(" | "));
+    let _ = writeln!(
+        out,
+        "| {} |",
+        t.header
+            .iter()
+            .map(|h| cell(h))
+            .collect::<Vec<_>>()
+            .join(" | ")
+    );
     let _ = writeln!(
         out,
         "|{}|",
-        (0..t.header.len()).map(|k| if k == 0 { ":---" } else { "---:" }).collect::<Vec<_>>().join("|")
+        (0..t.header.len())
+            .map(|k| if k == 0 { ":---" } else { "---:" })
+            .collect::<Vec<_>>()
+            .join("|")
     );
     for (is_section, r) in &t.rows {
         let cells: Vec<String> = r
             .iter()
             .enumerate()
-            .map(|(k, c)| if *is_section && k == 0 { format!("**{}**", cell(c.trim())) } else { cell(c.trim()) })
+            .map(|(k, c)| {
+                if *is_section && k == 0 {
+                    format!("**{}**", cell(c.trim()))
+                } else {
+                    cell(c.trim())
+                }
+            })
             .collect();
         let _ = writeln!(out, "| {} |", cells.join(" | "));
     }
@@ -1167,7 +1413,11 @@ pub fn render_markdown(stats: &[PackingStats]) -> String {
 /// A chart of the solid-fraction profiles (height on the vertical axis), one curve per packing,
 /// drawn as steps over each slab.
 pub fn profile_chart(stats: &[PackingStats]) -> crate::plot::Chart {
-    let mut c = crate::plot::Chart::new("Solid fraction profile", "height z [m]", "solid fraction φ [−]");
+    let mut c = crate::plot::Chart::new(
+        "Solid fraction profile",
+        "height z [m]",
+        "solid fraction φ [−]",
+    );
     c.swap_axes = true;
     for s in stats {
         let mut pts = Vec::with_capacity(2 * s.profile.len());
@@ -1175,10 +1425,20 @@ pub fn profile_chart(stats: &[PackingStats]) -> crate::plot::Chart {
             pts.push((slab.z_min, slab.solid_fraction));
             pts.push((slab.z_max, slab.solid_fraction));
         }
-        c.series.push(crate::plot::Series::line(s.name.clone(), pts));
+        c.series
+            .push(crate::plot::Series::line(s.name.clone(), pts));
     }
-    for (z, label) in stats.first().map_or(vec![], |s| vec![(s.z_bottom_plate, "bottom plate"), (s.z_top_plate, "top plate")]) {
-        c.vlines.push(crate::plot::RefLine { value: z, label: label.into(), color: None });
+    for (z, label) in stats.first().map_or(vec![], |s| {
+        vec![
+            (s.z_bottom_plate, "bottom plate"),
+            (s.z_top_plate, "top plate"),
+        ]
+    }) {
+        c.vlines.push(crate::plot::RefLine {
+            value: z,
+            label: label.into(),
+            color: None,
+        });
     }
     c
 }

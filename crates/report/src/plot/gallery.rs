@@ -16,18 +16,34 @@ pub(super) fn charts() -> Vec<(&'static str, Chart)> {
                 (t, -8.0 + 12.0 * (-t / tau).exp() + 0.3 * ((t * 0.7).sin()))
             })
             .collect();
-        c.series.push(Series::line(format!("sensor at z = {z} mm"), pts));
+        c.series
+            .push(Series::line(format!("sensor at z = {z} mm"), pts));
     }
-    c.hlines.push(RefLine { value: 0.0, label: "0 °C".into(), color: None });
+    c.hlines.push(RefLine {
+        value: 0.0,
+        label: "0 °C".into(),
+        color: None,
+    });
     out.push(("sensor_temperatures", c));
 
     // Front height against time, three runs, one with a gap in its record.
     let mut c = Chart::new("Freezing front", "time t [h]", "front height z_f [mm]");
-    for (k, name) in ["run 1 (T_cold = −5 °C)", "run 2 (T_cold = −10 °C)", "run 3 (T_cold = −15 °C)"].iter().enumerate() {
+    for (k, name) in [
+        "run 1 (T_cold = −5 °C)",
+        "run 2 (T_cold = −10 °C)",
+        "run 3 (T_cold = −15 °C)",
+    ]
+    .iter()
+    .enumerate()
+    {
         let pts = (0..=100)
             .map(|i| {
                 let t = i as f64;
-                let v = if k == 1 && (40..45).contains(&i) { f64::NAN } else { 4.0 * (1.0 + k as f64 * 0.5) * t.sqrt() };
+                let v = if k == 1 && (40..45).contains(&i) {
+                    f64::NAN
+                } else {
+                    4.0 * (1.0 + k as f64 * 0.5) * t.sqrt()
+                };
                 (t, v)
             })
             .collect();
@@ -36,7 +52,11 @@ pub(super) fn charts() -> Vec<(&'static str, Chart)> {
     out.push(("front_height", c));
 
     // Water content against height (profile), with measured reference points.
-    let mut c = Chart::new("Unfrozen water content", "height z [mm]", "volumetric water content θ_w [−]");
+    let mut c = Chart::new(
+        "Unfrozen water content",
+        "height z [mm]",
+        "volumetric water content θ_w [−]",
+    );
     c.swap_axes = true;
     for (k, t) in [2.0, 12.0, 48.0].iter().enumerate() {
         let front = 10.0 + 12.0 * k as f64;
@@ -49,7 +69,12 @@ pub(super) fn charts() -> Vec<(&'static str, Chart)> {
         c.series.push(Series::line(format!("t = {t} h"), pts));
     }
     for (z, w) in [(5.0, 0.07), (20.0, 0.25), (45.0, 0.34)] {
-        c.markers.push(Marker { x: z, y: w, label: format!("probe {z} mm"), color: None });
+        c.markers.push(Marker {
+            x: z,
+            y: w,
+            label: format!("probe {z} mm"),
+            color: None,
+        });
     }
     out.push(("water_content_profile", c));
 
@@ -64,18 +89,39 @@ pub(super) fn charts() -> Vec<(&'static str, Chart)> {
                 (z, -10.0 + 14.0 * (1.0 - (-z / depth).exp()))
             })
             .collect();
-        c.series.push(Series::line_points(format!("t = {t} h"), pts));
+        c.series
+            .push(Series::line_points(format!("t = {t} h"), pts));
     }
     // In a swapped chart, hlines are at y (temperature) values and drawn vertical.
-    c.hlines.push(RefLine { value: 0.0, label: "T = 0 °C".into(), color: None });
-    c.vlines.push(RefLine { value: 30.0, label: "sample top".into(), color: None });
+    c.hlines.push(RefLine {
+        value: 0.0,
+        label: "T = 0 °C".into(),
+        color: None,
+    });
+    c.vlines.push(RefLine {
+        value: 30.0,
+        label: "sample top".into(),
+        color: None,
+    });
     out.push(("temperature_profile", c));
 
     // Work–precision: error against wall time, log–log, one curve per scheme.
-    let mut c = Chart::new("Work–precision", "wall time [s]", "max error ‖T − T_ref‖∞ [K]");
+    let mut c = Chart::new(
+        "Work–precision",
+        "wall time [s]",
+        "max error ‖T − T_ref‖∞ [K]",
+    );
     c.x_log = true;
     c.y_log = true;
-    for (k, (name, order)) in [("explicit Euler", 1.0), ("implicit Euler", 1.0), ("Crank–Nicolson", 2.0), ("BDF2", 2.0)].iter().enumerate() {
+    for (k, (name, order)) in [
+        ("explicit Euler", 1.0),
+        ("implicit Euler", 1.0),
+        ("Crank–Nicolson", 2.0),
+        ("BDF2", 2.0),
+    ]
+    .iter()
+    .enumerate()
+    {
         let pts = (0..6)
             .map(|i| {
                 let n = 10f64 * 2f64.powi(i);
@@ -88,7 +134,11 @@ pub(super) fn charts() -> Vec<(&'static str, Chart)> {
     out.push(("work_precision", c));
 
     // Data everywhere: the legend must go outside.
-    let mut c = Chart::new("Heat flux at six sensors, with a long title that must still fit", "time t [s]", "heat flux q [W/m²]");
+    let mut c = Chart::new(
+        "Heat flux at six sensors, with a long title that must still fit",
+        "time t [s]",
+        "heat flux q [W/m²]",
+    );
     for k in 0..6 {
         let pts = (0..=400)
             .map(|i| {
@@ -96,7 +146,8 @@ pub(super) fn charts() -> Vec<(&'static str, Chart)> {
                 (t, 1e5 * (1.0 + 0.9 * ((t / 3000.0) + k as f64).sin()))
             })
             .collect();
-        c.series.push(Series::line(format!("sensor {}", k + 1), pts));
+        c.series
+            .push(Series::line(format!("sensor {}", k + 1), pts));
     }
     c.series[5].dashed = true;
     out.push(("dense_outside_legend", c));
@@ -109,7 +160,9 @@ fn gallery_layout() {
         let svg = render_svg(&c);
         let doc = resvg::usvg::roxmltree::Document::parse(&svg).unwrap();
         assert_eq!(
-            doc.descendants().filter(|n| n.attribute("class") == Some("legend-entry")).count(),
+            doc.descendants()
+                .filter(|n| n.attribute("class") == Some("legend-entry"))
+                .count(),
             c.series.len(),
             "{name}"
         );

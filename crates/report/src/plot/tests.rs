@@ -19,12 +19,27 @@ fn nice_step_rounds_up_to_1_2_5() {
 
 #[test]
 fn linear_ticks_contain_range_and_use_1_2_5_steps() {
-    for &(lo, hi) in &[(0.0, 1.0), (-3.7, 12.2), (0.013, 0.0171), (273.15, 280.0), (-1e5, 3e6), (5.0, 5.0), (0.0, 86400.0)] {
+    for &(lo, hi) in &[
+        (0.0, 1.0),
+        (-3.7, 12.2),
+        (0.013, 0.0171),
+        (273.15, 280.0),
+        (-1e5, 3e6),
+        (5.0, 5.0),
+        (0.0, 86400.0),
+    ] {
         for max in [3usize, 5, 8, 11] {
             let t = linear_ticks(lo, hi, max, true);
-            assert!(t.min <= lo.min(hi) && t.max >= hi.max(lo), "{t:?} for {lo}..{hi}");
+            assert!(
+                t.min <= lo.min(hi) && t.max >= hi.max(lo),
+                "{t:?} for {lo}..{hi}"
+            );
             assert!(is_125(t.step), "step {} for {lo}..{hi}", t.step);
-            assert!(t.major.len() >= 2 && t.major.len() <= max, "{} ticks, max {max}, {lo}..{hi}", t.major.len());
+            assert!(
+                t.major.len() >= 2 && t.major.len() <= max,
+                "{} ticks, max {max}, {lo}..{hi}",
+                t.major.len()
+            );
             // Equally spaced by the step, first and last at the (expanded) axis ends.
             for w in t.major.windows(2) {
                 assert!(((w[1] - w[0]) - t.step).abs() < 1e-9 * t.step);
@@ -80,9 +95,15 @@ fn tick_labels_are_plain_and_signed() {
 }
 
 fn sample_chart() -> Chart {
-    let mut c = Chart::new("Front height <three runs>", "time t [h]", "front height z_f [m]");
+    let mut c = Chart::new(
+        "Front height <three runs>",
+        "time t [h]",
+        "front height z_f [m]",
+    );
     for (k, name) in ["run A", "run B", "run C & D"].iter().enumerate() {
-        let pts = (0..50).map(|i| (i as f64, 0.01 * (k as f64 + 1.0) * (i as f64).sqrt())).collect();
+        let pts = (0..50)
+            .map(|i| (i as f64, 0.01 * (k as f64 + 1.0) * (i as f64).sqrt()))
+            .collect();
         c.series.push(Series::line(*name, pts));
     }
     c
@@ -97,10 +118,23 @@ fn svg_is_well_formed_with_labels_and_legend() {
         .filter(|n| n.has_tag_name("text"))
         .map(|n| n.children().filter_map(|t| t.text()).collect::<String>())
         .collect();
-    for needle in ["time t [h]", "front height z_f [m]", "Front height <three runs>", "run A", "run B", "run C & D"] {
-        assert!(texts.iter().any(|t| t == needle), "missing text {needle:?} in {texts:?}");
+    for needle in [
+        "time t [h]",
+        "front height z_f [m]",
+        "Front height <three runs>",
+        "run A",
+        "run B",
+        "run C & D",
+    ] {
+        assert!(
+            texts.iter().any(|t| t == needle),
+            "missing text {needle:?} in {texts:?}"
+        );
     }
-    let legend: Vec<_> = doc.descendants().filter(|n| n.attribute("class") == Some("legend-entry")).collect();
+    let legend: Vec<_> = doc
+        .descendants()
+        .filter(|n| n.attribute("class") == Some("legend-entry"))
+        .collect();
     assert_eq!(legend.len(), 3);
     assert!(svg.contains("font-family=\"DejaVu Sans\""));
     // Three distinct colours.
@@ -112,7 +146,10 @@ fn svg_is_well_formed_with_labels_and_legend() {
     colors.dedup();
     assert_eq!(colors.len(), 3);
     // Parses for rendering too.
-    let opt = resvg::usvg::Options { fontdb: crate::font::fontdb(), ..Default::default() };
+    let opt = resvg::usvg::Options {
+        fontdb: crate::font::fontdb(),
+        ..Default::default()
+    };
     resvg::usvg::Tree::from_str(&svg, &opt).unwrap();
 }
 
@@ -120,7 +157,10 @@ fn series_path(svg: &str, k: usize) -> String {
     let doc = resvg::usvg::roxmltree::Document::parse(svg).unwrap();
     let key = k.to_string();
     doc.descendants()
-        .find(|n| n.attribute("class") == Some("series") && n.attribute("data-series") == Some(key.as_str()))
+        .find(|n| {
+            n.attribute("class") == Some("series")
+                && n.attribute("data-series") == Some(key.as_str())
+        })
         .and_then(|n| n.attribute("d"))
         .unwrap()
         .to_string()
@@ -128,16 +168,32 @@ fn series_path(svg: &str, k: usize) -> String {
 
 #[test]
 fn nan_breaks_lines_into_pieces() {
-    let pts = vec![(0.0, 1.0), (1.0, 2.0), (2.0, f64::NAN), (3.0, 3.0), (4.0, 2.0), (f64::INFINITY, 1.0), (6.0, 1.0), (7.0, 2.0)];
+    let pts = vec![
+        (0.0, 1.0),
+        (1.0, 2.0),
+        (2.0, f64::NAN),
+        (3.0, 3.0),
+        (4.0, 2.0),
+        (f64::INFINITY, 1.0),
+        (6.0, 1.0),
+        (7.0, 2.0),
+    ];
     let svg = render_svg(&Chart::new("", "x", "y").with_series(Series::line("s", pts)));
     let d = series_path(&svg, 0);
     assert_eq!(d.matches('M').count(), 3, "{d}");
     assert_eq!(d.matches('L').count(), 3, "{d}");
     // On a log axis, y <= 0 is a gap as well.
-    let mut c = Chart::new("", "x", "y").with_series(Series::line("s", vec![(1.0, 1.0), (2.0, 0.0), (3.0, 10.0), (4.0, 100.0)]));
+    let mut c = Chart::new("", "x", "y").with_series(Series::line(
+        "s",
+        vec![(1.0, 1.0), (2.0, 0.0), (3.0, 10.0), (4.0, 100.0)],
+    ));
     c.y_log = true;
     let d = series_path(&render_svg(&c), 0);
-    assert_eq!((d.matches('M').count(), d.matches('L').count()), (2, 1), "{d}");
+    assert_eq!(
+        (d.matches('M').count(), d.matches('L').count()),
+        (2, 1),
+        "{d}"
+    );
 }
 
 #[test]
@@ -147,19 +203,35 @@ fn swap_axes_puts_x_on_the_vertical_axis() {
     c.swap_axes = true;
     let svg = render_svg(&c);
     let d = series_path(&svg, 0);
-    let nums: Vec<f64> = d.split(['M', 'L', ' ']).filter(|t| !t.is_empty()).map(|t| t.parse().unwrap()).collect();
+    let nums: Vec<f64> = d
+        .split(['M', 'L', ' '])
+        .filter(|t| !t.is_empty())
+        .map(|t| t.parse().unwrap())
+        .collect();
     // From (x=0.1, height 0) to (x=0.3, height 1): right and up (SVG y grows downwards).
     assert!(nums[2] > nums[0] && nums[3] < nums[1], "{d}");
     let doc = resvg::usvg::roxmltree::Document::parse(&svg).unwrap();
-    let ylab = doc.descendants().find(|n| n.attribute("class") == Some("y-label")).unwrap();
+    let ylab = doc
+        .descendants()
+        .find(|n| n.attribute("class") == Some("y-label"))
+        .unwrap();
     assert_eq!(ylab.text(), Some("height z [m]"));
 }
 
 #[test]
 fn png_has_the_requested_size_and_decodes() {
     let mut c = sample_chart();
-    c.markers.push(Marker { x: 20.0, y: 0.05, label: "measured".into(), color: None });
-    c.hlines.push(RefLine { value: 0.04, label: "target".into(), color: None });
+    c.markers.push(Marker {
+        x: 20.0,
+        y: 0.05,
+        label: "measured".into(),
+        color: None,
+    });
+    c.hlines.push(RefLine {
+        value: 0.04,
+        label: "target".into(),
+        color: None,
+    });
     let png = render_png(&c, 640, 400).unwrap();
     assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
     assert_eq!(u32::from_be_bytes(png[16..20].try_into().unwrap()), 640);
@@ -167,7 +239,11 @@ fn png_has_the_requested_size_and_decodes() {
     let img = resvg::tiny_skia::Pixmap::decode_png(&png).unwrap();
     assert_eq!((img.width(), img.height()), (640, 400));
     // Something was drawn: some pixels are neither white nor grey (the series colours).
-    let coloured = img.pixels().iter().filter(|p| p.red() != p.green() || p.green() != p.blue()).count();
+    let coloured = img
+        .pixels()
+        .iter()
+        .filter(|p| p.red() != p.green() || p.green() != p.blue())
+        .count();
     assert!(coloured > 500, "{coloured}");
     // Text was rendered with the embedded font: dark pixels above the plot, in the title band.
     let title_dark = (0..640u32)
@@ -181,7 +257,10 @@ fn png_has_the_requested_size_and_decodes() {
 fn invalid_ranges_are_refused() {
     let mut c = sample_chart();
     c.x_range = Some((1.0, 1.0));
-    assert!(matches!(c.validate(), Err(PlotError::InvalidRange { axis: "x", .. })));
+    assert!(matches!(
+        c.validate(),
+        Err(PlotError::InvalidRange { axis: "x", .. })
+    ));
     c.x_range = Some((0.0, 1.0));
     c.x_log = true;
     assert!(c.validate().is_err());
@@ -218,17 +297,28 @@ fn long_titles_shrink_to_fit() {
     c.title = "A very long title ".repeat(8);
     let svg = render_svg(&c);
     let doc = resvg::usvg::roxmltree::Document::parse(&svg).unwrap();
-    let t = doc.descendants().find(|n| n.attribute("class") == Some("title")).unwrap();
+    let t = doc
+        .descendants()
+        .find(|n| n.attribute("class") == Some("title"))
+        .unwrap();
     let size: f64 = t.attribute("font-size").unwrap().parse().unwrap();
-    assert!((0.6 * TITLE_SIZE - 1e-9..TITLE_SIZE).contains(&size), "{size}");
+    assert!(
+        (0.6 * TITLE_SIZE - 1e-9..TITLE_SIZE).contains(&size),
+        "{size}"
+    );
     // Short titles keep the full size.
     let svg = render_svg(&sample_chart());
-    assert!(svg.contains(&format!("font-size=\"{TITLE_SIZE}\" text-anchor=\"middle\">Front height")));
+    assert!(svg.contains(&format!(
+        "font-size=\"{TITLE_SIZE}\" text-anchor=\"middle\">Front height"
+    )));
 }
 
 #[test]
 fn chart_json_round_trip_with_defaults() {
-    let c: Chart = serde_json::from_str(r#"{"title": "t", "series": [{"label": "a", "points": [[0, 1], [1, 2]]}]}"#).unwrap();
+    let c: Chart = serde_json::from_str(
+        r#"{"title": "t", "series": [{"label": "a", "points": [[0, 1], [1, 2]]}]}"#,
+    )
+    .unwrap();
     assert_eq!(c.width, 800.0);
     assert_eq!(c.series[0].style, Style::Line);
     assert!(render_svg(&c).contains(">a</text>"));

@@ -1,9 +1,13 @@
 use super::*;
-use frostdem_format::{chain, cubic_lattice, packing_from_particles, Particle};
+use frostdem_format::{Particle, chain, cubic_lattice, packing_from_particles};
 
 /// Options that put every particle of a small test packing in the sample.
 fn all_sample(p: &PackingFile) -> StatsOptions {
-    StatsOptions { z_bottom_plate: 0.0, z_top_plate: Some(p.container.column_height), ..StatsOptions::default() }
+    StatsOptions {
+        z_bottom_plate: 0.0,
+        z_top_plate: Some(p.container.column_height),
+        ..StatsOptions::default()
+    }
 }
 
 fn close(a: f64, b: f64, tol: f64) -> bool {
@@ -17,7 +21,10 @@ fn quantiles_of_a_known_set() {
     assert_eq!(s.count, 5);
     assert_eq!((s.min, s.median, s.max, s.mean), (1.0, 3.0, 5.0, 3.0));
     // Type 7: h = 4 q; p05 = 1 + 0.2 (2 − 1), p95 = 4 + 0.8 (5 − 4).
-    assert!(close(s.p05, 1.2, 1e-12) && close(s.p95, 4.8, 1e-12), "{s:?}");
+    assert!(
+        close(s.p05, 1.2, 1e-12) && close(s.p95, 4.8, 1e-12),
+        "{s:?}"
+    );
     // Sample variance of 1..5 is 2.5.
     assert!(close(s.std, 2.5f64.sqrt(), 1e-12));
     // Even count: the median is the midpoint.
@@ -68,17 +75,28 @@ fn cap_volumes() {
     // The lower half.
     assert!(close(sphere_volume_below(0.0, r, 0.0), full / 2.0, 1e-14));
     // A cap of height h = 1 of a sphere of radius 2: π h² (3r − h)/3 = 5π/3.
-    assert!(close(sphere_slab_volume(0.0, r, 1.0, 5.0), 5.0 * PI / 3.0, 1e-14));
+    assert!(close(
+        sphere_slab_volume(0.0, r, 1.0, 5.0),
+        5.0 * PI / 3.0,
+        1e-14
+    ));
 }
 
 #[test]
 fn cubic_lattice_solid_fraction_is_pi_over_6() {
     let p = cubic_lattice(4, 3, 5, 0.01);
     let s = packing_stats("sc", &p, &all_sample(&p)).unwrap();
-    assert!(close(s.solid_fraction, PI / 6.0, 1e-12), "{}", s.solid_fraction);
+    assert!(
+        close(s.solid_fraction, PI / 6.0, 1e-12),
+        "{}",
+        s.solid_fraction
+    );
     assert!(close(s.sample_solid_fraction, PI / 6.0, 1e-12));
     // Slabs one layer thick (2r) hold one layer each: π/6 too.
-    let opt = StatsOptions { slab_thickness: Some(0.02), ..all_sample(&p) };
+    let opt = StatsOptions {
+        slab_thickness: Some(0.02),
+        ..all_sample(&p)
+    };
     let s = packing_stats("sc", &p, &opt).unwrap();
     assert_eq!(s.profile.len(), 5);
     for slab in &s.profile {
@@ -90,13 +108,18 @@ fn cubic_lattice_solid_fraction_is_pi_over_6() {
 fn scatter(n: usize) -> PackingFile {
     let mut x = 12345u64;
     let mut rnd = || {
-        x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        x = x
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         (x >> 11) as f64 / (1u64 << 53) as f64
     };
     let particles = (0..n)
         .map(|_| {
             let r = 0.001 + 0.002 * rnd();
-            Particle { center: [0.003 + 0.03 * rnd(), 0.003 + 0.03 * rnd(), r + 0.05 * rnd()], radius: r }
+            Particle {
+                center: [0.003 + 0.03 * rnd(), 0.003 + 0.03 * rnd(), r + 0.05 * rnd()],
+                radius: r,
+            }
         })
         .collect();
     packing_from_particles(particles, 0.0, "scatter")
@@ -105,12 +128,26 @@ fn scatter(n: usize) -> PackingFile {
 #[test]
 fn slab_profile_integrates_to_the_particle_volume() {
     let p = scatter(300);
-    let total: f64 = p.particles.iter().map(|q| 4.0 / 3.0 * PI * q.radius.powi(3)).sum();
+    let total: f64 = p
+        .particles
+        .iter()
+        .map(|q| 4.0 / 3.0 * PI * q.radius.powi(3))
+        .sum();
     for thickness in [0.0007, 0.0031, 0.01, 0.2] {
-        let opt = StatsOptions { slab_thickness: Some(thickness), ..all_sample(&p) };
+        let opt = StatsOptions {
+            slab_thickness: Some(thickness),
+            ..all_sample(&p)
+        };
         let s = packing_stats("scatter", &p, &opt).unwrap();
-        let by_fraction: f64 = s.profile.iter().map(|sl| sl.solid_fraction * s.cross_section * (sl.z_max - sl.z_min)).sum();
-        assert!(close(by_fraction, total, 1e-12), "thickness {thickness}: {by_fraction} vs {total}");
+        let by_fraction: f64 = s
+            .profile
+            .iter()
+            .map(|sl| sl.solid_fraction * s.cross_section * (sl.z_max - sl.z_min))
+            .sum();
+        assert!(
+            close(by_fraction, total, 1e-12),
+            "thickness {thickness}: {by_fraction} vs {total}"
+        );
         assert!(close(s.particle_volume, total, 1e-12));
         assert!((s.profile.last().unwrap().z_max - s.column_height).abs() < 1e-15);
     }
@@ -134,8 +171,23 @@ fn cubic_lattice_coordination() {
     let s = packing_stats("sc", &p, &all_sample(&p)).unwrap();
     // 3 n² (n − 1) contacts: mean Z = 6 (n − 1) / n.
     assert_eq!(s.contact_count, 3 * n * n * (n - 1));
-    assert!(close(s.coordination.mean, 6.0 * (n - 1) as f64 / n as f64, 1e-12));
-    assert_eq!(s.coordination.histogram, vec![0, 0, 0, 8, 12 * (n - 2), 6 * (n - 2) * (n - 2), (n - 2).pow(3)]);
+    assert!(close(
+        s.coordination.mean,
+        6.0 * (n - 1) as f64 / n as f64,
+        1e-12
+    ));
+    assert_eq!(
+        s.coordination.histogram,
+        vec![
+            0,
+            0,
+            0,
+            8,
+            12 * (n - 2),
+            6 * (n - 2) * (n - 2),
+            (n - 2).pow(3)
+        ]
+    );
     // One pass: only the 8 corners have fewer than 4 contacts.
     assert_eq!(s.coordination.under_coordinated_count, 8);
     // Iteratively, a free simple cubic lattice unravels from its corners: all are rattlers.
@@ -149,15 +201,30 @@ fn rattlers_with_fixed_plates() {
     // columns still unravel sideways, but not the plates.
     let n = 4usize;
     let p = cubic_lattice(n, n, n, 0.01);
-    let opt = StatsOptions { z_bottom_plate: 0.015, z_top_plate: Some(0.065), ..StatsOptions::default() };
+    let opt = StatsOptions {
+        z_bottom_plate: 0.015,
+        z_top_plate: Some(0.065),
+        ..StatsOptions::default()
+    };
     let s = packing_stats("sc", &p, &opt).unwrap();
-    assert_eq!((s.bottom_plate_count, s.top_plate_count, s.sample_count), (16, 16, 32));
+    assert_eq!(
+        (s.bottom_plate_count, s.top_plate_count, s.sample_count),
+        (16, 16, 32)
+    );
     // Sample layers: every particle has 2 vertical contacts plus 2, 3 or 4 in-plane (corner, edge,
     // interior of a 4 × 4 layer): all ≥ 4, so there are no rattlers.
     assert_eq!(s.coordination.rattler_count, 0);
-    assert!(close(s.coordination.mean, 2.0 + (2.0 * 4.0 + 3.0 * 8.0 + 4.0 * 4.0) / 16.0, 1e-12));
+    assert!(close(
+        s.coordination.mean,
+        2.0 + (2.0 * 4.0 + 3.0 * 8.0 + 4.0 * 4.0) / 16.0,
+        1e-12
+    ));
     // Without rattlers the mean is the same (no contact removed).
-    assert!(close(s.coordination.mean_without_rattlers, s.coordination.mean, 1e-12));
+    assert!(close(
+        s.coordination.mean_without_rattlers,
+        s.coordination.mean,
+        1e-12
+    ));
     // A hand-made star: particle 0 with 4 contacts to 1..4, 1 also touching 5; candidates all.
     let pairs = [(0, 1), (0, 2), (0, 3), (0, 4), (1, 5)];
     let r = rattlers(&[true; 6], &pairs, 4);
@@ -179,7 +246,11 @@ fn fabric_isotropic_lattice_and_anisotropic_chain() {
     let s = packing_stats("chain", &p, &all_sample(&p)).unwrap();
     let f = s.fabric.unwrap();
     assert_eq!(f.contact_count, 9);
-    assert!(close(f.eigenvalues[0], 1.0, 1e-12) && f.eigenvalues[1].abs() < 1e-12 && f.eigenvalues[2].abs() < 1e-12);
+    assert!(
+        close(f.eigenvalues[0], 1.0, 1e-12)
+            && f.eigenvalues[1].abs() < 1e-12
+            && f.eigenvalues[2].abs() < 1e-12
+    );
     assert!(close(f.f_zz, 1.0, 1e-12));
     assert!(close(f.anisotropy, 7.5, 1e-12) && close(f.deviatoric_anisotropy, 7.5, 1e-12));
     assert!(close(f.major_direction[2], 1.0, 1e-12));
@@ -191,10 +262,23 @@ fn fabric_isotropic_lattice_and_anisotropic_chain() {
 fn eigenvalues_of_a_known_matrix() {
     // [[2,1,0],[1,2,0],[0,0,5]] has eigenvalues 5, 3, 1.
     let e = symmetric_eigenvalues(&[[2.0, 1.0, 0.0], [1.0, 2.0, 0.0], [0.0, 0.0, 5.0]]);
-    assert!(close(e[0], 5.0, 1e-12) && close(e[1], 3.0, 1e-12) && close(e[2], 1.0, 1e-12), "{e:?}");
+    assert!(
+        close(e[0], 5.0, 1e-12) && close(e[1], 3.0, 1e-12) && close(e[2], 1.0, 1e-12),
+        "{e:?}"
+    );
     // Contacts in the x–y plane at ±45°: F = diag(1/2, 1/2, 0) in any rotated frame.
-    let f = fabric([[1.0, 1.0, 0.0], [1.0, -1.0, 0.0], [-2.0, -2.0, 0.0], [3.0, -3.0, 0.0]]).unwrap();
-    assert!(close(f.eigenvalues[0], 0.5, 1e-12) && close(f.eigenvalues[1], 0.5, 1e-12) && f.eigenvalues[2].abs() < 1e-12);
+    let f = fabric([
+        [1.0, 1.0, 0.0],
+        [1.0, -1.0, 0.0],
+        [-2.0, -2.0, 0.0],
+        [3.0, -3.0, 0.0],
+    ])
+    .unwrap();
+    assert!(
+        close(f.eigenvalues[0], 0.5, 1e-12)
+            && close(f.eigenvalues[1], 0.5, 1e-12)
+            && f.eigenvalues[2].abs() < 1e-12
+    );
     assert!(close(f.anisotropy, 3.75, 1e-12));
 }
 
@@ -203,14 +287,23 @@ fn plates_split_the_particles_by_centre_height() {
     let p = chain(10, 0.005); // centres at 5, 15, ..., 95 mm; column height 0.1 m.
     let s = packing_stats("chain", &p, &StatsOptions::default()).unwrap();
     // Bottom plate z < 0.01 m: the first; top plate z > 0.08 m: the last two.
-    assert_eq!((s.bottom_plate_count, s.top_plate_count, s.sample_count), (1, 2, 7));
+    assert_eq!(
+        (s.bottom_plate_count, s.top_plate_count, s.sample_count),
+        (1, 2, 7)
+    );
     assert!(close(s.z_top_plate, 0.08, 1e-12));
     assert_eq!(s.distribution("radius").unwrap().summary.count, 7);
     // Contacts with at least one sample particle: all but the one between the two top-plate
     // particles.
     assert_eq!(s.sample_contact_count, 8);
-    let bad = StatsOptions { z_top_plate: Some(0.0), ..StatsOptions::default() };
-    assert!(matches!(packing_stats("x", &p, &bad), Err(StatsError::PlatesOutOfOrder { .. })));
+    let bad = StatsOptions {
+        z_top_plate: Some(0.0),
+        ..StatsOptions::default()
+    };
+    assert!(matches!(
+        packing_stats("x", &p, &bad),
+        Err(StatsError::PlatesOutOfOrder { .. })
+    ));
 }
 
 #[test]
@@ -224,24 +317,58 @@ fn two_packings_compare_and_render() {
     a.add_scalar("effective_conductivity", "W/(m K)", 0.5);
     b.add_scalar("effective_conductivity", "W/(m K)", 0.75);
     let c = compare(&a, &b);
-    let k = c.scalars.iter().find(|s| s.name == "effective_conductivity").unwrap();
+    let k = c
+        .scalars
+        .iter()
+        .find(|s| s.name == "effective_conductivity")
+        .unwrap();
     assert_eq!(k.diff, 0.25);
-    let n = c.scalars.iter().find(|s| s.name == "particle_count").unwrap();
+    let n = c
+        .scalars
+        .iter()
+        .find(|s| s.name == "particle_count")
+        .unwrap();
     assert_eq!((n.a, n.b, n.diff), (27.0, 5.0, -22.0));
-    let g = c.distributions.iter().find(|d| d.name == "contact_conductance").unwrap();
+    let g = c
+        .distributions
+        .iter()
+        .find(|d| d.name == "contact_conductance")
+        .unwrap();
     assert_eq!(g.ks.unwrap().d, 1.0);
     // Same radii: D = 0.
-    assert_eq!(c.distributions.iter().find(|d| d.name == "radius").unwrap().ks.unwrap().d, 0.0);
+    assert_eq!(
+        c.distributions
+            .iter()
+            .find(|d| d.name == "radius")
+            .unwrap()
+            .ks
+            .unwrap()
+            .d,
+        0.0
+    );
 
     let text = render_text(&[a.clone(), b.clone()]);
-    assert!(text.lines().next().unwrap().contains("lattice") && text.contains("chain") && text.contains("B − A"));
-    assert!(text.contains("contact_conductance [W/K]") && text.contains("effective_conductivity [W/(m K)]"));
+    assert!(
+        text.lines().next().unwrap().contains("lattice")
+            && text.contains("chain")
+            && text.contains("B − A")
+    );
+    assert!(
+        text.contains("contact_conductance [W/K]")
+            && text.contains("effective_conductivity [W/(m K)]")
+    );
     let row = text.lines().find(|l| l.starts_with("total")).unwrap();
     let cells: Vec<&str> = row.split_whitespace().collect();
     assert_eq!(cells, vec!["total", "27", "5", "-22"]);
     let md = render_markdown(&[a.clone(), b.clone()]);
-    let widths: Vec<usize> = md.lines().map(|l| l.replace("\\|", "").matches('|').count()).collect();
-    assert!(widths.iter().all(|&w| w == widths[0]), "ragged markdown table:\n{md}");
+    let widths: Vec<usize> = md
+        .lines()
+        .map(|l| l.replace("\\|", "").matches('|').count())
+        .collect();
+    assert!(
+        widths.iter().all(|&w| w == widths[0]),
+        "ragged markdown table:\n{md}"
+    );
     assert!(md.lines().nth(1).unwrap().starts_with("|:---|---:|"));
     // Three packings: no comparison columns.
     let t3 = render_text(&[a.clone(), b.clone(), a.clone()]);
@@ -278,12 +405,18 @@ fn profile_chart_renders() {
 fn show_tables() {
     let a_p = scatter(400);
     let b_p = cubic_lattice(6, 6, 8, 0.003);
-    let opt = StatsOptions { z_bottom_plate: 0.005, top_plate_gap: 0.005, slab_count: 8, ..StatsOptions::default() };
+    let opt = StatsOptions {
+        z_bottom_plate: 0.005,
+        top_plate_gap: 0.005,
+        slab_count: 8,
+        ..StatsOptions::default()
+    };
     let mut a = packing_stats("scatter.json", &a_p, &opt).unwrap();
     let b = packing_stats("lattice.json", &b_p, &opt).unwrap();
     a.add_scalar("effective_conductivity", "W/(m K)", 0.61);
     println!("{}", render_text(&[a.clone(), b.clone()]));
     println!("{}", render_markdown(&[a.clone(), b.clone()]));
-    let out = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../target-report/charts/profile");
+    let out =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../target-report/charts/profile");
     crate::plot::write_chart(&out, &profile_chart(&[a, b])).unwrap();
 }
