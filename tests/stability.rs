@@ -587,10 +587,10 @@ fn nearly_dry_theta0_0_02() {
     run_or_clear_water_newton_error("θ0 = 0.02 (near dry)", &s, &p);
 }
 
-/// Solver limitation (docs/stability.md): the implicit water Newton (no damping or line search)
-/// diverges at θ0 = 0.02 in the first step, even at dt/2¹².
+/// θ0 = 0.02 with backward Euler: finishes within every bound. (It failed at t = 0 even at
+/// dt/2¹² before the water Newton measured its residual against the round-off floor of heads of
+/// ~1e8 m and damped its updates; docs/stability.md.)
 #[test]
-#[ignore = "solver bug: implicit water Newton fails at t = 0 for θ0 = 0.02 (no damping on the super-exponential suction curve)"]
 fn nearly_dry_implicit_finishes() {
     let mut s = base(Scheme::Implicit);
     s.initial.water_content_pct = 0.02 / 1.3176 * 100.0;

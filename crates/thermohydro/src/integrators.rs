@@ -691,7 +691,12 @@ impl Stepper {
                     let free = ws.active[i] && ws.csum[i] > 0.0;
                     ws.free[i] = free;
                     if free {
-                        rmax = rmax.max(r.abs() / net.volume[i]);
+                        // The residual cannot be computed more exactly than the round-off of
+                        // its flux terms, h Σ_j C_ij (φ_j − φ_i) with heads |φ| up to 1e8 m in a
+                        // dry soil: measure it against tol plus that floor (64 ε h Σ C |φ_i| / V_i;
+                        // the conservative update below keeps the water balance exact anyway).
+                        let floor = 64.0 * f64::EPSILON * hb * ws.csum[i] * ws.phi[i].abs();
+                        rmax = rmax.max((r.abs() - floor).max(0.0) / net.volume[i]);
                     }
                 }
                 if rmax <= tol {
@@ -725,7 +730,14 @@ impl Stepper {
                 self.stats.cg_solves += 1;
                 for i in 0..n {
                     if ws.free[i] {
+                        // Damped: a Newton update may change θ_l by at most half of itself. The
+                        // suction of a dry soil rises super-exponentially as θ_l falls, so an
+                        // undamped linearised step overshoots by orders of magnitude there (it
+                        // failed at t = 0 for θ0 = 0.02 even at dt/2¹²); near θ0 ≈ 0.26 the cap
+                        // never binds.
                         let d = ws.dx[i] / ws.dphi[i].max(1e-3);
+                        let cap = 0.5 * ws.theta_it[i];
+                        let d = d.clamp(-cap, cap);
                         // Only θ_l ≤ θ_s bounds the iterate. The pore-full rule is applied as
                         // it is in the explicit scheme, lagged: `water_prep` flags elements full at
                         // the start of the step and their inflow conductances are zero. Clamping
