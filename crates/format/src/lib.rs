@@ -150,6 +150,34 @@ pub struct Contact {
     pub normal_force: Option<f64>,
 }
 
+impl Contact {
+    /// The contact between particles `i < j` if their surfaces are within `gap_tolerance` [m]
+    /// (overlap δ = r_i + r_j − |x_j − x_i| ≥ −gap_tolerance), with its overlap and branch
+    /// vector x_j − x_i computed in f64 from the centres and radii; no normal force.
+    pub fn between(
+        i: u32,
+        j: u32,
+        p: &Particle,
+        q: &Particle,
+        gap_tolerance: f64,
+    ) -> Option<Contact> {
+        let branch = [
+            q.center[0] - p.center[0],
+            q.center[1] - p.center[1],
+            q.center[2] - p.center[2],
+        ];
+        let dist = (branch[0] * branch[0] + branch[1] * branch[1] + branch[2] * branch[2]).sqrt();
+        let overlap = p.radius + q.radius - dist;
+        (overlap >= -gap_tolerance).then_some(Contact {
+            i,
+            j,
+            overlap,
+            branch,
+            normal_force: None,
+        })
+    }
+}
+
 /// An error reading or validating a packing file. Its `Display` names the file and the field.
 #[derive(Debug, thiserror::Error)]
 pub enum FormatError {

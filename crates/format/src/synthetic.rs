@@ -44,23 +44,7 @@ pub fn packing_from_particles(
         near.sort_unstable();
         for j in near {
             let q = &particles[j as usize];
-            let branch = [
-                q.center[0] - p.center[0],
-                q.center[1] - p.center[1],
-                q.center[2] - p.center[2],
-            ];
-            let dist =
-                (branch[0] * branch[0] + branch[1] * branch[1] + branch[2] * branch[2]).sqrt();
-            let overlap = p.radius + q.radius - dist;
-            if overlap >= -gap_tolerance {
-                contacts.push(Contact {
-                    i: i as u32,
-                    j,
-                    overlap,
-                    branch,
-                    normal_force: None,
-                });
-            }
+            contacts.extend(Contact::between(i as u32, j, p, q, gap_tolerance));
         }
     }
     let mut lo = [f64::INFINITY; 3];

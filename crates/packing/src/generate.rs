@@ -321,23 +321,7 @@ pub fn find_contacts(particles: &[Particle], gap_tolerance: f64) -> Vec<Contact>
         near.sort_unstable();
         for &j in &near {
             let q = &particles[j as usize];
-            let branch = [
-                q.center[0] - p.center[0],
-                q.center[1] - p.center[1],
-                q.center[2] - p.center[2],
-            ];
-            let dist =
-                (branch[0] * branch[0] + branch[1] * branch[1] + branch[2] * branch[2]).sqrt();
-            let overlap = p.radius + q.radius - dist;
-            if overlap >= -gap_tolerance {
-                contacts.push(Contact {
-                    i: i as u32,
-                    j,
-                    overlap,
-                    branch,
-                    normal_force: None,
-                });
-            }
+            contacts.extend(Contact::between(i as u32, j, p, q, gap_tolerance));
         }
     }
     contacts
