@@ -408,50 +408,16 @@ pub fn generate(
         ),
         None,
     );
-    world.insert_collider(
-        wall(
-            t / 2.0,
-            ly / 2.0 + t,
-            wall_h / 2.0,
-            -t / 2.0,
-            ly / 2.0,
-            wall_h / 2.0,
-        ),
-        None,
-    );
-    world.insert_collider(
-        wall(
-            t / 2.0,
-            ly / 2.0 + t,
-            wall_h / 2.0,
-            lx + t / 2.0,
-            ly / 2.0,
-            wall_h / 2.0,
-        ),
-        None,
-    );
-    world.insert_collider(
-        wall(
-            lx / 2.0 + t,
-            t / 2.0,
-            wall_h / 2.0,
-            lx / 2.0,
-            -t / 2.0,
-            wall_h / 2.0,
-        ),
-        None,
-    );
-    world.insert_collider(
-        wall(
-            lx / 2.0 + t,
-            t / 2.0,
-            wall_h / 2.0,
-            lx / 2.0,
-            ly + t / 2.0,
-            wall_h / 2.0,
-        ),
-        None,
-    );
+    // The four side walls (x = 0, x = lx, y = 0, y = ly), in this order: half extents, centre.
+    let sides = [
+        (t / 2.0, ly / 2.0 + t, -t / 2.0, ly / 2.0),
+        (t / 2.0, ly / 2.0 + t, lx + t / 2.0, ly / 2.0),
+        (lx / 2.0 + t, t / 2.0, lx / 2.0, -t / 2.0),
+        (lx / 2.0 + t, t / 2.0, lx / 2.0, ly + t / 2.0),
+    ];
+    for (hx, hy, cx, cy) in sides {
+        world.insert_collider(wall(hx, hy, wall_h / 2.0, cx, cy, wall_h / 2.0), None);
+    }
 
     let mut sim = Sim {
         p,
