@@ -241,6 +241,28 @@ fn water_flux_rates(model: &Model, t: &[f64], ws: &mut Workspace, heat: bool) {
     }
 }
 
+/// Solves a Newton correction (diag(`ws.diag`) + L(`ws.coef_csr`)) `ws.dx` = `ws.rhs` over the
+/// `ws.free` elements by preconditioned CG from `ws.dx` = 0; returns the CG iterations. The same
+/// symmetric positive definite structure serves the heat and the water Newton iterations.
+fn solve_newton_correction(
+    ws: &mut Workspace,
+    row_ptr: &[u32],
+    col: &[u32],
+    cgp: &CgParams,
+    what: &str,
+) -> Result<u64, String> {
+    let sys = LaplacianSystem {
+        diag: &ws.diag,
+        coef: &ws.coef_csr,
+        row_ptr,
+        col,
+        free: Some(&ws.free),
+    };
+    let info = cg_in_place(&sys, &ws.rhs, &mut ws.dx, cgp, &mut ws.cg)
+        .map_err(|e| format!("{what}: {e}"))?;
+    Ok(info.iterations as u64)
+}
+
 /// Frozen-conductivity pair factors (lagged: state at the start of the step).
 fn update_kfr(model: &Model, s: &State, ws: &mut Workspace) {
     if let Some(ratio) = model.kfr_ratio {
@@ -716,17 +738,9 @@ impl Stepper {
                     ws.coef[p] = hb * ws.cw[p];
                 }
                 scatter_pairs(&ws.coef, &net.csr_pair, &mut ws.coef_csr);
-                let sys = LaplacianSystem {
-                    diag: &ws.diag,
-                    coef: &ws.coef_csr,
-                    row_ptr: &net.row_ptr,
-                    col: &net.col,
-                    free: Some(&ws.free),
-                };
-                let info = cg_in_place(&sys, &ws.rhs, &mut ws.dx, &cgp, &mut ws.cg)
-                    .map_err(|e| format!("water: {e}"))?;
-                self.stats.cg_iterations += info.iterations as u64;
-                self.stats.cg_water += info.iterations as u64;
+                let its = solve_newton_correction(ws, &net.row_ptr, &net.col, &cgp, "water")?;
+                self.stats.cg_iterations += its;
+                self.stats.cg_water += its;
                 self.stats.cg_solves += 1;
                 for i in 0..n {
                     if ws.free[i] {
@@ -834,16 +848,8 @@ impl Stepper {
                 ws.rhs[i] = if d > 0.0 { -ws.resid[i] } else { 0.0 };
                 ws.dx[i] = 0.0;
             }
-            let sys = LaplacianSystem {
-                diag: &ws.diag,
-                coef: &ws.coef_csr,
-                row_ptr: &net.row_ptr,
-                col: &net.col,
-                free: Some(&ws.free),
-            };
-            let info = cg_in_place(&sys, &ws.rhs, &mut ws.dx, &cgp, &mut ws.cg)
-                .map_err(|e| format!("heat: {e}"))?;
-            self.stats.cg_iterations += info.iterations as u64;
+            let its = solve_newton_correction(ws, &net.row_ptr, &net.col, &cgp, "heat")?;
+            self.stats.cg_iterations += its;
             self.stats.cg_solves += 1;
             // δe_i = (−R_i − Σ_k coef (δT_i − δT_j) − h h_ib δT_i)/V_i
             for i in 0..n {
