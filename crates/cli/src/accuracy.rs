@@ -39,6 +39,7 @@ use anyhow::{Context, Result, bail};
 use frostdem_format::PackingFile;
 use frostdem_report::plot::{Chart, Series, write_chart};
 use frostdem_thermohydro::scene::{CurveKind, ImplicitMethod, Scene, Scheme};
+use frostdem_thermohydro::verification::neumann_lambda;
 use frostdem_thermohydro::{RunResult, Simulation};
 use std::fmt::Write as _;
 
@@ -398,40 +399,6 @@ impl NeumannCase {
     pub fn depth(&self, t: f64) -> f64 {
         2.0 * self.lambda * (self.alpha_s * t).sqrt()
     }
-}
-
-/// λ of the two-phase Neumann problem (see [`NeumannCase`]) by bisection on (1e-6, 3).
-pub fn neumann_lambda(cs: f64, cl: f64, k: f64, lv: f64, tc: f64, tf: f64, ti: f64) -> f64 {
-    let nu = ((k / cs) / (k / cl)).sqrt();
-    let f = |l: f64| {
-        (-l * l).exp() / erf(l)
-            - nu * (ti - tf) / (tf - tc) * (-l * l * nu * nu).exp() / (1.0 - erf(l * nu))
-            - l * std::f64::consts::PI.sqrt() * lv / (cs * (tf - tc))
-    };
-    let (mut a, mut b) = (1e-6, 3.0);
-    for _ in 0..200 {
-        let m = 0.5 * (a + b);
-        if f(m) > 0.0 { a = m } else { b = m }
-    }
-    0.5 * (a + b)
-}
-
-/// erf by its Taylor series (accurate to ~1e-13 for |x| ≤ 4; ±1 beyond 5).
-pub fn erf(x: f64) -> f64 {
-    if x.abs() > 5.0 {
-        return x.signum();
-    }
-    let (mut sum, mut term, mut n) = (0.0, x, 0.0);
-    loop {
-        let t = term / (2.0 * n + 1.0);
-        sum += t;
-        if t.abs() < 1e-17 * sum.abs().max(1e-300) || n > 400.0 {
-            break;
-        }
-        n += 1.0;
-        term *= -x * x / n;
-    }
-    sum * 2.0 / std::f64::consts::PI.sqrt()
 }
 
 /// Front depth of a finished run at each snapshot: the frozen volume per cross-section,
@@ -1113,20 +1080,5 @@ mod tests {
         assert_eq!(d[0], 3600.0);
         assert!(d.windows(2).all(|w| w[0] == 2.0 * w[1]) && *d.last().unwrap() >= 10.0);
         assert_eq!(reference_dt(&[40.0, 10.0, 20.0]), 2.5);
-    }
-
-    #[test]
-    fn neumann_lambda_solves_its_equation_and_one_phase_limit() {
-        // Without superheat (T_i = T_f) it reduces to λ e^{λ²} erf λ = St/sqrt(π), St = C (T_f − T_c)/L.
-        let (c, k, lv) = (2.0e6, 1.3, 9.0e7);
-        let l = neumann_lambda(c, c, k, lv, -10.0, 0.0, 0.0);
-        let st = c * 10.0 / lv;
-        assert!(
-            (l * (l * l).exp() * erf(l) - st / std::f64::consts::PI.sqrt()).abs() < 1e-10,
-            "λ = {l}"
-        );
-        // Superheat slows the front.
-        assert!(neumann_lambda(c, c, k, lv, -10.0, 0.0, 5.0) < l);
-        assert!((erf(0.5) - 0.520_499_877_813_046_5).abs() < 1e-13);
     }
 }

@@ -24,8 +24,6 @@ pub use atomic::{write_atomic, write_atomic_with};
 
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
-#[cfg(test)]
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// The schema version this crate reads and writes. A file with another version is refused.

@@ -9,7 +9,8 @@
 //! - [`integrators`]: explicit (forward Euler), implicit (backward Euler) and BDF2 time steppers;
 //!   [`linalg`]: preconditioned CG;
 //! - [`simulation`]: the run loop, [`Simulation`] and [`RunResult`];
-//! - [`diagnostics`] and [`output`].
+//! - [`diagnostics`] and [`output`];
+//! - [`verification`]: closed-form solutions the tests compare against.
 //!
 //! Sign convention everywhere: a flow (heat [W] or water [m³/s]) is positive INTO the element
 //! it is accumulated on. Heights are reported above the sample's bottom face.
@@ -33,6 +34,7 @@ pub mod output;
 pub mod phase_change;
 pub mod scene;
 pub mod simulation;
+pub mod verification;
 pub mod water;
 
 pub use diagnostics::Profile;

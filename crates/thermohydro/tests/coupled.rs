@@ -5,25 +5,7 @@ use common::*;
 use frostdem_format::{chain, cubic_lattice};
 use frostdem_thermohydro::Simulation;
 use frostdem_thermohydro::scene::*;
-
-/// Two-phase Neumann problem: λ from
-/// e^{−λ²}/erf λ − (k_l/k_s) sqrt(α_s/α_l) (T_i − T_f)/(T_f − T_c) e^{−λ² α_s/α_l}/erfc(λ sqrt(α_s/α_l))
-///   = λ sqrt(π) L_v/(C_s (T_f − T_c)),  front X = 2 λ sqrt(α_s t).
-fn neumann_lambda(cs: f64, cl: f64, k: f64, lv: f64, tc: f64, tf: f64, ti: f64) -> f64 {
-    let (als, all) = (k / cs, k / cl);
-    let nu = (als / all).sqrt();
-    let f = |l: f64| {
-        (-l * l).exp() / erf(l)
-            - nu * (ti - tf) / (tf - tc) * (-l * l * nu * nu).exp() / erfc(l * nu)
-            - l * std::f64::consts::PI.sqrt() * lv / (cs * (tf - tc))
-    };
-    let (mut a, mut b) = (1e-6, 3.0);
-    for _ in 0..200 {
-        let m = 0.5 * (a + b);
-        if f(m) > 0.0 { a = m } else { b = m }
-    }
-    0.5 * (a + b)
-}
+use frostdem_thermohydro::verification::neumann_lambda;
 
 /// Long chain, cold plate at one end, isothermal step curve, k_ph = ∞. The discrete front
 /// X = d/2 + d Σ_k (frozen fraction of element k) follows 2λ sqrt(α_s t).

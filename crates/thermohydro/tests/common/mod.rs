@@ -40,33 +40,6 @@ pub fn two_particles(r1: f64, r2: f64) -> PackingFile {
     )
 }
 
-/// erf by its Taylor series (|x| ≤ 4 gives ~1e-13 in f64).
-pub fn erf(x: f64) -> f64 {
-    if x.abs() > 5.0 {
-        return x.signum();
-    }
-    let mut sum = 0.0;
-    let mut term = x; // x^(2n+1) (-1)^n / n!
-    let mut n = 0.0;
-    loop {
-        let t = term / (2.0 * n + 1.0);
-        sum += t;
-        if t.abs() < 1e-17 * sum.abs().max(1e-300) {
-            break;
-        }
-        n += 1.0;
-        term *= -x * x / n;
-        if n > 400.0 {
-            break;
-        }
-    }
-    sum * 2.0 / std::f64::consts::PI.sqrt()
-}
-
-pub fn erfc(x: f64) -> f64 {
-    1.0 - erf(x)
-}
-
 /// Sets the scheme by name: "explicit", "implicit" (backward Euler) or "bdf2".
 pub fn set_scheme(scene: &mut Scene, name: &str) {
     scene.time.scheme = if name == "explicit" {

@@ -1,0 +1,67 @@
+//! Closed-form solutions the verification tests and `frostdem accuracy` compare against.
+
+/// erf x by its Taylor series, erf x = 2/√π Σ_n (−1)ⁿ x^(2n+1)/(n! (2n+1)); accurate to about
+/// 1e-13 for |x| ≤ 4, and ±1 (to f64 precision) beyond |x| = 5.
+pub fn erf(x: f64) -> f64 {
+    if x.abs() > 5.0 {
+        return x.signum();
+    }
+    let (mut sum, mut term, mut n) = (0.0, x, 0.0);
+    loop {
+        let t = term / (2.0 * n + 1.0);
+        sum += t;
+        if t.abs() < 1e-17 * sum.abs().max(1e-300) || n > 400.0 {
+            break;
+        }
+        n += 1.0;
+        term *= -x * x / n;
+    }
+    sum * 2.0 / std::f64::consts::PI.sqrt()
+}
+
+/// erfc x = 1 − erf x.
+pub fn erfc(x: f64) -> f64 {
+    1.0 - erf(x)
+}
+
+/// λ of the two-phase Neumann (Stefan) problem on a semi-infinite column, by bisection on
+/// (1e-6, 3): the root of
+/// e^{−λ²}/erf λ − ν (T_i − T_f)/(T_f − T_c) e^{−λ²ν²}/erfc(λν) = λ √π L_v/(C_s (T_f − T_c)),
+/// ν = √(α_s/α_l), α = k/C. The front is X(t) = 2λ √(α_s t).
+/// Arguments: frozen and unfrozen volumetric heat capacities `cs`, `cl` [J/(m³·K)], conductivity
+/// `k` [W/(m·K)] (one for both phases), volumetric latent heat `lv` [J/m³], cold-face, freezing
+/// and initial temperatures `tc` < `tf` ≤ `ti` [°C].
+pub fn neumann_lambda(cs: f64, cl: f64, k: f64, lv: f64, tc: f64, tf: f64, ti: f64) -> f64 {
+    let nu = ((k / cs) / (k / cl)).sqrt();
+    let f = |l: f64| {
+        (-l * l).exp() / erf(l)
+            - nu * (ti - tf) / (tf - tc) * (-l * l * nu * nu).exp() / erfc(l * nu)
+            - l * std::f64::consts::PI.sqrt() * lv / (cs * (tf - tc))
+    };
+    let (mut a, mut b) = (1e-6, 3.0);
+    for _ in 0..200 {
+        let m = 0.5 * (a + b);
+        if f(m) > 0.0 { a = m } else { b = m }
+    }
+    0.5 * (a + b)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn neumann_lambda_solves_its_equation_and_one_phase_limit() {
+        // Without superheat (T_i = T_f) it reduces to λ e^{λ²} erf λ = St/sqrt(π), St = C (T_f − T_c)/L.
+        let (c, k, lv) = (2.0e6, 1.3, 9.0e7);
+        let l = neumann_lambda(c, c, k, lv, -10.0, 0.0, 0.0);
+        let st = c * 10.0 / lv;
+        assert!(
+            (l * (l * l).exp() * erf(l) - st / std::f64::consts::PI.sqrt()).abs() < 1e-10,
+            "λ = {l}"
+        );
+        // Superheat slows the front.
+        assert!(neumann_lambda(c, c, k, lv, -10.0, 0.0, 5.0) < l);
+        assert!((erf(0.5) - 0.520_499_877_813_046_5).abs() < 1e-13);
+    }
+}
