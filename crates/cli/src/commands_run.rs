@@ -172,8 +172,8 @@ fn adapt_plates(scene: &mut Scene, packing: &PackingFile, v: Verbosity) {
 
 /// Default time step of `frostdem reproduce` [s]: backward Euler at this step runs the three
 /// 40 h tests in a few minutes on 2 cores; `docs/accuracy.md` gives its error against a
-/// converged reference (the paper's explicit 2 s step takes about 45 min per 40 h test on the default packing here:
-/// a run did 24.6 % in 631 s, docs/benchmarks.md).
+/// converged reference (the paper's explicit 2 s step takes 50 min or more per 40 h test on the default packing here:
+/// a run did 32.1 % in 1002 s, docs/benchmarks.md).
 pub const REPRODUCE_DT_S: f64 = 300.0;
 
 /// `frostdem reproduce`.
