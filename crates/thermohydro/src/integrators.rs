@@ -148,8 +148,11 @@ fn water_prep(model: &Model, s: &State, ws: &mut Workspace) -> u64 {
     for i in 0..model.net.n {
         let ice = m.ice(s.w[i], s.theta_l[i]);
         ws.active[i] = s.t[i] >= m.t_seg;
-        // only pairs of two migrating elements use the impedance
-        ws.half_imp[i] = if ice > 0.0 && ws.active[i] {
+        // 0 for an element that does not migrate, so that C_p = K_s half_i half_j G_p vanishes
+        // for every pair with such an end
+        ws.half_imp[i] = if !ws.active[i] {
+            0.0
+        } else if ice > 0.0 {
             half_impedance(m, ice)
         } else {
             1.0
@@ -197,24 +200,48 @@ fn par_enabled(n: usize) -> bool {
     n > 2 * PAR_ELEMS && rayon::current_num_threads() > 1
 }
 
-/// Pair conductances C_p = K_s I_p G_p [m²/s] (0 unless both ends migrate; 0 if the flow would
-/// enter a pore-full element), and their per-element sums.
-fn water_conductances(model: &Model, ws: &mut Workspace) {
-    let ks = model.mat.k_sat;
+/// One pass over the pairs: water conductances C_p = K_s I_p G_p [m²/s] (0 unless both ends
+/// migrate; 0 if the flow would enter a pore-full element) into `cw` with their per-element sums
+/// `csum`, and the water fluxes Q_p = C_p (φ_j − φ_i) [m³/s] (positive into i) into `rate_w`
+/// (which this zeroes first). With `advect`, the advected sensible heat ρ_w c_w T_up Q
+/// (T_up = upwind temperature) and with `conduct` the conduction h_p (T_j − T_i) are added to
+/// `rate_e` [W] in the same pass (the caller zeroes `rate_e`). Needs [`water_prep`] and
+/// [`water_heads`] for this state.
+fn water_pass(model: &Model, t: &[f64], ws: &mut Workspace, advect: bool, conduct: bool) {
     let net = &model.net;
+    let ks = model.mat.k_sat;
+    let cl = model.mat.c_liq;
     ws.csum.iter_mut().for_each(|x| *x = 0.0);
+    ws.rate_w.iter_mut().for_each(|x| *x = 0.0);
+    let kfr = model.kfr_ratio.is_some();
     for p in 0..net.g.len() {
         let (i, j) = (net.pair_i[p] as usize, net.pair_j[p] as usize);
-        let mut c = 0.0;
-        if ws.active[i] && ws.active[j] {
-            let into_i = ws.phi[j] > ws.phi[i];
-            if !((into_i && ws.full[i]) || (!into_i && ws.full[j])) {
-                c = ks * ws.half_imp[i] * ws.half_imp[j] * net.g[p];
-            }
-        }
+        let (phi_i, phi_j) = (ws.phi[i], ws.phi[j]);
+        let into_i = phi_j > phi_i;
+        let blocked = if into_i { ws.full[i] } else { ws.full[j] };
+        let c = if blocked {
+            0.0
+        } else {
+            ks * ws.half_imp[i] * ws.half_imp[j] * net.g[p]
+        };
         ws.cw[p] = c;
         ws.csum[i] += c;
         ws.csum[j] += c;
+        let q = c * (phi_j - phi_i);
+        ws.rate_w[i] += q;
+        ws.rate_w[j] -= q;
+        if advect || conduct {
+            let mut a = 0.0;
+            if advect {
+                a = cl * if into_i { t[j] } else { t[i] } * q;
+            }
+            if conduct {
+                let h = if kfr { net.h[p] * ws.kfr[p] } else { net.h[p] };
+                a += h * (t[j] - t[i]);
+            }
+            ws.rate_e[i] += a;
+            ws.rate_e[j] -= a;
+        }
     }
 }
 
@@ -340,7 +367,7 @@ fn close_all(model: &Model, s: &mut State, ws: &mut Workspace, f: f64) -> u64 {
 }
 
 /// Explicit stability limits (heat, water) [s] with the element that sets each (sample index).
-/// Water limits need `water_prep`, `water_heads`, `water_conductances` done for this state.
+/// Water limits need `water_prep`, `water_heads` and [`water_pass`] done for this state.
 fn explicit_limits(model: &Model, s: &State, ws: &Workspace) -> ((f64, usize), (f64, usize)) {
     let m = &model.mat;
     let net = &model.net;
@@ -474,12 +501,31 @@ impl Stepper {
                 ws.theta_old.copy_from_slice(&s.theta_l);
                 update_kfr(model, s, ws);
             }
+            // Rates first (they do not depend on the sub-step), then the limits from the
+            // conductances of the same pass, then the sub-step.
+            ws.rate_e.iter_mut().for_each(|x| *x = 0.0);
             if model.water {
                 let nfull = water_prep(model, s, ws);
                 self.stats.max_pore_full = self.stats.max_pore_full.max(nfull);
                 water_heads(model, &s.theta_l, ws);
-                water_conductances(model, ws);
+                water_pass(model, &s.t, ws, model.heat, model.heat);
+            } else if model.heat {
+                let kfr = model.kfr_ratio.map(|_| &ws.kfr[..]);
+                let net = &model.net;
+                add_conduction(&net.pair_i, &net.pair_j, &net.h, kfr, &s.t, &mut ws.rate_e);
             }
+            let plate_w = if model.heat {
+                let net = &model.net;
+                add_plate_flows(
+                    &model.plates,
+                    &net.hb_bottom,
+                    &net.hb_top,
+                    &s.t,
+                    &mut ws.rate_e,
+                )
+            } else {
+                (0.0, 0.0)
+            };
             let ((lh, ih), (lw, iw)) = explicit_limits(model, s, ws);
             self.stats.min_heat_limit_s = self.stats.min_heat_limit_s.min(lh);
             self.stats.min_water_limit_s = self.stats.min_water_limit_s.min(lw);
@@ -517,7 +563,7 @@ impl Stepper {
                 }
                 remaining / k
             };
-            self.explicit_substep(model, s, h)?;
+            self.explicit_substep(model, s, h, plate_w)?;
             nsub += 1;
             remaining -= h;
             if remaining < 1e-12 * dt {
@@ -530,36 +576,20 @@ impl Stepper {
         Ok(())
     }
 
-    /// One forward-Euler sub-step of size h (prerequisites of the water fluxes already computed).
+    /// One forward-Euler sub-step of size h from the rates in the workspace (computed for this
+    /// state by `advance_explicit`); `plate_w` = the plate heat flows (bottom, top) [W].
     fn explicit_substep(
         &mut self,
         model: &Model,
         s: &mut State,
         h: f64,
+        plate_w: (f64, f64),
     ) -> Result<(), SolverError> {
         let ws = &mut self.ws;
         let net = &model.net;
-        ws.rate_e.iter_mut().for_each(|x| *x = 0.0);
-        if model.water {
-            ws.rate_w.iter_mut().for_each(|x| *x = 0.0);
-            water_flux_rates(model, &s.t, ws, model.heat);
-        }
         if model.heat {
-            let kfr = if model.kfr_ratio.is_some() {
-                Some(&ws.kfr[..])
-            } else {
-                None
-            };
-            add_conduction(&net.pair_i, &net.pair_j, &net.h, kfr, &s.t, &mut ws.rate_e);
-            let (qb, qt) = add_plate_flows(
-                &model.plates,
-                &net.hb_bottom,
-                &net.hb_top,
-                &s.t,
-                &mut ws.rate_e,
-            );
-            s.heat_in_bottom_j += h * qb;
-            s.heat_in_top_j += h * qt;
+            s.heat_in_bottom_j += h * plate_w.0;
+            s.heat_in_top_j += h * plate_w.1;
             for i in 0..net.n {
                 s.e[i] += h * ws.rate_e[i] / net.volume[i];
             }
@@ -702,10 +732,8 @@ impl Stepper {
                 let th = std::mem::take(&mut ws.theta_it);
                 water_heads(model, &th, ws);
                 ws.theta_it = th;
-                water_conductances(model, ws);
                 // residual R_i = V_i (θ_i − θ_i^n) − h Σ C (φ_j − φ_i)
-                ws.rate_w.iter_mut().for_each(|x| *x = 0.0);
-                water_flux_rates(model, &s.t, ws, false);
+                water_pass(model, &s.t, ws, false, false);
                 let mut rmax = 0.0f64;
                 for i in 0..n {
                     let r = net.volume[i] * (ws.theta_it[i] - s.theta_l[i]) - hb * ws.rate_w[i];

@@ -5,6 +5,8 @@
 //! (A x)_i = d_i x_i + Σ_{k ∈ row i} c_k (x_i − x_{col(k)})
 //! with diagonal d_i ≥ 0 and coefficients c_k ≥ 0 stored per CSR entry (symmetric: the two
 //! entries of a pair hold the same value; [`scatter_pairs`] fills them from per-pair values).
+//! Each CSR row lists its columns in increasing order (the network builds it so); the
+//! Gauss–Seidel sweeps rely on it to split a row into its lower and upper parts.
 //! Rows with `free[i] = false` are identity rows with x_i = 0 (a homogeneous Dirichlet value for
 //! their neighbours).
 //!
@@ -137,7 +139,10 @@ impl LaplacianSystem<'_> {
 }
 
 impl LaplacianSystem<'_> {
-    /// z = M⁻¹ r for symmetric Gauss–Seidel; `inv` holds 1/A_ii (from [`LaplacianSystem::jacobi`]).
+    /// z = M⁻¹ r for symmetric Gauss–Seidel, M = (D + L) D⁻¹ (D + U), `inv` = 1/D (from
+    /// [`LaplacianSystem::jacobi`]). Forward: y_i = (r_i + Σ_{j<i} c_ij y_j)/D_i; backward:
+    /// z_i = y_i + Σ_{j>i} c_ij z_j / D_i (A_ij = −c_ij). Rows sorted by column: each sweep
+    /// stops at the diagonal.
     fn sgs(&self, r: &[f64], z: &mut [f64], inv: &[f64]) {
         let n = r.len();
         for i in 0..n {
@@ -148,9 +153,10 @@ impl LaplacianSystem<'_> {
             let mut a = r[i];
             for k in self.row_ptr[i] as usize..self.row_ptr[i + 1] as usize {
                 let j = self.col[k] as usize;
-                if j < i {
-                    a += self.coef[k] * z[j];
+                if j >= i {
+                    break;
                 }
+                a += self.coef[k] * z[j];
             }
             z[i] = a * inv[i];
         }
@@ -159,11 +165,12 @@ impl LaplacianSystem<'_> {
                 continue;
             }
             let mut a = 0.0;
-            for k in self.row_ptr[i] as usize..self.row_ptr[i + 1] as usize {
+            for k in (self.row_ptr[i] as usize..self.row_ptr[i + 1] as usize).rev() {
                 let j = self.col[k] as usize;
-                if j > i {
-                    a += self.coef[k] * z[j];
+                if j <= i {
+                    break;
                 }
+                a += self.coef[k] * z[j];
             }
             z[i] += a * inv[i];
         }
@@ -243,7 +250,7 @@ pub fn cg_in_place(
     }
     sys.jacobi(&mut w.inv);
     sys.apply(x, &mut w.q);
-    let sgs = params.precond == Preconditioner::SymmetricGaussSeidel;
+    let sgs = params.precond != Preconditioner::Jacobi;
     for i in 0..n {
         w.r[i] = if sys.is_free(i) { b[i] - w.q[i] } else { 0.0 };
         w.z[i] = w.inv[i] * w.r[i];

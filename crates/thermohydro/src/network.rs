@@ -340,6 +340,23 @@ impl Network {
             csr_pair[fill[j] as usize] = p as u32;
             fill[j] += 1;
         }
+        // Columns of each row in increasing order (the Gauss–Seidel sweeps split rows there).
+        let mut entries: Vec<(u32, u32)> = Vec::new();
+        for i in 0..n {
+            let (a, b) = (row_ptr[i] as usize, row_ptr[i + 1] as usize);
+            entries.clear();
+            entries.extend(
+                col[a..b]
+                    .iter()
+                    .copied()
+                    .zip(csr_pair[a..b].iter().copied()),
+            );
+            entries.sort_unstable();
+            for (k, &(c, p)) in entries.iter().enumerate() {
+                col[a + k] = c;
+                csr_pair[a + k] = p;
+            }
+        }
         let g = vec![0.0; h.len()];
         let mut net = Network {
             n,

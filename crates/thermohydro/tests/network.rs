@@ -116,3 +116,41 @@ fn isolated_particle_is_an_error_naming_it_unless_allowed() {
     scene.heat.allow_isolated = true;
     assert!(Simulation::new(&scene, &p).is_ok());
 }
+
+/// The CSR rows list their columns in increasing order whatever the order of the packing's
+/// contacts (the Gauss–Seidel sweeps stop at the diagonal), and every pair appears once in each
+/// of its two rows with the right neighbour.
+#[test]
+fn csr_rows_are_sorted_and_match_the_pairs() {
+    let mut packing = cubic_lattice(4, 3, 5, 1.5e-3);
+    packing.contacts.reverse();
+    let n = packing.contacts.len();
+    packing.contacts.swap(0, n / 2);
+    let mut params = NetworkParams::from_scene(&heat_scene());
+    params.mode = ConductanceMode::HertzPaper;
+    let net = Network::build(&packing, &params).unwrap();
+    let mut seen = vec![0u32; net.h.len()];
+    for i in 0..net.n {
+        let row = net.row_ptr[i] as usize..net.row_ptr[i + 1] as usize;
+        let cols = &net.col[row.clone()];
+        assert!(
+            cols.windows(2).all(|w| w[0] < w[1]),
+            "row {i} not sorted: {cols:?}"
+        );
+        for k in row {
+            let p = net.csr_pair[k] as usize;
+            let (a, b) = (net.pair_i[p] as usize, net.pair_j[p] as usize);
+            let other = if a == i { b } else { a };
+            assert!(
+                a == i || b == i,
+                "entry {k} of row {i} holds pair ({a}, {b})"
+            );
+            assert_eq!(net.col[k] as usize, other);
+            seen[p] += 1;
+        }
+    }
+    assert!(
+        seen.iter().all(|&c| c == 2),
+        "each pair in exactly two rows"
+    );
+}
