@@ -23,7 +23,8 @@
 //!   elements (D = 0, isothermal step) have δT_i = 0 and take δe_i from their row. Converged when
 //!   max_i |R_i|/(V_i C_v,i) ≤ newton_tol [K]; then the conservative update
 //!   e^{n+1} = e* + Δt/V Σ(fluxes at the final T). A step that fails (Newton or CG) is retried
-//!   with Δt/2 (counted in the statistics).
+//!   with Δt/2 (counted in the statistics). Both Newton iterations start from the linear
+//!   extrapolation of the previous step (e and, for the water, the migration change of W).
 
 use crate::boundary::{add_plate_flows, plate_diag};
 use crate::error::SolverError;
@@ -431,7 +432,8 @@ pub struct Stepper {
     hist: History,
 }
 
-/// The previous step of a BDF2 run: e^{n−1}, W^{n−1}, its step and plate heat increments.
+/// The previous step (BDF2's second level and the Newton predictor of both implicit methods):
+/// e^{n−1}, W^{n−1}, its step and plate heat increments.
 #[derive(Clone, Debug, Default)]
 struct History {
     valid: bool,
@@ -633,7 +635,8 @@ impl Stepper {
             }
             match self.implicit_step(model, s, h) {
                 Ok(()) => {
-                    if self.bdf2() {
+                    // The previous step: BDF2's second level and the Newton predictor.
+                    {
                         let sv = self.ws.save.as_ref().expect("saved");
                         let hist = &mut self.hist;
                         hist.e.clone_from(&sv.e);
@@ -702,6 +705,11 @@ impl Stepper {
         };
         let bdf = a2 != 0.0;
         let hb = h * b; // effective step of the implicit flux term
+        // Newton starts from the linear extrapolation of the last step,
+        // y_guess = y* + (ω − a2)(y^n − y^{n−1}), ω = h/h_prev (y* = the start value the scheme
+        // uses: y^n, or BDF2's y^n + a2 (y^n − y^{n−1})); it changes where Newton starts, not
+        // the equations it solves.
+        let predict = if hist.valid { h / hist.h - a2 } else { 0.0 };
         if model.has_water_state() {
             update_kfr(model, s, ws);
         }
@@ -725,6 +733,15 @@ impl Stepper {
             let nfull = water_prep(model, s, ws);
             self.stats.max_pore_full = self.stats.max_pore_full.max(nfull);
             ws.theta_it.copy_from_slice(&s.theta_l);
+            if predict != 0.0 {
+                // migration alone changes W, so W^n − W^{n−1} is the migration part of Δθ_l
+                let sv = ws.save.as_ref().expect("the step's start state is saved");
+                for i in 0..n {
+                    let hi = m.theta_s.max(s.theta_l[i]);
+                    let g = s.theta_l[i] + predict * (sv.w[i] - hist.w[i]);
+                    ws.theta_it[i] = g.clamp(1e-4, hi);
+                }
+            }
             let mut converged = false;
             for _ in 0..max_newton {
                 self.stats.newton_iterations += 1;
@@ -833,6 +850,12 @@ impl Stepper {
             }
         }
         ws.e_star.copy_from_slice(&s.e);
+        if predict != 0.0 {
+            let sv = ws.save.as_ref().expect("the step's start state is saved");
+            for i in 0..n {
+                s.e[i] += predict * (sv.e[i] - hist.e[i]);
+            }
+        }
         self.stats.closure_iterations += close_all(model, s, ws, f);
         let kfr_on = model.kfr_ratio.is_some();
         for p in 0..net.h.len() {
