@@ -128,16 +128,7 @@ fn water_reaches_the_gravity_suction_balance() {
             th[th.len() - 1]
         );
         assert!(th.windows(2).all(|p| p[0] > p[1]), "{scheme:?}: monotone");
-        assert!(
-            res.water_residual_rel < 1e-13,
-            "{scheme:?}: {}",
-            res.water_residual_rel
-        );
-        assert!(
-            res.energy_residual_rel < 1e-12,
-            "{scheme:?}: {}",
-            res.energy_residual_rel
-        );
+        assert_balances(&res, 1e-12, 1e-13, &format!("{scheme:?}"));
         if scheme == "explicit" {
             assert!(
                 res.stats.substeps > res.stats.steps,
@@ -182,16 +173,7 @@ fn insulated_coupled_run_conserves_energy_and_water_to_round_off() {
             "{scheme:?} k_ph={kph}: energy {:e} water {:e} ice {ice}",
             res.energy_residual_rel, res.water_residual_rel
         );
-        assert!(
-            res.energy_residual_rel < 1e-12,
-            "{scheme:?} k_ph={kph}: energy {}",
-            res.energy_residual_rel
-        );
-        assert!(
-            res.water_residual_rel < 1e-13,
-            "{scheme:?} k_ph={kph}: water {}",
-            res.water_residual_rel
-        );
+        assert_balances(&res, 1e-12, 1e-13, &format!("{scheme:?} k_ph={kph}"));
         let moved = (0..sim.model.net.n)
             .map(|i| (sim.state.w[i] - sim.model.mat.theta0).abs())
             .fold(0.0, f64::max);
@@ -228,16 +210,7 @@ fn plate_heat_budget_closes_and_schemes_agree() {
             res.boundary_heat_j < 0.0,
             "net heat leaves through the cold plate"
         );
-        assert!(
-            res.energy_residual_rel < 1e-10,
-            "{scheme:?}: {}",
-            res.energy_residual_rel
-        );
-        assert!(
-            res.water_residual_rel < 1e-13,
-            "{scheme:?}: {}",
-            res.water_residual_rel
-        );
+        assert_balances(&res, 1e-10, 1e-13, &format!("{scheme:?}"));
         let f = *res.front_height_m.last().unwrap();
         assert!(
             f.is_finite() && f > 0.0 && f < zmax - 0.012,
@@ -311,16 +284,7 @@ fn irregular_polydisperse_packing_runs_and_conserves() {
         let mut sim = Simulation::new(&scene, &packing).unwrap();
         assert!((sim.model.net.k_eff() - 1.32).abs() < 1e-9);
         let res = run(&mut sim);
-        assert!(
-            res.energy_residual_rel < 1e-10,
-            "{scheme:?}: {}",
-            res.energy_residual_rel
-        );
-        assert!(
-            res.water_residual_rel < 1e-13,
-            "{scheme:?}: {}",
-            res.water_residual_rel
-        );
+        assert_balances(&res, 1e-10, 1e-13, &format!("{scheme:?}"));
         let f = *res.front_height_m.last().unwrap();
         assert!(f > 0.0 && f < 0.06, "{scheme:?}: front {f}");
         eprintln!(
@@ -356,7 +320,7 @@ fn failed_implicit_steps_are_halved_and_counted() {
         res.stats
     );
     assert!(res.stats.substeps > res.stats.steps);
-    assert!(res.energy_residual_rel < 1e-10 && res.water_residual_rel < 1e-13);
+    assert_balances(&res, 1e-10, 1e-13, "retried run");
     scene.time.max_newton = 1; // one iteration can never also confirm convergence
     scene.time.max_retries = 3;
     let mut sim = Simulation::new(&scene, &packing).unwrap();
@@ -423,16 +387,7 @@ fn implicit_water_newton_converges_near_pore_full_on_a_generated_packing() {
         let res = sim
             .run(&mut |_| {})
             .unwrap_or_else(|e| panic!("{cold} °C: {e}"));
-        assert!(
-            res.water_residual_rel < 1e-12,
-            "{cold}: water {}",
-            res.water_residual_rel
-        );
-        assert!(
-            res.energy_residual_rel < 1e-10,
-            "{cold}: energy {}",
-            res.energy_residual_rel
-        );
+        assert_balances(&res, 1e-10, 1e-12, &format!("{cold} °C"));
         for row in &res.diagnostics {
             assert!(
                 row.theta_l_min > 0.0 && row.theta_l_max <= 0.512 + 1e-12,

@@ -23,6 +23,21 @@ pub fn run(sim: &mut Simulation) -> RunResult {
     sim.run(&mut |_| {}).expect("run")
 }
 
+/// Asserts the run's relative energy and water balance residuals are below the given bounds;
+/// `what` labels the case in the failure message.
+pub fn assert_balances(res: &RunResult, energy: f64, water: f64, what: &str) {
+    assert!(
+        res.energy_residual_rel < energy,
+        "{what}: energy residual {} ≥ {energy:e}",
+        res.energy_residual_rel
+    );
+    assert!(
+        res.water_residual_rel < water,
+        "{what}: water residual {} ≥ {water:e}",
+        res.water_residual_rel
+    );
+}
+
 pub fn two_particles(r1: f64, r2: f64) -> PackingFile {
     packing_from_particles(
         vec![
