@@ -32,6 +32,30 @@ fn read_csv(path: &Path) -> Vec<std::collections::HashMap<String, String>> {
         .collect()
 }
 
+/// Runs `frostdem -q accuracy` on `fixtures/scenes/<scene>` with output directory `out` (in
+/// `dir`) and the extra arguments; asserts exit 0 and returns its stdout.
+fn study(dir: &Path, scene: &str, out: &str, extra: &[&str]) -> String {
+    let scene = repo().join("fixtures/scenes").join(scene);
+    let mut args = vec![
+        "-q",
+        "accuracy",
+        "--scene",
+        scene.to_str().unwrap(),
+        "--out",
+        out,
+    ];
+    args.extend_from_slice(extra);
+    let o = frostdem(&args, dir);
+    let stdout = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(
+        o.status.success(),
+        "exit {:?}\n{stdout}\n{}",
+        o.status,
+        String::from_utf8_lossy(&o.stderr)
+    );
+    stdout
+}
+
 fn num(row: &std::collections::HashMap<String, String>, col: &str) -> f64 {
     row[col].parse::<f64>().unwrap_or(f64::NAN)
 }
@@ -42,27 +66,11 @@ fn num(row: &std::collections::HashMap<String, String>, col: &str) -> f64 {
 #[test]
 fn backward_euler_is_first_order_and_errors_fall_with_dt() {
     let tmp = tempfile::TempDir::new().unwrap();
-    let scene = repo().join("fixtures/scenes/accuracy-tiny.toml");
-    let out = frostdem(
-        &[
-            "-q",
-            "accuracy",
-            "--scene",
-            scene.to_str().unwrap(),
-            "--out",
-            "study",
-            "--implicit-dt",
-            "120,60,30,15",
-        ],
+    let stdout = study(
         tmp.path(),
-    );
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "exit {:?}\n{}\n{}",
-        out.status,
-        stdout,
-        String::from_utf8_lossy(&out.stderr)
+        "accuracy-tiny.toml",
+        "study",
+        &["--implicit-dt", "120,60,30,15"],
     );
     assert!(stdout.contains("step-halving difference"), "{stdout}");
     let dir = tmp.path().join("study");
@@ -158,27 +166,11 @@ fn backward_euler_is_first_order_and_errors_fall_with_dt() {
 #[test]
 fn neumann_chain_front_matches_the_closed_form() {
     let tmp = tempfile::TempDir::new().unwrap();
-    let scene = repo().join("fixtures/scenes/neumann-chain.toml");
-    let out = frostdem(
-        &[
-            "-q",
-            "accuracy",
-            "--scene",
-            scene.to_str().unwrap(),
-            "--out",
-            "n",
-            "--implicit-dt",
-            "300,150,75",
-            "--explicit-dt",
-            "2",
-        ],
+    let stdout = study(
         tmp.path(),
-    );
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{stdout}\n{}",
-        String::from_utf8_lossy(&out.stderr)
+        "neumann-chain.toml",
+        "n",
+        &["--implicit-dt", "300,150,75", "--explicit-dt", "2"],
     );
     assert!(stdout.contains("closed form: Neumann"), "{stdout}");
     let rows = read_csv(&tmp.path().join("n/accuracy.csv"));
