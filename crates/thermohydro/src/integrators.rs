@@ -500,7 +500,6 @@ impl Stepper {
         while remaining > 0.0 {
             let ws = &mut self.ws;
             if model.has_water_state() {
-                ws.theta_old.copy_from_slice(&s.theta_l);
                 update_kfr(model, s, ws);
             }
             // Rates first (they do not depend on the sub-step), then the limits from the
@@ -609,6 +608,9 @@ impl Stepper {
                     });
                 }
             }
+        }
+        // the phase change relaxes from the liquid content after migration
+        if model.has_water_state() {
             ws.theta_old.copy_from_slice(&s.theta_l);
         }
         let f = relaxation_factor(model.mat.k_ph, h);
