@@ -56,7 +56,7 @@ fn base(scheme: Scheme) -> Scene {
     s.time.scheme = scheme;
     s.time.dt_s = match scheme {
         Scheme::Explicit => 2.0,
-        Scheme::Implicit => 60.0,
+        Scheme::Implicit | Scheme::Adaptive => 60.0,
     };
     s.time.duration_h = Some(2.0);
     s.output.interval_min = 10.0;

@@ -617,6 +617,7 @@ pub fn work_precision_chart(
                 match scheme {
                     Scheme::Explicit => "explicit (forward Euler)",
                     Scheme::Implicit => implicit_label,
+                    Scheme::Adaptive => "adaptive (BDF2, error control)",
                 },
                 pts,
             ));

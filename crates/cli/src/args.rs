@@ -58,6 +58,8 @@ pub struct CacheArgs {
 /// The time-integration scheme.
 #[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
 pub enum SchemeArg {
+    /// Monolithic implicit, variable-step BDF2 with local error control (the default).
+    Adaptive,
     /// Forward Euler, the paper's scheme; sub-steps at its stability limit.
     Explicit,
     /// Backward Euler for heat with phase change and for water.

@@ -186,5 +186,6 @@ pub fn scheme_of(s: SchemeArg) -> frostdem_thermohydro::Scheme {
     match s {
         SchemeArg::Explicit => frostdem_thermohydro::Scheme::Explicit,
         SchemeArg::Implicit => frostdem_thermohydro::Scheme::Implicit,
+        SchemeArg::Adaptive => frostdem_thermohydro::Scheme::Adaptive,
     }
 }

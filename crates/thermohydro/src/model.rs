@@ -68,6 +68,56 @@ impl Curve {
         }
     }
 
+    /// The curve with its cap at W smoothed over a width `eps` [-] of water content, and its
+    /// partial derivatives: returns (u, ∂u/∂T [1/K], ∂u/∂W [-]).
+    ///
+    /// With d = θ_u(T) − W: u = W for d ≥ ε, u = θ_u for d ≤ −ε, and in between the C¹ blend
+    /// u = θ_u − (d + ε)²/(4ε) (so ∂u/∂θ_u = 1 − (d + ε)/(2ε), ∂u/∂W = (d + ε)/(2ε)). The blend
+    /// lies below both branches by at most ε/4: ice starts to form where θ_u(T) < W + ε, i.e.
+    /// slightly above the sharp onset. `eps = 0` is the sharp cap u = min(θ_u, W) of
+    /// [`Curve::unfrozen`] exactly (∂u/∂W = 1 where capped, else 0). The linear and step curves
+    /// are proportional to W and have no cap to smooth.
+    #[inline]
+    pub fn unfrozen_smooth(&self, t: f64, w: f64, eps: f64) -> (f64, f64, f64) {
+        match *self {
+            Curve::AndersonTice { alpha, beta, t0 } => {
+                if t >= t0 {
+                    return (w, 0.0, 1.0);
+                }
+                let d = t0 - t;
+                let th = alpha * (beta * d.ln()).exp();
+                let dth = -beta * th / d;
+                let x = th - w;
+                if x >= eps {
+                    (w, 0.0, 1.0)
+                } else if x <= -eps {
+                    (th, dth, 0.0)
+                } else {
+                    let q = (x + eps) / (2.0 * eps);
+                    (th - (x + eps) * q * 0.5, (1.0 - q) * dth, q)
+                }
+            }
+            Curve::Linear { liquidus, solidus } => {
+                if t >= liquidus {
+                    (w, 0.0, 1.0)
+                } else if t <= solidus {
+                    (0.0, 0.0, 0.0)
+                } else {
+                    let s = 1.0 / (liquidus - solidus);
+                    let f = (t - solidus) * s;
+                    (w * f, w * s, f)
+                }
+            }
+            Curve::Step { tf } => {
+                if t > tf {
+                    (w, 0.0, 1.0)
+                } else {
+                    (0.0, 0.0, 0.0)
+                }
+            }
+        }
+    }
+
     /// Highest temperature [°C] at which the curve can hold less than `w` (ice can exist below).
     #[inline]
     pub fn onset(&self, w: f64) -> f64 {
@@ -130,6 +180,10 @@ pub struct Material {
     pub rho_w_g: f64,
     /// Heat capacity [J/(m³·K)] of a heat-only scene (initial water, all liquid).
     pub c_heat_only: f64,
+    /// Smoothing width of the T_s switch [K] (adaptive scheme; 0 = sharp).
+    pub seg_width: f64,
+    /// Smoothing width of the curve's cap at W [-] (adaptive scheme; 0 = sharp).
+    pub onset_width: f64,
 }
 
 impl Material {
@@ -186,6 +240,8 @@ impl Material {
             t_seg: w.segregation_temperature_c,
             rho_w_g: s.water_density * s.gravity,
             c_heat_only: c_dry + c_liq * theta0,
+            seg_width: w.segregation_width_k,
+            onset_width: p.onset_width,
         }
     }
 

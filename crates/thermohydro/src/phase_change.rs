@@ -127,3 +127,160 @@ pub fn equilibrate(m: &Material, e: f64, w: f64, theta_old: f64, f: f64, guess: 
         iterations: it,
     }
 }
+
+/// Result of [`equilibrate_coupled`]: the end-of-step water state and temperature of one
+/// element with the partial derivatives the monolithic Newton iteration needs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CoupledClosure {
+    /// Liquid content θ_l [-].
+    pub theta_l: f64,
+    /// Temperature T [°C].
+    pub t: f64,
+    /// ∂T/∂e [K m³/J] at fixed W.
+    pub dt_de: f64,
+    /// ∂T/∂W [K] at fixed e.
+    pub dt_dw: f64,
+    /// ∂θ_l/∂e [m³/J] at fixed W.
+    pub dth_de: f64,
+    /// ∂θ_l/∂W [-] at fixed e.
+    pub dth_dw: f64,
+    /// Iterations of the scalar solve (0 on the fast path).
+    pub iterations: u32,
+}
+
+/// The phase-change closure of the monolithic implicit step: solves
+///
+/// θ = f θ_old + (1 − f) u(T(θ), W),   T(θ) = (e + ρ_w L_f (W − θ))/C_v(W, θ),
+///
+/// for θ in [f θ_old, W] (u the curve with its cap smoothed over `eps`, see
+/// [`crate::model::Curve::unfrozen_smooth`]). For the BDF step of the ice equation
+/// dI/dt = k_ph (θ − u) with I = W − θ (liquid-equivalent ice), I = Î + γ k_ph (W − I − u), this is
+/// the relation with θ_old = W − Î and f = 1/(1 + γ k_ph) (f = 0: equilibrium, k_ph = ∞).
+/// `dold_dw` = ∂θ_old/∂W (1 when θ_old = W − Î, 0 where θ_old was clamped).
+///
+/// Derivatives (implicit differentiation; C = C_v, Δc = ρ_w (c_w − c_ice), g = 1 − f):
+/// T_e = 1/C, T_θ = −(ρ_w L_f + Δc T)/C, T_W = (ρ_w L_f − ρ_w c_ice T)/C,
+/// D = 1 − g u_T T_θ, θ_e = g u_T T_e/D, θ_W = (f dold_dw + g (u_W + u_T T_W))/D,
+/// ∂T/∂e = T_e + T_θ θ_e = 1/(C D), ∂T/∂W = T_W + T_θ θ_W. On an isothermal plateau (a jump of
+/// the curve: the bracket collapses with a residual) T is pinned: ∂T/∂e = ∂T/∂W = 0,
+/// θ_e = 1/(ρ_w L_f + Δc T), θ_W = (ρ_w L_f − ρ_w c_ice T)/(ρ_w L_f + Δc T).
+pub fn equilibrate_coupled(
+    m: &Material,
+    eps: f64,
+    e: f64,
+    w: f64,
+    theta_old: f64,
+    dold_dw: f64,
+    f: f64,
+    guess: f64,
+) -> CoupledClosure {
+    let dc = m.c_liq - m.c_ice_eq;
+    if w <= 0.0 {
+        let c = m.c_dry;
+        return CoupledClosure {
+            theta_l: 0.0,
+            t: e / c,
+            dt_de: 1.0 / c,
+            dt_dw: 0.0,
+            dth_de: 0.0,
+            dth_dw: 1.0,
+            iterations: 0,
+        };
+    }
+    let c_w = m.c_dry + m.c_ice_eq * w;
+    let g = 1.0 - f;
+    let derivs = |th: f64, t: f64, u_t: f64, u_w: f64, its: u32| {
+        let c = c_w + dc * th;
+        let t_e = 1.0 / c;
+        let t_th = -(m.latent + dc * t) / c;
+        let t_w = (m.latent - m.c_ice_eq * t) / c;
+        let d = 1.0 - g * u_t * t_th;
+        let th_e = g * u_t * t_e / d;
+        let th_w = (f * dold_dw + g * (u_w + u_t * t_w)) / d;
+        CoupledClosure {
+            theta_l: th,
+            t,
+            dt_de: t_e / d,
+            dt_dw: t_w + t_th * th_w,
+            dth_de: th_e,
+            dth_dw: th_w,
+            iterations: its,
+        }
+    };
+    // Fast path: no ice history and the all-liquid temperature above the (smoothed) onset.
+    if theta_old >= w {
+        let c = m.c_dry + m.c_liq * w;
+        let t = e / c;
+        let (u, _, _) = m.curve.unfrozen_smooth(t, w, eps);
+        if u >= w {
+            return derivs(w, t, 0.0, 1.0, 0);
+        }
+    }
+    let theta_old = theta_old.clamp(0.0, w);
+    let mut lo = f * theta_old;
+    let mut hi = w;
+    let mut th = guess.clamp(lo, hi);
+    let mut it = 0u32;
+    let mut q_last;
+    loop {
+        it += 1;
+        let c = c_w + dc * th;
+        let t = (e + m.latent * (w - th)) / c;
+        let (u, du, _) = m.curve.unfrozen_smooth(t, w, eps);
+        let q = u * g + f * theta_old - th;
+        q_last = q;
+        if q.abs() < CLOSURE_ABS_TOL {
+            break;
+        }
+        if q > 0.0 {
+            lo = th
+        } else {
+            hi = th
+        }
+        if hi - lo <= CLOSURE_REL_TOL * w || it >= CLOSURE_MAX_ITER {
+            break;
+        }
+        let dtdth = -(m.latent + dc * t) / c;
+        let dq = g * du * dtdth - 1.0;
+        let newton = th - q / dq;
+        let next = if newton > lo && newton < hi {
+            newton
+        } else {
+            0.5 * (lo + hi)
+        };
+        if (next - th).abs() <= CLOSURE_STEP_TOL {
+            break;
+        }
+        th = next;
+    }
+    let c = c_w + dc * th;
+    let t = (e + m.latent * (w - th)) / c;
+    if q_last.abs() > CLOSURE_PLATEAU_RESIDUAL {
+        // isothermal plateau: T pinned at the jump, e moves θ
+        let den = m.latent + dc * t;
+        return CoupledClosure {
+            theta_l: th,
+            t,
+            dt_de: 0.0,
+            dt_dw: 0.0,
+            dth_de: 1.0 / den,
+            dth_dw: (m.latent - m.c_ice_eq * t) / den,
+            iterations: it,
+        };
+    }
+    let (_, du, duw) = m.curve.unfrozen_smooth(t, w, eps);
+    derivs(th, t, du, duw, it)
+}
+
+/// Absolute residual [-] of the closure equation at which the scalar solve stops.
+pub const CLOSURE_ABS_TOL: f64 = 1e-15;
+/// Bracket width, relative to W, at which the scalar solve stops.
+pub const CLOSURE_REL_TOL: f64 = 1e-15;
+/// Smallest Newton step [-] of the scalar solve before it stops.
+pub const CLOSURE_STEP_TOL: f64 = 1e-16;
+/// Iteration limit of the scalar solve (bisection halves the bracket; 200 is far beyond what a
+/// double needs).
+pub const CLOSURE_MAX_ITER: u32 = 200;
+/// A closure residual [-] above this after the bracket collapsed marks a jump of the curve (an
+/// isothermal plateau).
+pub const CLOSURE_PLATEAU_RESIDUAL: f64 = 1e-10;

@@ -22,6 +22,10 @@ pub enum Scheme {
     /// Backward Euler: heat with phase change by Newton, water by a mass-conservative Newton
     /// iteration; linear systems by preconditioned CG.
     Implicit,
+    /// Monolithic implicit (energy, water and ice of every element in one Newton iteration)
+    /// with variable-step BDF2 and local error control (`rtol`, `atol_temperature_k`,
+    /// `atol_water`); the default.
+    Adaptive,
 }
 
 /// Time discretisation of the implicit scheme.
@@ -44,6 +48,7 @@ impl Scheme {
         match self {
             Scheme::Explicit => "explicit",
             Scheme::Implicit => "implicit",
+            Scheme::Adaptive => "adaptive",
         }
     }
 }
@@ -267,6 +272,10 @@ pub struct PhaseChangeParams {
     pub solidus_c: Option<f64>,
     /// Rate k_ph [1/s] of relaxation towards the curve; default 0.0051; `inf` = equilibrium.
     pub k_ph: f64,
+    /// Width ε [-] (volume fraction) over which the cap u = min(θ_u(T), W) of the curve is
+    /// smoothed by the adaptive scheme (a C¹ blend, ice forms where θ_u < W + ε); default 0
+    /// (sharp, the model as specified). The explicit and implicit schemes use the sharp cap.
+    pub onset_width: f64,
 }
 
 impl Default for PhaseChangeParams {
@@ -281,6 +290,7 @@ impl Default for PhaseChangeParams {
             liquidus_c: None,
             solidus_c: None,
             k_ph: 0.0051,
+            onset_width: 0.0,
         }
     }
 }
@@ -304,6 +314,10 @@ pub struct WaterParams {
     /// Segregation temperature T_s [°C]: no migration into, out of or within colder elements;
     /// default −1.6.
     pub segregation_temperature_c: f64,
+    /// Width δ [K] over which the adaptive scheme smooths the migration switch at T_s (a C¹
+    /// smoothstep from T_s − δ/2 to T_s + δ/2); default 0 (sharp, the model as specified). The
+    /// explicit and implicit schemes use the sharp switch.
+    pub segregation_width_k: f64,
 }
 
 impl Default for WaterParams {
@@ -316,6 +330,7 @@ impl Default for WaterParams {
             hydraulic_conductivity: 1.0e-9,
             impedance_f: -10.0,
             segregation_temperature_c: -1.6,
+            segregation_width_k: 0.0,
         }
     }
 }
@@ -324,12 +339,32 @@ impl Default for WaterParams {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TimeParams {
-    /// Scheme; default `explicit` (the paper's).
+    /// Scheme: `adaptive` (default: monolithic implicit, variable-step BDF2 with error control),
+    /// `explicit` (the paper's forward Euler) or `implicit` (fixed-step split backward Euler or BDF2).
     pub scheme: Scheme,
     /// Implicit scheme: `backward-euler` (default) or `bdf2`.
     pub implicit_method: ImplicitMethod,
-    /// Step [s]; default 2 (the paper's). The explicit scheme sub-steps below it when needed.
+    /// Step [s] of the explicit and implicit schemes; default 2 (the paper's). The explicit
+    /// scheme sub-steps below it when needed. The adaptive scheme chooses its own steps.
     pub dt_s: f64,
+    /// Adaptive: relative tolerance of the local error per step [-]; default 1e-4. Weights of
+    /// the error norm: atol + rtol |y| (y = T in °C, W, I).
+    pub rtol: f64,
+    /// Adaptive: absolute tolerance of the temperatures [K]; default 1e-3.
+    pub atol_temperature_k: f64,
+    /// Adaptive: absolute tolerance of the water and ice contents (volume fractions) [-];
+    /// default 1e-4.
+    pub atol_water: f64,
+    /// Adaptive: first step [s]; default 1.
+    pub dt_initial_s: f64,
+    /// Adaptive: smallest step [s]; a state that needs smaller steps stops with an error;
+    /// default 1e-6.
+    pub dt_min_s: f64,
+    /// Adaptive: largest step [s]; default 3600.
+    pub dt_max_s: f64,
+    /// Adaptive: relative residual tolerance of the FGMRES solve of each Newton correction [-];
+    /// default 1e-3.
+    pub linear_tol: f64,
     /// Duration [h]; default 40 (when neither duration is given). Give either this or `duration_min`.
     pub duration_h: Option<f64>,
     /// Duration [min]; alternative to `duration_h`.
@@ -373,9 +408,16 @@ pub enum PreconditionerKind {
 impl Default for TimeParams {
     fn default() -> Self {
         TimeParams {
-            scheme: Scheme::Explicit,
+            scheme: Scheme::Adaptive,
             implicit_method: ImplicitMethod::BackwardEuler,
             dt_s: 2.0,
+            rtol: 1e-4,
+            atol_temperature_k: 1e-3,
+            atol_water: 1e-4,
+            dt_initial_s: 1.0,
+            dt_min_s: 1e-6,
+            dt_max_s: 3600.0,
+            linear_tol: 1e-3,
             duration_h: None,
             duration_min: None,
             safety: 0.9,
@@ -823,6 +865,13 @@ impl Scene {
             "water.segregation_temperature_c",
             w.segregation_temperature_c,
         )?;
+        c.range("water.segregation_width_k", w.segregation_width_k, 0.0, 10.0)?;
+        c.range(
+            "phase_change.onset_width",
+            self.phase_change.onset_width,
+            0.0,
+            0.1,
+        )?;
         let t = &self.time;
         c.gt("time.dt_s", t.dt_s, 0.0)?;
         match (t.duration_h, t.duration_min) {
@@ -838,6 +887,23 @@ impl Scene {
             (None, None) => {}
         }
         c.open("time.safety", t.safety, 0.0, 1.0 + 1e-12)?;
+        c.range("time.rtol", t.rtol, 0.0, 1.0)?;
+        c.gt("time.atol_temperature_k", t.atol_temperature_k, 0.0)?;
+        c.gt("time.atol_water", t.atol_water, 0.0)?;
+        c.gt("time.dt_initial_s", t.dt_initial_s, 0.0)?;
+        c.gt("time.dt_min_s", t.dt_min_s, 0.0)?;
+        c.gt("time.dt_max_s", t.dt_max_s, 0.0)?;
+        if t.dt_min_s > t.dt_initial_s || t.dt_initial_s > t.dt_max_s {
+            return Err(ferr(
+                path,
+                "time.dt_initial_s",
+                format!(
+                    "is {}; must lie in [time.dt_min_s, time.dt_max_s] = [{}, {}]",
+                    t.dt_initial_s, t.dt_min_s, t.dt_max_s
+                ),
+            ));
+        }
+        c.open("time.linear_tol", t.linear_tol, 0.0, 1.0)?;
         c.gt("time.newton_tol", t.newton_tol, 0.0)?;
         if t.max_newton == 0 {
             return Err(ferr(path, "time.max_newton", "is 0; must be ≥ 1".into()));
@@ -1079,6 +1145,11 @@ impl Scene {
             f(p.k_ph),
             "1/s; relaxation rate towards the curve (inf = equilibrium)"
         );
+        line!(
+            "onset_width",
+            f(p.onset_width),
+            "-; adaptive: smoothing of the cap min(θ_u, W) (0 = sharp)"
+        );
         let w = &self.water;
         o.push_str("\n[water]\n");
         line!("fx_a_kpa", f(w.fx_a_kpa), "kPa; Fredlund–Xing a");
@@ -1100,12 +1171,17 @@ impl Scene {
             f(w.segregation_temperature_c),
             "°C; T_s, no migration in colder elements"
         );
+        line!(
+            "segregation_width_k",
+            f(w.segregation_width_k),
+            "K; adaptive: smoothing of the T_s switch (0 = sharp)"
+        );
         let t = &self.time;
         o.push_str("\n[time]\n");
         line!(
             "scheme",
             toml_string(t.scheme.name()),
-            "explicit | implicit"
+            "adaptive | explicit | implicit"
         );
         line!(
             "implicit_method",
@@ -1118,7 +1194,26 @@ impl Scene {
         line!(
             "dt_s",
             f(t.dt_s),
-            "s; time step (explicit sub-steps below it when needed)"
+            "s; explicit/implicit time step (explicit sub-steps below it)"
+        );
+        line!("rtol", f(t.rtol), "-; adaptive: relative local error tolerance");
+        line!(
+            "atol_temperature_k",
+            f(t.atol_temperature_k),
+            "K; adaptive: absolute tolerance of T"
+        );
+        line!(
+            "atol_water",
+            f(t.atol_water),
+            "-; adaptive: absolute tolerance of W and ice"
+        );
+        line!("dt_initial_s", f(t.dt_initial_s), "s; adaptive: first step");
+        line!("dt_min_s", f(t.dt_min_s), "s; adaptive: smallest step");
+        line!("dt_max_s", f(t.dt_max_s), "s; adaptive: largest step");
+        line!(
+            "linear_tol",
+            f(t.linear_tol),
+            "-; adaptive: FGMRES relative residual tolerance"
         );
         match (t.duration_h, t.duration_min) {
             (_, Some(m)) if t.duration_h.is_none() => {

@@ -175,7 +175,12 @@ impl Simulation {
     pub fn run(&mut self, progress: &mut dyn FnMut(&Progress)) -> Result<RunResult, SolverError> {
         let start = std::time::Instant::now();
         let end = self.scene.time.duration_s();
-        let dt = self.scene.time.dt_s;
+        // the adaptive scheme chooses its own steps: the loop only hands it the record times
+        let dt = if self.scene.time.scheme == crate::scene::Scheme::Adaptive {
+            f64::INFINITY
+        } else {
+            self.scene.time.dt_s
+        };
         let interval = self.scene.output.interval_min * 60.0;
         let mut snaps: Vec<f64> = self
             .scene

@@ -45,3 +45,23 @@ pub fn head(m: &Material, theta: f64, z: f64) -> (f64, f64) {
 pub fn half_impedance(m: &Material, theta_ice: f64) -> f64 {
     (0.5 * m.imp_f * theta_ice * std::f64::consts::LN_10).exp()
 }
+
+/// Migration activity of an element at temperature `t` [°C] (the frozen-fringe switch of MODEL
+/// §6) and its derivative [1/K]: a = 1 (migrates) for T ≥ T_s and 0 below when `width` = 0 (the
+/// sharp rule); with `width` δ > 0 [K] the C¹ smoothstep a = 3x² − 2x³,
+/// x = clamp((T − T_s + δ/2)/δ, 0, 1), centred on T_s. A pair's water conductance carries the
+/// product a_i a_j, so it vanishes as soon as either end is frozen.
+#[inline]
+pub fn activity(t: f64, t_seg: f64, width: f64) -> (f64, f64) {
+    if width <= 0.0 {
+        return (if t >= t_seg { 1.0 } else { 0.0 }, 0.0);
+    }
+    let x = (t - t_seg) / width + 0.5;
+    if x <= 0.0 {
+        (0.0, 0.0)
+    } else if x >= 1.0 {
+        (1.0, 0.0)
+    } else {
+        (x * x * (3.0 - 2.0 * x), 6.0 * x * (1.0 - x) / width)
+    }
+}

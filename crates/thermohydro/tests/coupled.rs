@@ -50,7 +50,11 @@ fn neumann_two_phase_freezing_front() {
         front(t_end) < 0.3 * nn as f64 * d,
         "the far end stays undisturbed"
     );
-    for (scheme, dt) in [(Scheme::Explicit, 2.0), (Scheme::Implicit, 10.0)] {
+    for (scheme, dt) in [
+        (Scheme::Explicit, 2.0),
+        (Scheme::Implicit, 10.0),
+        (Scheme::Adaptive, 1.0),
+    ] {
         for t in [t_end / 4.0, t_end] {
             scene.time.scheme = scheme;
             scene.time.dt_s = dt;
@@ -87,7 +91,12 @@ fn water_reaches_the_gravity_suction_balance() {
     };
     scene.heat.conductance = ConductanceMode::HertzCalibrated;
     scene.initial.temperature_c = 5.0;
-    for (scheme, dt) in [("implicit", 600.0), ("explicit", 60.0), ("bdf2", 600.0)] {
+    for (scheme, dt) in [
+        ("implicit", 600.0),
+        ("explicit", 60.0),
+        ("bdf2", 600.0),
+        ("adaptive", 1.0),
+    ] {
         set_scheme(&mut scene, scheme);
         scene.time.dt_s = dt;
         scene.time.duration_h = Some(60.0);
@@ -151,6 +160,8 @@ fn insulated_coupled_run_conserves_energy_and_water_to_round_off() {
         ("explicit", 2.0, f64::INFINITY),
         ("bdf2", 60.0, 0.0051),
         ("bdf2", 60.0, f64::INFINITY),
+        ("adaptive", 1.0, 0.0051),
+        ("adaptive", 1.0, f64::INFINITY),
     ] {
         let mut scene = heat_scene();
         scene.processes = Processes::default();
@@ -188,7 +199,12 @@ fn plate_heat_budget_closes_and_schemes_agree() {
     let packing = cubic_lattice(3, 3, 30, 1.5e-3);
     let zmax = 30.0 * 3e-3;
     let mut fronts = vec![];
-    for (scheme, dt) in [("explicit", 2.0), ("implicit", 30.0), ("bdf2", 30.0)] {
+    for (scheme, dt) in [
+        ("explicit", 2.0),
+        ("implicit", 30.0),
+        ("bdf2", 30.0),
+        ("adaptive", 1.0),
+    ] {
         let mut scene = heat_scene();
         scene.processes = Processes::default();
         scene.heat.conductance = ConductanceMode::HertzCalibrated;
@@ -228,8 +244,12 @@ fn plate_heat_budget_closes_and_schemes_agree() {
         );
     }
     assert!(
-        (fronts[0] - fronts[1]).abs() < 0.003 && (fronts[0] - fronts[2]).abs() < 0.003,
+        fronts[1..].iter().all(|f| (fronts[0] - f).abs() < 0.003),
         "fronts {fronts:?}"
+    );
+    assert!(
+        (fronts[0] - fronts[3]).abs() < 3e-4,
+        "adaptive front within 0.3 mm of explicit: {fronts:?}"
     );
 }
 
@@ -265,7 +285,11 @@ fn irregular_polydisperse_packing_runs_and_conserves() {
         }
     }
     let packing = packing_from_particles(ps, 0.6e-3, "irregular");
-    for (scheme, dt) in [(Scheme::Explicit, 2.0), (Scheme::Implicit, 120.0)] {
+    for (scheme, dt) in [
+        (Scheme::Explicit, 2.0),
+        (Scheme::Implicit, 120.0),
+        (Scheme::Adaptive, 1.0),
+    ] {
         let mut scene = heat_scene();
         scene.processes = Processes::default();
         scene.heat.conductance = ConductanceMode::HertzCalibrated;

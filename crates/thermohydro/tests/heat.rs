@@ -9,9 +9,12 @@ use frostdem_thermohydro::scene::*;
 #[test]
 fn two_particles_exchange_heat_exponentially() {
     let packing = two_particles(1.0e-3, 1.5e-3);
-    for scheme in [Scheme::Explicit, Scheme::Implicit] {
+    for scheme in [Scheme::Explicit, Scheme::Implicit, Scheme::Adaptive] {
         let mut scene = heat_scene();
         scene.time.scheme = scheme;
+        // a tolerance far below the 0.2 % the test asks for (10 K differences)
+        scene.time.atol_temperature_k = 1e-6;
+        scene.time.rtol = 1e-7;
         let mut sim = Simulation::new(&scene, &packing).unwrap();
         let net = &sim.model.net;
         assert_eq!(net.n, 2);
@@ -65,8 +68,10 @@ fn chain_eigenmode_decays_at_the_discrete_eigenvalue() {
     let cap = probe.model.net.volume[0] * probe.model.mat.c_heat_only;
     for k in [1usize, 3] {
         let lam = 2.0 * h / cap * (1.0 - (k as f64 * std::f64::consts::PI / n as f64).cos());
-        for scheme in [Scheme::Explicit, Scheme::Implicit] {
+        for scheme in [Scheme::Explicit, Scheme::Implicit, Scheme::Adaptive] {
             scene.time.scheme = scheme;
+            scene.time.atol_temperature_k = 1e-6;
+            scene.time.rtol = 1e-7;
             scene.time.dt_s = 1e-3 / lam;
             scene.time.duration_h = None;
             scene.time.duration_min = Some(1.5 / lam / 60.0);

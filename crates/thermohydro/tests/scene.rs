@@ -13,7 +13,7 @@ fn minimal_scene_uses_model_defaults() {
     let s = parse(MIN).unwrap();
     assert_eq!(s.phase_change.k_ph, 0.0051);
     assert_eq!(s.water.segregation_temperature_c, -1.6);
-    assert_eq!(s.time.scheme, Scheme::Explicit);
+    assert_eq!(s.time.scheme, Scheme::Adaptive);
     assert!(s.plates.bottom.is_none());
 }
 

@@ -55,12 +55,12 @@ pub fn two_particles(r1: f64, r2: f64) -> PackingFile {
     )
 }
 
-/// Sets the scheme by name: "explicit", "implicit" (backward Euler) or "bdf2".
+/// Sets the scheme by name: "explicit", "implicit" (backward Euler), "bdf2" or "adaptive".
 pub fn set_scheme(scene: &mut Scene, name: &str) {
-    scene.time.scheme = if name == "explicit" {
-        Scheme::Explicit
-    } else {
-        Scheme::Implicit
+    scene.time.scheme = match name {
+        "explicit" => Scheme::Explicit,
+        "adaptive" => Scheme::Adaptive,
+        _ => Scheme::Implicit,
     };
     scene.time.implicit_method = if name == "bdf2" {
         ImplicitMethod::Bdf2

@@ -26,6 +26,8 @@
 //!   with Δt/2 (counted in the statistics). Both Newton iterations start from the linear
 //!   extrapolation of the previous step (e and, for the water, the migration change of W).
 
+pub mod adaptive;
+
 use crate::boundary::{add_plate_flows, plate_diag};
 use crate::error::SolverError;
 use crate::heat::{add_conduction, frozen_factor, harmonic, heat_capacity, temperature};
@@ -64,6 +66,12 @@ pub struct StepStats {
     pub min_water_limit_s: f64,
     /// Largest number of pore-full elements at any step.
     pub max_pore_full: u64,
+    /// Adaptive: steps rejected by the local error test (also counted in `retries`).
+    pub error_rejections: u64,
+    /// Adaptive: smallest accepted step [s] (∞ if none).
+    pub min_step_s: f64,
+    /// Adaptive: largest accepted step [s] (0 if none).
+    pub max_step_s: f64,
 }
 
 /// Reusable work arrays (allocated once; nothing is allocated in the step loop).
@@ -430,6 +438,7 @@ pub struct Stepper {
     pub stats: StepStats,
     ws: Workspace,
     hist: History,
+    adaptive: Option<Box<adaptive::Adaptive>>,
 }
 
 /// The previous step (BDF2's second level and the Newton predictor of both implicit methods):
@@ -447,7 +456,7 @@ struct History {
 /// Variable-step BDF2 coefficients for step h after step h_prev (ω = h/h_prev):
 /// y^{n+1} = a1 y^n − a2 y^{n−1} + h b f^{n+1}, a1 = (1+ω)²/(1+2ω), a2 = ω²/(1+2ω),
 /// b = (1+ω)/(1+2ω). a1 − a2 = 1, so Σ V y is conserved when f is antisymmetric.
-fn bdf2_coefficients(h: f64, h_prev: f64) -> (f64, f64, f64) {
+pub(crate) fn bdf2_coefficients(h: f64, h_prev: f64) -> (f64, f64, f64) {
     let w = h / h_prev;
     let d = 1.0 + 2.0 * w;
     ((1.0 + w) * (1.0 + w) / d, w * w / d, (1.0 + w) / d)
@@ -465,10 +474,17 @@ impl Stepper {
             stats: StepStats {
                 min_heat_limit_s: f64::INFINITY,
                 min_water_limit_s: f64::INFINITY,
+                min_step_s: f64::INFINITY,
                 ..Default::default()
             },
             ws: Workspace::new(model),
             hist: History::default(),
+            adaptive: (params.scheme == Scheme::Adaptive).then(|| {
+                Box::new(adaptive::Adaptive::new(
+                    model,
+                    adaptive::AdaptiveParams::from_time(params),
+                ))
+            }),
         }
     }
 
@@ -484,6 +500,10 @@ impl Stepper {
         match self.scheme {
             Scheme::Explicit => self.advance_explicit(model, s, dt),
             Scheme::Implicit => self.advance_implicit(model, s, dt),
+            Scheme::Adaptive => {
+                let a = self.adaptive.as_mut().expect("adaptive stepper");
+                a.advance(model, s, dt, &mut self.stats)
+            }
         }
     }
 

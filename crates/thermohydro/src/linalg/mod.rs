@@ -311,3 +311,6 @@ pub fn cg_in_place(
         tol: params.tol,
     })
 }
+
+pub mod block;
+pub mod gmres;

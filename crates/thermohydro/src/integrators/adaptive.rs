@@ -1,0 +1,960 @@
+//! The monolithic, adaptive, variable-step BDF2 integrator (`scheme = "adaptive"`).
+//!
+//! State per sample element: enthalpy density e, liquid-equivalent water W and liquid-equivalent
+//! ice I = W − θ_l. One step of size h from t_n solves, for all elements together,
+//!
+//!   V_i (e_i − ê_i) = γ [Σ_j h_ij φ^K_ij (T_j − T_i) + Σ_b h_ib (T_b − T_i) + Σ_j ρ_w c_w T_up Q_ij]
+//!   V_i (W_i − Ŵ_i) = γ Σ_j Q_ij,   Q_ij = K_s a_i a_j I_ij G_ij (φ_j − φ_i)
+//!   I_i − Î_i      = γ k_ph (W_i − I_i − u(T_i, W_i))
+//!
+//! with every coefficient (zones a(T), impedance, heads, frozen-conductivity factors φ^K,
+//! upwind temperature) at the end of the step: no splitting, no lagged coefficient except the
+//! pore-full flags (start of step, as in the other schemes). BDF2 with ω = h/h_{n−1}:
+//! ŷ = y_n + a2 (y_n − y_{n−1}), γ = b h, a2 = ω²/(1+2ω), b = (1+ω)/(1+2ω); backward Euler
+//! (a2 = 0, b = 1) for the first two steps and after a step-size jump ω > 2.4. The ice equation
+//! is eliminated per element ([`crate::phase_change::equilibrate_coupled`]: θ = f (W − Î) +
+//! (1 − f) u, f = 1/(1 + γ k_ph), f = 0 for k_ph = ∞), so Newton runs on (e, W) only, with the
+//! analytic Jacobian of conduction, migration and the closure (the two-field block matrix of
+//! [`crate::linalg::block`], solved by FGMRES with block symmetric Gauss–Seidel).
+//! After Newton the primary variables are set from the fluxes at the final iterate,
+//! e = ê + γ F_e/V, W = Ŵ + γ F_W/V, and the plate heat is accumulated with the same quadrature
+//! (ΔB_{n+1} = a2 ΔB_n + γ Q_plates): energy and water balances close to round-off whatever the
+//! Newton tolerance.
+//!
+//! Local error: the corrector minus a predictor (quadratic extrapolation through the last three
+//! levels for BDF2, linear for backward Euler), scaled by the method's error constant,
+//! err = ‖c (y − y_pred)‖ in the weighted RMS norm with weights w = atol + rtol |y| per
+//! component (T in K, W and I in volume fraction). A step is accepted when err ≤ 1; the next
+//! step is h · clamp(0.9 err^(−1/(p+1)), 0.2, 2), p the order. Records land on the output
+//! times (the last steps before one are stretched or split to hit it).
+
+use super::{BDF2_MAX_RATIO, PAR_ELEMS, StepStats, bdf2_coefficients, par_enabled};
+use crate::boundary::{add_plate_flows, plate_diag};
+use crate::error::SolverError;
+use crate::heat::{enthalpy_density, frozen_factor, harmonic, heat_capacity};
+use crate::linalg::block::{BlockOperator, BlockSystem, Graph};
+use crate::linalg::gmres::{GmresError, GmresParams, GmresWork, gmres_in_place};
+use crate::model::Model;
+use crate::model::State;
+use crate::phase_change::{CoupledClosure, equilibrate_coupled};
+use crate::scene::TimeParams;
+use crate::water::{activity, half_impedance, head};
+
+/// Parameters of the adaptive integrator (resolved from the scene's `[time]` table).
+#[derive(Clone, Debug, PartialEq)]
+pub struct AdaptiveParams {
+    /// Relative tolerance of the local error [-].
+    pub rtol: f64,
+    /// Absolute tolerance of temperatures [K].
+    pub atol_t: f64,
+    /// Absolute tolerance of water and ice contents [-].
+    pub atol_w: f64,
+    /// First step [s].
+    pub dt_initial: f64,
+    /// Smallest step [s] before the run stops with an error.
+    pub dt_min: f64,
+    /// Largest step [s].
+    pub dt_max: f64,
+    /// Newton iterations per step before the step is retried at h/4.
+    pub max_newton: u32,
+    /// Newton stops when its update is below this fraction of the error tolerance (WRMS) [-].
+    pub newton_frac: f64,
+    /// Consecutive failed attempts (Newton, linear solver, error test) before the run stops.
+    pub max_failures: u32,
+    /// Linear solver parameters.
+    pub gmres: GmresParams,
+}
+
+impl AdaptiveParams {
+    /// From the scene's time parameters.
+    pub fn from_time(t: &TimeParams) -> Self {
+        AdaptiveParams {
+            rtol: t.rtol,
+            atol_t: t.atol_temperature_k,
+            atol_w: t.atol_water,
+            dt_initial: t.dt_initial_s,
+            dt_min: t.dt_min_s,
+            dt_max: t.dt_max_s,
+            max_newton: t.max_newton.min(ADAPTIVE_MAX_NEWTON),
+            newton_frac: NEWTON_FRACTION,
+            max_failures: t.max_retries.max(1) * 2,
+            gmres: GmresParams {
+                tol: t.linear_tol,
+                restart: GMRES_RESTART,
+                max_iter: t.cg_max_iter as usize,
+            },
+        }
+    }
+}
+
+/// Newton iterations of one adaptive step before it is retried with h/4 (a step that needs more
+/// is better taken smaller).
+pub const ADAPTIVE_MAX_NEWTON: u32 = 8;
+/// Newton converges when the WRMS norm of its update is below this fraction of the local error
+/// tolerance [-] (so the iteration error is small against the error the controller accepts).
+pub const NEWTON_FRACTION: f64 = 0.03;
+/// Newton also needs every element's scaled residual (the change the conservative update still
+/// makes, in units of the error weights) below this [-]: a weighted RMS update norm alone lets a
+/// stiff (dry) element leave Newton unconverged and the flux update then overshoots there.
+pub const RESIDUAL_FRACTION: f64 = 0.1;
+/// FGMRES directions before a restart.
+pub const GMRES_RESTART: usize = 40;
+/// Largest factor by which one Newton update may change W of an element, relative to its
+/// liquid content (keeps θ_l > 0 in a drying element).
+pub const NEWTON_WATER_DAMPING: f64 = 0.5;
+/// Step-size factor after a failed Newton or linear solve.
+pub const FAILURE_SHRINK: f64 = 0.25;
+/// Bounds of the step-size factor after an error test.
+pub const GROWTH_MIN: f64 = 0.2;
+/// Upper bound of the step-size factor (and so of ω, below BDF2's zero-stability bound 2.41).
+pub const GROWTH_MAX: f64 = 2.0;
+/// Safety factor of the step-size controller.
+pub const SAFETY: f64 = 0.9;
+/// Remaining time below this fraction of the interval counts as arrived [-].
+pub const TIME_EPS_REL: f64 = 1e-12;
+
+/// Why one attempted step failed (it is then retried smaller).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum StepFailure {
+    /// Newton did not converge.
+    #[error("Newton did not converge in {iterations} iterations (update norm {norm:e})")]
+    Newton {
+        /// Iterations taken.
+        iterations: u32,
+        /// Last update norm (in units of the error tolerance).
+        norm: f64,
+    },
+    /// The linear solver failed.
+    #[error("linear solver: {0}")]
+    LinearSolver(#[from] GmresError),
+    /// The liquid content of an element would become ≤ 0.
+    #[error("liquid content θ_l = {theta:e} ≤ 0 at particle {particle}")]
+    NegativeLiquid {
+        /// Packing index.
+        particle: usize,
+        /// The value.
+        theta: f64,
+    },
+}
+
+/// One level of the solution history.
+#[derive(Clone, Debug, Default)]
+struct Level {
+    t: f64,
+    e: Vec<f64>,
+    w: Vec<f64>,
+    ice: Vec<f64>,
+}
+
+/// Work arrays (allocated once).
+#[derive(Clone, Debug, Default)]
+struct Work {
+    e_hat: Vec<f64>,
+    w_hat: Vec<f64>,
+    i_hat: Vec<f64>,
+    e_p: Vec<f64>,
+    w_p: Vec<f64>,
+    i_p: Vec<f64>,
+    e_it: Vec<f64>,
+    w_it: Vec<f64>,
+    th: Vec<f64>,
+    t: Vec<f64>,
+    cl: Vec<[f64; 4]>,
+    t_fixed: Vec<f64>,
+    phi: Vec<f64>,
+    dphi: Vec<f64>,
+    half: Vec<f64>,
+    full: Vec<bool>,
+    fk: Vec<f64>,
+    cw: Vec<f64>,
+    kfr: Vec<f64>,
+    rate_e: Vec<f64>,
+    rate_w: Vec<f64>,
+    rhs: Vec<f64>,
+    dx: Vec<f64>,
+    wt: Vec<f64>,
+    ww: Vec<f64>,
+    cap: Vec<f64>,
+    sys: BlockSystem,
+    gw: GmresWork,
+    plate_q: (f64, f64),
+    have_f0: bool,
+    f0_e: Vec<f64>,
+    f0_w: Vec<f64>,
+    f0_i: Vec<f64>,
+}
+
+/// What an attempted step produced (held in the work arrays until accepted).
+struct Attempt {
+    err: f64,
+    order: u32,
+    db: (f64, f64),
+}
+
+/// The adaptive integrator and its history.
+#[derive(Clone, Debug)]
+pub struct Adaptive {
+    /// Its parameters.
+    pub params: AdaptiveParams,
+    prev: [Level; 2],
+    nprev: usize,
+    h_next: f64,
+    failed_last: bool,
+    started: bool,
+    db_last: (f64, f64),
+    ice: Vec<f64>,
+    ws: Work,
+}
+
+impl Adaptive {
+    /// An integrator for a model, starting from `s`.
+    pub fn new(model: &Model, params: AdaptiveParams) -> Self {
+        let n = model.net.n;
+        let np = model.net.h.len();
+        let nnz = model.net.col.len();
+        let z = || vec![0.0; n];
+        let ws = Work {
+            e_hat: z(),
+            w_hat: z(),
+            i_hat: z(),
+            e_p: z(),
+            w_p: z(),
+            i_p: z(),
+            e_it: z(),
+            w_it: z(),
+            th: z(),
+            t: z(),
+            cl: vec![[0.0; 4]; n],
+            t_fixed: z(),
+            phi: z(),
+            dphi: z(),
+            half: z(),
+            full: vec![false; n],
+            fk: vec![1.0; n],
+            cw: vec![0.0; np],
+            kfr: vec![1.0; np],
+            rate_e: z(),
+            rate_w: z(),
+            rhs: vec![0.0; 2 * n],
+            dx: vec![0.0; 2 * n],
+            wt: z(),
+            ww: z(),
+            cap: z(),
+            sys: BlockSystem::new(n, nnz),
+            gw: GmresWork::default(),
+            plate_q: (0.0, 0.0),
+            have_f0: false,
+            f0_e: z(),
+            f0_w: z(),
+            f0_i: z(),
+        };
+        let lvl = || Level {
+            t: 0.0,
+            e: z(),
+            w: z(),
+            ice: z(),
+        };
+        Adaptive {
+            h_next: params.dt_initial,
+            params,
+            prev: [lvl(), lvl()],
+            nprev: 0,
+            failed_last: false,
+            started: false,
+            db_last: (0.0, 0.0),
+            ice: z(),
+            ws,
+        }
+    }
+
+    /// The step the controller proposes next [s].
+    pub fn next_step(&self) -> f64 {
+        self.h_next
+    }
+
+    /// Advances `s` by exactly `dt` [s] in adaptive steps.
+    pub fn advance(
+        &mut self,
+        model: &Model,
+        s: &mut State,
+        dt: f64,
+        stats: &mut StepStats,
+    ) -> Result<(), SolverError> {
+        let t_end = s.time_s + dt;
+        let has_w = model.has_water_state();
+        if !self.started {
+            self.started = true;
+            // I of the initial state
+            for i in 0..model.net.n {
+                self.ice[i] = if has_w { s.w[i] - s.theta_l[i] } else { 0.0 };
+            }
+            self.ws.t_fixed.copy_from_slice(&s.t);
+        }
+        let mut failures = 0u32;
+        loop {
+            let remaining = t_end - s.time_s;
+            if remaining <= TIME_EPS_REL * dt.max(1.0) {
+                break;
+            }
+            let hp = self.h_next.min(self.params.dt_max);
+            let h = if hp >= remaining * (1.0 - 1e-9) {
+                remaining
+            } else if 2.0 * hp > remaining {
+                0.5 * remaining
+            } else {
+                hp
+            };
+            let clipped = h < hp;
+            let outcome = self.attempt(model, s, h, stats);
+            if std::env::var_os("FROSTDEM_DEBUG_STEPS").is_some() {
+                match &outcome {
+                    Ok(a) => eprintln!(
+                        "t {:.3} h {:.4e} err {:.3e} order {} newton {}",
+                        s.time_s, h, a.err, a.order, stats.newton_iterations
+                    ),
+                    Err(f) => eprintln!("t {:.3} h {:.4e} failed: {f}", s.time_s, h),
+                }
+            }
+            let fail_msg;
+            match outcome {
+                Ok(a) if a.err <= 1.0 => {
+                    self.accept(model, s, h, &a);
+                    stats.substeps += 1;
+                    stats.min_step_s = stats.min_step_s.min(h);
+                    stats.max_step_s = stats.max_step_s.max(h);
+                    let mut fac = if a.err > 0.0 {
+                        SAFETY * a.err.powf(-1.0 / (a.order as f64 + 1.0))
+                    } else {
+                        GROWTH_MAX
+                    };
+                    fac = fac.clamp(GROWTH_MIN, GROWTH_MAX);
+                    if self.failed_last {
+                        fac = fac.min(1.0);
+                    }
+                    self.failed_last = false;
+                    failures = 0;
+                    self.h_next = if clipped && fac >= 1.0 {
+                        (h * fac).max(hp)
+                    } else {
+                        h * fac
+                    };
+                    continue;
+                }
+                Ok(a) => {
+                    stats.error_rejections += 1;
+                    let fac = (SAFETY * a.err.powf(-1.0 / (a.order as f64 + 1.0)))
+                        .clamp(GROWTH_MIN, SAFETY);
+                    self.h_next = h * fac;
+                    fail_msg = format!("local error {:.3} × tolerance", a.err);
+                }
+                Err(f) => {
+                    self.h_next = h * FAILURE_SHRINK;
+                    fail_msg = f.to_string();
+                }
+            }
+            stats.retries += 1;
+            self.failed_last = true;
+            failures += 1;
+            if failures > self.params.max_failures || self.h_next < self.params.dt_min {
+                return Err(SolverError::NoConvergence {
+                    time_s: s.time_s,
+                    retries: failures,
+                    dt_s: h,
+                    message: format!(
+                        "adaptive step failed {failures} times in a row (next step {:.3e} s, \
+                         smallest allowed time.dt_min_s = {:e} s): {fail_msg}",
+                        self.h_next, self.params.dt_min
+                    ),
+                });
+            }
+        }
+        s.time_s = t_end;
+        Ok(())
+    }
+
+    /// Writes the attempted step into the state and shifts the history.
+    fn accept(&mut self, model: &Model, s: &mut State, h: f64, a: &Attempt) {
+        let n = model.net.n;
+        let has_w = model.has_water_state();
+        let ws = &mut self.ws;
+        self.prev.swap(0, 1);
+        let lv = &mut self.prev[0];
+        lv.t = s.time_s;
+        lv.e.copy_from_slice(&s.e);
+        lv.ice.copy_from_slice(&self.ice);
+        if has_w {
+            lv.w.copy_from_slice(&s.w);
+        }
+        self.nprev = (self.nprev + 1).min(2);
+        for i in 0..n {
+            s.e[i] = ws.e_it[i];
+            s.t[i] = ws.t[i];
+            if has_w {
+                s.w[i] = ws.w_it[i];
+                s.theta_l[i] = ws.th[i];
+                self.ice[i] = ws.w_it[i] - ws.th[i];
+            }
+        }
+        s.heat_in_bottom_j += a.db.0;
+        s.heat_in_top_j += a.db.1;
+        self.db_last = a.db;
+        s.time_s += h;
+    }
+
+    /// The rates de/dt, dW/dt and dI/dt of the initial state (for the first step's predictor).
+    fn initial_rates(&mut self, model: &Model, s: &State, stats: &mut StepStats) {
+        let ws = &mut self.ws;
+        let m = &model.mat;
+        let has_w = model.has_water_state();
+        let n = model.net.n;
+        ws.e_it.copy_from_slice(&s.e);
+        if has_w {
+            ws.w_it.copy_from_slice(&s.w);
+            ws.th.copy_from_slice(&s.theta_l);
+            for i in 0..n {
+                ws.i_hat[i] = self.ice[i];
+                ws.full[i] = s.theta_l[i] + m.ice(s.w[i], s.theta_l[i]) >= m.porosity;
+            }
+        }
+        // f = 1: the closure at the state itself (θ_old = W − I)
+        stats.closure_iterations += close(model, ws, 1.0);
+        fluxes(model, ws);
+        for i in 0..n {
+            let v = model.net.volume[i];
+            ws.f0_e[i] = if model.heat { ws.rate_e[i] / v } else { 0.0 };
+            ws.f0_w[i] = if model.water { ws.rate_w[i] / v } else { 0.0 };
+            ws.f0_i[i] = if has_w && model.phase && !m.k_ph.is_infinite() {
+                let (u, _, _) = m.curve.unfrozen_smooth(ws.t[i], s.w[i], m.onset_width);
+                m.k_ph * (s.theta_l[i] - u)
+            } else {
+                0.0
+            };
+        }
+        ws.have_f0 = true;
+    }
+
+    /// One attempted step of size h from `s` (left unchanged); the result is in the work arrays.
+    fn attempt(
+        &mut self,
+        model: &Model,
+        s: &State,
+        h: f64,
+        stats: &mut StepStats,
+    ) -> Result<Attempt, StepFailure> {
+        let net = &model.net;
+        let m = &model.mat;
+        let n = net.n;
+        let has_w = model.has_water_state();
+        if self.nprev == 0 && !self.ws.have_f0 {
+            self.initial_rates(model, s, stats);
+        }
+        let p = &self.params;
+        let h1 = if self.nprev >= 1 {
+            s.time_s - self.prev[0].t
+        } else {
+            0.0
+        };
+        let h2 = if self.nprev >= 2 {
+            self.prev[0].t - self.prev[1].t
+        } else {
+            0.0
+        };
+        let bdf2 = self.nprev >= 2 && h / h1 <= BDF2_MAX_RATIO;
+        let (a2, b) = if bdf2 {
+            let (_, a2, b) = bdf2_coefficients(h, h1);
+            (a2, b)
+        } else {
+            (0.0, 1.0)
+        };
+        let gamma = h * b;
+        // predictor weights (Lagrange extrapolation to t_n + h) and the error constant
+        let (c0, c1, c2, cerr, order) = if bdf2 {
+            let l0 = (h + h1) * (h + h1 + h2) / (h1 * (h1 + h2));
+            let l1 = -h * (h + h1 + h2) / (h1 * h2);
+            let l2 = h * (h + h1) / ((h1 + h2) * h2);
+            let om = h / h1;
+            let kc = h * h * h * (1.0 + om) * (1.0 + om) / (6.0 * om * (1.0 + 2.0 * om));
+            let kp = h * (h + h1) * (h + h1 + h2) / 6.0;
+            (l0, l1, l2, kc / (kc + kp), 2)
+        } else if self.nprev >= 1 {
+            (1.0 + h / h1, -h / h1, 0.0, h / (2.0 * h + h1), 1)
+        } else {
+            // first step: forward-Euler predictor y_n + h f(y_n), error ≈ (y − y_pred)/2
+            (1.0, 0.0, 0.0, 0.5, 1)
+        };
+        let ws = &mut self.ws;
+        let (p0, p1) = (&self.prev[0], &self.prev[1]);
+        let ice_n = &self.ice;
+        let extrap = |y: f64, y1: f64, y2: f64| c0 * y + c1 * y1 + c2 * y2;
+        for i in 0..n {
+            let (e1, e2) = if self.nprev >= 1 {
+                (p0.e[i], if self.nprev >= 2 { p1.e[i] } else { 0.0 })
+            } else {
+                (0.0, 0.0)
+            };
+            ws.e_hat[i] = s.e[i] + if bdf2 { a2 * (s.e[i] - e1) } else { 0.0 };
+            ws.e_p[i] = if self.nprev == 0 {
+                s.e[i] + h * ws.f0_e[i]
+            } else {
+                extrap(s.e[i], e1, e2)
+            };
+            if has_w {
+                let (w1, w2, i1, i2) = if self.nprev >= 1 {
+                    let two = self.nprev >= 2;
+                    (
+                        p0.w[i],
+                        if two { p1.w[i] } else { 0.0 },
+                        p0.ice[i],
+                        if two { p1.ice[i] } else { 0.0 },
+                    )
+                } else {
+                    (0.0, 0.0, 0.0, 0.0)
+                };
+                ws.w_hat[i] = s.w[i] + if bdf2 { a2 * (s.w[i] - w1) } else { 0.0 };
+                ws.i_hat[i] = ice_n[i] + if bdf2 { a2 * (ice_n[i] - i1) } else { 0.0 };
+                ws.w_p[i] = if !model.water {
+                    s.w[i]
+                } else if self.nprev == 0 {
+                    s.w[i] + h * ws.f0_w[i]
+                } else {
+                    extrap(s.w[i], w1, w2)
+                };
+                ws.i_p[i] = if self.nprev == 0 {
+                    ice_n[i] + h * ws.f0_i[i]
+                } else {
+                    extrap(ice_n[i], i1, i2)
+                };
+                ws.th[i] = (ws.w_p[i] - ws.i_p[i]).clamp(0.0, ws.w_p[i].max(0.0));
+                ws.full[i] = s.theta_l[i] + m.ice(s.w[i], s.theta_l[i]) >= m.porosity;
+            }
+        }
+        ws.e_it.copy_from_slice(&ws.e_p);
+        if has_w {
+            ws.w_it.copy_from_slice(&ws.w_p);
+        }
+        let f = if m.k_ph.is_infinite() {
+            0.0
+        } else {
+            1.0 / (1.0 + gamma * m.k_ph)
+        };
+        // error weights at the start of the step
+        for i in 0..n {
+            ws.wt[i] = p.atol_t + p.rtol * s.t[i].abs();
+            ws.ww[i] = if has_w {
+                p.atol_w + p.rtol * s.w[i].abs()
+            } else {
+                1.0
+            };
+        }
+        let graph = Graph {
+            row_ptr: &net.row_ptr,
+            col: &net.col,
+        };
+        let mut conv = false;
+        let mut norm = f64::INFINITY;
+        let mut it = 0u32;
+        loop {
+            stats.closure_iterations += close(model, ws, f);
+            fluxes(model, ws);
+            // scaled residual (what the conservative update would still change, in units of
+            // the error weights) and the block system
+            let mut rmax = 0.0f64;
+            for i in 0..n {
+                let v = net.volume[i];
+                let c = ws.cap[i];
+                let (wt, ww) = (ws.wt[i], ws.ww[i]);
+                let re = if model.heat {
+                    v * (ws.e_it[i] - ws.e_hat[i]) - gamma * ws.rate_e[i]
+                } else {
+                    0.0
+                };
+                let rw = if model.water {
+                    v * (ws.w_it[i] - ws.w_hat[i]) - gamma * ws.rate_w[i]
+                } else {
+                    0.0
+                };
+                ws.rhs[2 * i] = -re / (v * c * wt);
+                ws.rhs[2 * i + 1] = -rw / (v * ww);
+                rmax = rmax.max(ws.rhs[2 * i].abs()).max(ws.rhs[2 * i + 1].abs());
+            }
+            if !rmax.is_finite() {
+                return Err(StepFailure::Newton {
+                    iterations: it,
+                    norm: rmax,
+                });
+            }
+            if std::env::var_os("FROSTDEM_DEBUG_NEWTON").is_some() {
+                eprintln!("    newton {it} update {norm:.3e} rmax {rmax:.3e}");
+            }
+            if conv && rmax <= RESIDUAL_FRACTION {
+                break;
+            }
+            if it >= p.max_newton {
+                if std::env::var_os("FROSTDEM_DEBUG_STEPS").is_some() {
+                    let mut worst = (0.0, 0usize);
+                    for i in 0..n {
+                        let de = ws.dx[2 * i] * ws.cap[i] * ws.wt[i];
+                        let dw = ws.dx[2 * i + 1] * ws.ww[i];
+                        let cl = ws.cl[i];
+                        let v = ((cl[0] * de + cl[1] * dw) / ws.wt[i]).abs().max((dw / ws.ww[i]).abs());
+                        if v > worst.0 {
+                            worst = (v, i);
+                        }
+                    }
+                    let i = worst.1;
+                    eprintln!(
+                        "  worst {:.3e} at {i}: T {} th {} W {} ihat {} dphi {} half {} full {} cl {:?} T0 {} W0 {} th0 {}",
+                        worst.0, ws.t[i], ws.th[i], ws.w_it[i], ws.i_hat[i], ws.dphi[i], ws.half[i], ws.full[i], ws.cl[i], s.t[i], s.w[i], s.theta_l[i]
+                    );
+                }
+                return Err(StepFailure::Newton {
+                    iterations: it,
+                    norm,
+                });
+            }
+            it += 1;
+            stats.newton_iterations += 1;
+            for i in 0..n {
+                let v = net.volume[i];
+                let c = ws.cap[i];
+                let (wt, ww) = (ws.wt[i], ws.ww[i]);
+                let cl = ws.cl[i];
+                ws.dx[2 * i] = 0.0;
+                ws.dx[2 * i + 1] = 0.0;
+                let (sh, sw) = (
+                    if model.heat { gamma / (v * c * wt) } else { 0.0 },
+                    if model.water { gamma / (v * ww) } else { 0.0 },
+                );
+                ws.sys.scale[i] = [sh, sw];
+                let dp = if model.water { ws.dphi[i] } else { 0.0 };
+                ws.sys.amap[i] = [
+                    cl[0] * c * wt,
+                    cl[1] * ww,
+                    dp * cl[2] * c * wt,
+                    dp * cl[3] * ww,
+                ];
+                ws.sys.plate[i] = if model.heat {
+                    plate_diag(&model.plates, &net.hb_bottom, &net.hb_top, i)
+                } else {
+                    0.0
+                };
+            }
+            for k in 0..net.col.len() {
+                let pp = net.csr_pair[k] as usize;
+                ws.sys.coef[k] = [net.h[pp] * ws.kfr[pp], ws.cw[pp]];
+            }
+            ws.sys.factor(&graph);
+            let info = {
+                let mut op = BlockOperator {
+                    sys: &mut ws.sys,
+                    graph,
+                };
+                gmres_in_place(&mut op, &ws.rhs, &mut ws.dx, &p.gmres, &mut ws.gw)?
+            };
+            stats.cg_iterations += info.iterations as u64;
+            stats.cg_solves += 1;
+            // update and its norm
+            let mut acc = 0.0;
+            for i in 0..n {
+                let de = ws.dx[2 * i] * ws.cap[i] * ws.wt[i];
+                let mut dw = ws.dx[2 * i + 1] * ws.ww[i];
+                if model.water {
+                    let cap = NEWTON_WATER_DAMPING * ws.th[i].max(0.0);
+                    dw = dw.clamp(-cap, cap);
+                } else {
+                    dw = 0.0;
+                }
+                let cl = ws.cl[i];
+                let dt = cl[0] * de + cl[1] * dw;
+                acc += (dt / ws.wt[i]).powi(2) + (dw / ws.ww[i]).powi(2);
+                ws.e_it[i] += de;
+                if has_w {
+                    ws.w_it[i] += dw;
+                }
+            }
+            norm = (acc / (2 * n) as f64).sqrt();
+            if !norm.is_finite() {
+                return Err(StepFailure::Newton {
+                    iterations: it,
+                    norm,
+                });
+            }
+            conv = norm <= p.newton_frac;
+        }
+        // conservative update from the fluxes at the final iterate, then the closure
+        for i in 0..n {
+            let v = net.volume[i];
+            if model.heat {
+                ws.e_it[i] = ws.e_hat[i] + gamma * ws.rate_e[i] / v;
+            }
+            if model.water {
+                ws.w_it[i] = ws.w_hat[i] + gamma * ws.rate_w[i] / v;
+            }
+        }
+        let (qb, qt) = ws.plate_q;
+        let db = if bdf2 {
+            (
+                a2 * self.db_last.0 + gamma * qb,
+                a2 * self.db_last.1 + gamma * qt,
+            )
+        } else {
+            (gamma * qb, gamma * qt)
+        };
+        stats.closure_iterations += close(model, ws, f);
+        if has_w {
+            for i in 0..n {
+                // θ_l = 0 is a legal frozen state of the step and linear curves, but a
+                // migrating element must keep some liquid (its suction is unbounded at 0)
+                let dry = model.water && !(ws.th[i] > 0.0) && ws.half[i] > 0.0;
+                if dry || !(ws.th[i] >= 0.0) || !(ws.w_it[i] >= 0.0) {
+                    return Err(StepFailure::NegativeLiquid {
+                        particle: net.particle[i] as usize,
+                        theta: ws.th[i],
+                    });
+                }
+            }
+        }
+        if !model.heat {
+            for i in 0..n {
+                ws.e_it[i] = if has_w {
+                    enthalpy_density(m, ws.t[i], ws.w_it[i], ws.th[i])
+                } else {
+                    ws.e_it[i]
+                };
+            }
+        }
+        // local error estimate
+        let err = if cerr == 0.0 {
+            0.0
+        } else {
+            let mut acc = 0.0;
+            let mut cnt = 0usize;
+            let finite_k = model.phase && !m.k_ph.is_infinite();
+            for i in 0..n {
+                if model.heat {
+                    let tp = if has_w {
+                        let (w, ic) = (ws.w_p[i], ws.i_p[i]);
+                        let c = heat_capacity(m, w, w - ic);
+                        (ws.e_p[i] + m.latent * ic) / c
+                    } else {
+                        ws.e_p[i] / m.c_heat_only
+                    };
+                    acc += (cerr * (ws.t[i] - tp) / ws.wt[i]).powi(2);
+                    cnt += 1;
+                }
+                if model.water {
+                    acc += (cerr * (ws.w_it[i] - ws.w_p[i]) / ws.ww[i]).powi(2);
+                    cnt += 1;
+                }
+                if finite_k {
+                    let ic = ws.w_it[i] - ws.th[i];
+                    acc += (cerr * (ic - ws.i_p[i]) / ws.ww[i]).powi(2);
+                    cnt += 1;
+                }
+            }
+            if cnt > 0 {
+                (acc / cnt as f64).sqrt()
+            } else {
+                0.0
+            }
+        };
+        Ok(Attempt { err, order, db })
+    }
+}
+
+/// The closure of every element at the iterate (e_it, w_it): θ_l, T and the closure
+/// derivatives `cl` = (∂T/∂e, ∂T/∂W, ∂θ/∂e, ∂θ/∂W), and the sensible heat capacity `cap`.
+/// Returns the closure iterations.
+fn close(model: &Model, ws: &mut Work, f: f64) -> u64 {
+    let m = &model.mat;
+    let n = model.net.n;
+    let has_w = model.has_water_state();
+    let eps = m.onset_width;
+    let (e, w, ih, tf) = (&ws.e_it, &ws.w_it, &ws.i_hat, &ws.t_fixed);
+    let body = |start: usize,
+                th: &mut [f64],
+                t: &mut [f64],
+                cl: &mut [[f64; 4]],
+                cap: &mut [f64]|
+     -> u64 {
+        let mut its = 0u64;
+        for k in 0..th.len() {
+            let i = start + k;
+            let r: CoupledClosure = if !has_w {
+                let c = m.c_heat_only;
+                CoupledClosure {
+                    theta_l: 0.0,
+                    t: e[i] / c,
+                    dt_de: 1.0 / c,
+                    dt_dw: 0.0,
+                    dth_de: 0.0,
+                    dth_dw: 0.0,
+                    iterations: 0,
+                }
+            } else if !model.heat {
+                let wi = w[i];
+                let (old, dold) = old_of(wi, ih[i]);
+                let (th_, dth) = if model.phase {
+                    let (u, _, uw) = m.curve.unfrozen_smooth(tf[i], wi, eps);
+                    ((f * old + (1.0 - f) * u).clamp(0.0, wi), f * dold + (1.0 - f) * uw)
+                } else {
+                    (wi, 1.0)
+                };
+                CoupledClosure {
+                    theta_l: th_,
+                    t: tf[i],
+                    dt_de: 0.0,
+                    dt_dw: 0.0,
+                    dth_de: 0.0,
+                    dth_dw: dth,
+                    iterations: 0,
+                }
+            } else if !model.phase {
+                let wi = w[i];
+                let c = heat_capacity(m, wi, wi);
+                let ti = e[i] / c;
+                CoupledClosure {
+                    theta_l: wi,
+                    t: ti,
+                    dt_de: 1.0 / c,
+                    dt_dw: -ti * m.c_liq / c,
+                    dth_de: 0.0,
+                    dth_dw: 1.0,
+                    iterations: 0,
+                }
+            } else {
+                let wi = w[i];
+                let (old, dold) = old_of(wi, ih[i]);
+                equilibrate_coupled(m, eps, e[i], wi, old, dold, f, th[k])
+            };
+            th[k] = r.theta_l;
+            t[k] = r.t;
+            cl[k] = [r.dt_de, r.dt_dw, r.dth_de, r.dth_dw];
+            cap[k] = if has_w {
+                heat_capacity(m, w[i], r.theta_l)
+            } else {
+                m.c_heat_only
+            };
+            its += r.iterations as u64;
+        }
+        its
+    };
+    if par_enabled(n) {
+        use rayon::prelude::*;
+        ws.th
+            .par_chunks_mut(PAR_ELEMS)
+            .zip(ws.t.par_chunks_mut(PAR_ELEMS))
+            .zip(ws.cl.par_chunks_mut(PAR_ELEMS))
+            .zip(ws.cap.par_chunks_mut(PAR_ELEMS))
+            .enumerate()
+            .map(|(b, (((th, t), cl), cap))| body(b * PAR_ELEMS, th, t, cl, cap))
+            .sum()
+    } else {
+        body(0, &mut ws.th, &mut ws.t, &mut ws.cl, &mut ws.cap)
+    }
+}
+
+/// θ_old = W − Î of the ice equation, kept in [0, W], and ∂θ_old/∂W.
+#[inline]
+fn old_of(w: f64, i_hat: f64) -> (f64, f64) {
+    let old = w - i_hat.max(0.0);
+    if old < 0.0 { (0.0, 0.0) } else { (old, 1.0) }
+}
+
+/// Fluxes at the iterate: heads, activity and impedance per element, then one pass over the
+/// pairs for the water conductances `cw`, water rates `rate_w` [m³/s], conduction and advected
+/// heat `rate_e` [W] (positive into the element), plus the plate flows.
+fn fluxes(model: &Model, ws: &mut Work) {
+    let net = &model.net;
+    let m = &model.mat;
+    let n = net.n;
+    ws.rate_e.iter_mut().for_each(|x| *x = 0.0);
+    ws.rate_w.iter_mut().for_each(|x| *x = 0.0);
+    let has_w = model.has_water_state();
+    if let Some(ratio) = model.kfr_ratio {
+        for i in 0..n {
+            ws.fk[i] = frozen_factor(ratio, ws.w_it[i], ws.th[i]);
+        }
+        for p in 0..net.h.len() {
+            let (i, j) = (net.pair_i[p] as usize, net.pair_j[p] as usize);
+            ws.kfr[p] = harmonic(ws.fk[i], ws.fk[j]);
+        }
+    }
+    if model.water {
+        let (th, t, w, c) = (&ws.th, &ws.t, &ws.w_it, &net.center);
+        let body = |start: usize, phi: &mut [f64], dphi: &mut [f64], half: &mut [f64]| {
+            for k in 0..phi.len() {
+                let i = start + k;
+                let (a, _) = activity(t[i], m.t_seg, m.seg_width);
+                if a > 0.0 {
+                    let ice = m.ice(w[i], th[i]);
+                    half[k] = if ice > 0.0 {
+                        a * half_impedance(m, ice)
+                    } else {
+                        a
+                    };
+                    let (pv, dp) = head(m, th[i], c[i][2]);
+                    phi[k] = pv;
+                    dphi[k] = dp;
+                } else {
+                    half[k] = 0.0;
+                    dphi[k] = 0.0;
+                }
+            }
+        };
+        if par_enabled(n) {
+            use rayon::prelude::*;
+            ws.phi
+                .par_chunks_mut(PAR_ELEMS)
+                .zip(ws.dphi.par_chunks_mut(PAR_ELEMS))
+                .zip(ws.half.par_chunks_mut(PAR_ELEMS))
+                .enumerate()
+                .for_each(|(b, ((p, d), hh))| body(b * PAR_ELEMS, p, d, hh));
+        } else {
+            body(0, &mut ws.phi, &mut ws.dphi, &mut ws.half);
+        }
+    }
+    let ks = m.k_sat;
+    let cl = m.c_liq;
+    let heat = model.heat;
+    let kfr = model.kfr_ratio.is_some();
+    for p in 0..net.h.len() {
+        let (i, j) = (net.pair_i[p] as usize, net.pair_j[p] as usize);
+        let mut a = 0.0;
+        if heat {
+            let hk = if kfr { net.h[p] * ws.kfr[p] } else { net.h[p] };
+            a = hk * (ws.t[j] - ws.t[i]);
+        }
+        if model.water {
+            let hh = ws.half[i] * ws.half[j];
+            if hh > 0.0 {
+                let (phi_i, phi_j) = (ws.phi[i], ws.phi[j]);
+                let into_i = phi_j > phi_i;
+                let blocked = has_w && if into_i { ws.full[i] } else { ws.full[j] };
+                let c = if blocked { 0.0 } else { ks * hh * net.g[p] };
+                ws.cw[p] = c;
+                let q = c * (phi_j - phi_i);
+                ws.rate_w[i] += q;
+                ws.rate_w[j] -= q;
+                if heat {
+                    a += cl * if into_i { ws.t[j] } else { ws.t[i] } * q;
+                }
+            } else {
+                ws.cw[p] = 0.0;
+            }
+        }
+        ws.rate_e[i] += a;
+        ws.rate_e[j] -= a;
+    }
+    ws.plate_q = if heat {
+        add_plate_flows(
+            &model.plates,
+            &net.hb_bottom,
+            &net.hb_top,
+            &ws.t,
+            &mut ws.rate_e,
+        )
+    } else {
+        (0.0, 0.0)
+    };
+}

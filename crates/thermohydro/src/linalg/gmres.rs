@@ -1,0 +1,300 @@
+//! Restarted flexible GMRES (right preconditioned) for the non-symmetric Newton systems of the
+//! monolithic implicit step, as a Params / Info / Error triple (faer's style).
+//!
+//! Solves A x = b from the initial `x` by FGMRES(m): Arnoldi with modified Gram–Schmidt on the
+//! preconditioned directions z_j = M⁻¹ v_j (kept, so M may change between iterations), Givens
+//! rotations for the least-squares problem, restart after m directions. Converged when
+//! ‖b − A x‖₂ ≤ tol ‖b‖₂.
+
+/// An operator and its preconditioner, both applied in place on flat vectors.
+pub trait Operator {
+    /// Number of unknowns.
+    fn len(&self) -> usize;
+    /// Whether the operator has no unknowns.
+    fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+    /// y = A x.
+    fn apply(&mut self, x: &[f64], y: &mut [f64]);
+    /// z = M⁻¹ r (an approximate inverse of A).
+    fn precondition(&mut self, r: &[f64], z: &mut [f64]);
+}
+
+/// GMRES parameters.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GmresParams {
+    /// Relative residual tolerance ‖b − A x‖₂ ≤ tol ‖b‖₂ [-]; default 1e-3 (an inexact Newton
+    /// correction; the implicit step's final conservative update makes the balances exact).
+    pub tol: f64,
+    /// Directions before a restart; default 30.
+    pub restart: usize,
+    /// Iteration limit (all cycles); default 300.
+    pub max_iter: usize,
+}
+
+impl Default for GmresParams {
+    fn default() -> Self {
+        GmresParams {
+            tol: 1e-3,
+            restart: 30,
+            max_iter: 300,
+        }
+    }
+}
+
+/// What a converged GMRES solve did.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct GmresInfo {
+    /// Iterations (matrix–vector products) taken.
+    pub iterations: usize,
+    /// Final relative residual estimate ‖r‖₂/‖b‖₂.
+    pub residual: f64,
+}
+
+/// GMRES failure.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum GmresError {
+    /// The residual did not reach the tolerance within the iteration limit.
+    #[error(
+        "GMRES did not converge: relative residual {residual:e} > tol {tol:e} after {iterations} iterations"
+    )]
+    NoConvergence {
+        /// Iterations taken.
+        iterations: usize,
+        /// Relative residual reached.
+        residual: f64,
+        /// The tolerance asked for.
+        tol: f64,
+    },
+    /// A non-finite value appeared (the operator or the preconditioner produced NaN or ∞).
+    #[error("GMRES broke down: non-finite value after {iterations} iterations")]
+    Breakdown {
+        /// Iterations taken.
+        iterations: usize,
+    },
+}
+
+/// Work arrays of [`gmres_in_place`] (allocated once, reused).
+#[derive(Clone, Debug, Default)]
+pub struct GmresWork {
+    v: Vec<Vec<f64>>,
+    z: Vec<Vec<f64>>,
+    w: Vec<f64>,
+    h: Vec<f64>,
+    cs: Vec<f64>,
+    sn: Vec<f64>,
+    g: Vec<f64>,
+    y: Vec<f64>,
+}
+
+impl GmresWork {
+    fn ensure(&mut self, n: usize, m: usize) {
+        if self.w.len() != n || self.v.len() != m + 1 {
+            self.v = vec![vec![0.0; n]; m + 1];
+            self.z = vec![vec![0.0; n]; m];
+            self.w = vec![0.0; n];
+            self.h = vec![0.0; (m + 1) * m];
+            self.cs = vec![0.0; m];
+            self.sn = vec![0.0; m];
+            self.g = vec![0.0; m + 1];
+            self.y = vec![0.0; m];
+        }
+    }
+}
+
+#[inline]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// Solves A x = b by right-preconditioned restarted FGMRES, starting from and overwriting `x`.
+/// A zero right-hand side returns x = 0 at once.
+pub fn gmres_in_place<A: Operator>(
+    op: &mut A,
+    b: &[f64],
+    x: &mut [f64],
+    params: &GmresParams,
+    wk: &mut GmresWork,
+) -> Result<GmresInfo, GmresError> {
+    let n = b.len();
+    let m = params.restart.max(1);
+    wk.ensure(n, m);
+    let bnorm = dot(b, b).sqrt();
+    if bnorm == 0.0 {
+        x.iter_mut().for_each(|v| *v = 0.0);
+        return Ok(GmresInfo::default());
+    }
+    if !bnorm.is_finite() {
+        return Err(GmresError::Breakdown { iterations: 0 });
+    }
+    let hix = |i: usize, j: usize| i * m + j;
+    let mut its = 0usize;
+    let mut res;
+    loop {
+        // r = b − A x
+        op.apply(x, &mut wk.w);
+        for i in 0..n {
+            wk.v[0][i] = b[i] - wk.w[i];
+        }
+        let beta = dot(&wk.v[0], &wk.v[0]).sqrt();
+        res = beta / bnorm;
+        if !res.is_finite() {
+            return Err(GmresError::Breakdown { iterations: its });
+        }
+        if res <= params.tol {
+            return Ok(GmresInfo {
+                iterations: its,
+                residual: res,
+            });
+        }
+        if its >= params.max_iter {
+            return Err(GmresError::NoConvergence {
+                iterations: its,
+                residual: res,
+                tol: params.tol,
+            });
+        }
+        let inv = 1.0 / beta;
+        wk.v[0].iter_mut().for_each(|v| *v *= inv);
+        wk.g.iter_mut().for_each(|v| *v = 0.0);
+        wk.g[0] = beta;
+        let mut k = 0usize;
+        while k < m && its < params.max_iter {
+            {
+                let (vs, zs) = (&wk.v, &mut wk.z);
+                op.precondition(&vs[k], &mut zs[k]);
+            }
+            op.apply(&wk.z[k], &mut wk.w);
+            for i in 0..=k {
+                let hik = dot(&wk.w, &wk.v[i]);
+                wk.h[hix(i, k)] = hik;
+                let vi = &wk.v[i];
+                for (wv, vv) in wk.w.iter_mut().zip(vi) {
+                    *wv -= hik * vv;
+                }
+            }
+            let hk1 = dot(&wk.w, &wk.w).sqrt();
+            wk.h[hix(k + 1, k)] = hk1;
+            if hk1 > 0.0 {
+                let inv = 1.0 / hk1;
+                let (w, v) = (&wk.w, &mut wk.v[k + 1]);
+                for (vv, wv) in v.iter_mut().zip(w) {
+                    *vv = wv * inv;
+                }
+            }
+            // previous rotations on column k
+            for i in 0..k {
+                let (a, bb) = (wk.h[hix(i, k)], wk.h[hix(i + 1, k)]);
+                wk.h[hix(i, k)] = wk.cs[i] * a + wk.sn[i] * bb;
+                wk.h[hix(i + 1, k)] = -wk.sn[i] * a + wk.cs[i] * bb;
+            }
+            let (a, bb) = (wk.h[hix(k, k)], wk.h[hix(k + 1, k)]);
+            let r = a.hypot(bb);
+            if !r.is_finite() {
+                return Err(GmresError::Breakdown { iterations: its });
+            }
+            let (c, s) = if r == 0.0 { (1.0, 0.0) } else { (a / r, bb / r) };
+            wk.cs[k] = c;
+            wk.sn[k] = s;
+            wk.h[hix(k, k)] = r;
+            wk.h[hix(k + 1, k)] = 0.0;
+            wk.g[k + 1] = -s * wk.g[k];
+            wk.g[k] *= c;
+            its += 1;
+            k += 1;
+            res = wk.g[k].abs() / bnorm;
+            if res <= params.tol || hk1 == 0.0 {
+                break;
+            }
+        }
+        // back substitution H y = g, x += Z y
+        for i in (0..k).rev() {
+            let mut s = wk.g[i];
+            for j in i + 1..k {
+                s -= wk.h[hix(i, j)] * wk.y[j];
+            }
+            let d = wk.h[hix(i, i)];
+            wk.y[i] = if d != 0.0 { s / d } else { 0.0 };
+        }
+        for j in 0..k {
+            let yj = wk.y[j];
+            for (xv, zv) in x.iter_mut().zip(&wk.z[j]) {
+                *xv += yj * zv;
+            }
+        }
+        if res <= params.tol {
+            // the recurrence's estimate; the true residual is checked at the loop head
+            // only when another cycle is needed
+            if res.is_finite() {
+                return Ok(GmresInfo {
+                    iterations: its,
+                    residual: res,
+                });
+            }
+            return Err(GmresError::Breakdown { iterations: its });
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A dense non-symmetric test operator with a Jacobi preconditioner.
+    struct Dense {
+        a: Vec<Vec<f64>>,
+    }
+    impl Operator for Dense {
+        fn len(&self) -> usize {
+            self.a.len()
+        }
+        fn apply(&mut self, x: &[f64], y: &mut [f64]) {
+            for (i, row) in self.a.iter().enumerate() {
+                y[i] = row.iter().zip(x).map(|(a, b)| a * b).sum();
+            }
+        }
+        fn precondition(&mut self, r: &[f64], z: &mut [f64]) {
+            for i in 0..r.len() {
+                z[i] = r[i] / self.a[i][i];
+            }
+        }
+    }
+
+    #[test]
+    fn gmres_solves_a_nonsymmetric_system_across_restarts() {
+        let n = 60;
+        let mut a = vec![vec![0.0; n]; n];
+        for i in 0..n {
+            a[i][i] = 4.0 + i as f64 * 0.01;
+            if i + 1 < n {
+                a[i][i + 1] = -1.3;
+            }
+            if i > 0 {
+                a[i][i - 1] = -0.7;
+            }
+            a[i][(i * 7) % n] += 0.2;
+        }
+        let xs: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin()).collect();
+        let mut op = Dense { a };
+        let mut b = vec![0.0; n];
+        op.apply(&xs, &mut b);
+        let mut x = vec![0.0; n];
+        let p = GmresParams {
+            tol: 1e-12,
+            restart: 5,
+            max_iter: 500,
+        };
+        let info = gmres_in_place(&mut op, &b, &mut x, &p, &mut GmresWork::default()).unwrap();
+        assert!(info.iterations > 5, "restarted at least once: {info:?}");
+        let err = x.iter().zip(&xs).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        assert!(err < 1e-10, "error {err}");
+        let p = GmresParams {
+            tol: 1e-12,
+            restart: 5,
+            max_iter: 3,
+        };
+        let mut x = vec![0.0; n];
+        let e = gmres_in_place(&mut op, &b, &mut x, &p, &mut GmresWork::default()).unwrap_err();
+        assert!(matches!(e, GmresError::NoConvergence { iterations: 3, .. }), "{e}");
+    }
+}
