@@ -190,8 +190,11 @@ pub fn reproduce(a: ReproduceArgs, v: Verbosity) -> Result<()> {
             scene.time.duration_h = None;
             scene.time.duration_min = Some(m);
         }
-        let scheme = a.scheme.or(Some(crate::args::SchemeArg::Implicit));
-        let dt = a.dt.or(Some(REPRODUCE_DT_S));
+        let scheme = a.scheme.or(Some(crate::args::SchemeArg::Adaptive));
+        // the fixed-step schemes take 300 s unless told otherwise; the adaptive one its tolerance
+        let dt = a.dt.or(
+            (scheme != Some(crate::args::SchemeArg::Adaptive)).then_some(REPRODUCE_DT_S),
+        );
         apply_overrides(&mut scene, Path::new("(the paper's scene)"), scheme, dt)?;
         let sim = Simulation::new(&scene, &packing)
             .with_context(|| format!("the paper's scene at {} °C", row.cold_end_c))?;
@@ -247,7 +250,7 @@ pub fn reproduce(a: ReproduceArgs, v: Verbosity) -> Result<()> {
     let first = &tests[0].result;
     let header = format!(
         "Packing: `{}` ({} sample elements; network conductivity k_eff = {:.3} W/(m·K), unscaled Hertz {:.4} W/(m·K), factor {:.1}).\n\
-         Scheme: {}, time step {} s, {} min simulated per test. Whole command: {:.1} s on this machine \
+         Scheme: {}, {}, {} min simulated per test. Whole command: {:.1} s on this machine \
          (`frostdem reproduce`, version {}).\n",
         packing_path.display(),
         first.elements,
@@ -255,7 +258,7 @@ pub fn reproduce(a: ReproduceArgs, v: Verbosity) -> Result<()> {
         first.k_eff_hertz,
         first.conductance_factor,
         first.scheme,
-        first.dt_s,
+        step_description(&sims[0].1, first),
         first.duration_s / 60.0,
         total,
         env!("CARGO_PKG_VERSION"),
@@ -269,6 +272,26 @@ pub fn reproduce(a: ReproduceArgs, v: Verbosity) -> Result<()> {
         format!("report: {} ({total:.1} s in all)", report.display()),
     );
     Ok(())
+}
+
+/// How a run chose its steps, for reports: the fixed step, or the adaptive tolerances and the
+/// steps taken.
+pub fn step_description(scene: &Scene, r: &RunResult) -> String {
+    let t = &scene.time;
+    if t.scheme == frostdem_thermohydro::Scheme::Adaptive {
+        format!(
+            "local error tolerance rtol {:e}, atol {:e} K (temperature) and {:e} (water), \
+             {} steps of {:.3}–{:.0} s",
+            t.rtol,
+            t.atol_temperature_k,
+            t.atol_water,
+            r.stats.substeps,
+            r.stats.min_step_s,
+            r.stats.max_step_s
+        )
+    } else {
+        format!("time step {} s", t.dt_s)
+    }
 }
 
 /// `frostdem scene --default`.
