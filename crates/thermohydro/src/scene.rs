@@ -519,6 +519,17 @@ fn ferr(path: &Path, field: &str, message: String) -> SceneError {
     }
 }
 
+/// `text` cut to at most `max` characters (a JSON file given as a scene would otherwise be
+/// quoted whole: it is one line).
+fn shorten(text: &str, max: usize) -> String {
+    if text.chars().count() <= max {
+        text.to_string()
+    } else {
+        let cut: String = text.chars().take(max).collect();
+        format!("{cut}…")
+    }
+}
+
 /// Turns a toml deserialisation error into a [`SceneError`] naming the field.
 fn toml_error(path: &Path, text: &str, mut e: toml::de::Error) -> SceneError {
     let message = e.message().to_string();
@@ -556,10 +567,104 @@ fn toml_error(path: &Path, text: &str, mut e: toml::de::Error) -> SceneError {
             e2.set_input(Some(text));
             SceneError::Syntax {
                 path: path.to_path_buf(),
-                message: e2.to_string().replace('\n', " "),
+                message: shorten(&e2.to_string().replace('\n', " "), 300),
             }
         }
     }
+}
+
+/// The limits [`Scene::validate`] and [`Scene::validate_on_packing`] apply beyond each value's
+/// physical range: ceilings far above any soil (so that no product in the solver overflows) and
+/// bounds on the derived sizes of a run (so that nothing allocates absurdly or runs for ever).
+pub mod limits {
+    /// Most scene steps a run may take (duration / `time.dt_s`).
+    pub const MAX_STEPS: f64 = 1e8;
+    /// Most output records a run may make (duration / `output.interval_min` + 1).
+    pub const MAX_RECORDS: f64 = 1e6;
+    /// Most entries of `output.snapshot_min`.
+    pub const MAX_SNAPSHOTS: usize = 10_000;
+    /// Most entries of `output.sensor_heights_m`.
+    pub const MAX_SENSORS: usize = 10_000;
+    /// Most slices of a height profile (sample height / `output.slice_m` or `fine_slice_m`).
+    pub const MAX_SLICES: f64 = 1e6;
+    /// Largest memory [bytes] a run may need for snapshots and records (4 GiB).
+    pub const MAX_RUN_MEMORY_BYTES: f64 = 4.0 * 1024.0 * 1024.0 * 1024.0;
+    /// Longest run [h] (about 114 years).
+    pub const MAX_DURATION_H: f64 = 1e6;
+    /// Largest |height| or length in the scene [m].
+    pub const MAX_LENGTH_M: f64 = 1e3;
+    /// Largest initial mass water content [%].
+    pub const MAX_WATER_CONTENT_PCT: f64 = 1e3;
+    /// Largest density [kg/m³] (osmium: 22,590).
+    pub const MAX_DENSITY: f64 = 1e5;
+    /// Largest specific heat [J/(kg·K)] (hydrogen gas: 14,300; water 4184).
+    pub const MAX_SPECIFIC_HEAT: f64 = 1e5;
+    /// Largest latent heat [J/kg] (water: 334e3).
+    pub const MAX_LATENT_HEAT: f64 = 1e8;
+    /// Largest conductivity [W/(m·K)] (diamond: ≈ 2,200).
+    pub const MAX_CONDUCTIVITY: f64 = 1e4;
+    /// Largest effective modulus [Pa] (diamond: ≈ 1.2e12).
+    pub const MAX_MODULUS_PA: f64 = 1e13;
+    /// Largest gravitational acceleration [m/s²].
+    pub const MAX_GRAVITY: f64 = 1e3;
+    /// Largest Fredlund–Xing a [kPa].
+    pub const MAX_SUCTION_KPA: f64 = 1e9;
+    /// Largest saturated hydraulic conductivity [m/s] (clean gravel: ≈ 1e-2).
+    pub const MAX_HYDRAULIC_CONDUCTIVITY: f64 = 1.0;
+    /// Largest magnitude of a dimensionless curve parameter (α, β, n, m, F).
+    pub const MAX_CURVE_PARAMETER: f64 = 1e3;
+}
+
+/// Refuses a table written as something else: serde would read `soil = [5000.0, 0.9]` as the
+/// table's fields in declaration order and `time = []` as all defaults, silently.
+fn check_tables(text: &str, path: &Path) -> Result<(), SceneError> {
+    let Ok(root) = text.parse::<toml::Table>() else {
+        return Ok(());
+    };
+    const TABLES: [&str; 10] = [
+        "packing",
+        "plates",
+        "initial",
+        "processes",
+        "soil",
+        "heat",
+        "phase_change",
+        "water",
+        "time",
+        "output",
+    ];
+    let bad = |field: &str, v: &toml::Value| {
+        ferr(
+            path,
+            field,
+            format!(
+                "is {}; must be a table ([{field}] with named keys)",
+                match v {
+                    toml::Value::Array(_) => "an array".to_string(),
+                    _ => format!("a value of type {}", v.type_str()),
+                }
+            ),
+        )
+    };
+    for key in TABLES {
+        let Some(v) = root.get(key) else { continue };
+        let Some(t) = v.as_table() else {
+            return Err(bad(key, v));
+        };
+        let subs: &[&str] = match key {
+            "plates" => &["bottom", "top"],
+            "packing" => &["generate"],
+            _ => &[],
+        };
+        for sub in subs {
+            if let Some(v) = t.get(*sub)
+                && !v.is_table()
+            {
+                return Err(bad(&format!("{key}.{sub}"), v));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Range checks: a small builder that names the field.
@@ -575,7 +680,7 @@ impl Check<'_> {
             Err(ferr(
                 self.path,
                 field,
-                format!("is {x}; must be a finite number"),
+                format!("is {}; must be a finite number", show(x)),
             ))
         }
     }
@@ -584,7 +689,11 @@ impl Check<'_> {
         if x > lo {
             Ok(())
         } else {
-            Err(ferr(self.path, field, format!("is {x}; must be > {lo}")))
+            Err(ferr(
+                self.path,
+                field,
+                format!("is {}; must be > {}", show(x), show(lo)),
+            ))
         }
     }
     fn ge(&self, field: &str, x: f64, lo: f64) -> Result<(), SceneError> {
@@ -592,7 +701,24 @@ impl Check<'_> {
         if x >= lo {
             Ok(())
         } else {
-            Err(ferr(self.path, field, format!("is {x}; must be ≥ {lo}")))
+            Err(ferr(
+                self.path,
+                field,
+                format!("is {}; must be ≥ {}", show(x), show(lo)),
+            ))
+        }
+    }
+    /// `lo < x ≤ hi` (a positive quantity with a plausibility ceiling).
+    fn pos_max(&self, field: &str, x: f64, lo: f64, hi: f64) -> Result<(), SceneError> {
+        self.finite(field, x)?;
+        if x > lo && x <= hi {
+            Ok(())
+        } else {
+            Err(ferr(
+                self.path,
+                field,
+                format!("is {}; must be in ({}, {}]", show(x), show(lo), show(hi)),
+            ))
         }
     }
     fn range(&self, field: &str, x: f64, lo: f64, hi: f64) -> Result<(), SceneError> {
@@ -603,7 +729,7 @@ impl Check<'_> {
             Err(ferr(
                 self.path,
                 field,
-                format!("is {x}; must be in [{lo}, {hi}]"),
+                format!("is {}; must be in [{}, {}]", show(x), show(lo), show(hi)),
             ))
         }
     }
@@ -615,7 +741,7 @@ impl Check<'_> {
             Err(ferr(
                 self.path,
                 field,
-                format!("is {x}; must be in ({lo}, {hi})"),
+                format!("is {}; must be in ({}, {})", show(x), show(lo), show(hi)),
             ))
         }
     }
@@ -664,6 +790,7 @@ impl Scene {
     /// base of a relative packing path.
     pub fn from_toml_str(text: &str, path: &Path) -> Result<Scene, SceneError> {
         let mut scene: Scene = toml::from_str(text).map_err(|e| toml_error(path, text, e))?;
+        check_tables(text, path)?;
         if let PackingSource::Path(p) = &mut scene.packing
             && p.is_relative()
             && let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty())
@@ -692,7 +819,16 @@ impl Scene {
     }
 
     /// [`Scene::validate`] with the file name to report.
+    ///
+    /// Besides each value's own range (with a plausibility ceiling where a larger value would
+    /// overflow the solver's arithmetic: see [`limits`]), the derived quantities are checked: the
+    /// duration in seconds, the number of steps (duration / `time.dt_s`), of records
+    /// (duration / `output.interval_min`) and of snapshots, sensors and (when both plates are
+    /// given) profile slices, each against its limit in [`limits`]. The checks that need the
+    /// packing (plates and sensors inside it, slice counts, memory) are
+    /// [`Scene::validate_on_packing`].
     pub fn validate_at(&self, path: &Path) -> Result<(), SceneError> {
+        use limits::*;
         let c = Check { path };
         if let PackingSource::Path(p) = &self.packing
             && p.as_os_str().is_empty()
@@ -704,11 +840,21 @@ impl Scene {
             ));
         }
         if let Some(b) = &self.plates.bottom {
-            c.finite("plates.bottom.height_m", b.height_m)?;
+            c.range(
+                "plates.bottom.height_m",
+                b.height_m,
+                -MAX_LENGTH_M,
+                MAX_LENGTH_M,
+            )?;
             c.temp("plates.bottom.temperature_c", b.temperature_c)?;
         }
         if let Some(t) = &self.plates.top {
-            c.finite("plates.top.height_m", t.height_m)?;
+            c.range(
+                "plates.top.height_m",
+                t.height_m,
+                -MAX_LENGTH_M,
+                MAX_LENGTH_M,
+            )?;
             c.temp("plates.top.temperature_c", t.temperature_c)?;
         }
         if let (Some(b), Some(t)) = (&self.plates.bottom, &self.plates.top)
@@ -719,25 +865,31 @@ impl Scene {
                 "plates.top.height_m",
                 format!(
                     "is {}; must be > plates.bottom.height_m = {}",
-                    t.height_m, b.height_m
+                    show(t.height_m),
+                    show(b.height_m)
                 ),
             ));
         }
         c.temp("initial.temperature_c", self.initial.temperature_c)?;
-        c.ge(
+        c.range(
             "initial.water_content_pct",
             self.initial.water_content_pct,
             0.0,
+            MAX_WATER_CONTENT_PCT,
         )?;
         let s = &self.soil;
-        c.gt("soil.solid_density", s.solid_density, 0.0)?;
+        c.pos_max("soil.solid_density", s.solid_density, 0.0, MAX_DENSITY)?;
         c.open("soil.porosity", s.porosity, 0.0, 1.0)?;
-        c.gt("soil.water_density", s.water_density, 0.0)?;
-        c.gt("soil.ice_density", s.ice_density, 0.0)?;
-        c.gt("soil.solid_specific_heat", s.solid_specific_heat, 0.0)?;
-        c.gt("soil.water_specific_heat", s.water_specific_heat, 0.0)?;
-        c.gt("soil.ice_specific_heat", s.ice_specific_heat, 0.0)?;
-        c.ge("soil.gravity", s.gravity, 0.0)?;
+        c.pos_max("soil.water_density", s.water_density, 0.0, MAX_DENSITY)?;
+        c.pos_max("soil.ice_density", s.ice_density, 0.0, MAX_DENSITY)?;
+        for (field, x) in [
+            ("soil.solid_specific_heat", s.solid_specific_heat),
+            ("soil.water_specific_heat", s.water_specific_heat),
+            ("soil.ice_specific_heat", s.ice_specific_heat),
+        ] {
+            c.pos_max(field, x, 0.0, MAX_SPECIFIC_HEAT)?;
+        }
+        c.range("soil.gravity", s.gravity, 0.0, MAX_GRAVITY)?;
         let theta0 = self.initial.water_content_pct / 100.0 * (1.0 - s.porosity) * s.solid_density
             / s.water_density;
         if theta0 > s.porosity {
@@ -745,37 +897,70 @@ impl Scene {
                 path,
                 "initial.water_content_pct",
                 format!(
-                    "is {}; the water (θ0 = {theta0:.4}) must fit the pore space θ_s = {}",
-                    self.initial.water_content_pct, s.porosity
+                    "is {}; the water (θ0 = {}) must fit the pore space θ_s = {}",
+                    show(self.initial.water_content_pct),
+                    show4(theta0),
+                    show(s.porosity)
+                ),
+            ));
+        }
+        if theta0 <= 0.0 && (self.processes.phase_change || self.processes.water_migration) {
+            return Err(ferr(
+                path,
+                "initial.water_content_pct",
+                format!(
+                    "is {}; must be > 0 when processes.phase_change or processes.water_migration is on \
+                     (the freezing curve and the suction curve need liquid water); 0 is allowed for heat conduction only",
+                    show(self.initial.water_content_pct)
                 ),
             ));
         }
         let h = &self.heat;
-        c.gt("heat.conductivity", h.conductivity, 0.0)?;
-        c.gt("heat.air_conductivity", h.air_conductivity, 0.0)?;
+        c.pos_max("heat.conductivity", h.conductivity, 0.0, MAX_CONDUCTIVITY)?;
+        c.pos_max(
+            "heat.air_conductivity",
+            h.air_conductivity,
+            0.0,
+            MAX_CONDUCTIVITY,
+        )?;
         c.open("heat.air_fraction", h.air_fraction, 0.0, 1.0)?;
-        c.gt("heat.effective_modulus_pa", h.effective_modulus_pa, 0.0)?;
-        c.gt(
+        c.pos_max(
+            "heat.effective_modulus_pa",
+            h.effective_modulus_pa,
+            0.0,
+            MAX_MODULUS_PA,
+        )?;
+        c.pos_max(
             "heat.min_contact_radius_factor",
             h.min_contact_radius_factor,
             0.0,
+            1.0,
         )?;
         if let Some(k) = h.frozen_conductivity {
-            c.gt("heat.frozen_conductivity", k, 0.0)?;
+            c.pos_max("heat.frozen_conductivity", k, 0.0, MAX_CONDUCTIVITY)?;
         }
         let p = &self.phase_change;
-        c.gt("phase_change.latent_heat", p.latent_heat, 0.0)?;
+        c.pos_max(
+            "phase_change.latent_heat",
+            p.latent_heat,
+            0.0,
+            MAX_LATENT_HEAT,
+        )?;
         c.temp(
             "phase_change.freezing_temperature_c",
             p.freezing_temperature_c,
         )?;
-        c.gt("phase_change.alpha", p.alpha, 0.0)?;
+        c.pos_max("phase_change.alpha", p.alpha, 0.0, MAX_CURVE_PARAMETER)?;
         c.finite("phase_change.beta", p.beta)?;
-        if p.beta >= 0.0 {
+        if p.beta >= 0.0 || p.beta < -MAX_CURVE_PARAMETER {
             return Err(ferr(
                 path,
                 "phase_change.beta",
-                format!("is {}; must be < 0", p.beta),
+                format!(
+                    "is {}; must be in [{}, 0)",
+                    show(p.beta),
+                    show(-MAX_CURVE_PARAMETER)
+                ),
             ));
         }
         if let Some(l) = p.liquidus_c {
@@ -790,7 +975,7 @@ impl Scene {
                 return Err(ferr(
                     path,
                     "phase_change.solidus_c",
-                    format!("is {sol}; must be < the liquidus {l}"),
+                    format!("is {}; must be < the liquidus {}", show(sol), show(l)),
                 ));
             }
         }
@@ -798,27 +983,26 @@ impl Scene {
             return Err(ferr(
                 path,
                 "phase_change.k_ph",
-                format!("is {}; must be ≥ 0 (inf = equilibrium)", p.k_ph),
+                format!("is {}; must be ≥ 0 (inf = equilibrium)", show(p.k_ph)),
             ));
         }
         let w = &self.water;
-        c.gt("water.fx_a_kpa", w.fx_a_kpa, 0.0)?;
-        c.gt("water.fx_n", w.fx_n, 0.0)?;
-        c.gt("water.fx_m", w.fx_m, 0.0)?;
+        c.pos_max("water.fx_a_kpa", w.fx_a_kpa, 0.0, MAX_SUCTION_KPA)?;
+        c.pos_max("water.fx_n", w.fx_n, 0.0, MAX_CURVE_PARAMETER)?;
+        c.pos_max("water.fx_m", w.fx_m, 0.0, MAX_CURVE_PARAMETER)?;
         c.range("water.theta_s", w.theta_s, 1e-6, 1.0)?;
-        c.ge(
+        c.range(
             "water.hydraulic_conductivity",
             w.hydraulic_conductivity,
             0.0,
+            MAX_HYDRAULIC_CONDUCTIVITY,
         )?;
-        c.finite("water.impedance_f", w.impedance_f)?;
-        if w.impedance_f > 0.0 {
-            return Err(ferr(
-                path,
-                "water.impedance_f",
-                format!("is {}; must be ≤ 0", w.impedance_f),
-            ));
-        }
+        c.range(
+            "water.impedance_f",
+            w.impedance_f,
+            -MAX_CURVE_PARAMETER,
+            0.0,
+        )?;
         c.temp(
             "water.segregation_temperature_c",
             w.segregation_temperature_c,
@@ -833,16 +1017,37 @@ impl Scene {
                     "is given together with time.duration_h; give one".into(),
                 ));
             }
-            (Some(d), None) => c.gt("time.duration_h", d, 0.0)?,
-            (None, Some(d)) => c.gt("time.duration_min", d, 0.0)?,
+            (Some(d), None) => c.pos_max("time.duration_h", d, 0.0, MAX_DURATION_H)?,
+            (None, Some(d)) => c.pos_max("time.duration_min", d, 0.0, MAX_DURATION_H * 60.0)?,
             (None, None) => {}
         }
+        let duration_field = if t.duration_h.is_none() && t.duration_min.is_some() {
+            "time.duration_min"
+        } else {
+            "time.duration_h"
+        };
+        let duration_s = t.duration_s();
+        c.finite(duration_field, duration_s)?;
+        let steps = (duration_s / t.dt_s).ceil();
+        if !(steps <= MAX_STEPS) {
+            return Err(ferr(
+                path,
+                "time.dt_s",
+                format!(
+                    "is {} s; the run ({} s) would take {} steps, more than the limit {}; use a larger step or a shorter run",
+                    show(t.dt_s),
+                    show(duration_s),
+                    show(steps),
+                    show(MAX_STEPS)
+                ),
+            ));
+        }
         c.open("time.safety", t.safety, 0.0, 1.0 + 1e-12)?;
-        c.gt("time.newton_tol", t.newton_tol, 0.0)?;
+        c.pos_max("time.newton_tol", t.newton_tol, 0.0, 1.0)?;
         if t.max_newton == 0 {
             return Err(ferr(path, "time.max_newton", "is 0; must be ≥ 1".into()));
         }
-        c.gt("time.cg_tol", t.cg_tol, 0.0)?;
+        c.open("time.cg_tol", t.cg_tol, 0.0, 1.0)?;
         if t.cg_max_iter == 0 {
             return Err(ferr(path, "time.cg_max_iter", "is 0; must be ≥ 1".into()));
         }
@@ -858,15 +1063,177 @@ impl Scene {
         }
         let o = &self.output;
         c.gt("output.interval_min", o.interval_min, 0.0)?;
+        let records = (duration_s / (o.interval_min * 60.0)).ceil() + 1.0;
+        if !(records <= MAX_RECORDS) {
+            return Err(ferr(
+                path,
+                "output.interval_min",
+                format!(
+                    "is {} min; the run ({} s) would make {} records, more than the limit {}; use a longer interval",
+                    show(o.interval_min),
+                    show(duration_s),
+                    show(records),
+                    show(MAX_RECORDS)
+                ),
+            ));
+        }
+        if o.snapshot_min.len() > MAX_SNAPSHOTS {
+            return Err(ferr(
+                path,
+                "output.snapshot_min",
+                format!(
+                    "has {} times; at most {MAX_SNAPSHOTS} snapshots",
+                    o.snapshot_min.len()
+                ),
+            ));
+        }
         for (k, &x) in o.snapshot_min.iter().enumerate() {
             c.ge(&format!("output.snapshot_min[{k}]"), x, 0.0)?;
         }
-        for (k, &x) in o.sensor_heights_m.iter().enumerate() {
-            c.finite(&format!("output.sensor_heights_m[{k}]"), x)?;
+        if o.sensor_heights_m.len() > MAX_SENSORS {
+            return Err(ferr(
+                path,
+                "output.sensor_heights_m",
+                format!(
+                    "has {} heights; at most {MAX_SENSORS} sensors",
+                    o.sensor_heights_m.len()
+                ),
+            ));
         }
-        c.gt("output.sensor_slab_m", o.sensor_slab_m, 0.0)?;
-        c.gt("output.slice_m", o.slice_m, 0.0)?;
-        c.gt("output.fine_slice_m", o.fine_slice_m, 0.0)?;
+        for (k, &x) in o.sensor_heights_m.iter().enumerate() {
+            c.range(
+                &format!("output.sensor_heights_m[{k}]"),
+                x,
+                -MAX_LENGTH_M,
+                MAX_LENGTH_M,
+            )?;
+        }
+        c.pos_max("output.sensor_slab_m", o.sensor_slab_m, 0.0, MAX_LENGTH_M)?;
+        c.pos_max("output.slice_m", o.slice_m, 0.0, MAX_LENGTH_M)?;
+        c.pos_max("output.fine_slice_m", o.fine_slice_m, 0.0, MAX_LENGTH_M)?;
+        if let (Some(b), Some(t)) = (&self.plates.bottom, &self.plates.top) {
+            self.check_slices(path, t.height_m - b.height_m)?;
+        }
+        Ok(())
+    }
+
+    /// The profile slice counts for a sample of `height` [m] against [`limits::MAX_SLICES`].
+    fn check_slices(&self, path: &Path, height: f64) -> Result<(), SceneError> {
+        for (field, dz) in [
+            ("output.slice_m", self.output.slice_m),
+            ("output.fine_slice_m", self.output.fine_slice_m),
+        ] {
+            let n = (height / dz).ceil();
+            if !(n <= limits::MAX_SLICES) {
+                return Err(ferr(
+                    path,
+                    field,
+                    format!(
+                        "is {} m; the sample ({} m high) would have {} slices, more than the limit {}",
+                        show(dz),
+                        show(height),
+                        show(n),
+                        show(limits::MAX_SLICES)
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The checks that need the packing, as [`Simulation::new`](crate::Simulation::new) runs
+    /// them before building anything: each plate height must lie within the packing's particle
+    /// centres (a plate beyond them would hold no particle: an inert run), the sample (between
+    /// the plates, or the packing's faces) must be thinner than [`limits::MAX_SLICES`] slices,
+    /// each sensor must lie inside the sample (0 ≤ height ≤ sample height), and the run's
+    /// memory for snapshots and records (≈ 24 bytes per element per snapshot, ≈ 8 bytes per
+    /// value per record) must stay below [`limits::MAX_RUN_MEMORY_BYTES`]. Errors name the
+    /// field and give the packing's extent; `path` names the scene file.
+    pub fn validate_on_packing(
+        &self,
+        path: &Path,
+        packing: &frostdem_format::PackingFile,
+    ) -> Result<(), SceneError> {
+        let (mut zmin, mut zmax) = (f64::INFINITY, f64::NEG_INFINITY);
+        for q in &packing.particles {
+            zmin = zmin.min(q.center[2]);
+            zmax = zmax.max(q.center[2]);
+        }
+        let extent = format!(
+            "the packing's particle centres span z = {} … {} m",
+            show4(zmin),
+            show4(zmax)
+        );
+        for (field, plate) in [
+            ("plates.bottom.height_m", &self.plates.bottom),
+            ("plates.top.height_m", &self.plates.top),
+        ] {
+            if let Some(p) = plate
+                && !(p.height_m > zmin && p.height_m < zmax)
+            {
+                return Err(ferr(
+                    path,
+                    field,
+                    format!(
+                        "is {} m; must lie strictly inside the packing ({extent}; a plate beyond them holds no particle)",
+                        show(p.height_m)
+                    ),
+                ));
+            }
+        }
+        let c = &packing.container;
+        let (z_lo0, z_hi0) = match &c.cylinder {
+            Some(cyl) => (cyl.z_min, cyl.z_max),
+            None => (0.0, c.column_height),
+        };
+        let z_bottom = self.plates.bottom.as_ref().map_or(z_lo0, |p| p.height_m);
+        let z_top = self.plates.top.as_ref().map_or(z_hi0, |p| p.height_m);
+        let height = z_top - z_bottom;
+        if height.is_finite() && height > 0.0 {
+            self.check_slices(path, height)?;
+            for (k, &h) in self.output.sensor_heights_m.iter().enumerate() {
+                if !(0.0..=height).contains(&h) {
+                    return Err(ferr(
+                        path,
+                        &format!("output.sensor_heights_m[{k}]"),
+                        format!(
+                            "is {} m; must lie inside the sample: 0 ≤ height ≤ {} m above its bottom face \
+                             (z = {} … {} m; {extent})",
+                            show(h),
+                            show4(height),
+                            show4(z_bottom),
+                            show4(z_top)
+                        ),
+                    ));
+                }
+            }
+        }
+        let n = packing.particles.len() as f64;
+        let snapshots = self.output.snapshot_min.len() as f64 + 1.0;
+        let duration_s = self.time.duration_s();
+        let records = (duration_s / (self.output.interval_min * 60.0)).ceil() + 1.0;
+        let per_record = 8.0 * (self.output.sensor_heights_m.len() as f64 + 24.0);
+        let bytes = 24.0 * n * snapshots + per_record * records;
+        if !(bytes <= limits::MAX_RUN_MEMORY_BYTES) {
+            let (field, what) = if 24.0 * n * snapshots > per_record * records {
+                (
+                    "output.snapshot_min",
+                    format!("{} snapshots", show(snapshots)),
+                )
+            } else {
+                ("output.interval_min", format!("{} records", show(records)))
+            };
+            return Err(ferr(
+                path,
+                field,
+                format!(
+                    "the run would hold {what} in memory, about {} bytes for {} particles; the limit is {} bytes",
+                    show(bytes),
+                    n,
+                    show(limits::MAX_RUN_MEMORY_BYTES)
+                ),
+            ));
+        }
         Ok(())
     }
 
@@ -1216,6 +1583,25 @@ fn fmt_f64(x: f64) -> String {
     } else {
         let s = format!("{x:?}");
         s
+    }
+}
+
+/// A number for an error message: plain for ordinary magnitudes, exponent form otherwise (so
+/// 1e300 prints as `1e300`, not as 301 digits).
+pub(crate) fn show(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() || (1e-4..1e15).contains(&x.abs()) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
+/// [`show`] with 4 decimals for ordinary magnitudes.
+fn show4(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() || (1e-4..1e15).contains(&x.abs()) {
+        format!("{x:.4}")
+    } else {
+        format!("{x:.4e}")
     }
 }
 
