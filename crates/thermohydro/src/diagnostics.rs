@@ -4,6 +4,7 @@
 //! All averages are volume-weighted over the sample elements whose centre height (above the
 //! sample's bottom face) falls in the slab or slice.
 
+use crate::error::SolverError;
 use crate::model::{Model, State};
 use crate::network::Network;
 use serde::Serialize;
@@ -182,4 +183,55 @@ pub fn extremes(model: &Model, s: &State) -> (f64, f64, f64, f64, f64, u64) {
         }
     }
     (tmin, tmax, lmin, lmax, imax, full)
+}
+
+/// Checks that the state holds only finite numbers, so that a run never ends "successfully"
+/// with a NaN or an infinity in it. Scans, per sample element, the enthalpy density e, the
+/// temperature T, the total water W and the liquid content θ_l, then the accumulated plate heat;
+/// the first non-finite value gives [`SolverError::NonFinite`] naming the element's packing
+/// index, the time, the quantity and the scene fields that most likely produced it.
+pub fn check_finite_state(model: &Model, s: &State) -> Result<(), SolverError> {
+    const HEAT: &str = "soil.*_specific_heat, soil.*_density, phase_change.latent_heat, heat.conductivity or time.dt_s";
+    const WATER: &str =
+        "initial.water_content_pct, water.fx_*, water.hydraulic_conductivity or time.dt_s";
+    let err =
+        |i: usize, quantity: &'static str, value: f64, hint: &'static str| SolverError::NonFinite {
+            time_s: s.time_s,
+            particle: model.net.particle.get(i).map_or(i, |&p| p as usize),
+            quantity,
+            value,
+            hint,
+        };
+    for i in 0..s.e.len() {
+        if !s.e[i].is_finite() {
+            return Err(err(i, "enthalpy density e [J/m³]", s.e[i], HEAT));
+        }
+        if !s.t[i].is_finite() {
+            return Err(err(i, "temperature T [°C]", s.t[i], HEAT));
+        }
+        if let Some(&w) = s.w.get(i)
+            && !w.is_finite()
+        {
+            return Err(err(i, "total water W [-]", w, WATER));
+        }
+        if let Some(&l) = s.theta_l.get(i)
+            && !l.is_finite()
+        {
+            return Err(err(i, "liquid content θ_l [-]", l, WATER));
+        }
+    }
+    for (q, hb, name) in [
+        (
+            s.heat_in_bottom_j,
+            &model.net.hb_bottom,
+            "bottom plate heat [J]",
+        ),
+        (s.heat_in_top_j, &model.net.hb_top, "top plate heat [J]"),
+    ] {
+        if !q.is_finite() {
+            let i = hb.iter().position(|&h| h > 0.0).unwrap_or(0);
+            return Err(err(i, name, q, HEAT));
+        }
+    }
+    Ok(())
 }

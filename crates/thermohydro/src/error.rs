@@ -90,6 +90,22 @@ pub enum SolverError {
         /// What.
         message: String,
     },
+    /// A state value became NaN or infinite (found by the finite-state check at every record).
+    #[error(
+        "non-finite state at t = {time_s} s: particle {particle}: {quantity} is {value}; likely cause: {hint}"
+    )]
+    NonFinite {
+        /// When [s].
+        time_s: f64,
+        /// Packing index of the element.
+        particle: usize,
+        /// Which state variable.
+        quantity: &'static str,
+        /// Its value (NaN or ±inf).
+        value: f64,
+        /// The scene fields that most likely produced it.
+        hint: &'static str,
+    },
     /// A linear solve failed outside a retryable step (e.g. the conductivity test).
     #[error(transparent)]
     Cg(#[from] CgError),

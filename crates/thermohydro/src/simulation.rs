@@ -26,6 +26,10 @@ pub struct Progress {
     pub substeps: u64,
     /// Retries so far.
     pub retries: u64,
+    /// The diagnostics row of this record (balances, extremes, Newton and CG counts).
+    pub record: Option<DiagnosticsRow>,
+    /// Freezing-front height of this record [m] (NaN = no front).
+    pub front_height_m: f64,
 }
 
 /// Particle fields at one time (for VTK).
@@ -122,6 +126,7 @@ impl Simulation {
     /// and the initial state. Nothing is written.
     pub fn new(scene: &Scene, packing: &PackingFile) -> Result<Simulation, SolverError> {
         scene.validate()?;
+        scene.validate_on_packing(std::path::Path::new("scene.toml"), packing)?;
         let net = Network::build(packing, &NetworkParams::from_scene(scene))?;
         let mat = Material::from_scene(scene);
         let p = &scene.processes;
@@ -212,7 +217,7 @@ impl Simulation {
         loop {
             let t = self.state.time_s;
             if t >= next_out - 1e-9 {
-                self.record(&mut rec, h0, m0, e_scale);
+                self.record(&mut rec, h0, m0, e_scale)?;
                 k_out += 1;
                 next_out = t0 + k_out as f64 * interval;
                 progress(&Progress {
@@ -221,6 +226,8 @@ impl Simulation {
                     steps: self.stepper.stats.steps,
                     substeps: self.stepper.stats.substeps,
                     retries: self.stepper.stats.retries,
+                    record: rec.diag.last().cloned(),
+                    front_height_m: rec.front.last().copied().unwrap_or(f64::NAN),
                 });
             }
             while next_snap < snaps.len() && t >= snaps[next_snap] - 1e-9 {
@@ -246,7 +253,7 @@ impl Simulation {
             .last()
             .is_none_or(|&t| (t - self.state.time_s).abs() > 1e-9)
         {
-            self.record(&mut rec, h0, m0, e_scale);
+            self.record(&mut rec, h0, m0, e_scale)?;
             let st = &self.stepper.stats;
             progress(&Progress {
                 time_s: self.state.time_s,
@@ -254,6 +261,8 @@ impl Simulation {
                 steps: st.steps,
                 substeps: st.substeps,
                 retries: st.retries,
+                record: rec.diag.last().cloned(),
+                front_height_m: rec.front.last().copied().unwrap_or(f64::NAN),
             });
         }
         let wall = start.elapsed().as_secs_f64();
@@ -277,7 +286,14 @@ impl Simulation {
         }
     }
 
-    fn record(&self, rec: &mut Recorder, h0: f64, m0: f64, e_scale: f64) {
+    fn record(
+        &self,
+        rec: &mut Recorder,
+        h0: f64,
+        m0: f64,
+        e_scale: f64,
+    ) -> Result<(), SolverError> {
+        crate::diagnostics::check_finite_state(&self.model, &self.state)?;
         let net = &self.model.net;
         let s = &self.state;
         rec.times.push(s.time_s);
@@ -319,6 +335,7 @@ impl Simulation {
             newton_iterations: st.newton_iterations,
             cg_iterations: st.cg_iterations,
         });
+        Ok(())
     }
 
     fn energy_residual(&self, h0: f64, e_scale: f64) -> (f64, f64) {
