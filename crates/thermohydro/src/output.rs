@@ -11,14 +11,17 @@
 //! - `summary.json`; `scene.toml` (the resolved scene, documented);
 //! - `snapshots/step_NNNN.vtp` (VTK XML PolyData, one vertex per particle incl. plates) and
 //!   `run.pvd` (collection, timestep = physical time in seconds).
+//!
+//! The directory is written all or nothing ([`write_run`]: a hidden staging directory beside
+//! it, renamed into place at the end), so a reader that finds it finds every file of one run.
 
 use crate::error::SolverError;
 use crate::network::Role;
-use crate::scene::Scene;
+use crate::scene::{PackingSource, Scene};
 use crate::simulation::{RunResult, Simulation, Snapshot};
 use frostdem_format::{write_atomic, write_atomic_with};
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> SolverError + '_ {
     move |source| SolverError::Io {
@@ -35,8 +38,174 @@ fn num(x: f64) -> String {
     }
 }
 
-/// Writes every output of a run into `dir` (created if needed).
+/// The files and directories a run writes into its output directory (anything else there
+/// makes [`check_out_dir`] refuse the directory).
+pub const OUTPUT_NAMES: [&str; 9] = [
+    "sensors.csv",
+    "front.csv",
+    "water_profile.csv",
+    "temperature_profile.csv",
+    "diagnostics.csv",
+    "summary.json",
+    "scene.toml",
+    "run.pvd",
+    "snapshots",
+];
+
+fn out_err(dir: &Path, message: String) -> SolverError {
+    SolverError::Io {
+        path: dir.to_path_buf(),
+        source: std::io::Error::other(message),
+    }
+}
+
+/// `dir`'s file name and its parent (`.` for a bare name).
+fn split_dir(dir: &Path) -> Result<(PathBuf, String), SolverError> {
+    let name = dir
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .ok_or_else(|| {
+            out_err(
+                dir,
+                "names no directory (use a path ending in a name)".into(),
+            )
+        })?;
+    let parent = dir
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .map_or_else(|| PathBuf::from("."), Path::to_path_buf);
+    Ok((parent, name))
+}
+
+/// Checks, before a run, that `dir` can become its output directory: it does not exist, or it
+/// is a directory holding only a previous run's outputs ([`OUTPUT_NAMES`] and hidden
+/// temporary files), and a directory can be created beside it (probed by creating and removing
+/// one). Nothing is left behind.
+pub fn check_out_dir(dir: &Path) -> Result<(), SolverError> {
+    let (parent, name) = split_dir(dir)?;
+    match std::fs::symlink_metadata(dir) {
+        Ok(m) if !m.is_dir() => {
+            return Err(out_err(dir, "exists and is not a directory".into()));
+        }
+        Ok(_) => {
+            for entry in std::fs::read_dir(dir).map_err(io_err(dir))? {
+                let entry = entry.map_err(io_err(dir))?;
+                let n = entry.file_name().to_string_lossy().into_owned();
+                if !n.starts_with('.') && !OUTPUT_NAMES.contains(&n.as_str()) {
+                    return Err(out_err(
+                        dir,
+                        format!(
+                            "exists and holds `{n}`, which is not a FrostDEM output; a run replaces its output directory whole, so choose another one or empty it"
+                        ),
+                    ));
+                }
+            }
+        }
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+        Err(e) => return Err(io_err(dir)(e)),
+    }
+    // The nearest existing ancestor must accept a new directory.
+    let mut base = parent.as_path();
+    while !base.exists() {
+        match base.parent().filter(|p| !p.as_os_str().is_empty()) {
+            Some(p) => base = p,
+            None => {
+                base = Path::new(".");
+                break;
+            }
+        }
+    }
+    let probe = base.join(format!(".{name}.frostdem-probe-{}", std::process::id()));
+    std::fs::create_dir(&probe).map_err(|e| {
+        out_err(
+            dir,
+            format!("cannot be created: {e} (in {})", base.display()),
+        )
+    })?;
+    let _ = std::fs::remove_dir(&probe);
+    Ok(())
+}
+
+/// Removes the staging directories (`.NAME.frostdem-tmp-PID`, `.NAME.frostdem-old-PID`) that a
+/// killed writer of `dir` left beside it (those whose process no longer runs).
+fn clean_stale_staging(parent: &Path, name: &str) {
+    let Ok(entries) = std::fs::read_dir(parent) else {
+        return;
+    };
+    let me = std::process::id().to_string();
+    for entry in entries.flatten() {
+        let n = entry.file_name().to_string_lossy().into_owned();
+        let Some(rest) = n.strip_prefix(&format!(".{name}.frostdem-")) else {
+            continue;
+        };
+        let pid = rest
+            .strip_prefix("tmp-")
+            .or_else(|| rest.strip_prefix("old-"))
+            .or_else(|| rest.strip_prefix("probe-"));
+        if let Some(pid) = pid
+            && pid.bytes().all(|b| b.is_ascii_digit())
+            && pid != me
+            && !Path::new("/proc").join(pid).exists()
+        {
+            let _ = std::fs::remove_dir_all(entry.path());
+        }
+    }
+}
+
+/// Writes every output of a run into `dir`, all or nothing: the files go into a hidden staging
+/// directory beside it (`.NAME.frostdem-tmp-PID`), which replaces `dir` by a rename once
+/// everything is written. A kill or a full disk before that leaves `dir` as it was (or absent)
+/// and a staging directory that the next run removes; an earlier run's files in `dir` (e.g.
+/// more snapshots) do not survive. `dir` must pass [`check_out_dir`]. The saved `scene.toml`
+/// names the packing by its absolute path, so it re-runs from any directory.
 pub fn write_run(
+    dir: &Path,
+    scene: &Scene,
+    result: &RunResult,
+    sim: &Simulation,
+) -> Result<(), SolverError> {
+    check_out_dir(dir)?;
+    let (parent, name) = split_dir(dir)?;
+    std::fs::create_dir_all(&parent).map_err(io_err(&parent))?;
+    clean_stale_staging(&parent, &name);
+    let pid = std::process::id();
+    let staging = parent.join(format!(".{name}.frostdem-tmp-{pid}"));
+    if staging.exists() {
+        std::fs::remove_dir_all(&staging).map_err(io_err(&staging))?;
+    }
+    std::fs::create_dir(&staging).map_err(io_err(&staging))?;
+    let mut saved = scene.clone();
+    if let PackingSource::Path(p) = &mut saved.packing
+        && p.is_relative()
+        && let Ok(abs) = std::path::absolute(&*p)
+    {
+        *p = abs;
+    }
+    if let Err(e) = write_files(&staging, &saved, result, sim) {
+        let _ = std::fs::remove_dir_all(&staging);
+        return Err(e);
+    }
+    let commit = || -> std::io::Result<()> {
+        if dir.exists() {
+            let old = parent.join(format!(".{name}.frostdem-old-{pid}"));
+            if old.exists() {
+                std::fs::remove_dir_all(&old)?;
+            }
+            std::fs::rename(dir, &old)?;
+            std::fs::rename(&staging, dir)?;
+            std::fs::remove_dir_all(&old)
+        } else {
+            std::fs::rename(&staging, dir)
+        }
+    };
+    commit().map_err(|e| {
+        let _ = std::fs::remove_dir_all(&staging);
+        io_err(dir)(e)
+    })
+}
+
+/// Writes the output files into the (staging) directory `dir`.
+fn write_files(
     dir: &Path,
     scene: &Scene,
     result: &RunResult,
