@@ -22,6 +22,7 @@ pub fn packing_choice(
     if let Some(p) = override_path {
         return Ok(PackingChoice::File(p.clone()));
     }
+
     Ok(match &scene.packing {
         PackingSource::Path(p) => PackingChoice::File(p.clone()),
         PackingSource::Generate(table) => {
@@ -77,6 +78,9 @@ fn run_with_progress_in(
     let mut bar = Progress::new_in(multi, v, label, end_min, "min");
     let started = Instant::now();
     let result = sim.run(&mut |p| {
+        if v == Verbosity::Verbose {
+            eprintln!("{label}: {}", record_line(p));
+        }
         let msg = format!(
             "steps {} (+{} sub, {} retries)",
             p.steps, p.substeps, p.retries
@@ -105,11 +109,59 @@ fn run_with_progress_in(
     Ok(result)
 }
 
+/// One `-v` line per output record: time, front, balance residuals, extremes and the
+/// integrator's counters.
+fn record_line(p: &frostdem_thermohydro::Progress) -> String {
+    let front = if p.front_height_m.is_finite() {
+        format!("{:.4} m", p.front_height_m)
+    } else {
+        "none".into()
+    };
+    let mut line = format!("t = {:.1} min, front {front}", p.time_s / 60.0);
+    if let Some(d) = &p.record {
+        line.push_str(&format!(
+            ", energy residual {:.2e}, water residual {:.2e}, T {:.3} … {:.3} °C, θ_i max {:.4}, steps {} (sub-steps {}, retries {}), Newton {}, CG {}",
+            d.energy_residual_rel,
+            d.water_residual_rel,
+            d.t_min_c,
+            d.t_max_c,
+            d.theta_i_max,
+            d.steps,
+            d.substeps,
+            d.retries,
+            d.newton_iterations,
+            d.cg_iterations
+        ));
+    }
+    line
+}
+
+/// What names the packing of a `freeze`, for its errors: `--packing` or the scene's field.
+fn packing_field(scene: &Scene, a: &FreezeArgs) -> String {
+    match (&a.packing, &scene.packing) {
+        (Some(_), _) => "--packing".into(),
+        (None, PackingSource::Path(_)) => format!("{}: field packing.path", a.scene.display()),
+        (None, PackingSource::Generate(_)) => {
+            format!("{}: field packing.generate", a.scene.display())
+        }
+    }
+}
+
 /// `frostdem freeze`.
 pub fn freeze(a: FreezeArgs, v: Verbosity) -> Result<()> {
-    let scene = load_scene(&a.scene, a.scheme, a.dt)?;
+    let mut scene = load_scene(&a.scene, a.scheme, a.dt)?;
     let choice = packing_choice(&scene, &a.scene, a.packing.as_ref())?;
-    let (packing, packing_path) = obtain_packing(&choice, &a.cache, v)?;
+    // `--out` is checked before anything runs.
+    output::check_out_dir(&a.out).context("--out")?;
+    let (packing, packing_path) =
+        obtain_packing(&choice, &a.cache, v).with_context(|| packing_field(&scene, &a))?;
+    if let Some(p) = &a.packing {
+        // The saved scene.toml names the packing the run used.
+        scene.packing = PackingSource::Path(p.clone());
+    }
+    scene
+        .validate_on_packing(&a.scene, &packing)
+        .with_context(|| format!("on packing {}", packing_path.display()))?;
     let mut sim = Simulation::new(&scene, &packing).with_context(|| {
         format!(
             "scene {} on packing {}",
@@ -168,6 +220,24 @@ fn adapt_plates(scene: &mut Scene, packing: &PackingFile, v: Verbosity) {
             top.height_m = wanted;
         }
     }
+    // Sensors above the (shorter) sample are dropped: they would see no element.
+    let z_bottom = scene.plates.bottom.as_ref().map_or(0.0, |b| b.height_m);
+    let z_top = scene.plates.top.as_ref().map_or(height, |t| t.height_m);
+    let sample = z_top - z_bottom;
+    let before = scene.output.sensor_heights_m.len();
+    scene
+        .output
+        .sensor_heights_m
+        .retain(|&h| (0.0..=sample).contains(&h));
+    if scene.output.sensor_heights_m.len() < before {
+        log(
+            v,
+            format!(
+                "sample is {sample:.4} m high: {} sensors above it dropped",
+                before - scene.output.sensor_heights_m.len()
+            ),
+        );
+    }
 }
 
 /// Default time step of `frostdem reproduce` [s]: backward Euler at this step runs the three
@@ -195,6 +265,8 @@ pub fn reproduce(a: ReproduceArgs, v: Verbosity) -> Result<()> {
         apply_overrides(&mut scene, Path::new("(the paper's scene)"), scheme, dt)?;
         let sim = Simulation::new(&scene, &packing)
             .with_context(|| format!("the paper's scene at {} °C", row.cold_end_c))?;
+        let dir = a.out.join(format!("cold-end-{}c", -row.cold_end_c as i64));
+        output::check_out_dir(&dir).context("--out")?;
         sims.push((row, scene, sim));
     }
     // The three tests are independent: run them at the same time (the solver's inner loops are
@@ -282,10 +354,22 @@ pub fn scene(a: SceneArgs) -> Result<()> {
 
 /// `frostdem check SCENE`.
 pub fn check(a: CheckArgs, v: Verbosity) -> Result<()> {
+    if let Ok(bytes) = std::fs::read(&a.scene)
+        && bytes.iter().find(|b| !b.is_ascii_whitespace()) == Some(&b'{')
+        && serde_json::from_slice::<serde_json::Value>(&bytes).is_ok()
+    {
+        anyhow::bail!(
+            "{}: is a JSON file (a packing?); `frostdem check` takes a scene file (TOML, see `frostdem scene --default`); `frostdem stats {}` reads a packing",
+            a.scene.display(),
+            a.scene.display()
+        );
+    }
     let scene = Scene::from_file(&a.scene)?;
     match packing_choice(&scene, &a.scene, None)? {
         PackingChoice::File(p) => {
-            let packing = frostdem_format::read_packing(&p)?;
+            let packing = frostdem_format::read_packing(&p)
+                .with_context(|| format!("{}: field packing.path", a.scene.display()))?;
+            scene.validate_on_packing(&a.scene, &packing)?;
             Simulation::new(&scene, &packing).with_context(|| {
                 format!("scene {} on packing {}", a.scene.display(), p.display())
             })?;
@@ -304,7 +388,7 @@ pub fn check(a: CheckArgs, v: Verbosity) -> Result<()> {
             log(
                 v,
                 format!(
-                    "{}: ok (packing generated with seed {seed})",
+                    "{}: ok (packing generator parameters valid, seed {seed}; nothing generated: the plates and sensors are checked against the packing when `frostdem freeze` obtains it)",
                     a.scene.display()
                 ),
             );

@@ -28,7 +28,51 @@ impl std::fmt::Display for ComparisonFailed {
 
 impl std::error::Error for ComparisonFailed {}
 
+/// Ctrl-C (SIGINT): a run writes its outputs only at the end, through a staging directory
+/// (`output::write_run`), so stopping at once leaves no half-written run; say so and exit 130.
+/// Only async-signal-safe calls (`write`, `_exit`).
+extern "C" fn on_interrupt(_: libc::c_int) {
+    const MSG: &[u8] = b"\nfrostdem: interrupted (Ctrl-C); stopped (a run writes its output directory only once it has finished)\n";
+    // SAFETY: write(2) and _exit(2) are async-signal-safe; MSG is a static buffer.
+    unsafe {
+        libc::write(2, MSG.as_ptr().cast(), MSG.len());
+        libc::_exit(130);
+    }
+}
+
+/// Broken pipes end quietly (`frostdem stats --json F | head -1`): the default SIGPIPE action
+/// (Rust ignores it, so `println!` would panic on EPIPE); Ctrl-C goes to [`on_interrupt`].
+fn install_signal_handlers() {
+    // SAFETY: setting dispositions at start-up, before any other thread exists.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+        libc::signal(
+            libc::SIGINT,
+            on_interrupt as extern "C" fn(libc::c_int) as libc::sighandler_t,
+        );
+    }
+}
+
+/// The error and its causes on one line, outermost first, leaving out a cause whose text the
+/// line already holds (an I/O error wrapped as "FILE: reason" would otherwise print its
+/// "(os error 2)" twice).
+fn one_line(e: &anyhow::Error) -> String {
+    let mut line = String::new();
+    for cause in e.chain() {
+        let text = cause.to_string();
+        if line.contains(&text) {
+            continue;
+        }
+        if !line.is_empty() {
+            line.push_str(": ");
+        }
+        line.push_str(&text);
+    }
+    line
+}
+
 fn main() -> ExitCode {
+    install_signal_handlers();
     let cli = match args::Cli::try_parse() {
         Ok(cli) => cli,
         Err(e) => {
@@ -45,7 +89,7 @@ fn main() -> ExitCode {
                 return ExitCode::from(1);
             }
             // One line: the chain of causes, outermost first.
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", one_line(&e));
             ExitCode::from(2)
         }
     }

@@ -66,6 +66,21 @@ pub fn table(stats: &[PackingStats]) -> String {
 
 /// Runs `frostdem stats`.
 pub fn run(a: &StatsArgs) -> Result<()> {
+    if let Some(tol) = a.ks_tolerance
+        && !(0.0..=1.0).contains(&tol)
+    {
+        anyhow::bail!("--ks-tolerance: is {tol}; must be a number in [0, 1] (a KS statistic D)");
+    }
+    for (name, x) in [
+        ("--bottom-plate", a.bottom_plate),
+        ("--top-plate", a.top_plate),
+    ] {
+        if let Some(x) = x
+            && !(x.is_finite() && x >= 0.0)
+        {
+            anyhow::bail!("{name}: is {x}; must be a finite height ≥ 0 [m]");
+        }
+    }
     let mut all = Vec::new();
     for path in &a.packings {
         let packing = frostdem_format::read_packing(path)?;
