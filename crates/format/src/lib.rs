@@ -33,6 +33,11 @@ pub const SCHEMA_VERSION: u32 = 1;
 /// with the particle centres and radii (the file stores them redundantly for readers).
 pub const GEOMETRY_TOLERANCE: f64 = 1e-9;
 
+/// Plausibility ceiling [N] of a contact's `normal_force`: far above any load a grain packing
+/// carries (the paper's 0.18 m column under 4 g carries forces below 1 N; the fixtures' largest
+/// is 0.12 N), far below what would overflow the contact-radius arithmetic.
+pub const MAX_NORMAL_FORCE_N: f64 = 1e6;
+
 /// A whole packing file.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -1,6 +1,8 @@
 //! Validation of a parsed packing: every error names the field and what is allowed.
 
-use crate::{FormatError, GEOMETRY_TOLERANCE, PackingFile, SCHEMA_VERSION};
+use crate::{
+    FormatError, GEOMETRY_TOLERANCE, MAX_NORMAL_FORCE_N, PackingFile, SCHEMA_VERSION, params_hash,
+};
 use std::collections::HashSet;
 use std::path::Path;
 
@@ -83,6 +85,17 @@ pub(crate) fn validate(p: &PackingFile, path: &Path) -> Result<(), FormatError> 
             "must be 64 hexadecimal digits (SHA-256)",
         ));
     }
+    let expected = params_hash(&p.generator.name, &p.generator.version, &p.generator.params);
+    if !p.generator.params_hash.eq_ignore_ascii_case(&expected) {
+        return Err(field_err(
+            path,
+            "generator.params_hash",
+            format!(
+                "is {}; must be the SHA-256 of generator name, version and params, {expected} (the parameters or the hash were changed)",
+                p.generator.params_hash
+            ),
+        ));
+    }
     let c = &p.container;
     for (k, &s) in c.box_size.iter().enumerate() {
         finite(path, &format!("container.box_size[{k}]"), s)?;
@@ -133,18 +146,39 @@ pub(crate) fn validate(p: &PackingFile, path: &Path) -> Result<(), FormatError> 
     if p.particles.len() > u32::MAX as usize {
         return Err(field_err(path, "particles", "more than 2^32 − 1 particles"));
     }
+    let box_max = c.box_size.iter().copied().fold(0.0f64, f64::max);
+    let (mut top, mut r_max) = (f64::NEG_INFINITY, 0.0f64);
     for (k, q) in p.particles.iter().enumerate() {
         for (a, &x) in q.center.iter().enumerate() {
             finite(path, &format!("particles[{k}].center[{a}]"), x)?;
         }
         finite(path, &format!("particles[{k}].radius"), q.radius)?;
-        if q.radius <= 0.0 {
+        if q.radius <= 0.0 || q.radius > box_max {
             return Err(field_err(
                 path,
                 format!("particles[{k}].radius"),
-                format!("is {}; must be > 0", q.radius),
+                format!(
+                    "is {:e}; must be > 0 and ≤ the largest box size {box_max:e} m",
+                    q.radius
+                ),
             ));
         }
+        top = top.max(q.center[2] + q.radius);
+        r_max = r_max.max(q.radius);
+    }
+    // The column height is the top of the highest particle after the top cut; the cylinder cut
+    // may remove that particle, so the kept ones may end up to one diameter lower.
+    let slack = 2.0 * r_max + GEOMETRY_TOLERANCE;
+    if !(c.column_height >= top - GEOMETRY_TOLERANCE && c.column_height <= top + slack) {
+        return Err(field_err(
+            path,
+            "container.column_height",
+            format!(
+                "is {:e}; must be within [{top:e}, {:e}] m: from the top of the highest particle, max(z + r) = {top:e} m, to one particle diameter above it",
+                c.column_height,
+                top + slack
+            ),
+        ));
     }
     for (k, v) in &p.summary {
         finite(path, &format!("summary.{k}"), *v)?;
@@ -215,13 +249,24 @@ pub(crate) fn validate(p: &PackingFile, path: &Path) -> Result<(), FormatError> 
                 ),
             ));
         }
+        let r_min = pi.radius.min(pj.radius);
+        if ct.overlap < -r_min || ct.overlap > r_min {
+            return Err(field_err(
+                path,
+                f("overlap"),
+                format!(
+                    "is {:e} m; a contact's gap or overlap must be at most the smaller radius, {r_min:e} m (generated packings list gaps ≤ contact_gap_tolerance_m, 3e-5 m by default)",
+                    ct.overlap
+                ),
+            ));
+        }
         if let Some(force) = ct.normal_force {
             finite(path, &f("normal_force"), force)?;
-            if force < 0.0 {
+            if !(0.0..=MAX_NORMAL_FORCE_N).contains(&force) {
                 return Err(field_err(
                     path,
                     f("normal_force"),
-                    format!("is {force}; must be ≥ 0"),
+                    format!("is {force:e}; must be in [0, {MAX_NORMAL_FORCE_N:e}] N"),
                 ));
             }
         }

@@ -1,12 +1,19 @@
 //! [`Cache`]: generated packings stored under a content hash of parameters, seed and generator
 //! version. A hit is validated (full `read_packing` validation plus the generator identity) and
 //! returned without running rapier; a corrupt or mismatching file is reported and regenerated.
+//!
+//! Content check: beside each entry `packing-KEY.json` the cache stores `packing-KEY.json.sha256`,
+//! the hex SHA-256 of the file's bytes, written after the entry. A hit needs the file's hash to
+//! equal it, so an entry whose contacts, forces or particles were edited (still a valid packing)
+//! is regenerated, as is an entry without its hash (a cache written before the hash existed, or
+//! a writer killed between the two files). A directory in the entry's place is removed and the
+//! entry regenerated; temporary files of killed writers (`.packing-*.tmp`) are removed.
 
 use crate::{
     GENERATOR_NAME, GENERATOR_VERSION, GenProgress, PackingError, PackingParams, generate,
 };
 use frostdem_format::{
-    FormatError, PackingFile, params_hash, read_packing, sha256_hex, write_packing,
+    FormatError, PackingFile, params_hash, read_packing, sha256_hex, write_atomic, write_packing,
 };
 use std::path::{Path, PathBuf};
 
@@ -80,6 +87,12 @@ impl Cache {
         params: &PackingParams,
         seed: u64,
     ) -> Result<Option<PackingFile>, String> {
+        if path.is_dir() {
+            return Err(format!(
+                "{}: is a directory, not a packing file",
+                path.display()
+            ));
+        }
         let packing = match read_packing(path) {
             Ok(p) => p,
             Err(FormatError::Io { source, .. })
@@ -120,7 +133,46 @@ impl Cache {
                 g.params_hash
             ));
         }
+        let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let stored = std::fs::read_to_string(hash_path(path)).map_err(|_| {
+            format!(
+                "{}: no content hash beside it ({})",
+                path.display(),
+                hash_path(path).display()
+            )
+        })?;
+        let actual = sha256_hex(&bytes);
+        if stored.trim() != actual {
+            return Err(format!(
+                "{}: content hash {actual} differs from the stored {} (the file was changed)",
+                path.display(),
+                stored.trim()
+            ));
+        }
         Ok(Some(packing))
+    }
+
+    /// Removes temporary files (`.packing-*.tmp`) that writers killed mid-write left in the
+    /// cache directory: those whose process (the PID in the name) no longer runs.
+    fn clean_temporaries(&self) {
+        let Ok(entries) = std::fs::read_dir(&self.dir) else {
+            return;
+        };
+        let me = std::process::id().to_string();
+        for entry in entries.flatten() {
+            let name = entry.file_name().to_string_lossy().into_owned();
+            if !(name.starts_with(".packing-") && name.ends_with(".tmp")) {
+                continue;
+            }
+            // `.{file}.{pid}.{nanos}.tmp` (frostdem_format's atomic writes).
+            let parts: Vec<&str> = name.trim_end_matches(".tmp").rsplit('.').collect();
+            let alive = parts
+                .get(1)
+                .is_some_and(|pid| *pid == me || Path::new("/proc").join(pid).exists());
+            if !alive {
+                let _ = std::fs::remove_file(entry.path());
+            }
+        }
     }
 
     /// Returns the cached packing for `(params, seed)` or generates and stores it (atomic
@@ -132,6 +184,7 @@ impl Cache {
         progress: &mut dyn FnMut(&GenProgress),
     ) -> Result<(PackingFile, PathBuf, CacheOutcome), PackingError> {
         params.validate()?;
+        self.clean_temporaries();
         let path = self.path_for(params, seed);
         let outcome = match self.load(&path, params, seed) {
             Ok(Some(packing)) => return Ok((packing, path, CacheOutcome::Hit)),
@@ -139,7 +192,26 @@ impl Cache {
             Err(reason) => CacheOutcome::Regenerated { reason },
         };
         let packing = generate(params, seed, progress)?;
+        if path.is_dir() {
+            std::fs::remove_dir_all(&path).map_err(|source| PackingError::Io {
+                path: path.clone(),
+                source,
+            })?;
+        }
         write_packing(&path, &packing)?;
+        let hash = hash_path(&path);
+        write_atomic(
+            &hash,
+            format!("{}\n", sha256_hex(&packing.to_json_bytes())).as_bytes(),
+        )
+        .map_err(|source| PackingError::Io { path: hash, source })?;
         Ok((packing, path, outcome))
     }
+}
+
+/// The content-hash file of a cache entry: `packing-KEY.json.sha256`.
+fn hash_path(entry: &Path) -> PathBuf {
+    let mut name = entry.as_os_str().to_os_string();
+    name.push(".sha256");
+    PathBuf::from(name)
 }

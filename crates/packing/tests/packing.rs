@@ -312,3 +312,53 @@ fn too_few_particles_is_an_error_naming_particle_count() {
         generate(&params, 1, &mut |_| {}).expect_err("60 particles cannot make a 30 mm column");
     assert_eq!(err.field(), Some("particle_count"), "{err}");
 }
+
+#[test]
+fn cache_verifies_content_replaces_a_directory_and_cleans_temporaries() {
+    let dir = tempfile::tempdir().unwrap();
+    let cache = Cache::new(dir.path());
+    let params = tiny_params();
+    let (a, path, outcome) = cache.get_or_generate(&params, 7, &mut |_| {}).unwrap();
+    assert_eq!(outcome, CacheOutcome::Miss);
+    let regenerated = |what: &str| {
+        let (b, _, outcome) = cache.get_or_generate(&params, 7, &mut |_| {}).unwrap();
+        match outcome {
+            CacheOutcome::Regenerated { reason } => {
+                assert!(reason.contains(what), "{reason}");
+            }
+            o => panic!("expected a regeneration, got {o:?}"),
+        }
+        assert!(b == a, "the regenerated packing is the original");
+    };
+    // Still valid packings, but not what was generated: a contact deleted, forces × 50, a
+    // particle deleted (with its contacts).
+    let mut edited = a.clone();
+    edited.contacts.pop();
+    write_packing(&path, &edited).unwrap();
+    regenerated("content hash");
+    let mut edited = a.clone();
+    for c in &mut edited.contacts {
+        c.normal_force = c.normal_force.map(|f| f * 50.0);
+    }
+    write_packing(&path, &edited).unwrap();
+    regenerated("content hash");
+    let mut edited = a.clone();
+    let last = edited.particles.len() as u32 - 1;
+    edited.particles.pop();
+    edited.contacts.retain(|c| c.j != last);
+    write_packing(&path, &edited).unwrap();
+    regenerated("content hash");
+    // A directory in the entry's place: removed and regenerated (was an error, exit 2).
+    std::fs::remove_file(&path).unwrap();
+    std::fs::create_dir(&path).unwrap();
+    std::fs::write(path.join("stray"), "x").unwrap();
+    regenerated("directory");
+    assert!(path.is_file());
+    // A temporary file of a killed writer (its PID no longer runs) is removed on the next use.
+    let name = path.file_name().unwrap().to_string_lossy().into_owned();
+    let stale = dir.path().join(format!(".{name}.999999999.12345.tmp"));
+    std::fs::write(&stale, "half a packing").unwrap();
+    let (_, _, outcome) = cache.get_or_generate(&params, 7, &mut |_| {}).unwrap();
+    assert_eq!(outcome, CacheOutcome::Hit);
+    assert!(!stale.exists(), "stale temporary file removed");
+}

@@ -1,0 +1,86 @@
+//! Plausibility bounds of the packing file (docs/packing-format.md): each refused value is named.
+use frostdem_format::{Contact, FormatError, PackingFile, cubic_lattice};
+use std::path::Path;
+
+fn lattice() -> PackingFile {
+    cubic_lattice(3, 3, 6, 1.5e-3)
+}
+
+fn field_of(p: &PackingFile) -> String {
+    match p.validate(Path::new("p.json")) {
+        Err(FormatError::Field { field, message, .. }) => format!("{field}: {message}"),
+        other => panic!("expected a field error, got {other:?}"),
+    }
+}
+
+#[test]
+fn the_lattice_is_valid() {
+    lattice().validate(Path::new("p.json")).unwrap();
+}
+
+#[test]
+fn a_contact_with_a_gap_of_two_centimetres_is_refused() {
+    let mut p = lattice();
+    let (a, b) = (p.particles[0], *p.particles.last().unwrap());
+    let last = p.particles.len() as u32 - 1;
+    let far = Contact::between(0, last, &a, &b, f64::INFINITY).unwrap();
+    assert!(far.overlap < -0.01, "{}", far.overlap);
+    p.contacts.push(far);
+    let e = field_of(&p);
+    assert!(
+        e.starts_with(&format!("contacts[{}].overlap", p.contacts.len() - 1)),
+        "{e}"
+    );
+    assert!(e.contains("smaller radius"), "{e}");
+}
+
+#[test]
+fn an_absurd_normal_force_is_refused() {
+    let mut p = lattice();
+    p.contacts[3].normal_force = Some(1e30);
+    let e = field_of(&p);
+    assert!(e.starts_with("contacts[3].normal_force"), "{e}");
+    p.contacts[3].normal_force = Some(0.05);
+    p.validate(Path::new("p.json")).unwrap();
+}
+
+#[test]
+fn a_radius_larger_than_the_box_is_refused() {
+    let mut p = lattice();
+    p.particles[5].radius = 1e308;
+    let e = field_of(&p);
+    assert!(e.starts_with("particles[5].radius"), "{e}");
+    assert!(e.contains("1e308"), "number in exponent form: {e}");
+}
+
+#[test]
+fn a_column_height_inconsistent_with_the_particles_is_refused() {
+    let mut p = lattice();
+    let h = p.container.column_height;
+    p.container.column_height = 10.0 * h;
+    assert!(field_of(&p).starts_with("container.column_height"));
+    p.container.column_height = 0.5 * h;
+    assert!(field_of(&p).starts_with("container.column_height"));
+    p.container.column_height = h;
+    p.validate(Path::new("p.json")).unwrap();
+}
+
+#[test]
+fn params_hash_is_checked_on_read() {
+    let p = lattice();
+    let text = String::from_utf8(p.to_json_bytes()).unwrap();
+    let hash = &p.generator.params_hash;
+    let other = format!(
+        "{}{}",
+        if hash.starts_with('0') { "1" } else { "0" },
+        &hash[1..]
+    );
+    let bad = text.replacen(hash.as_str(), &other, 1);
+    let e = PackingFile::from_json_slice(bad.as_bytes(), Path::new("p.json")).unwrap_err();
+    assert_eq!(e.field(), Some("generator.params_hash"), "{e}");
+    // Changed parameters with the old hash: refused too.
+    let bad = text.replacen("\"label\":\"", "\"label\":\"x", 1);
+    assert_ne!(bad, text);
+    let e = PackingFile::from_json_slice(bad.as_bytes(), Path::new("p.json")).unwrap_err();
+    assert_eq!(e.field(), Some("generator.params_hash"), "{e}");
+}
