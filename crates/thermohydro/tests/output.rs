@@ -1,10 +1,10 @@
 //! Output files: every writer produces a parseable file consistent with the in-memory result.
 mod common;
 use common::*;
-use frostdem_format::cubic_lattice;
-use frostdem_thermohydro::Simulation;
+use frostdem_format::{PackingFile, cubic_lattice};
 use frostdem_thermohydro::output::write_run;
 use frostdem_thermohydro::scene::*;
+use frostdem_thermohydro::{RunResult, Simulation};
 
 #[test]
 fn write_run_produces_all_files_consistent_with_the_result() {
@@ -25,7 +25,7 @@ fn write_run_produces_all_files_consistent_with_the_result() {
     scene.time.duration_h = Some(1.0);
     scene.output.interval_min = 15.0;
     scene.output.snapshot_min = vec![0.0, 30.0];
-    scene.output.sensor_heights_m = vec![0.04, 0.02, 0.5];
+    scene.output.sensor_heights_m = vec![0.04, 0.02, 0.05];
     let mut sim = Simulation::new(&scene, &packing).unwrap();
     let mut calls = 0;
     let res = sim
@@ -38,8 +38,8 @@ fn write_run_produces_all_files_consistent_with_the_result() {
     assert_eq!(calls, 5);
     assert_eq!(res.snapshots.len(), 3, "0, 30 min and the end");
     assert!(
-        res.sensor_temps_c[2].iter().all(|t| t.is_nan()),
-        "a sensor outside the sample reads NaN"
+        res.sensor_temps_c[2].iter().all(|t| t.is_finite()),
+        "a sensor inside the sample reads its slab"
     );
     let dir = tempfile::tempdir().unwrap();
     write_run(dir.path(), &scene, &res, &sim).unwrap();
@@ -47,7 +47,7 @@ fn write_run_produces_all_files_consistent_with_the_result() {
     let sensors = read("sensors.csv");
     let lines: Vec<&str> = sensors.lines().collect();
     assert_eq!(lines.len(), 6);
-    assert_eq!(lines[0], "time_min,T_0.04m_c,T_0.02m_c,T_0.5m_c");
+    assert_eq!(lines[0], "time_min,T_0.04m_c,T_0.02m_c,T_0.05m_c");
     let last: Vec<&str> = lines[5].split(',').collect();
     assert_eq!(last[0], "60");
     assert!((last[1].parse::<f64>().unwrap() - res.sensor_temps_c[0][4]).abs() < 1e-12);
@@ -93,4 +93,138 @@ fn heat_only_scene_has_no_water_state() {
     let scene = heat_scene();
     let sim = Simulation::new(&scene, &packing).unwrap();
     assert!(sim.state.w.is_empty() && sim.state.theta_l.is_empty());
+}
+
+/// A short coupled run on a lattice, for the output-directory tests.
+fn short_run(snapshot_min: Vec<f64>) -> (Scene, RunResult, Simulation, PackingFile) {
+    let packing = cubic_lattice(3, 3, 20, 1.5e-3);
+    let mut scene = heat_scene();
+    scene.plates.bottom = Some(Plate {
+        height_m: 0.004,
+        temperature_c: 1.0,
+    });
+    scene.plates.top = Some(Plate {
+        height_m: 0.056,
+        temperature_c: -7.0,
+    });
+    scene.time.scheme = Scheme::Implicit;
+    scene.time.dt_s = 60.0;
+    scene.time.duration_h = Some(1.0);
+    scene.output.interval_min = 15.0;
+    scene.output.snapshot_min = snapshot_min;
+    let mut sim = Simulation::new(&scene, &packing).unwrap();
+    let res = sim.run(&mut |_| {}).unwrap();
+    (scene, res, sim, packing)
+}
+
+fn names(dir: &std::path::Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+/// A second run into the same directory replaces it whole (the first run's extra snapshots
+/// are gone), nothing hidden is left beside it, and a killed writer's staging directory is
+/// removed.
+#[test]
+fn write_run_replaces_an_earlier_run_whole_and_cleans_staging() {
+    let parent = tempfile::tempdir().unwrap();
+    let out = parent.path().join("run");
+    let (scene, res, sim, _) = short_run(vec![0.0, 15.0, 30.0, 45.0]);
+    write_run(&out, &scene, &res, &sim).unwrap();
+    assert_eq!(names(&out.join("snapshots")).len(), 5);
+    let stale = parent.path().join(".run.frostdem-tmp-999999999");
+    std::fs::create_dir_all(stale.join("snapshots")).unwrap();
+    std::fs::write(stale.join("summary.json"), "{").unwrap();
+    let (scene, res, sim, _) = short_run(vec![]);
+    write_run(&out, &scene, &res, &sim).unwrap();
+    assert_eq!(
+        names(&out.join("snapshots")),
+        vec!["step_0000.vtp".to_string()],
+        "only this run's snapshot (the end)"
+    );
+    let pvd = std::fs::read_to_string(out.join("run.pvd")).unwrap();
+    assert_eq!(pvd.matches("<DataSet").count(), 1);
+    assert_eq!(
+        names(parent.path()),
+        vec!["run".to_string()],
+        "no staging left"
+    );
+}
+
+/// `check_out_dir` refuses what a run must not replace or cannot create, before any run.
+#[test]
+fn check_out_dir_refuses_foreign_directories_files_and_uncreatable_paths() {
+    use frostdem_thermohydro::output::check_out_dir;
+    let parent = tempfile::tempdir().unwrap();
+    let p = parent.path();
+    check_out_dir(&p.join("new")).unwrap();
+    check_out_dir(&p.join("new/deeper")).unwrap();
+    assert!(!p.join("new").exists(), "the check creates nothing");
+    std::fs::create_dir(p.join("mine")).unwrap();
+    std::fs::write(p.join("mine/thesis.tex"), "x").unwrap();
+    let e = check_out_dir(&p.join("mine")).unwrap_err().to_string();
+    assert!(e.contains("thesis.tex"), "{e}");
+    std::fs::write(p.join("file"), "x").unwrap();
+    let e = check_out_dir(&p.join("file")).unwrap_err().to_string();
+    assert!(e.contains("not a directory"), "{e}");
+    assert!(check_out_dir(&p.join("file/sub")).is_err());
+    assert_eq!(names(p), vec!["file".to_string(), "mine".to_string()]);
+}
+
+/// The saved scene names the packing by an absolute path, so it re-runs from anywhere.
+#[test]
+fn saved_scene_names_the_packing_by_an_absolute_path() {
+    let parent = tempfile::tempdir().unwrap();
+    let (mut scene, res, sim, _) = short_run(vec![]);
+    scene.packing = PackingSource::Path("fixtures/some.json".into());
+    write_run(&parent.path().join("run"), &scene, &res, &sim).unwrap();
+    let text = std::fs::read_to_string(parent.path().join("run/scene.toml")).unwrap();
+    let back = Scene::from_toml_str(&text, &parent.path().join("run/scene.toml")).unwrap();
+    match back.packing {
+        PackingSource::Path(p) => {
+            assert!(p.is_absolute(), "{}", p.display());
+            assert!(p.ends_with("fixtures/some.json"), "{}", p.display());
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+/// A NaN in the state ends the run with an error naming the element's packing index, the time
+/// and the quantity (it used to finish with exit 0 and NaN outputs).
+#[test]
+fn a_non_finite_state_stops_the_run_naming_the_particle() {
+    use frostdem_thermohydro::SolverError;
+    let packing = cubic_lattice(3, 3, 20, 1.5e-3);
+    let (scene, ..) = short_run(vec![]);
+    let mut sim = Simulation::new(&scene, &packing).unwrap();
+    let i = 7;
+    sim.state.t[i] = f64::NAN;
+    sim.state.e[i] = f64::NAN;
+    let e = sim.run(&mut |_| {}).unwrap_err();
+    match &e {
+        SolverError::NonFinite {
+            particle, time_s, ..
+        } => {
+            assert_eq!(*particle, sim.model.net.particle[i] as usize);
+            assert_eq!(*time_s, 0.0);
+        }
+        other => panic!("expected NonFinite, got {other}"),
+    }
+    let msg = e.to_string();
+    assert!(
+        msg.contains("enthalpy") && msg.contains("likely cause"),
+        "{msg}"
+    );
+    // Direct use of the check: a finite state passes, an infinite water content is named.
+    let mut sim = Simulation::new(&scene, &packing).unwrap();
+    frostdem_thermohydro::diagnostics::check_finite_state(&sim.model, &sim.state).unwrap();
+    sim.state.heat_in_top_j = f64::INFINITY;
+    let e = frostdem_thermohydro::diagnostics::check_finite_state(&sim.model, &sim.state)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("top plate heat"), "{e}");
 }

@@ -58,7 +58,7 @@ fn out_of_range_and_nan_are_named() {
     let e = parse(&format!("{MIN}[heat]\nconductivity = -1.0\n")).unwrap_err();
     assert_eq!(
         e.to_string(),
-        "scene.toml: field heat.conductivity: is -1; must be > 0"
+        "scene.toml: field heat.conductivity: is -1; must be in (0, 10000]"
     );
     let e = parse(&format!("{MIN}[time]\nduration_h = 1\nduration_min = 3\n")).unwrap_err();
     assert_eq!(e.field(), Some("time.duration_min"), "{e}");
@@ -114,4 +114,168 @@ fn relative_packing_path_is_resolved_against_the_scene_file() {
     let g = Scene::from_toml_str(text, Path::new("s.toml")).unwrap();
     let back = Scene::from_toml_str(&g.to_documented_toml(), Path::new("s.toml")).unwrap();
     assert_eq!(back, g);
+}
+
+const PLATES: &str = "[plates.bottom]\nheight_m = 0.005\ntemperature_c = 1\n[plates.top]\nheight_m = 0.025\ntemperature_c = -7\n";
+
+fn refused(extra: &str, field: &str) -> String {
+    let e = parse(&format!("{MIN}{extra}")).unwrap_err();
+    assert_eq!(e.field(), Some(field), "{extra}: {e}");
+    let msg = e.to_string();
+    assert!(msg.len() < 400, "a short message: {msg}");
+    msg
+}
+
+/// Finite values whose derived quantities would overflow, allocate absurdly or never end are
+/// refused naming the field and the limit (they used to panic, abort or hang in `freeze`).
+#[test]
+fn derived_quantities_are_refused_naming_the_field_and_the_limit() {
+    let m = refused(
+        &format!("{PLATES}[output]\nfine_slice_m = 1e-300\n"),
+        "output.fine_slice_m",
+    );
+    assert!(m.contains("slices") && m.contains("1000000"), "{m}");
+    refused(
+        &format!("{PLATES}[output]\nslice_m = 1e-12\n"),
+        "output.slice_m",
+    );
+    let m = refused("[time]\ndt_s = 1e-300\n", "time.dt_s");
+    assert!(m.contains("steps") && m.contains("100000000"), "{m}");
+    let m = refused("[output]\ninterval_min = 1e-300\n", "output.interval_min");
+    assert!(m.contains("records"), "{m}");
+    refused("[time]\nduration_h = 1e308\n", "time.duration_h");
+    refused("[time]\nduration_min = 1e300\n", "time.duration_min");
+    refused(
+        "[plates.top]\nheight_m = 1e308\ntemperature_c = -7\n",
+        "plates.top.height_m",
+    );
+    refused(
+        "[plates.top]\nheight_m = 4294967296\ntemperature_c = -7\n",
+        "plates.top.height_m",
+    );
+    refused(
+        &format!(
+            "[output]\nsnapshot_min = [{}]\n",
+            vec!["1.0"; 10_001].join(", ")
+        ),
+        "output.snapshot_min",
+    );
+}
+
+/// Values that made NaN everywhere with exit 0 are refused by their plausibility ceiling.
+#[test]
+fn huge_material_constants_are_refused() {
+    for (table, key) in [
+        ("soil", "ice_specific_heat"),
+        ("soil", "water_specific_heat"),
+        ("soil", "solid_specific_heat"),
+        ("soil", "solid_density"),
+        ("phase_change", "latent_heat"),
+        ("heat", "conductivity"),
+        ("heat", "effective_modulus_pa"),
+        ("water", "fx_a_kpa"),
+        ("water", "hydraulic_conductivity"),
+    ] {
+        let m = refused(
+            &format!("[{table}]\n{key} = 1e308\n"),
+            &format!("{table}.{key}"),
+        );
+        assert!(m.contains("1e308"), "{m}");
+    }
+    // The paper's values stay valid.
+    parse(&format!("{MIN}[phase_change]\nlatent_heat = 334000.0\n")).unwrap();
+}
+
+/// A table written as an array was read positionally (`soil = [5000.0, 0.9]`) or as all
+/// defaults (`time = []`).
+#[test]
+fn tables_written_as_arrays_are_refused_naming_the_table() {
+    let top = |extra: &str, field: &str| {
+        let e = parse(&format!("{extra}{MIN}")).unwrap_err();
+        assert_eq!(e.field(), Some(field), "{extra}: {e}");
+        e.to_string()
+    };
+    let m = top("soil = [5000.0, 0.9]\n", "soil");
+    assert!(m.contains("must be a table"), "{m}");
+    top("time = []\n", "time");
+    top("output = []\n", "output");
+    refused("[plates]\nbottom = [0.01, 1.0]\n", "plates.bottom");
+}
+
+/// w0 = 0 made θ_l = NaN naming no field; it is refused with the rule unless only heat runs.
+#[test]
+fn zero_water_content_is_refused_with_the_rule_unless_heat_only() {
+    let m = refused(
+        "[initial]\nwater_content_pct = 0\n",
+        "initial.water_content_pct",
+    );
+    assert!(
+        m.contains("phase_change") && m.contains("heat conduction only"),
+        "{m}"
+    );
+    parse(&format!(
+        "{MIN}[initial]\nwater_content_pct = 0\n[processes]\nphase_change = false\nwater_migration = false\n"
+    ))
+    .unwrap();
+}
+
+/// Huge numbers are printed in exponent form (the θ0 error printed 300 digits), and a JSON file
+/// read as a scene gives a short syntax error.
+#[test]
+fn messages_stay_short() {
+    let m = refused(
+        "[initial]\nwater_content_pct = 1e300\n",
+        "initial.water_content_pct",
+    );
+    assert!(m.contains("1e300"), "{m}");
+    let m = refused(
+        "[initial]\nwater_content_pct = 900\n",
+        "initial.water_content_pct",
+    );
+    assert!(m.contains("θ0"), "{m}");
+    let json = format!("{{\"a\": [{}]}}", vec!["1.0"; 20_000].join(","));
+    let e = parse(&json).unwrap_err().to_string();
+    assert!(e.len() < 600, "{} characters", e.len());
+}
+
+/// Plates must lie inside the packing and sensors inside the sample; the error names the
+/// field and gives the packing's extent (a top plate at 25 m typed for 25 mm was an inert
+/// run, a sensor outside the sample an empty column).
+#[test]
+fn plates_and_sensors_outside_the_packing_are_refused() {
+    use frostdem_thermohydro::{Simulation, SolverError};
+    let packing = frostdem_format::cubic_lattice(3, 3, 10, 1.5e-3); // centres z = 1.5 … 28.5 mm
+    let mut scene = Scene::paper(-7.0);
+    scene.packing = PackingSource::Path("p.json".into());
+    scene.plates.bottom.as_mut().unwrap().height_m = 0.004;
+    scene.plates.top.as_mut().unwrap().height_m = 0.026;
+    scene.output.sensor_heights_m = vec![0.01, 0.02];
+    Simulation::new(&scene, &packing).unwrap();
+    let field = |s: &Scene| match Simulation::new(s, &packing) {
+        Err(SolverError::Scene(e)) => (e.field().unwrap().to_string(), e.to_string()),
+        Err(e) => panic!("{e}"),
+        Ok(_) => panic!("accepted"),
+    };
+    let mut s = scene.clone();
+    s.plates.top.as_mut().unwrap().height_m = 25.0;
+    let (f, m) = field(&s);
+    assert_eq!(f, "plates.top.height_m");
+    assert!(
+        m.contains("0.0015") && m.contains("0.0285"),
+        "extent named: {m}"
+    );
+    let mut s = scene.clone();
+    s.plates.bottom.as_mut().unwrap().height_m = -0.01;
+    assert_eq!(field(&s).0, "plates.bottom.height_m");
+    let mut s = scene.clone();
+    s.output.sensor_heights_m = vec![0.01, 0.14];
+    let (f, m) = field(&s);
+    assert_eq!(f, "output.sensor_heights_m[1]");
+    assert!(m.contains("0.0220"), "sample height named: {m}");
+    // Without plates, the slices are counted on the packing's own height.
+    let mut s = scene.clone();
+    s.plates = Plates::default();
+    s.output.sensor_heights_m = vec![];
+    s.output.fine_slice_m = 1e-300;
+    assert_eq!(field(&s).0, "output.fine_slice_m");
 }

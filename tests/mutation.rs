@@ -1,0 +1,279 @@
+//! Bounded-time mutation test (issue 11): mutated copies of the tiny fixture scene and packing
+//! (byte flips, truncations, deleted lines and fields, extreme numbers) never make the parsers,
+//! `Simulation::new` or a short run panic, and a short run never ends Ok with a non-finite
+//! result; a sample goes through the real binary (`check`, `stats`), whose exit code must be
+//! 0, 1 or 2 (never 101, a panic). Deterministic (fixed seeds); a few seconds in release.
+
+use frostdem_format::PackingFile;
+use frostdem_thermohydro::{Scene, Simulation};
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn fixtures() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../fixtures")
+}
+
+/// xorshift64*: a small deterministic generator.
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        self.0.wrapping_mul(0x2545_F491_4F6C_DD1D)
+    }
+    fn below(&mut self, n: usize) -> usize {
+        (self.next() % n.max(1) as u64) as usize
+    }
+}
+
+const EXTREMES: [&str; 16] = [
+    "0",
+    "-0",
+    "1e308",
+    "-1e308",
+    "1e-300",
+    "-1e-300",
+    "nan",
+    "inf",
+    "-inf",
+    "4294967296",
+    "-1",
+    "1e20",
+    "[]",
+    "[1.0, 2.0]",
+    "\"x\"",
+    "18446744073709551616",
+];
+
+/// Byte ranges of the numbers in `text`.
+fn numbers(text: &[u8]) -> Vec<(usize, usize)> {
+    let mut v = Vec::new();
+    let mut i = 0;
+    while i < text.len() {
+        let c = text[i];
+        let starts = c.is_ascii_digit()
+            || (c == b'-' && text.get(i + 1).is_some_and(|d| d.is_ascii_digit()));
+        let prev_ok = i == 0 || !(text[i - 1].is_ascii_alphanumeric() || text[i - 1] == b'_');
+        if starts && prev_ok {
+            let s = i;
+            i += 1;
+            while i < text.len() && (text[i].is_ascii_digit() || b".eE+-".contains(&text[i])) {
+                i += 1;
+            }
+            v.push((s, i));
+        } else {
+            i += 1;
+        }
+    }
+    v
+}
+
+fn mutate(rng: &mut Rng, orig: &[u8], nums: &[(usize, usize)]) -> Vec<u8> {
+    let mut b = orig.to_vec();
+    let rounds = 1 + rng.below(3);
+    for _ in 0..rounds {
+        match rng.below(6) {
+            0 => {
+                let k = rng.below(b.len());
+                b[k] ^= 1 << rng.below(8);
+            }
+            1 => {
+                let k = rng.below(b.len());
+                b.truncate(k);
+            }
+            2 => {
+                // delete a line (a TOML field) or a JSON element between commas
+                let sep = if b.contains(&b'\n') && rng.below(2) == 0 {
+                    b'\n'
+                } else {
+                    b','
+                };
+                let k = rng.below(b.len());
+                let s = b[..k].iter().rposition(|&c| c == sep).map_or(0, |p| p + 1);
+                let e = b[k..]
+                    .iter()
+                    .position(|&c| c == sep)
+                    .map_or(b.len(), |p| k + p + 1);
+                b.drain(s..e);
+            }
+            _ => {
+                // an extreme number in place of a number of the original (positions shift only
+                // after an earlier edit; then this is just another splice)
+                if let Some(&(s, e)) = nums.get(rng.below(nums.len()))
+                    && e <= b.len()
+                {
+                    let x = EXTREMES[rng.below(EXTREMES.len())];
+                    b.splice(s..e, x.bytes());
+                }
+            }
+        }
+        if b.is_empty() {
+            break;
+        }
+    }
+    b
+}
+
+fn quiet<T>(f: impl FnOnce() -> T) -> std::thread::Result<T> {
+    catch_unwind(AssertUnwindSafe(f))
+}
+
+#[test]
+fn mutated_scenes_never_panic_and_runs_never_end_ok_with_nan() {
+    let scene_path = fixtures().join("scenes/accuracy-tiny.toml");
+    let orig = std::fs::read(&scene_path).unwrap();
+    let packing = frostdem_format::read_packing(&fixtures().join("tiny-column.json")).unwrap();
+    let nums = numbers(&orig);
+    let mut rng = Rng(0x5eed_0011);
+    let (mut accepted, mut ran) = (0, 0);
+    std::panic::set_hook(Box::new(|_| {}));
+    let started = std::time::Instant::now();
+    let mut panics = Vec::new();
+    for k in 0..3000 {
+        if started.elapsed().as_secs() > 25 {
+            break;
+        }
+        let bytes = mutate(&mut rng, &orig, &nums);
+        let text = String::from_utf8_lossy(&bytes).into_owned();
+        let parsed = quiet(|| Scene::from_toml_str(&text, &scene_path));
+        let scene = match parsed {
+            Err(_) => {
+                panics.push(format!("parse #{k}: {text}"));
+                continue;
+            }
+            Ok(Err(_)) => continue,
+            Ok(Ok(s)) => s,
+        };
+        accepted += 1;
+        let built = quiet(|| Simulation::new(&scene, &packing));
+        let mut sim = match built {
+            Err(_) => {
+                panics.push(format!("Simulation::new #{k}: {text}"));
+                continue;
+            }
+            Ok(Err(_)) => continue,
+            Ok(Ok(sim)) => sim,
+        };
+        // A short run: three scene steps (implicit only: explicit sub-stepping of an extreme
+        // scene may legitimately take long).
+        if scene.time.scheme != frostdem_thermohydro::Scheme::Implicit {
+            continue;
+        }
+        sim.scene.time.duration_h = None;
+        sim.scene.time.duration_min = Some(3.0 * scene.time.dt_s.min(600.0) / 60.0);
+        ran += 1;
+        match quiet(|| sim.run(&mut |_| {})) {
+            Err(_) => panics.push(format!("run #{k}: {text}")),
+            Ok(Ok(r)) => {
+                let finite = r.diagnostics.iter().all(|d| {
+                    d.t_min_c.is_finite()
+                        && d.t_max_c.is_finite()
+                        && d.energy_residual_rel.is_finite()
+                });
+                assert!(finite, "run #{k} ended Ok with a non-finite state: {text}");
+            }
+            Ok(Err(_)) => {}
+        }
+    }
+    let _ = std::panic::take_hook();
+    eprintln!(
+        "MUTATION | scenes: {accepted} accepted, {ran} run, {} panics",
+        panics.len()
+    );
+    assert!(
+        panics.is_empty(),
+        "{} panics, first: {}",
+        panics.len(),
+        panics[0]
+    );
+    assert!(
+        accepted > 50 && ran > 20,
+        "too few accepted mutants ({accepted}, {ran} run): the mutator is too destructive"
+    );
+}
+
+#[test]
+fn mutated_packings_never_panic() {
+    let path = fixtures().join("tiny-column.json");
+    let orig = std::fs::read(&path).unwrap();
+    let nums = numbers(&orig);
+    let mut rng = Rng(0x5eed_0012);
+    let mut panics = Vec::new();
+    let mut accepted = 0;
+    let started = std::time::Instant::now();
+    std::panic::set_hook(Box::new(|_| {}));
+    for k in 0..2000 {
+        if started.elapsed().as_secs() > 20 {
+            break;
+        }
+        let bytes = mutate(&mut rng, &orig, &nums);
+        match quiet(|| PackingFile::from_json_slice(&bytes, Path::new("m.json"))) {
+            Err(_) => panics.push(format!("parse #{k}")),
+            Ok(Err(_)) => {}
+            Ok(Ok(p)) => {
+                accepted += 1;
+                let params = frostdem_thermohydro::network::NetworkParams::default();
+                if quiet(|| frostdem_thermohydro::network::Network::build(&p, &params)).is_err() {
+                    panics.push(format!("Network::build #{k}"));
+                }
+            }
+        }
+    }
+    let _ = std::panic::take_hook();
+    eprintln!(
+        "MUTATION | packings: {accepted} accepted, {} panics",
+        panics.len()
+    );
+    assert!(
+        panics.is_empty(),
+        "{} panics, first: {}",
+        panics.len(),
+        panics[0]
+    );
+    assert!(accepted > 10, "too few accepted mutants: {accepted}");
+}
+
+/// A sample through the real binary: exit codes 0, 1 or 2 only.
+#[test]
+fn mutated_inputs_through_check_and_stats_exit_0_1_or_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene_orig = std::fs::read_to_string(fixtures().join("scenes/accuracy-tiny.toml"))
+        .unwrap()
+        .replace("../tiny-column.json", "p.json");
+    let pack_orig = std::fs::read(fixtures().join("tiny-column.json")).unwrap();
+    std::fs::write(dir.path().join("p.json"), &pack_orig).unwrap();
+    let (sn, pn) = (numbers(scene_orig.as_bytes()), numbers(&pack_orig));
+    let mut rng = Rng(0x5eed_0013);
+    let run = |args: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_frostdem"))
+            .args(args)
+            .current_dir(dir.path())
+            .env_remove("HOME")
+            .env("XDG_CACHE_HOME", dir.path().join("cache"))
+            .output()
+            .unwrap()
+    };
+    for k in 0..40 {
+        let s = mutate(&mut rng, scene_orig.as_bytes(), &sn);
+        std::fs::write(dir.path().join("s.toml"), &s).unwrap();
+        let o = run(&["check", "s.toml"]);
+        let c = o.status.code();
+        assert!(
+            matches!(c, Some(0..=2)),
+            "check #{k} exit {c:?}: {}\n{}",
+            String::from_utf8_lossy(&o.stderr),
+            String::from_utf8_lossy(&s)
+        );
+        let p = mutate(&mut rng, &pack_orig, &pn);
+        std::fs::write(dir.path().join("m.json"), &p).unwrap();
+        let o = run(&["stats", "m.json"]);
+        let c = o.status.code();
+        assert!(
+            matches!(c, Some(0..=2)),
+            "stats #{k} exit {c:?}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+    }
+}

@@ -1,0 +1,229 @@
+//! Faults and bad inputs through the real binary (issue 11): no panic, no half-written run,
+//! one clear line naming the file and the field.
+
+use std::path::PathBuf;
+use std::process::{Command, Output, Stdio};
+
+struct Env {
+    dir: tempfile::TempDir,
+}
+
+impl Env {
+    fn new() -> Env {
+        Env {
+            dir: tempfile::tempdir().unwrap(),
+        }
+    }
+    fn path(&self, name: &str) -> PathBuf {
+        self.dir.path().join(name)
+    }
+    fn cmd(&self, args: &[&str]) -> Command {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_frostdem"));
+        c.args(args)
+            .current_dir(self.dir.path())
+            .env("XDG_CACHE_HOME", self.path("cache"))
+            .env_remove("HOME");
+        c
+    }
+    fn run(&self, args: &[&str]) -> Output {
+        self.cmd(args).output().expect("the binary runs")
+    }
+    fn write(&self, name: &str, text: &str) -> PathBuf {
+        let p = self.path(name);
+        if let Some(d) = p.parent() {
+            std::fs::create_dir_all(d).unwrap();
+        }
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+    /// A 4 × 4 × 30 lattice of 1.5 mm spheres (0.09 m high).
+    fn packing(&self, name: &str) -> PathBuf {
+        let p = self.path(name);
+        if let Some(d) = p.parent() {
+            std::fs::create_dir_all(d).unwrap();
+        }
+        frostdem_format::write_packing(&p, &frostdem_format::cubic_lattice(4, 4, 30, 0.0015))
+            .unwrap();
+        p
+    }
+    /// A scene on `packing` (as written into the file), plates at 1 cm and 7 cm.
+    fn scene(&self, name: &str, packing: &str, time: &str) -> PathBuf {
+        self.write(
+            name,
+            &format!(
+                "[packing]\npath = {packing:?}\n[plates.bottom]\nheight_m = 0.01\ntemperature_c = 1.0\n\
+                 [plates.top]\nheight_m = 0.07\ntemperature_c = -7.0\n[time]\n{time}\n\
+                 [output]\ninterval_min = 10.0\nsnapshot_min = [0.0]\nsensor_heights_m = [0.05, 0.01]\n"
+            ),
+        )
+    }
+}
+
+const SHORT: &str = "scheme = \"implicit\"\ndt_s = 60.0\nduration_min = 120.0";
+
+fn code(o: &Output) -> i32 {
+    o.status.code().unwrap_or(-1)
+}
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn stats_into_a_closed_pipe_ends_quietly() {
+    let env = Env::new();
+    env.packing("p.json");
+    let mut child = env
+        .cmd(&["stats", "--json", "p.json", "p.json"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take()); // like `| head -0`: the reader is gone
+    let o = child.wait_with_output().unwrap();
+    let e = stderr(&o);
+    assert!(!e.contains("panicked"), "{e}");
+    assert_ne!(o.status.code(), Some(101), "{e}");
+}
+
+#[test]
+fn errors_are_one_line_and_name_the_scene_field() {
+    let env = Env::new();
+    let o = env.run(&["check", "missing.toml"]);
+    assert_eq!(code(&o), 2);
+    assert_eq!(
+        stderr(&o).matches("os error 2").count(),
+        1,
+        "{}",
+        stderr(&o)
+    );
+    env.scene("s.toml", "nope.json", SHORT);
+    for args in [
+        &["check", "s.toml"][..],
+        &["freeze", "--scene", "s.toml", "--out", "o"][..],
+    ] {
+        let o = env.run(args);
+        let e = stderr(&o);
+        assert_eq!(code(&o), 2, "{e}");
+        assert!(
+            e.contains("s.toml") && e.contains("packing.path") && e.contains("nope.json"),
+            "{e}"
+        );
+        assert_eq!(e.matches("os error 2").count(), 1, "{e}");
+        assert_eq!(e.trim().lines().count(), 1, "{e}");
+    }
+    assert!(!env.path("o").exists());
+    // θ0 of an absurd water content: no 300-digit number.
+    env.packing("p.json");
+    let s = std::fs::read_to_string(env.scene("w.toml", "p.json", SHORT)).unwrap();
+    env.write(
+        "w.toml",
+        &format!("{s}[initial]\nwater_content_pct = 1e300\n"),
+    );
+    let o = env.run(&["check", "w.toml"]);
+    assert_eq!(code(&o), 2);
+    assert!(stderr(&o).len() < 200, "{}", stderr(&o));
+    // `stats --ks-tolerance nan` is an error, not a silent pass.
+    let o = env.run(&["stats", "--ks-tolerance", "nan", "p.json", "p.json"]);
+    assert_eq!(code(&o), 2, "{}", stderr(&o));
+    assert!(stderr(&o).contains("--ks-tolerance"));
+}
+
+#[test]
+fn check_says_what_it_checked() {
+    let env = Env::new();
+    let o = env.run(&["scene", "--default"]);
+    env.write("d.toml", &String::from_utf8_lossy(&o.stdout));
+    let o = env.run(&["check", "d.toml"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    assert!(!stderr(&o).contains("packing generated"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("nothing generated"), "{}", stderr(&o));
+    // A packing given to `check`: a short error, not the file quoted whole.
+    env.packing("p.json");
+    let o = env.run(&["check", "p.json"]);
+    assert_eq!(code(&o), 2);
+    assert!(stderr(&o).len() < 400, "{} bytes", stderr(&o).len());
+    assert!(stderr(&o).contains("JSON"), "{}", stderr(&o));
+}
+
+#[test]
+fn a_saved_scene_re_runs_from_any_directory() {
+    let env = Env::new();
+    env.packing("in/p.json");
+    env.scene("in/s.toml", "p.json", SHORT);
+    let o = env.run(&["-q", "freeze", "--scene", "in/s.toml", "--out", "d"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let o = env.run(&["check", "d/scene.toml"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let o = env
+        .cmd(&["check", "scene.toml"])
+        .current_dir(env.path("d"))
+        .output()
+        .unwrap();
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+}
+
+#[test]
+fn out_is_checked_before_the_run() {
+    let env = Env::new();
+    env.packing("p.json");
+    env.scene("s.toml", "p.json", SHORT);
+    env.write("blocker", "a file");
+    for out in ["blocker/run", "blocker"] {
+        let o = env.run(&["freeze", "--scene", "s.toml", "--out", out]);
+        let e = stderr(&o);
+        assert_eq!(code(&o), 2, "{e}");
+        assert!(e.contains("--out") && e.contains("blocker"), "{e}");
+        assert!(!e.contains("steps"), "refused before simulating: {e}");
+    }
+    // A directory holding other files is not replaced.
+    env.write("mine/notes.txt", "keep");
+    let o = env.run(&["freeze", "--scene", "s.toml", "--out", "mine"]);
+    assert_eq!(code(&o), 2, "{}", stderr(&o));
+    assert!(env.path("mine/notes.txt").exists());
+}
+
+#[test]
+fn verbose_freeze_prints_every_record() {
+    let env = Env::new();
+    env.packing("p.json");
+    env.scene("s.toml", "p.json", SHORT);
+    let o = env.run(&["-v", "freeze", "--scene", "s.toml", "--out", "run"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let e = stderr(&o);
+    let lines: Vec<&str> = e
+        .lines()
+        .filter(|l| l.contains("energy residual") && l.contains("Newton") && l.contains("front"))
+        .collect();
+    assert_eq!(
+        lines.len(),
+        13,
+        "one line per record (0 … 120 min every 10): {e}"
+    );
+    assert!(lines[12].contains("t = 120.0 min"), "{}", lines[12]);
+}
+
+#[test]
+fn ctrl_c_stops_cleanly_with_exit_130_and_no_output() {
+    let env = Env::new();
+    env.packing("p.json");
+    env.scene(
+        "s.toml",
+        "p.json",
+        "scheme = \"explicit\"\ndt_s = 0.5\nduration_h = 400.0",
+    );
+    let child = env
+        .cmd(&["freeze", "--scene", "s.toml", "--out", "run"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    // SAFETY: signalling our own child process.
+    unsafe {
+        libc::kill(child.id() as libc::pid_t, libc::SIGINT);
+    }
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
+    assert!(stderr(&o).contains("interrupted"), "{}", stderr(&o));
+    assert!(!env.path("run").exists());
+}
