@@ -117,6 +117,11 @@ fn default_scene_is_a_valid_scene_and_check_accepts_it() {
         &format!("[packing]\npath = {:?}\n", packing.display().to_string()),
     );
     let body = body.replace("height_m = 0.16", "height_m = 0.07");
+    // The sensors must lie inside this shorter sample (0.06 m between the plates).
+    let body = body.replace(
+        "sensor_heights_m = [0.14, 0.12, 0.1, 0.08, 0.06, 0.04]",
+        "sensor_heights_m = [0.05, 0.03, 0.01]",
+    );
     env.write("s.toml", &body);
     let o = env.run(&["check", "s.toml"]);
     assert_eq!(code(&o), 0, "{}", stderr(&o));
@@ -333,9 +338,11 @@ fn pack_generates_caches_detects_corruption_and_refuses_bad_parameters() {
     assert_eq!(code(&o), 0, "{}", stderr(&o));
     assert!(stderr(&o).contains("generated in"), "{}", stderr(&o));
     assert!(stdout(&o).contains("solid fraction"), "{}", stdout(&o));
+    // The packing and its content hash (`.sha256`, see crates/packing/src/cache.rs).
     let files: Vec<_> = std::fs::read_dir(&cache)
         .unwrap()
         .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "json"))
         .collect();
     assert_eq!(files.len(), 1, "one cached packing: {files:?}");
     let cached = std::fs::read(&files[0]).unwrap();

@@ -383,6 +383,8 @@ fn implicit_water_newton_converges_near_pore_full_on_a_generated_packing() {
         scene.time.dt_s = 60.0;
         scene.output.interval_min = 60.0;
         scene.output.snapshot_min = vec![];
+        // The paper's sensors (0.04–0.14 m) lie above this 0.06 m column's sample.
+        scene.output.sensor_heights_m = vec![0.02, 0.01];
         let mut sim = Simulation::new(&scene, &packing).unwrap();
         let res = sim
             .run(&mut |_| {})
