@@ -227,3 +227,71 @@ fn ctrl_c_stops_cleanly_with_exit_130_and_no_output() {
     assert!(stderr(&o).contains("interrupted"), "{}", stderr(&o));
     assert!(!env.path("run").exists());
 }
+
+/// kill -9 during the write phase leaves no output directory (only a hidden staging directory
+/// beside it), and the next run into it completes and removes the staging directory.
+#[test]
+fn kill_during_the_write_phase_leaves_no_half_written_run() {
+    let env = Env::new();
+    env.packing("p.json");
+    let s = std::fs::read_to_string(env.scene("s.toml", "p.json", SHORT)).unwrap();
+    // 120 snapshots: a write phase of many synced files.
+    let times: Vec<String> = (0..120).map(|k| format!("{k}.0")).collect();
+    env.write(
+        "s.toml",
+        &s.replace(
+            "snapshot_min = [0.0]",
+            &format!("snapshot_min = [{}]", times.join(", ")),
+        ),
+    );
+    let mut child = env
+        .cmd(&["-q", "freeze", "--scene", "s.toml", "--out", "run"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let staging = format!(".run.frostdem-tmp-{}", child.id());
+    let started = std::time::Instant::now();
+    let mut killed_while_writing = false;
+    while started.elapsed().as_secs() < 60 {
+        // The write phase has begun once the staging directory (or the output directory
+        // itself, for a writer without staging) exists.
+        if env.path(&staging).exists() || env.path("run").exists() {
+            child.kill().unwrap(); // SIGKILL
+            killed_while_writing = true;
+            break;
+        }
+        if child.try_wait().unwrap().is_some() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(1));
+    }
+    let _ = child.wait();
+    if killed_while_writing {
+        let complete = env.path("run/run.pvd").exists()
+            && env.path("run/summary.json").exists()
+            && std::fs::read_dir(env.path("run/snapshots")).map_or(0, |d| d.count()) == 121;
+        assert!(
+            !env.path("run").exists() || complete,
+            "a run killed while writing leaves no output directory or a complete one"
+        );
+    } else {
+        // The write phase was too quick to catch: then the directory must be complete.
+        assert!(env.path("run/run.pvd").exists());
+    }
+    let o = env.run(&["-q", "freeze", "--scene", "s.toml", "--out", "run"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    assert!(env.path("run/run.pvd").exists() && env.path("run/summary.json").exists());
+    assert_eq!(
+        std::fs::read_dir(env.path("run/snapshots"))
+            .unwrap()
+            .count(),
+        121
+    );
+    let hidden: Vec<String> = std::fs::read_dir(env.dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with(".run."))
+        .collect();
+    assert!(hidden.is_empty(), "staging removed: {hidden:?}");
+}
