@@ -706,7 +706,7 @@ pub fn run(a: AccuracyArgs, v: Verbosity) -> Result<()> {
         Some(x) => Some(check_ladder("--explicit-dt", x)?),
         None => None,
     };
-    let mut scene = load_scene(&a.scene, None, None)?;
+    let mut scene = load_scene(&a.scene, &a.set, None, None)?;
     let choice = packing_choice(&scene, &a.scene, a.packing.as_ref())?;
     let (packing, packing_path) = obtain_packing(&choice, &a.cache, v)?;
     let neumann = NeumannCase::detect(&scene, &packing);

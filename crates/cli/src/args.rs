@@ -41,6 +41,9 @@ pub enum Command {
     /// Error against run time: a scene run with each scheme at a ladder of time steps against a
     /// converged reference; CSV, table and work–precision plot.
     Accuracy(AccuracyArgs),
+    /// Many runs of a scene: parameters as lists or ranges, product or zip, packing seeds; in
+    /// parallel here (resumable) or as a Slurm job array; `results.csv` and plots.
+    Sweep(crate::sweep_args::SweepArgs),
 }
 
 /// Where packings are cached.
@@ -84,6 +87,8 @@ pub struct ReproduceArgs {
     #[arg(long, value_name = "MIN")]
     pub minutes: Option<f64>,
     #[command(flatten)]
+    pub set: crate::overrides::SetArgs,
+    #[command(flatten)]
     pub cache: CacheArgs,
 }
 
@@ -126,6 +131,8 @@ pub struct FreezeArgs {
     #[arg(long, value_name = "S")]
     pub dt: Option<f64>,
     #[command(flatten)]
+    pub set: crate::overrides::SetArgs,
+    #[command(flatten)]
     pub cache: CacheArgs,
 }
 
@@ -154,10 +161,17 @@ pub struct StatsArgs {
 
 /// `frostdem scene`.
 #[derive(Debug, Args)]
+#[command(group = clap::ArgGroup::new("what").required(true).args(["default", "resolve"]))]
 pub struct SceneArgs {
     /// Print the paper's default scene (cold end −7 °C) with every parameter and its unit.
-    #[arg(long, required = true)]
+    #[arg(long)]
     pub default: bool,
+    /// Print the scene FILE resolves to (defaults filled in, `--set` applied, checked), every
+    /// parameter with its unit.
+    #[arg(long, value_name = "FILE")]
+    pub resolve: Option<PathBuf>,
+    #[command(flatten)]
+    pub set: crate::overrides::SetArgs,
     /// Cold-end temperature of the printed scene [°C] [default: −7].
     #[arg(long, value_name = "C", default_value_t = -7.0, allow_hyphen_values = true)]
     pub cold_end: f64,
@@ -169,6 +183,8 @@ pub struct CheckArgs {
     /// Scene file to validate.
     #[arg(value_name = "SCENE")]
     pub scene: PathBuf,
+    #[command(flatten)]
+    pub set: crate::overrides::SetArgs,
 }
 
 /// `frostdem accuracy`.
@@ -190,6 +206,8 @@ pub struct AccuracyArgs {
     /// Implicit time steps to try [s], comma separated [default: 10 s to 3600 s by doubling].
     #[arg(long, value_delimiter = ',', value_name = "S,S,...")]
     pub implicit_dt: Option<Vec<f64>>,
+    #[command(flatten)]
+    pub set: crate::overrides::SetArgs,
     #[command(flatten)]
     pub cache: CacheArgs,
 }

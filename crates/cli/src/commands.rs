@@ -25,6 +25,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Scene(a) => crate::commands_run::scene(a),
         Command::Check(a) => crate::commands_run::check(a, v),
         Command::Accuracy(a) => crate::accuracy::run(a, v),
+        Command::Sweep(a) => crate::sweep::run(a, v),
     }
 }
 

@@ -31,13 +31,15 @@ pub fn packing_choice(
     })
 }
 
-/// Reads and validates a scene file and applies the command-line overrides.
+/// Reads a scene file, applies the `--set` overrides to its TOML tree, validates it, and applies
+/// `--scheme`/`--dt`.
 pub fn load_scene(
     path: &Path,
+    set: &crate::overrides::SetArgs,
     scheme: Option<crate::args::SchemeArg>,
     dt: Option<f64>,
 ) -> Result<Scene> {
-    let mut scene = Scene::from_file(path)?;
+    let mut scene = Scene::from_file_with_overrides(path, &set.parse()?)?;
     apply_overrides(&mut scene, path, scheme, dt)?;
     Ok(scene)
 }
@@ -107,7 +109,7 @@ fn run_with_progress_in(
 
 /// `frostdem freeze`.
 pub fn freeze(a: FreezeArgs, v: Verbosity) -> Result<()> {
-    let scene = load_scene(&a.scene, a.scheme, a.dt)?;
+    let scene = load_scene(&a.scene, &a.set, a.scheme, a.dt)?;
     let choice = packing_choice(&scene, &a.scene, a.packing.as_ref())?;
     let (packing, packing_path) = obtain_packing(&choice, &a.cache, v)?;
     let mut sim = Simulation::new(&scene, &packing).with_context(|| {
@@ -179,6 +181,16 @@ pub const REPRODUCE_DT_S: f64 = 300.0;
 /// `frostdem reproduce`.
 pub fn reproduce(a: ReproduceArgs, v: Verbosity) -> Result<()> {
     let started = Instant::now();
+    let overrides = a.set.parse()?;
+    if let Some(o) = overrides
+        .iter()
+        .find(|o| o.key.split('.').next() == Some("packing"))
+    {
+        anyhow::bail!(
+            "--set {}: `reproduce` runs the paper's packing or the one --packing names; the packing cannot be set",
+            o.display()
+        );
+    }
     let (packing, packing_path) = reproduce_packing(a.packing.as_ref(), &a.cache, v)?;
     // Validate every scene and build every simulation before anything is written.
     let mut sims = Vec::new();
@@ -189,6 +201,9 @@ pub fn reproduce(a: ReproduceArgs, v: Verbosity) -> Result<()> {
         if let Some(m) = a.minutes {
             scene.time.duration_h = None;
             scene.time.duration_min = Some(m);
+        }
+        if !overrides.is_empty() {
+            scene = scene.with_overrides(&overrides, Path::new("(the paper's scene)"))?;
         }
         let scheme = a.scheme.or(Some(crate::args::SchemeArg::Implicit));
         let dt = a.dt.or(Some(REPRODUCE_DT_S));
@@ -271,18 +286,24 @@ pub fn reproduce(a: ReproduceArgs, v: Verbosity) -> Result<()> {
     Ok(())
 }
 
-/// `frostdem scene --default`.
+/// `frostdem scene --default` and `frostdem scene --resolve FILE`.
 pub fn scene(a: SceneArgs) -> Result<()> {
-    debug_assert!(a.default);
-    let scene = Scene::paper(a.cold_end);
-    scene.validate().context("--cold-end")?;
+    let overrides = a.set.parse()?;
+    let scene = match &a.resolve {
+        Some(path) => Scene::from_file_with_overrides(path, &overrides)?,
+        None => {
+            let scene = Scene::paper(a.cold_end);
+            scene.validate().context("--cold-end")?;
+            scene.with_overrides(&overrides, Path::new("(the default scene)"))?
+        }
+    };
     print!("{}", scene.to_documented_toml());
     Ok(())
 }
 
 /// `frostdem check SCENE`.
 pub fn check(a: CheckArgs, v: Verbosity) -> Result<()> {
-    let scene = Scene::from_file(&a.scene)?;
+    let scene = Scene::from_file_with_overrides(&a.scene, &a.set.parse()?)?;
     match packing_choice(&scene, &a.scene, None)? {
         PackingChoice::File(p) => {
             let packing = frostdem_format::read_packing(&p)?;

@@ -9,9 +9,13 @@ mod accuracy;
 mod args;
 mod commands;
 mod commands_run;
+mod overrides;
 mod progress;
 mod reproduce;
+mod slurm;
 mod stats_cmd;
+mod sweep;
+mod sweep_args;
 
 use clap::Parser;
 use std::process::ExitCode;
