@@ -191,6 +191,8 @@ pub fn reproduce(a: ReproduceArgs, v: Verbosity) -> Result<()> {
             o.display()
         );
     }
+    // Check the overrides before the (possibly minutes-long) packing generation.
+    Scene::paper(-7.0).with_overrides(&overrides, Path::new("(the paper's scene)"))?;
     let (packing, packing_path) = reproduce_packing(a.packing.as_ref(), &a.cache, v)?;
     // Validate every scene and build every simulation before anything is written.
     let mut sims = Vec::new();

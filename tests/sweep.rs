@@ -1,0 +1,582 @@
+//! Integration tests of `--set` and `frostdem sweep` (local pool, resume, Slurm job arrays),
+//! driving the real binary in a temporary directory on the tiny packing fixture.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant, SystemTime};
+
+/// A temporary working directory and the binary.
+struct Env {
+    dir: tempfile::TempDir,
+}
+
+impl Env {
+    fn new() -> Env {
+        Env {
+            dir: tempfile::tempdir().unwrap(),
+        }
+    }
+
+    fn path(&self, name: &str) -> PathBuf {
+        self.dir.path().join(name)
+    }
+
+    fn command(&self, args: &[&str]) -> Command {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_frostdem"));
+        c.args(args)
+            .current_dir(self.dir.path())
+            .env("XDG_CACHE_HOME", self.path("cache"))
+            .env_remove("HOME");
+        c
+    }
+
+    /// Runs `frostdem ARGS` in the directory, with the packing cache inside it.
+    fn run(&self, args: &[&str]) -> Output {
+        self.command(args).output().expect("the binary runs")
+    }
+
+    fn write(&self, name: &str, text: &str) -> PathBuf {
+        let p = self.path(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+}
+
+fn code(o: &Output) -> i32 {
+    o.status.code().unwrap_or(-1)
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+/// A fixture file by its path under the repository's `fixtures/`.
+fn fixture(rel: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../fixtures")
+        .join(rel)
+        .canonicalize()
+        .unwrap()
+        .display()
+        .to_string()
+}
+
+/// The base scene of the sweep tests (tiny packing, all processes, implicit at 60 s).
+fn base_scene() -> String {
+    fixture("scenes/sweep-tiny.toml")
+}
+
+/// The run directories of a sweep directory whose `run.json` says ok.
+fn finished(dir: &Path) -> Vec<PathBuf> {
+    let Ok(entries) = std::fs::read_dir(dir.join("runs")) else {
+        return vec![];
+    };
+    let mut v: Vec<PathBuf> = entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            std::fs::read_to_string(p.join("run.json"))
+                .map(|t| t.contains("\"status\": \"ok\""))
+                .unwrap_or(false)
+        })
+        .collect();
+    v.sort();
+    v
+}
+
+/// `results.csv` as a list of maps from column to cell.
+fn results(dir: &Path) -> Vec<HashMap<String, String>> {
+    let mut r = csv::Reader::from_path(dir.join("results.csv")).unwrap();
+    let header: Vec<String> = r.headers().unwrap().iter().map(str::to_string).collect();
+    r.records()
+        .map(|rec| {
+            header
+                .iter()
+                .cloned()
+                .zip(rec.unwrap().iter().map(str::to_string))
+                .collect()
+        })
+        .collect()
+}
+
+fn mtime(p: &Path) -> SystemTime {
+    std::fs::metadata(p).unwrap().modified().unwrap()
+}
+
+#[test]
+fn set_overrides_reach_the_scene_and_the_run() {
+    let env = Env::new();
+    let scene = base_scene();
+    let o = env.run(&[
+        "scene",
+        "--resolve",
+        &scene,
+        "--set",
+        "heat.conductivity=2.5",
+        "--set",
+        "time.scheme=explicit",
+        "--set",
+        "output.sensor_heights_m=[0.01]",
+    ]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let text = stdout(&o);
+    for line in [
+        "conductivity = 2.5",
+        "scheme = \"explicit\"",
+        "sensor_heights_m = [0.01]",
+        "temperature_c = -7.0",
+    ] {
+        assert!(text.contains(line), "resolved scene lacks {line}:\n{text}");
+    }
+    // The printed scene is a scene: check accepts it as it is.
+    env.write("resolved.toml", &text);
+    let o = env.run(&["check", "resolved.toml"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    // A run sees the override: 10 min instead of the file's 30.
+    let o = env.run(&[
+        "freeze",
+        "--scene",
+        &scene,
+        "--out",
+        "run",
+        "--set",
+        "time.duration_min=10",
+        "-q",
+    ]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(env.path("run/summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(summary["duration_s"], 600.0);
+    assert_eq!(summary["stats"]["steps"], 10);
+}
+
+#[test]
+fn set_errors_exit_2_naming_the_key_and_write_nothing() {
+    let env = Env::new();
+    let scene = base_scene();
+    let tiny = fixture("tiny-column.json");
+    let cases = [
+        ("heat.conductivty=1.0", "heat.conductivty", "unknown field"),
+        ("nosuch.key=1", "nosuch.key", "unknown field"),
+        (
+            "heat.conductivity=fast",
+            "heat.conductivity",
+            "invalid type",
+        ),
+        ("time.max_newton=2.5", "time.max_newton", "invalid type"),
+        ("heat.conductivity=-1", "heat.conductivity", "must be > 0"),
+        (
+            "plates.top.temperature_c=-500",
+            "plates.top.temperature_c",
+            "must be in",
+        ),
+        (
+            "plates.top.temperature_c.x=1",
+            "plates.top.temperature_c.x",
+            "not a table",
+        ),
+        ("heat.conductivity", "heat.conductivity", "KEY=VALUE"),
+    ];
+    for (set, key, what) in cases {
+        for cmd in [
+            vec!["check", scene.as_str()],
+            vec!["freeze", "--scene", scene.as_str(), "--out", "out-freeze"],
+            vec!["accuracy", "--scene", scene.as_str(), "--out", "out-acc"],
+            vec!["reproduce", "--packing", tiny.as_str(), "--out", "out-rep"],
+            vec!["scene", "--resolve", scene.as_str()],
+        ] {
+            let mut args = cmd.clone();
+            args.extend(["--set", set]);
+            let o = env.run(&args);
+            let e = stderr(&o);
+            assert_eq!(code(&o), 2, "{args:?}: {e}");
+            assert!(e.contains(key) && e.contains(what), "{args:?}: {e}");
+            assert!(stdout(&o).is_empty(), "{args:?}: {}", stdout(&o));
+        }
+    }
+    for d in ["out-freeze", "out-acc", "out-rep"] {
+        assert!(!env.path(d).exists(), "{d} was created");
+    }
+    // `reproduce` runs the paper's packing (or --packing): the packing is not a --set key there.
+    let o = env.run(&[
+        "reproduce",
+        "--packing",
+        &tiny,
+        "--out",
+        "out-rep",
+        "--set",
+        "packing.generate.seed=2",
+    ]);
+    assert_eq!(code(&o), 2);
+    assert!(stderr(&o).contains("packing"), "{}", stderr(&o));
+}
+
+/// A sweep file over the base scene: cold end × K_s, plus fixed overrides.
+fn sweep_file(env: &Env, name: &str, cold: usize, ks: usize, minutes: f64) -> PathBuf {
+    env.write(
+        name,
+        &format!(
+            "scene = {:?}\nplot = [\"front_end_m\", \"tf_min_z0.014m\"]\n\n[set]\ntime.duration_min = {minutes}\n\n\
+             [[param]]\nkey = \"plates.top.temperature_c\"\nlinear = {{ from = -10.0, to = -5.0, count = {cold} }}\n\n\
+             [[param]]\nkey = \"water.hydraulic_conductivity\"\nlog = {{ from = 1e-10, to = 1e-8, count = {ks} }}\n",
+            base_scene()
+        ),
+    )
+}
+
+#[test]
+fn a_sweep_killed_half_way_resumes_without_rerunning_finished_runs() {
+    let env = Env::new();
+    let file = sweep_file(&env, "grid.toml", 5, 4, 60.0);
+    let file = file.to_str().unwrap();
+    let out = env.path("grid");
+    let log = std::fs::File::create(env.path("first.log")).unwrap();
+    let mut child = env
+        .command(&["sweep", file, "--out", out.to_str().unwrap(), "--jobs", "1"])
+        .stdout(Stdio::null())
+        .stderr(log)
+        .spawn()
+        .unwrap();
+    // Kill it (SIGKILL: no chance to clean up) once a few runs have finished.
+    let t0 = Instant::now();
+    loop {
+        if finished(&out).len() >= 4 {
+            break;
+        }
+        if let Some(status) = child.try_wait().unwrap() {
+            panic!(
+                "the sweep ended ({status}) before it could be killed: {}",
+                std::fs::read_to_string(env.path("first.log")).unwrap()
+            );
+        }
+        assert!(t0.elapsed() < Duration::from_secs(120), "no run finished");
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let before = finished(&out);
+    let n = before.len();
+    assert!(
+        (4..20).contains(&n),
+        "{n} of 20 runs finished when killed: not half way"
+    );
+    let plan: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("sweep.json")).unwrap()).unwrap();
+    assert_eq!(plan["runs"].as_array().unwrap().len(), 20);
+    assert!(!out.join("results.csv").exists());
+    let marks: Vec<(PathBuf, String, SystemTime)> = before
+        .iter()
+        .map(|d| {
+            (
+                d.clone(),
+                std::fs::read_to_string(d.join("run.json")).unwrap(),
+                mtime(&d.join("summary.json")),
+            )
+        })
+        .collect();
+    // Restart: only the unfinished runs run.
+    let o = env.run(&["sweep", file, "--out", out.to_str().unwrap(), "--jobs", "2"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains(&format!(
+            "{n} already finished (skipped), {} to run",
+            20 - n
+        )),
+        "{}",
+        stderr(&o)
+    );
+    assert_eq!(finished(&out).len(), 20);
+    for (d, record, t) in &marks {
+        assert_eq!(
+            &std::fs::read_to_string(d.join("run.json")).unwrap(),
+            record,
+            "{} was rerun",
+            d.display()
+        );
+        assert_eq!(
+            mtime(&d.join("summary.json")),
+            *t,
+            "{} was rewritten",
+            d.display()
+        );
+    }
+    // A third invocation runs nothing.
+    let o = env.run(&["sweep", file, "--out", out.to_str().unwrap()]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    assert!(stderr(&o).contains("20 already finished (skipped), 0 to run"));
+    // One row per run, parameters as given, outputs that obey the physics.
+    let rows = results(&out);
+    assert_eq!(rows.len(), 20);
+    let mut ids: Vec<&str> = rows.iter().map(|r| r["id"].as_str()).collect();
+    ids.sort();
+    ids.dedup();
+    assert_eq!(ids.len(), 20, "run ids are not distinct");
+    for r in &rows {
+        assert_eq!(r["status"], "ok", "{r:?}");
+        assert!(
+            r["energy_residual_rel"].parse::<f64>().unwrap() < 1e-10,
+            "{r:?}"
+        );
+        assert!(
+            r["water_residual_rel"].parse::<f64>().unwrap() < 1e-10,
+            "{r:?}"
+        );
+        assert_eq!(r["steps"], "60");
+        let (t1, t2) = (
+            r["tf_min_z0.017m"].parse::<f64>().unwrap(),
+            r["tf_min_z0.011m"].parse::<f64>().unwrap(),
+        );
+        // Freezing goes down from the cold top: the upper sensor reaches T_f first.
+        assert!(0.0 < t1 && t1 < t2 && t2 <= 60.0, "{r:?}");
+    }
+    let colds: Vec<f64> = rows
+        .iter()
+        .map(|r| r["plates.top.temperature_c"].parse().unwrap())
+        .collect();
+    assert_eq!(colds[..5], [-10.0, -10.0, -10.0, -10.0, -8.75]);
+    assert_eq!(rows[0]["water.hydraulic_conductivity"], "1e-10");
+    assert_eq!(rows[1]["water.hydraulic_conductivity"], "4.64158883361e-10");
+    assert_eq!(rows[3]["water.hydraulic_conductivity"], "1e-8");
+    // At each K_s, a colder end drives the front further down (a lower front height).
+    for k in 0..4 {
+        let fronts: Vec<f64> = (0..5)
+            .map(|c| rows[c * 4 + k]["front_end_m"].parse().unwrap())
+            .collect();
+        assert!(
+            fronts.windows(2).all(|w| w[0] < w[1]),
+            "front heights against cold end at K_s #{k}: {fronts:?}"
+        );
+    }
+    for stem in [
+        "front_end_m--plates_top_temperature_c",
+        "tf_min_z0_014m--water_hydraulic_conductivity",
+    ] {
+        assert!(out.join(format!("plots/{stem}.svg")).is_file(), "{stem}");
+        assert!(out.join(format!("plots/{stem}.png")).is_file(), "{stem}");
+    }
+    // The directory names are content hashes of the resolved scenes: the same runs planned
+    // elsewhere get the same names.
+    let o = env.run(&["sweep", file, "--out", "elsewhere", "--plan-only"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    for r in &rows {
+        assert!(
+            stdout(&o).contains(&format!("runs/{}", r["id"])),
+            "{}",
+            stdout(&o)
+        );
+    }
+}
+
+#[test]
+fn bad_sweep_files_name_the_field_exit_2_and_write_nothing() {
+    let env = Env::new();
+    let scene = base_scene();
+    let cases = [
+        (
+            "[[param]]\nkey = \"heat.conductivty\"\nvalues = [1.0, 2.0]\n",
+            "heat.conductivty",
+        ),
+        (
+            "[[param]]\nkey = \"heat.conductivity\"\nvalues = [1.0, -2.0]\n",
+            "heat.conductivity",
+        ),
+        (
+            "[[param]]\nkey = \"water.hydraulic_conductivity\"\nlog = { from = 0.0, to = 1e-8, count = 3 }\n",
+            "param[0].log.from",
+        ),
+        (
+            "[[param]]\nkey = \"heat.conductivity\"\nvalues = [1.0]\nlinear = { from = 1.0, to = 2.0, count = 2 }\n",
+            "param[0]",
+        ),
+        (
+            "combine = \"zip\"\n[[param]]\nkey = \"heat.conductivity\"\nvalues = [1.0, 2.0]\n[[param]]\nkey = \"water.fx_n\"\nvalues = [0.2]\n",
+            "param[1]",
+        ),
+        ("plot = [\"nonsense\"]\n", "plot[0]"),
+        ("seeds = [1, 2]\n", "seeds"),
+        ("colour = 3\n", "colour"),
+        (
+            "[[param]]\nkey = \"heat.conductivity\"\nvalues = [1.0, 1.0]\n",
+            "same scene",
+        ),
+    ];
+    for (i, (body, field)) in cases.iter().enumerate() {
+        let text = format!("scene = {scene:?}\n{body}");
+        let name = format!("bad{i}.toml");
+        env.write(&name, &text);
+        let o = env.run(&["sweep", &name, "--out", "out"]);
+        assert_eq!(code(&o), 2, "{text}: {}", stderr(&o));
+        assert!(stderr(&o).contains(field), "{text}: {}", stderr(&o));
+        assert!(!env.path("out").exists(), "{text}: wrote output");
+    }
+    let o = env.run(&["sweep", "collect", "no-such-dir"]);
+    assert_eq!(code(&o), 2);
+    assert!(stderr(&o).contains("sweep.json"), "{}", stderr(&o));
+}
+
+/// Polls until `ok` runs of `dir` have finished, or the time is up.
+fn wait_for(dir: &Path, ok: usize, limit: Duration) -> bool {
+    let t0 = Instant::now();
+    while t0.elapsed() < limit {
+        if finished(dir).len() >= ok {
+            return true;
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    false
+}
+
+#[test]
+fn the_slurm_script_runs_each_task_and_collect_gathers_them_without_slurm() {
+    // The generated job-array script, run by bash as Slurm would run each array task.
+    let env = Env::new();
+    let file = sweep_file(&env, "three.toml", 3, 1, 10.0);
+    let out = env.path("three");
+    let o = env
+        .command(&[
+            "sweep",
+            file.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--slurm",
+            "--partition",
+            "debug",
+            "--time",
+            "5:00",
+            "--mem",
+            "1G",
+            "--max-running",
+            "2",
+        ])
+        .env("PATH", "/nonexistent")
+        .output()
+        .unwrap();
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let script = out.join("slurm/sweep.sbatch");
+    assert!(
+        stdout(&o).contains(&format!("sbatch --parsable '{}'", script.display())),
+        "{}",
+        stdout(&o)
+    );
+    let text = std::fs::read_to_string(&script).unwrap();
+    for line in [
+        "#SBATCH --array=0-2%2",
+        "#SBATCH --partition=debug",
+        "#SBATCH --time=5:00",
+        "#SBATCH --mem=1G",
+        "--task \"$SLURM_ARRAY_TASK_ID\"",
+    ] {
+        assert!(text.contains(line), "script lacks {line}:\n{text}");
+    }
+    assert!(finished(&out).is_empty(), "--slurm ran runs itself");
+    for i in ["2", "0", "1"] {
+        let o = Command::new("/bin/bash")
+            .arg(&script)
+            .env("SLURM_ARRAY_TASK_ID", i)
+            .env("XDG_CACHE_HOME", env.path("cache"))
+            .output()
+            .unwrap();
+        assert_eq!(code(&o), 0, "task {i}: {}", stderr(&o));
+    }
+    // A task index beyond the run list is an error naming it.
+    let o = Command::new("/bin/bash")
+        .arg(&script)
+        .env("SLURM_ARRAY_TASK_ID", "3")
+        .output()
+        .unwrap();
+    assert_eq!(code(&o), 2);
+    assert!(stderr(&o).contains("--task 3"), "{}", stderr(&o));
+    let o = env.run(&["sweep", "collect", out.to_str().unwrap()]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let rows = results(&out);
+    assert_eq!(rows.len(), 3);
+    assert!(rows.iter().all(|r| r["status"] == "ok"), "{rows:?}");
+    // A task of a complete run does nothing.
+    let before =
+        std::fs::read_to_string(out.join(format!("runs/{}/run.json", rows[0]["id"]))).unwrap();
+    let o = Command::new("/bin/bash")
+        .arg(&script)
+        .env("SLURM_ARRAY_TASK_ID", "0")
+        .output()
+        .unwrap();
+    assert_eq!(code(&o), 0);
+    assert!(
+        stderr(&o).contains("is complete; skipped"),
+        "{}",
+        stderr(&o)
+    );
+    assert_eq!(
+        std::fs::read_to_string(out.join(format!("runs/{}/run.json", rows[0]["id"]))).unwrap(),
+        before
+    );
+}
+
+#[test]
+fn a_three_run_sweep_through_a_real_local_slurm() {
+    let sbatch_ok = Command::new("sbatch")
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !sbatch_ok {
+        eprintln!(
+            "SKIPPED a_three_run_sweep_through_a_real_local_slurm: `sbatch` is not on the PATH (bash .ci/slurm-setup.sh starts a single-node Slurm)"
+        );
+        return;
+    }
+    let state = Command::new("sinfo")
+        .args(["-h", "-o", "%T"])
+        .output()
+        .map(|o| String::from_utf8_lossy(&o.stdout).into_owned())
+        .unwrap_or_default();
+    if !["idle", "mixed", "allocated", "completing"]
+        .iter()
+        .any(|s| state.contains(s))
+    {
+        eprintln!(
+            "SKIPPED a_three_run_sweep_through_a_real_local_slurm: sbatch is there but no node is up (sinfo: {:?}); bash .ci/slurm-setup.sh starts one",
+            state.trim()
+        );
+        return;
+    }
+    let env = Env::new();
+    let file = sweep_file(&env, "slurm3.toml", 3, 1, 10.0);
+    let out = env.path("slurm3");
+    let o = env.run(&[
+        "sweep",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--slurm",
+        "--time",
+        "5:00",
+        "--mem",
+        "1G",
+    ]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let job = stdout(&o).trim().to_string();
+    assert!(job.parse::<u64>().is_ok(), "not a job id: {job:?}");
+    assert!(
+        wait_for(&out, 3, Duration::from_secs(180)),
+        "the Slurm job {job} did not finish its 3 runs in 180 s; see {}",
+        out.join("slurm").display()
+    );
+    for i in 0..3 {
+        let log = out.join(format!("slurm/task-{job}_{i}.log"));
+        let text = std::fs::read_to_string(&log).unwrap_or_default();
+        assert!(text.contains(" ok in "), "{}: {text}", log.display());
+    }
+    let o = env.run(&["sweep", "collect", out.to_str().unwrap()]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let rows = results(&out);
+    assert_eq!(rows.len(), 3);
+    assert!(rows.iter().all(|r| r["status"] == "ok"), "{rows:?}");
+    // The collect job queued after the array would run in a deleted directory: cancel it.
+    let ids = std::fs::read_to_string(out.join("slurm/job-id")).unwrap();
+    let collect_job = ids.lines().nth(1).unwrap_or_default();
+    let _ = Command::new("scancel").arg(collect_job).status();
+}
