@@ -959,6 +959,9 @@ fn task(out: &Path, index: usize, a: &SweepArgs, v: Verbosity) -> Result<()> {
     Ok(())
 }
 
+/// A gathered run: index, id, status (`ok`, `failed`, `pending`), parameters, its `run.json`.
+type Row = (usize, String, String, serde_json::Map<String, Json>, Json);
+
 /// Counts of a collected sweep.
 #[derive(Debug, Default)]
 pub struct Counts {
@@ -974,7 +977,7 @@ pub struct Counts {
 pub fn collect(dir: &Path, v: Verbosity) -> Result<Counts> {
     let plan = Plan::read(dir)?;
     let mut counts = Counts::default();
-    let mut rows: Vec<(usize, String, String, serde_json::Map<String, Json>, Json)> = Vec::new();
+    let mut rows: Vec<Row> = Vec::new();
     let mut sensor_cols: Vec<String> = Vec::new();
     for (index, id, params) in &plan.runs {
         let rd = dir.join("runs").join(id);
@@ -1079,11 +1082,7 @@ fn slug(s: &str) -> String {
 
 /// One chart per (output, numeric parameter): the output against the parameter, one line per
 /// combination of the other parameters. Returns the number of charts written.
-fn write_plots(
-    dir: &Path,
-    plan: &Plan,
-    rows: &[(usize, String, String, serde_json::Map<String, Json>, Json)],
-) -> Result<usize> {
+fn write_plots(dir: &Path, plan: &Plan, rows: &[Row]) -> Result<usize> {
     let ok: Vec<_> = rows.iter().filter(|r| r.2 == "ok").collect();
     if ok.is_empty() {
         return Ok(0);

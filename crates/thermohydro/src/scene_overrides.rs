@@ -88,17 +88,18 @@ pub fn apply_to_table(
 ) -> Result<(), SceneError> {
     for o in overrides {
         let parts: Vec<&str> = o.key.split('.').collect();
-        if parts[0] == "packing" && parts.len() >= 2 {
-            if let Some(toml::Value::Table(p)) = root.get_mut("packing") {
-                match parts[1] {
-                    "path" => {
-                        p.remove("generate");
-                    }
-                    "generate" => {
-                        p.remove("path");
-                    }
-                    _ => {}
+        if parts[0] == "packing"
+            && parts.len() >= 2
+            && let Some(toml::Value::Table(p)) = root.get_mut("packing")
+        {
+            match parts[1] {
+                "path" => {
+                    p.remove("generate");
                 }
+                "generate" => {
+                    p.remove("path");
+                }
+                _ => {}
             }
         }
         let mut table = &mut *root;
