@@ -414,6 +414,28 @@ fn bad_sweep_files_name_the_field_exit_2_and_write_nothing() {
         assert!(stderr(&o).contains(field), "{text}: {}", stderr(&o));
         assert!(!env.path("out").exists(), "{text}: wrote output");
     }
+    env.write("ok.toml", &format!("scene = {scene:?}\n"));
+    for bad in [["--jobs", "0"], ["--threads-per-run", "0"]] {
+        let o = env.run(&["sweep", "ok.toml", "--out", "out", bad[0], bad[1]]);
+        assert_eq!(code(&o), 2, "{bad:?}");
+        assert!(stderr(&o).contains(bad[0]), "{}", stderr(&o));
+        assert!(!env.path("out").exists(), "{bad:?}: wrote output");
+    }
+    let o = env.run(&["sweep", "--help"]);
+    assert_eq!(code(&o), 0);
+    for what in [
+        "--slurm",
+        "--jobs",
+        "collect",
+        "content hash",
+        "[default: 1]",
+    ] {
+        assert!(
+            stdout(&o).contains(what),
+            "sweep --help lacks {what}: {}",
+            stdout(&o)
+        );
+    }
     let o = env.run(&["sweep", "collect", "no-such-dir"]);
     assert_eq!(code(&o), 2);
     assert!(stderr(&o).contains("sweep.json"), "{}", stderr(&o));

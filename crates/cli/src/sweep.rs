@@ -767,6 +767,12 @@ pub fn run(a: SweepArgs, v: Verbosity) -> Result<()> {
     if a.threads_per_run == 0 {
         bail!("--threads-per-run: is 0; must be ≥ 1");
     }
+    if a.jobs == Some(0) {
+        bail!("--jobs: is 0; must be ≥ 1 (runs at the same time)");
+    }
+    if a.slurm && a.max_running == 0 {
+        bail!("--max-running: is 0; must be ≥ 1 (array tasks running at once)");
+    }
     if let Some(index) = a.task {
         return task(&out, index, &a, v);
     }
@@ -826,7 +832,6 @@ pub fn run(a: SweepArgs, v: Verbosity) -> Result<()> {
                 .map(|n| n.get())
                 .unwrap_or(1)
         })
-        .max(1)
         .min(pending.len().max(1));
     let next = AtomicUsize::new(0);
     let done = AtomicUsize::new(0);

@@ -22,7 +22,7 @@ pub struct SweepArgs {
     /// Runs executed at the same time on this machine [default: the number of CPUs].
     #[arg(long, value_name = "N")]
     pub jobs: Option<usize>,
-    /// Threads of each run's solver (rayon) [default: 1].
+    /// Threads of each run's solver (rayon).
     #[arg(long, value_name = "N", default_value_t = 1)]
     pub threads_per_run: usize,
     /// Run again the runs that failed before (a complete run is never rerun; delete its
@@ -47,7 +47,7 @@ pub struct SweepArgs {
     /// Slurm memory of each run (`sbatch --mem`, e.g. `2G`) [default: the partition's].
     #[arg(long, value_name = "M", requires = "slurm")]
     pub mem: Option<String>,
-    /// Slurm: most array tasks running at once (the `%K` of `--array=0-N%K`) [default: 16].
+    /// Slurm: most array tasks running at once (the `%K` of `--array=0-N%K`).
     #[arg(long, value_name = "K", default_value_t = 16, requires = "slurm")]
     pub max_running: usize,
     /// Run only the run of this index in the sweep directory's run list (what each Slurm array
