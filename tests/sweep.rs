@@ -602,3 +602,89 @@ fn a_three_run_sweep_through_a_real_local_slurm() {
     let collect_job = ids.lines().nth(1).unwrap_or_default();
     let _ = Command::new("scancel").arg(collect_job).status();
 }
+
+#[test]
+fn failed_runs_are_recorded_skipped_on_resume_and_rerun_on_request() {
+    let env = Env::new();
+    // Explicit at 60 s with `strict` refuses (the step is far above the stability limit);
+    // implicit runs: one ok row, one failed row.
+    env.write(
+        "mixed.toml",
+        &format!(
+            "scene = {:?}\n[set]\ntime.strict = true\ntime.duration_min = 10.0\n\
+             [[param]]\nkey = \"time.scheme\"\nvalues = [\"implicit\", \"explicit\"]\n",
+            base_scene()
+        ),
+    );
+    let o = env.run(&["sweep", "mixed.toml", "--out", "mixed"]);
+    assert_eq!(code(&o), 2, "{}", stderr(&o));
+    assert!(stderr(&o).contains("1 of 2 runs failed"), "{}", stderr(&o));
+    let rows = results(&env.path("mixed"));
+    assert_eq!(rows[0]["time.scheme"], "implicit");
+    assert_eq!(rows[0]["status"], "ok");
+    assert_eq!(rows[1]["status"], "failed");
+    assert!(rows[1]["error"].contains("strict"), "{:?}", rows[1]);
+    let failed_record = env.path(&format!("mixed/runs/{}/run.json", rows[1]["id"]));
+    let first = std::fs::read_to_string(&failed_record).unwrap();
+    // Resume: a failed run is finished too; it is not retried unless asked.
+    let o = env.run(&["sweep", "mixed.toml", "--out", "mixed"]);
+    assert_eq!(code(&o), 2);
+    assert!(
+        stderr(&o).contains("2 already finished (skipped), 0 to run"),
+        "{}",
+        stderr(&o)
+    );
+    assert_eq!(std::fs::read_to_string(&failed_record).unwrap(), first);
+    let o = env.run(&["sweep", "mixed.toml", "--out", "mixed", "--retry-failed"]);
+    assert_eq!(code(&o), 2);
+    assert!(
+        stderr(&o).contains("1 already finished (skipped), 1 to run"),
+        "{}",
+        stderr(&o)
+    );
+    assert_ne!(
+        std::fs::read_to_string(&failed_record).unwrap(),
+        first,
+        "not rerun"
+    );
+}
+
+#[test]
+fn packing_seeds_cross_the_parameters_and_reach_the_run_scenes() {
+    let env = Env::new();
+    // A base scene whose packing is generated (the tiny column's parameters).
+    let base = std::fs::read_to_string(base_scene()).unwrap().replace(
+        "[packing]\npath = \"../tiny-column.json\"\n",
+        "[packing.generate]\nbox_size_m = [0.015, 0.015, 0.0417]\ncylinder_diameter_m = 0.015\n\
+         target_height_m = 0.03\nparticle_count = 240\n",
+    );
+    assert!(base.contains("[packing.generate]"));
+    env.write("gen.toml", &base);
+    env.write(
+        "seeds.toml",
+        "scene = \"gen.toml\"\nseeds = [5, 6, 7]\n[[param]]\nkey = \"heat.conductivity\"\nvalues = [1.0, 1.5]\n",
+    );
+    let o = env.run(&["sweep", "seeds.toml", "--out", "seeds", "--plan-only"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let lines: Vec<String> = stdout(&o).lines().map(str::to_string).collect();
+    assert_eq!(lines.len(), 6, "{lines:?}");
+    // Seeds vary fastest.
+    assert!(
+        lines[0].ends_with("heat.conductivity=1.0, packing.generate.seed=5"),
+        "{lines:?}"
+    );
+    assert!(
+        lines[5].ends_with("heat.conductivity=1.5, packing.generate.seed=7"),
+        "{lines:?}"
+    );
+    for (i, line) in lines.iter().enumerate() {
+        let dir = line.split('\t').nth(1).unwrap();
+        let scene =
+            std::fs::read_to_string(env.path("seeds").join(dir).join("scene.toml")).unwrap();
+        let seed = [5, 6, 7][i % 3];
+        assert!(scene.contains(&format!("seed = {seed}")), "{dir}: {scene}");
+        assert!(scene.contains("particle_count = 240"), "{dir}: {scene}");
+    }
+    // Nothing ran.
+    assert!(finished(&env.path("seeds")).is_empty());
+}

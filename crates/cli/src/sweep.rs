@@ -677,20 +677,21 @@ fn host() -> String {
         .unwrap_or_else(|_| "unknown".into())
 }
 
-/// Runs one planned run in `rd` and writes its `run.json` (ok or failed). Returns whether it
-/// succeeded and the record.
+/// Runs one planned run in `rd` on its packing (or records the error that prevented obtaining
+/// it) and writes its `run.json` (ok or failed). Returns whether it succeeded.
 fn execute(
     rd: &Path,
     index: usize,
     id: &str,
     params: Json,
     scene: &Scene,
-    packing: &PackingFile,
+    packing: std::result::Result<&PackingFile, &str>,
     threads: usize,
 ) -> Result<bool> {
     let started = Instant::now();
     let started_unix = unix_now();
     let attempt = || -> Result<serde_json::Map<String, Json>> {
+        let packing = packing.map_err(|e| anyhow!("{e}"))?;
         let mut sim = Simulation::new(scene, packing)?;
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads.max(1))
@@ -815,12 +816,16 @@ pub fn run(a: SweepArgs, v: Verbosity) -> Result<()> {
         ),
     );
     // Packings: each distinct one obtained once, here, before the pool starts.
-    let mut packings: HashMap<String, PackingFile> = HashMap::new();
+    // A packing that cannot be obtained (a seed whose deposition does not come to rest) fails
+    // the runs on it, not the sweep.
+    let mut packings: HashMap<String, std::result::Result<PackingFile, String>> = HashMap::new();
     let mut keys = Vec::with_capacity(pending.len());
     for r in &pending {
         let (key, choice) = choice_of(&r.scene, &sweep.base)?;
         if !packings.contains_key(&key) {
-            let (p, _) = obtain_packing(&choice, &a.cache, v)?;
+            let p = obtain_packing(&choice, &a.cache, v)
+                .map(|(p, _)| p)
+                .map_err(|e| format!("packing: {e:#}"));
             packings.insert(key.clone(), p);
         }
         keys.push(key);
@@ -855,7 +860,7 @@ pub fn run(a: SweepArgs, v: Verbosity) -> Result<()> {
                             &r.id,
                             params_json(&r.params),
                             &r.scene,
-                            &packings[&keys[k]],
+                            packings[&keys[k]].as_ref().map_err(String::as_str),
                             a.threads_per_run,
                         )?;
                         if !ok {
@@ -935,7 +940,9 @@ fn task(out: &Path, index: usize, a: &SweepArgs, v: Verbosity) -> Result<()> {
     let scene_path = rd.join("scene.toml");
     let scene = Scene::from_file(&scene_path)?;
     let (_, choice) = choice_of(&scene, &scene_path)?;
-    let (packing, _) = obtain_packing(&choice, &a.cache, v)?;
+    let packing = obtain_packing(&choice, &a.cache, v)
+        .map(|(p, _)| p)
+        .map_err(|e| format!("packing: {e:#}"));
     let t0 = Instant::now();
     let ok = execute(
         &rd,
@@ -943,7 +950,7 @@ fn task(out: &Path, index: usize, a: &SweepArgs, v: Verbosity) -> Result<()> {
         id,
         Json::Object(params.clone()),
         &scene,
-        &packing,
+        packing.as_ref().map_err(String::as_str),
         a.threads_per_run,
     )?;
     log(
