@@ -16,6 +16,16 @@ pub enum PackingError {
         /// What is wrong and what is allowed.
         message: String,
     },
+    /// An imported sphere file is malformed (`frostdem pack --import`).
+    #[error("{path}: line {line}: {message}", path = path.display())]
+    Import {
+        /// The file.
+        path: PathBuf,
+        /// The 1-based line of the problem.
+        line: usize,
+        /// What is wrong and what is allowed.
+        message: String,
+    },
     /// The simulation went wrong (particles escaped the box, non-finite state, ...).
     #[error("packing simulation: {0}")]
     Simulation(String),

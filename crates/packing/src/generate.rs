@@ -1,6 +1,8 @@
 //! The generator: staged deposition under added gravity, top cut, rest, cylinder cut, contacts (see `docs/packing.md`).
 
-use crate::{GENERATOR_NAME, GENERATOR_VERSION, PHYSICS_VERSIONS, PackingError, PackingParams};
+use crate::{
+    Compaction, GENERATOR_NAME, GENERATOR_VERSION, PHYSICS_VERSIONS, PackingError, PackingParams,
+};
 use frostdem_format::{
     Contact, Container, Cylinder, Generator, PackingFile, Particle, SCHEMA_VERSION, Units,
     params_hash,
@@ -64,6 +66,8 @@ struct Sim<'a> {
     masses: Vec<f64>,
     frozen: Vec<bool>,
     floor: ColliderHandle,
+    /// The platen (`compaction = "platen"`), once placed: body and collider.
+    platen: Option<(RigidBodyHandle, ColliderHandle)>,
     g: f64,
     step: u64,
     stage: u32,
@@ -205,6 +209,64 @@ impl Sim<'_> {
             rb.set_body_type(RigidBodyType::Dynamic, true);
         }
         self.frozen[k] = frozen;
+    }
+
+    /// Places the platen (a frictionless cuboid as wide as the box minus 0.1 mm each side,
+    /// `thickness` thick, free to move along z only, no gravity) with its bottom face at `z`.
+    fn insert_platen(&mut self, z: f64, thickness: f64) {
+        let p = self.p;
+        let [lx, ly, _] = p.box_size_m;
+        let gap = 1e-4;
+        let (hx, hy, hz) = (lx / 2.0 - gap, ly / 2.0 - gap, thickness / 2.0);
+        let volume = 8.0 * hx * hy * hz;
+        let body = RigidBodyBuilder::dynamic()
+            .translation(Vector::new(
+                (lx / 2.0) as Real,
+                (ly / 2.0) as Real,
+                (z + hz) as Real,
+            ))
+            .enabled_translations(false, false, true)
+            .lock_rotations()
+            .gravity_scale(0.0)
+            .linear_damping(p.rest_damping_per_s as Real)
+            .can_sleep(false);
+        let collider = ColliderBuilder::cuboid(hx as Real, hy as Real, hz as Real)
+            .density((p.platen_mass_kg / volume) as Real)
+            .friction(p.wall_friction as Real)
+            .friction_combine_rule(CoefficientCombineRule::Min)
+            .restitution(0.0)
+            .restitution_combine_rule(CoefficientCombineRule::Min)
+            .user_data(u128::MAX);
+        self.platen = Some(self.world.insert(body, collider));
+    }
+
+    /// Sets the platen's downward force to `fraction` of `platen_stress_pa × box area`.
+    fn push_platen(&mut self, fraction: f64) {
+        if let Some((body, _)) = self.platen {
+            let area = self.p.box_size_m[0] * self.p.box_size_m[1];
+            let f = fraction.clamp(0.0, 1.0) * self.p.platen_stress_pa * area;
+            let rb = &mut self.world.bodies[body];
+            rb.reset_forces(false);
+            rb.add_force(Vector::new(0.0, 0.0, -f as Real), true);
+        }
+    }
+
+    /// Whether the platen still sinks faster than a fifth of `rest_speed_m_s` (the column under
+    /// it still creeps); false without a platen.
+    fn platen_moving(&self) -> bool {
+        self.platen.is_some_and(|(body, _)| {
+            (self.world.bodies[body].linvel().z as f64).abs() > 0.2 * self.p.rest_speed_m_s
+        })
+    }
+
+    /// Moves the platen (at rest) so that its bottom face is at `z`.
+    fn move_platen(&mut self, z: f64, thickness: f64) {
+        if let Some((body, _)) = self.platen {
+            let rb = &mut self.world.bodies[body];
+            let t = rb.translation();
+            rb.set_translation(Vector::new(t.x, t.y, (z + thickness / 2.0) as Real), true);
+            rb.set_linvel(Vector::ZERO, true);
+        }
     }
 
     /// Removes every particle whose top is above `height`; returns how many.
@@ -428,6 +490,7 @@ pub fn generate(
         masses,
         frozen: Vec::with_capacity(n_total),
         floor,
+        platen: None,
         g,
         step: 0,
         stage: 0,
@@ -521,16 +584,43 @@ pub fn generate(
         rb.set_angular_damping(p.rest_damping_per_s as Real);
     }
     let max_rest = p.max_rest_steps as u64;
+    // With a platen: it is placed on the column's top and its force ramped up over
+    // `platen_ramp_steps` while the released column rests (the rest criterion waits for the ramp).
+    let platen_thickness = t;
+    let ramp = p.platen_ramp_steps as u64;
+    if p.compaction == Compaction::Platen {
+        let top = sim.column_top();
+        sim.insert_platen(top, platen_thickness);
+    }
     let (first_rest, _, _) =
-        sim.settle(GenPhase::Rest, p.rest_speed_m_s, 30, max_rest, |_, _| false)?;
+        sim.settle(GenPhase::Rest, p.rest_speed_m_s, 30, max_rest, |s, k| {
+            if s.platen.is_some() && k <= ramp + 1 {
+                s.push_platen(k as f64 / ramp.max(1) as f64);
+                return true;
+            }
+            s.platen_moving()
+        })?;
     sim.check_inside()?;
     let height_settled = sim.column_top();
-    // Cut at the target height, then rest again (the cut barely disturbs the column).
+    // Cut at the target height, then rest again (the cut barely disturbs the column). The
+    // platen, if any, is moved down onto the cut column, keeping its force.
     let trimmed = sim.trim_above(p.target_height_m);
+    if sim.platen.is_some() {
+        let top = sim.column_top();
+        sim.move_platen(top, platen_thickness);
+    }
     let (second_rest, ke, _) =
-        sim.settle(GenPhase::Rest, p.rest_speed_m_s, 30, max_rest, |_, _| false)?;
+        sim.settle(GenPhase::Rest, p.rest_speed_m_s, 30, max_rest, |s, _| {
+            s.platen_moving()
+        })?;
     let at_rest = first_rest && second_rest;
     sim.check_inside()?;
+    // The platen is then held where it stands (a fixed body): the column keeps its stress.
+    if let Some((body, _)) = sim.platen {
+        let rb = &mut sim.world.bodies[body];
+        rb.set_linvel(Vector::ZERO, false);
+        rb.set_body_type(RigidBodyType::Fixed, true);
+    }
     let (_, m_total, _) = sim.kinetic();
     let ke_bound = 0.5 * m_total * p.rest_speed_m_s * p.rest_speed_m_s;
     if !at_rest {
@@ -547,6 +637,8 @@ pub fn generate(
     // Forces: contact impulses averaged over `force_average_steps` further steps at rest.
     let dt = p.dt_s;
     let mut floor_impulse = 0.0;
+    let mut platen_impulse = 0.0;
+    let platen_collider = sim.platen.map(|(_, c)| c);
     let mut pair_impulse: HashMap<(u32, u32), f64> = HashMap::new();
     let avg_steps = p.force_average_steps.max(1) as u64;
     for _ in 0..avg_steps {
@@ -559,6 +651,10 @@ pub fn generate(
             let (c1, c2) = (pair.collider1, pair.collider2);
             if c1 == sim.floor || c2 == sim.floor {
                 floor_impulse += impulse;
+                continue;
+            }
+            if platen_collider.is_some_and(|c| c == c1 || c == c2) {
+                platen_impulse += impulse;
                 continue;
             }
             let (Some(a), Some(b)) = (sim.world.colliders.get(c1), sim.world.colliders.get(c2))
@@ -575,6 +671,7 @@ pub fn generate(
     }
     let force_time = avg_steps as f64 * dt;
     let floor_reaction = floor_impulse / force_time;
+    let platen_force = platen_impulse / force_time;
     let (ke, _, _) = sim.kinetic();
     if ke > ke_bound {
         return Err(PackingError::Target {
@@ -585,7 +682,7 @@ pub fn generate(
         });
     }
     let weight = m_total * sim.g;
-    let balance = (floor_reaction - weight).abs() / weight;
+    let balance = (floor_reaction - weight - platen_force).abs() / (weight + platen_force);
 
     // Final state.
     let column_height = sim.column_top();
@@ -609,7 +706,7 @@ pub fn generate(
         return Err(PackingError::Target {
             parameter: "rest_speed_m_s".into(),
             message: format!(
-                "floor reaction {floor_reaction:.6} N does not balance the weight {weight:.6} N (relative error {balance:.4}, tolerance {})",
+                "floor reaction {floor_reaction:.6} N does not balance the weight {weight:.6} N plus the platen force {platen_force:.6} N (relative error {balance:.4}, tolerance {})",
                 p.force_balance_tolerance
             ),
         });
@@ -675,6 +772,12 @@ pub fn generate(
     ins("weight_n", weight);
     ins("floor_reaction_n", floor_reaction);
     ins("force_balance_rel_error", balance);
+    if p.compaction == Compaction::Platen {
+        let area = lx * ly;
+        ins("platen_force_n", platen_force);
+        ins("platen_force_target_n", p.platen_stress_pa * area);
+        ins("platen_stress_pa", platen_force / area);
+    }
     ins("particles_deposited", n_total as f64);
     ins("particles_in_box", all.len() as f64);
     ins("particles_in_cylinder", particles.len() as f64);

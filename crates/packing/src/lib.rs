@@ -18,12 +18,17 @@
 mod cache;
 mod error;
 mod generate;
+mod import;
 mod params;
 
 pub use cache::{Cache, CacheOutcome};
 pub use error::PackingError;
 pub use generate::{GenPhase, GenProgress, cut_cylinder, find_contacts, generate};
-pub use params::PackingParams;
+pub use import::{
+    IMPORT_GENERATOR_NAME, ImportFormat, ImportOptions, detect_format, export_xyzr, import_packing,
+    parse_spheres,
+};
+pub use params::{Compaction, PackingParams};
 
 /// Name recorded as `generator.name` in packing files.
 pub const GENERATOR_NAME: &str = "frostdem-packing";

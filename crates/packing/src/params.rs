@@ -4,6 +4,22 @@ use crate::PackingError;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
+/// How the column is compacted after the deposition stages (`docs/packing.md`, "Compaction").
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Compaction {
+    /// The added gravity of the deposition only (the paper's recipe, no platen): the contact
+    /// forces grow with depth, from ≈ 0 at the top to the column's weight per area at the floor.
+    #[default]
+    Gravity,
+    /// After the deposition a rigid platen (a frictionless plate as wide as the box) is pressed
+    /// on the column with the stress [`PackingParams::platen_stress_pa`] (stress control), the
+    /// column rests under it, is cut at the target height (the platen follows it down), rests
+    /// again, and the platen is then held in place (fixed) for the force measurement, so the
+    /// column keeps the platen's stress on top of its own weight.
+    Platen,
+}
+
 /// All parameters of a packing generation. `Default` gives the paper's reference packing (§4.4)
 /// with the generator settings documented in `docs/packing.md`.
 ///
@@ -111,8 +127,50 @@ pub struct PackingParams {
     /// Remove the kept particles that have no contact (rattlers) from the packing, so that
     /// every particle is connected. Default `true`.
     pub remove_rattlers: bool,
-    /// Relative tolerance of the force balance: |floor reaction − weight| / weight. Default `0.02`.
+    /// Relative tolerance of the force balance: |floor reaction − weight − platen force| /
+    /// (weight + platen force). Default `0.02`.
     pub force_balance_tolerance: f64,
+    /// How the column is compacted: `"gravity"` (the deposition's added gravity only) or
+    /// `"platen"` (a rigid platen pressed on the column, then held). Default `"gravity"`.
+    ///
+    /// The compaction fields are left out of the parameters' JSON (the packing file's
+    /// `generator.params`, the cache key) while they hold their defaults, so that packings of
+    /// the gravity recipe keep the files and cache keys they had before the platen existed.
+    #[serde(skip_serializing_if = "Compaction::is_gravity")]
+    pub compaction: Compaction,
+    /// Vertical stress the platen applies on the column [Pa] (`compaction = "platen"` only): the
+    /// platen is pushed down by the force `platen_stress_pa × box area`. Default `25000`
+    /// (about twice the 4 g weight of the default column per area, 12 kPa, so that the vertical
+    /// stress varies by a factor ≈ 1.5 from top to bottom instead of from ≈ 0).
+    #[serde(skip_serializing_if = "is_default_platen_stress")]
+    pub platen_stress_pa: f64,
+    /// Mass of the platen [kg] (`compaction = "platen"` only; it feels no gravity, only its
+    /// force). Default `0.1`.
+    #[serde(skip_serializing_if = "is_default_platen_mass")]
+    pub platen_mass_kg: f64,
+    /// Steps over which the platen force is ramped up from 0 (`compaction = "platen"` only).
+    /// Default `50`.
+    #[serde(skip_serializing_if = "is_default_platen_ramp")]
+    pub platen_ramp_steps: u32,
+}
+
+fn is_default_platen_stress(x: &f64) -> bool {
+    *x == PackingParams::default().platen_stress_pa
+}
+
+fn is_default_platen_mass(x: &f64) -> bool {
+    *x == PackingParams::default().platen_mass_kg
+}
+
+fn is_default_platen_ramp(x: &u32) -> bool {
+    *x == PackingParams::default().platen_ramp_steps
+}
+
+impl Compaction {
+    /// Whether this is [`Compaction::Gravity`] (the default).
+    pub fn is_gravity(&self) -> bool {
+        *self == Compaction::Gravity
+    }
 }
 
 impl Default for PackingParams {
@@ -153,6 +211,10 @@ impl Default for PackingParams {
             max_rest_steps: 3000,
             remove_rattlers: true,
             force_balance_tolerance: 0.02,
+            compaction: Compaction::Gravity,
+            platen_stress_pa: 25_000.0,
+            platen_mass_kg: 0.1,
+            platen_ramp_steps: 50,
         }
     }
 }
@@ -328,6 +390,8 @@ impl PackingParams {
             }
         }
         pos("force_balance_tolerance", self.force_balance_tolerance)?;
+        pos("platen_stress_pa", self.platen_stress_pa)?;
+        pos("platen_mass_kg", self.platen_mass_kg)?;
         // Cross-field checks.
         let d_max = 2.0 * self.radius_m * (1.0 + self.inhomogeneity);
         if self.box_size_m[0] < 2.0 * d_max || self.box_size_m[1] < 2.0 * d_max {

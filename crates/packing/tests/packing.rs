@@ -312,3 +312,195 @@ fn too_few_particles_is_an_error_naming_particle_count() {
         generate(&params, 1, &mut |_| {}).expect_err("60 particles cannot make a 30 mm column");
     assert_eq!(err.field(), Some("particle_count"), "{err}");
 }
+
+/// Import round trip: the tiny packing exported as x y z r text (YADE's format), as the
+/// documented CSV and as a LIGGGHTS dump (atoms shuffled, ordered by id) imports back with the
+/// same particles (shifted so that the floor is the lowest sphere bottom) and the same contacts
+/// and overlaps; no forces.
+#[test]
+fn import_round_trip_gives_the_same_contacts() {
+    use frostdem_packing::{
+        ImportFormat, ImportOptions, detect_format, export_xyzr, import_packing,
+    };
+    let p = tiny();
+    let dir = tempfile::tempdir().unwrap();
+    let txt = dir.path().join("tiny.txt");
+    export_xyzr(&txt, p).unwrap();
+    let csv = dir.path().join("tiny.csv");
+    let mut c = String::from("x,y,z,r\n");
+    let mut dump = format!(
+        "ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n{}\nITEM: BOX BOUNDS ff ff ff\n0 1\n0 1\n0 1\nITEM: ATOMS id type x y z vx radius\n",
+        p.particles.len()
+    );
+    for q in &p.particles {
+        c.push_str(&format!(
+            "{},{},{},{}\n",
+            q.center[0], q.center[1], q.center[2], q.radius
+        ));
+    }
+    // Dump rows in reverse order: the id column restores the order.
+    for (k, q) in p.particles.iter().enumerate().rev() {
+        dump.push_str(&format!(
+            "{} 1 {} {} {} 0 {}\n",
+            k + 1,
+            q.center[0],
+            q.center[1],
+            q.center[2],
+            q.radius
+        ));
+    }
+    std::fs::write(&csv, c).unwrap();
+    let liggghts = dir.path().join("tiny.dump");
+    std::fs::write(&liggghts, dump).unwrap();
+    let opt = ImportOptions::default();
+    for (file, format) in [
+        (&txt, ImportFormat::XyzR),
+        (&csv, ImportFormat::Csv),
+        (&liggghts, ImportFormat::LiggghtsDump),
+    ] {
+        assert_eq!(
+            detect_format(&std::fs::read_to_string(file).unwrap()),
+            format
+        );
+        let q = import_packing(file, &opt).unwrap();
+        assert_eq!(
+            q.particles.len(),
+            p.particles.len(),
+            "{format:?}: every particle kept"
+        );
+        let zmin = p
+            .particles
+            .iter()
+            .map(|x| x.center[2] - x.radius)
+            .fold(f64::INFINITY, f64::min);
+        for (a, b) in p.particles.iter().zip(&q.particles) {
+            assert!((a.center[2] - zmin - b.center[2]).abs() < 1e-12);
+            assert_eq!(a.radius, b.radius);
+        }
+        assert_eq!(q.contacts.len(), p.contacts.len(), "{format:?}");
+        for (a, b) in p.contacts.iter().zip(&q.contacts) {
+            assert_eq!((a.i, a.j), (b.i, b.j), "{format:?}");
+            assert!((a.overlap - b.overlap).abs() < 1e-12, "{format:?}");
+            assert!(b.normal_force.is_none(), "imported contacts carry no force");
+        }
+        assert_eq!(q.generator.name, frostdem_packing::IMPORT_GENERATOR_NAME);
+        q.validate(file).unwrap();
+    }
+    // A top cut removes exactly the spheres reaching above it.
+    let cut = ImportOptions {
+        top_cut_m: Some(0.02),
+        ..ImportOptions::default()
+    };
+    let q = import_packing(&txt, &cut).unwrap();
+    assert!(q.container.column_height <= 0.02);
+    assert!(q.particles.len() < p.particles.len());
+}
+
+/// Malformed sphere files: the error names the file and the line, and says what is allowed.
+#[test]
+fn import_refuses_malformed_files() {
+    use frostdem_packing::{ImportOptions, import_packing};
+    let dir = tempfile::tempdir().unwrap();
+    for (name, text, want) in [
+        (
+            "three.txt",
+            "#format x_y_z_r\n0 0 0.001 0.001\n0 0 0.003\n",
+            "line 3",
+        ),
+        ("neg.txt", "0 0 0.001 -0.001\n", "must be > 0"),
+        ("nan.txt", "0 0 nan 0.001\n", "not finite"),
+        ("hdr.csv", "x,y,z,radius\n0,0,0,1\n", "header `x,y,z,r`"),
+        (
+            "short.dump",
+            "ITEM: NUMBER OF ATOMS\n3\nITEM: ATOMS id x y z radius\n1 0 0 0 0.001\n",
+            "ends after 1 of its 3 atoms",
+        ),
+        (
+            "nox.dump",
+            "ITEM: NUMBER OF ATOMS\n1\nITEM: ATOMS id y z radius\n1 0 0 0.001\n",
+            "lack `x`",
+        ),
+        ("empty.txt", "# nothing\n", "no spheres"),
+    ] {
+        let path = dir.path().join(name);
+        std::fs::write(&path, text).unwrap();
+        let e = import_packing(&path, &ImportOptions::default())
+            .expect_err(name)
+            .to_string();
+        assert!(e.contains(name) && e.contains(want), "{name}: {e}");
+    }
+    let path = dir.path().join("ok.txt");
+    std::fs::write(&path, "0.001 0.001 0.001 0.001\n0.003 0.001 0.001 0.001\n").unwrap();
+    let wide = ImportOptions {
+        cylinder_diameter_m: Some(1.0),
+        ..ImportOptions::default()
+    };
+    let e = import_packing(&path, &wide).unwrap_err();
+    assert_eq!(e.field(), Some("cylinder_diameter_m"), "{e}");
+}
+
+/// The platen recipe on the tiny column: the measured platen reaction is the applied stress
+/// times the box area, the floor carries weight plus platen, and the normal forces of the upper
+/// third are far closer to the lower third's than in the gravity recipe (whose top is nearly
+/// unloaded). The gravity recipe's parameters serialise without the compaction fields (its
+/// files and cache keys are those of the generator before the platen).
+#[test]
+fn platen_compaction_loads_the_top() {
+    use frostdem_packing::Compaction;
+    let gravity = tiny_params();
+    let json = gravity.to_json_value();
+    assert!(json.get("compaction").is_none() && json.get("platen_stress_pa").is_none());
+    let params = PackingParams {
+        compaction: Compaction::Platen,
+        platen_stress_pa: 2000.0,
+        ..tiny_params()
+    };
+    assert_eq!(params.to_json_value()["compaction"], "platen");
+    let p = generate(&params, 7, &mut |_| {}).expect("platen packing generates");
+    let s = &p.summary;
+    let target = 2000.0 * params.box_size_m[0] * params.box_size_m[1];
+    assert!((s["platen_force_target_n"] - target).abs() < 1e-12);
+    assert!(
+        (s["platen_force_n"] / target - 1.0).abs() < 0.05,
+        "platen reaction {} N vs {target} N",
+        s["platen_force_n"]
+    );
+    let (w, f, pl) = (s["weight_n"], s["floor_reaction_n"], s["platen_force_n"]);
+    assert!(
+        (f - w - pl).abs() / (w + pl) <= 0.02,
+        "floor {f} N, weight {w} N, platen {pl} N"
+    );
+    let h = p.container.column_height;
+    assert!(
+        (h - params.target_height_m).abs() <= params.height_tolerance_m,
+        "height {h}"
+    );
+    // Mean force of the contacts in the upper and lower thirds of the column.
+    let third = |q: &PackingFile, upper: bool| {
+        let h = q.container.column_height;
+        let v: Vec<f64> = q
+            .contacts
+            .iter()
+            .filter(|c| {
+                let z = 0.5
+                    * (q.particles[c.i as usize].center[2] + q.particles[c.j as usize].center[2]);
+                if upper {
+                    z > 2.0 * h / 3.0
+                } else {
+                    z < h / 3.0
+                }
+            })
+            .filter_map(|c| c.normal_force)
+            .collect();
+        v.iter().sum::<f64>() / v.len() as f64
+    };
+    let ratio_platen = third(&p, true) / third(&p, false);
+    let ratio_gravity = third(tiny(), true) / third(tiny(), false);
+    assert!(
+        ratio_platen > 0.6 && ratio_gravity < 0.5,
+        "upper/lower mean force: platen {ratio_platen}, gravity {ratio_gravity}"
+    );
+    let err =
+        PackingParams::from_toml_str("compaction = \"press\"", Path::new("s.toml")).unwrap_err();
+    assert_eq!(err.field(), Some("compaction"), "{err}");
+}
