@@ -88,6 +88,34 @@ pub fn maxwell_eucken_solid(k: f64, k2: f64, v2: f64) -> f64 {
     (-b + (b * b - 4.0 * a * c).sqrt()) / (2.0 * a)
 }
 
+/// Contact radius a_ij [m] of contact `ct` between spheres of radii `ri`, `rj` [m] (MODEL §4):
+/// a = (3 F_n R*/(4E*))^(1/3) where the contact holds a normal force (and the source is `auto`
+/// or `force`), else a = sqrt(R* max(δ, 0)); raised to a_min = `min_radius_factor` · R*,
+/// R* = r_i r_j/(r_i + r_j). Returns `(a, from force, raised to a_min)`, or `None` if the
+/// source is `force` and the contact has no force.
+pub fn contact_radius(
+    params: &NetworkParams,
+    ri: f64,
+    rj: f64,
+    ct: &frostdem_format::Contact,
+) -> Option<(f64, bool, bool)> {
+    let rstar = ri * rj / (ri + rj);
+    let (a, forced) = match (params.contact_radius, ct.normal_force) {
+        (ContactRadius::Auto | ContactRadius::Force, Some(f)) => (
+            (3.0 * f * rstar / (4.0 * params.effective_modulus)).cbrt(),
+            true,
+        ),
+        (ContactRadius::Force, None) => return None,
+        _ => ((rstar * ct.overlap.max(0.0)).sqrt(), false),
+    };
+    let amin = params.min_radius_factor * rstar;
+    Some(if a < amin {
+        (amin, forced, true)
+    } else {
+        (a, forced, false)
+    })
+}
+
 /// What a particle is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Role {
@@ -272,25 +300,14 @@ impl Network {
                 packing.particles[ct.i as usize].radius,
                 packing.particles[ct.j as usize].radius,
             );
-            let rstar = a_r * b_r / (a_r + b_r);
-            let mut a = match (params.contact_radius, ct.normal_force) {
-                (ContactRadius::Auto | ContactRadius::Force, Some(f)) => {
-                    from_force += 1;
-                    (3.0 * f * rstar / (4.0 * params.effective_modulus)).cbrt()
-                }
-                (ContactRadius::Force, None) => {
-                    return Err(SolverError::Packing(format!(
-                        "contacts[{k}] ({}, {}) has no normal_force but heat.contact_radius = \"force\"",
-                        ct.i, ct.j
-                    )));
-                }
-                _ => (rstar * ct.overlap.max(0.0)).sqrt(),
+            let Some((a, forced, was_floored)) = contact_radius(params, a_r, b_r, ct) else {
+                return Err(SolverError::Packing(format!(
+                    "contacts[{k}] ({}, {}) has no normal_force but heat.contact_radius = \"force\"",
+                    ct.i, ct.j
+                )));
             };
-            let amin = params.min_radius_factor * rstar;
-            if a < amin {
-                a = amin;
-                floored += 1;
-            }
+            from_force += usize::from(forced);
+            floored += usize::from(was_floored);
             let hc = params.solid_conductivity * a;
             match (ri, rj) {
                 (Role::Sample(x), Role::Sample(y)) => {
@@ -464,6 +481,64 @@ pub fn effective_conductivity(
     h: &[f64],
     cg: &CgParams,
 ) -> Result<KEffTest, SolverError> {
+    steady_test(net, h, cg).map(|(t, _)| t)
+}
+
+/// Local conductivity profile of the network [W/(m·K)]: the virtual steady test of
+/// [`effective_conductivity`] (bottom band 1 K, top band 0 K), then, for each height interval
+/// `[edges[s], edges[s+1])`, k_s = −q / (A g_s) with q the heat flow through the column, A the
+/// cross-section and g_s the least-squares slope dT/dz of the free elements whose centre lies in
+/// the interval (in steady state the same q crosses every level, so k_s is the conductivity
+/// the slab would need to carry it with its own gradient; the harmonic mean of the k_s over equal
+/// slabs is ≈ k_eff). NaN for an interval with fewer than two free elements or no gradient.
+pub fn conductivity_profile(
+    net: &Network,
+    h: &[f64],
+    cg: &CgParams,
+    edges: &[f64],
+) -> Result<Vec<f64>, SolverError> {
+    let (test, temp) = steady_test(net, h, cg)?;
+    let ns = edges.len().saturating_sub(1);
+    // Σ1, Σz, ΣT, Σz², ΣzT per interval.
+    let mut acc = vec![[0.0f64; 5]; ns];
+    for (&t, c) in temp.iter().zip(&net.center) {
+        let Some(t) = t else { continue };
+        let z = c[2];
+        let Some(s) = (0..ns).find(|&s| z >= edges[s] && z < edges[s + 1]) else {
+            continue;
+        };
+        let a = &mut acc[s];
+        a[0] += 1.0;
+        a[1] += z;
+        a[2] += t;
+        a[3] += z * z;
+        a[4] += z * t;
+    }
+    Ok(acc
+        .iter()
+        .map(|a| {
+            let n = a[0];
+            let var = a[3] - a[1] * a[1] / n.max(1.0);
+            if n < 2.0 || var <= 0.0 {
+                return f64::NAN;
+            }
+            let slope = (a[4] - a[1] * a[2] / n) / var;
+            if slope < 0.0 {
+                -test.flux_w / (test.area_m2 * slope)
+            } else {
+                f64::NAN
+            }
+        })
+        .collect())
+}
+
+/// The virtual steady test: its result and the temperature of each sample element (`None` for
+/// the elements of the two held bands).
+fn steady_test(
+    net: &Network,
+    h: &[f64],
+    cg: &CgParams,
+) -> Result<(KEffTest, Vec<Option<f64>>), SolverError> {
     let n = net.n;
     let zmin = net
         .center
@@ -544,13 +619,17 @@ pub fn effective_conductivity(
     };
     let length = mean_z(2) - mean_z(1);
     let k_eff = q * length / net.area;
-    Ok(KEffTest {
-        k_eff,
-        flux_w: q,
-        length_m: length,
-        area_m2: net.area,
-        n_bottom,
-        n_top,
-        cg: info,
-    })
+    let temps = (0..n).map(|i| free[i].then_some(x[i])).collect();
+    Ok((
+        KEffTest {
+            k_eff,
+            flux_w: q,
+            length_m: length,
+            area_m2: net.area,
+            n_bottom,
+            n_top,
+            cg: info,
+        },
+        temps,
+    ))
 }

@@ -3,7 +3,7 @@ mod common;
 use common::*;
 use frostdem_format::{Particle, cubic_lattice, packing_from_particles};
 use frostdem_thermohydro::network::{
-    Network, NetworkParams, effective_conductivity, maxwell_eucken_solid,
+    Network, NetworkParams, conductivity_profile, effective_conductivity, maxwell_eucken_solid,
 };
 use frostdem_thermohydro::scene::*;
 use frostdem_thermohydro::{Simulation, SolverError};
@@ -153,4 +153,66 @@ fn csr_rows_are_sorted_and_match_the_pairs() {
         seen.iter().all(|&c| c == 2),
         "each pair in exactly two rows"
     );
+}
+
+/// The local conductivity profile: on a simple cubic lattice with one conductance h per bond
+/// every slab has k = h/d (the steady gradient is uniform); doubling the conductances of the
+/// upper half doubles the upper slabs' k and leaves the lower ones, and the harmonic mean of
+/// equal slabs' k is the column's k_eff (series layers).
+#[test]
+fn conductivity_profile_is_local() {
+    let r = 1.5e-3;
+    let d = 2.0 * r;
+    let packing = cubic_lattice(4, 4, 16, r);
+    let mut params = NetworkParams::from_scene(&heat_scene());
+    params.mode = ConductanceMode::HertzPaper;
+    let net = Network::build(&packing, &params).unwrap();
+    let h0 = net.h[0];
+    // Slabs of two layers, from z = 2d (away from the held bands) to 14 d.
+    let edges: Vec<f64> = (0..7).map(|k| (2 + 2 * k) as f64 * d).collect();
+    let k = conductivity_profile(&net, &net.h, &params.cg, &edges).unwrap();
+    assert_eq!(k.len(), 6);
+    for (s, &ks) in k.iter().enumerate() {
+        assert!(
+            (ks / (h0 / d) - 1.0).abs() < 1e-9,
+            "slab {s}: {ks} vs {}",
+            h0 / d
+        );
+    }
+    // Upper half (centres above z = 8 d) twice as conductive.
+    let zmid = 8.0 * d;
+    let h2: Vec<f64> = (0..net.h.len())
+        .map(|p| {
+            let (i, j) = (net.pair_i[p] as usize, net.pair_j[p] as usize);
+            if net.center[i][2] > zmid && net.center[j][2] > zmid {
+                2.0 * net.h[p]
+            } else {
+                net.h[p]
+            }
+        })
+        .collect();
+    let k2 = conductivity_profile(&net, &h2, &params.cg, &edges).unwrap();
+    assert!(
+        (k2[0] / (h0 / d) - 1.0).abs() < 1e-6,
+        "lower slab {}",
+        k2[0]
+    );
+    assert!(
+        (k2[1] / (h0 / d) - 1.0).abs() < 1e-6,
+        "lower slab {}",
+        k2[1]
+    );
+    assert!(
+        (k2[4] / (2.0 * h0 / d) - 1.0).abs() < 1e-6,
+        "upper slab {}",
+        k2[4]
+    );
+    assert!(
+        (k2[5] / (2.0 * h0 / d) - 1.0).abs() < 1e-6,
+        "upper slab {}",
+        k2[5]
+    );
+    // An interval without elements has no value.
+    let k3 = conductivity_profile(&net, &net.h, &params.cg, &[1.0, 2.0]).unwrap();
+    assert!(k3[0].is_nan());
 }
