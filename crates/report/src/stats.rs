@@ -74,6 +74,10 @@ pub struct StatsOptions {
     /// Contacts with an overlap \[m\] below this are ignored (a file may list near contacts with a
     /// small gap, overlap < 0); `None` counts every contact of the file.
     pub min_overlap: Option<f64>,
+    /// Thickness \[m\] of the slabs of the vertical network profiles (mean normal force,
+    /// coordination and any profile added by the caller), from the bottom of the overall range
+    /// up. Default 0.01 m.
+    pub network_slab_thickness: f64,
 }
 
 impl Default for StatsOptions {
@@ -86,6 +90,7 @@ impl Default for StatsOptions {
             slab_thickness: None,
             rattler_threshold: 4,
             min_overlap: None,
+            network_slab_thickness: 0.01,
         }
     }
 }
@@ -363,6 +368,159 @@ pub fn solid_fraction_profile(
         s.solid_fraction = s.particle_volume / (area * (s.z_max - s.z_min));
     }
     slabs
+}
+
+// ---------------------------------------------------------------------------------------------
+// Vertical network profiles
+
+/// One slab of the vertical profile of the contact network.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct NetworkSlab {
+    /// Bottom of the slab \[m\].
+    pub z_min: f64,
+    /// Top of the slab \[m\].
+    pub z_max: f64,
+    /// Particles whose centre lies in the slab (`z_min ≤ z < z_max`; the top slab includes its top).
+    pub particles: usize,
+    /// Contacts whose midpoint (mean of the two centres' heights) lies in the slab.
+    pub contacts: usize,
+    /// Mean coordination \[−\] of the slab's particles: Σ contacts of each (all its contacts,
+    /// wherever the partner is) / particles. NaN for an empty slab.
+    pub mean_coordination: f64,
+    /// Mean normal force \[N\] of the slab's contacts that carry a `normal_force` (a listed
+    /// contact with force 0 counts as 0); NaN if none has one.
+    pub mean_normal_force: f64,
+}
+
+/// The slab of `slabs` (consecutive, increasing) holding height `z`, or `None` outside.
+fn slab_index(slabs: &[NetworkSlab], z: f64) -> Option<usize> {
+    let (first, last) = (slabs.first()?, slabs.last()?);
+    if !(z >= first.z_min && z <= last.z_max) {
+        return None;
+    }
+    let t = first.z_max - first.z_min;
+    let k = ((z - first.z_min) / t).floor() as usize;
+    Some(k.min(slabs.len() - 1))
+}
+
+/// The vertical profile of the contact network of `packing` over `[z_min, z_max]` \[m\] in slabs
+/// of `thickness` \[m\] (the last one may be thinner): per slab the particles (by centre), the
+/// contacts (by midpoint), the mean coordination and the mean normal force. Contacts with an
+/// overlap below `min_overlap` \[m\] are ignored (`None`: all). Empty for a degenerate range.
+pub fn network_profile(
+    packing: &PackingFile,
+    z_min: f64,
+    z_max: f64,
+    thickness: f64,
+    min_overlap: Option<f64>,
+) -> Vec<NetworkSlab> {
+    if !(thickness > 0.0 && z_max > z_min) {
+        return Vec::new();
+    }
+    let n = (((z_max - z_min) / thickness) - 1e-9).ceil().max(1.0) as usize;
+    let mut slabs: Vec<NetworkSlab> = (0..n)
+        .map(|k| NetworkSlab {
+            z_min: z_min + k as f64 * thickness,
+            z_max: if k + 1 == n {
+                z_max
+            } else {
+                z_min + (k + 1) as f64 * thickness
+            },
+            particles: 0,
+            contacts: 0,
+            mean_coordination: 0.0,
+            mean_normal_force: 0.0,
+        })
+        .collect();
+    let z = coordination_numbers(packing, min_overlap);
+    let mut z_sum = vec![0u64; n];
+    for (p, &zk) in packing.particles.iter().zip(&z) {
+        if let Some(k) = slab_index(&slabs, p.center[2]) {
+            slabs[k].particles += 1;
+            z_sum[k] += zk as u64;
+        }
+    }
+    let mut f_sum = vec![0.0; n];
+    let mut f_count = vec![0usize; n];
+    for c in packing.contacts.iter().filter(|c| counted(c, min_overlap)) {
+        let (a, b) = (
+            &packing.particles[c.i as usize],
+            &packing.particles[c.j as usize],
+        );
+        if let Some(k) = slab_index(&slabs, 0.5 * (a.center[2] + b.center[2])) {
+            slabs[k].contacts += 1;
+            if let Some(f) = c.normal_force {
+                f_sum[k] += f;
+                f_count[k] += 1;
+            }
+        }
+    }
+    for (k, s) in slabs.iter_mut().enumerate() {
+        s.mean_coordination = if s.particles > 0 {
+            z_sum[k] as f64 / s.particles as f64
+        } else {
+            f64::NAN
+        };
+        s.mean_normal_force = if f_count[k] > 0 {
+            f_sum[k] / f_count[k] as f64
+        } else {
+            f64::NAN
+        };
+    }
+    slabs
+}
+
+/// Per slab of `slabs`, the mean of `values` (one per contact of `packing`, in its order; NaN
+/// entries are skipped) over the contacts whose midpoint lies in the slab; NaN for a slab
+/// without values. For per-contact quantities of the caller, e.g. contact radii.
+pub fn contact_slab_means(
+    packing: &PackingFile,
+    slabs: &[NetworkSlab],
+    values: &[f64],
+) -> Vec<f64> {
+    let mut sum = vec![0.0; slabs.len()];
+    let mut count = vec![0usize; slabs.len()];
+    for (c, &v) in packing.contacts.iter().zip(values) {
+        if !v.is_finite() {
+            continue;
+        }
+        let (a, b) = (
+            &packing.particles[c.i as usize],
+            &packing.particles[c.j as usize],
+        );
+        if let Some(k) = slab_index(slabs, 0.5 * (a.center[2] + b.center[2])) {
+            sum[k] += v;
+            count[k] += 1;
+        }
+    }
+    sum.iter()
+        .zip(&count)
+        .map(|(s, &c)| if c > 0 { s / c as f64 } else { f64::NAN })
+        .collect()
+}
+
+/// A vertical profile added by the caller: one value per slab of [`PackingStats::network_profile`].
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Profile {
+    /// Name, snake_case (for example `"contact_radius"`).
+    pub name: String,
+    /// Unit (for example `"m"`, `"W/(m K)"`).
+    pub unit: String,
+    /// One value per slab (NaN where undefined).
+    pub values: Vec<f64>,
+}
+
+/// Deviation of a profile from its mean: `(min/mean − 1, max/mean − 1)` over the finite values
+/// (the mean is the arithmetic mean of the slab values); NaN if there is none.
+pub fn profile_spread(values: &[f64]) -> (f64, f64) {
+    let v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
+    if v.is_empty() {
+        return (f64::NAN, f64::NAN);
+    }
+    let mean = v.iter().sum::<f64>() / v.len() as f64;
+    let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    (lo / mean - 1.0, hi / mean - 1.0)
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -668,6 +826,11 @@ pub struct PackingStats {
     pub sample_solid_fraction: f64,
     /// Solid-fraction profile along the height, over the overall range.
     pub profile: Vec<Slab>,
+    /// Vertical profile of the contact network (slabs of `network_slab_thickness` over the
+    /// overall range): particles, contacts, mean coordination, mean normal force.
+    pub network_profile: Vec<NetworkSlab>,
+    /// Further vertical profiles added by the caller (one value per slab of `network_profile`).
+    pub extra_profiles: Vec<Profile>,
     /// Coordination of the sample particles.
     pub coordination: Coordination,
     /// Fabric of the sample contacts (`None` without contacts).
@@ -707,6 +870,54 @@ impl PackingStats {
             Some(slot) => *slot = s,
             None => self.extra_scalars.push(s),
         }
+    }
+
+    /// Adds a vertical profile, one value per slab of [`Self::network_profile`] (for example
+    /// `("contact_radius", "m", values)`); a profile of the same name is replaced.
+    pub fn add_profile(
+        &mut self,
+        name: impl Into<String>,
+        unit: impl Into<String>,
+        values: Vec<f64>,
+    ) {
+        let p = Profile {
+            name: name.into(),
+            unit: unit.into(),
+            values,
+        };
+        match self.extra_profiles.iter_mut().find(|x| x.name == p.name) {
+            Some(slot) => *slot = p,
+            None => self.extra_profiles.push(p),
+        }
+    }
+
+    /// Every vertical network profile as `(name, unit, values per slab)`: `normal_force_mean`
+    /// \[N\], `coordination_mean` \[−\], then the added ones.
+    pub fn network_profiles(&self) -> Vec<(String, String, Vec<f64>)> {
+        let mut v = vec![
+            (
+                "normal_force_mean".to_string(),
+                "N".to_string(),
+                self.network_profile
+                    .iter()
+                    .map(|s| s.mean_normal_force)
+                    .collect(),
+            ),
+            (
+                "coordination_mean".to_string(),
+                "-".to_string(),
+                self.network_profile
+                    .iter()
+                    .map(|s| s.mean_coordination)
+                    .collect(),
+            ),
+        ];
+        v.extend(
+            self.extra_profiles
+                .iter()
+                .map(|p| (p.name.clone(), p.unit.clone(), p.values.clone())),
+        );
+        v
     }
 
     /// The distribution named `name`, if any.
@@ -843,6 +1054,19 @@ pub fn packing_stats(
         .slab_thickness
         .unwrap_or((z_max - z_min) / opt.slab_count as f64);
     let profile = solid_fraction_profile(packing, area, z_min, z_max, thickness);
+    if !(opt.network_slab_thickness > 0.0 && opt.network_slab_thickness.is_finite()) {
+        return Err(StatsError::InvalidOption {
+            option: "network_slab_thickness",
+            message: format!("must be > 0 m, got {}", opt.network_slab_thickness),
+        });
+    }
+    let network_profile = network_profile(
+        packing,
+        z_min,
+        z_max,
+        opt.network_slab_thickness,
+        opt.min_overlap,
+    );
 
     // Contacts and coordination.
     let contacts: Vec<&frostdem_format::Contact> = packing
@@ -948,6 +1172,8 @@ pub fn packing_stats(
         solid_fraction: particle_volume / reference_volume,
         sample_solid_fraction,
         profile,
+        network_profile,
+        extra_profiles: Vec::new(),
         coordination,
         fabric,
         distributions,
@@ -1319,6 +1545,66 @@ fn build_table(stats: &[PackingStats]) -> Table {
             rows.push((false, r));
         }
     }
+    // Vertical network profiles, by slab index (heights from the first packing).
+    let mut pnames: Vec<(String, String)> = Vec::new();
+    for s in stats {
+        for (n, u, _) in s.network_profiles() {
+            if !pnames.iter().any(|(x, _)| *x == n) {
+                pnames.push((n, u));
+            }
+        }
+    }
+    let nslab = stats
+        .iter()
+        .map(|s| s.network_profile.len())
+        .max()
+        .unwrap_or(0);
+    for (name, unit) in pnames.iter().filter(|_| nslab > 0) {
+        section(
+            &mut rows,
+            &format!("profile: {} (per slab)", label(name, unit)),
+        );
+        let per: Vec<Vec<f64>> = stats
+            .iter()
+            .map(|s| {
+                s.network_profiles()
+                    .into_iter()
+                    .find(|(n, _, _)| n == name)
+                    .map_or(vec![], |(_, _, v)| v)
+            })
+            .collect();
+        for k in 0..nslab {
+            let heading = stats
+                .iter()
+                .find_map(|s| s.network_profile.get(k))
+                .map_or(format!("slab {}", k + 1), |s| {
+                    format!("z {}–{} m", format_number(s.z_min), format_number(s.z_max))
+                });
+            let vals: Vec<f64> = per
+                .iter()
+                .map(|v| v.get(k).copied().unwrap_or(f64::NAN))
+                .collect();
+            let mut r = vec![heading];
+            r.extend(vals.iter().map(|v| format_number(*v)));
+            if two {
+                r.push(format_number(vals[1] - vals[0]));
+                r.push(String::new());
+                r.push(String::new());
+            }
+            rows.push((false, r));
+        }
+        let spreads: Vec<(f64, f64)> = per.iter().map(|v| profile_spread(v)).collect();
+        let mut r = vec!["min/mean − 1, max/mean − 1".to_string()];
+        r.extend(
+            spreads
+                .iter()
+                .map(|(lo, hi)| format!("{} / {}", format_number(*lo), format_number(*hi))),
+        );
+        if two {
+            r.extend([String::new(), String::new(), String::new()]);
+        }
+        rows.push((false, r));
+    }
     Table { header, rows }
 }
 
@@ -1441,6 +1727,37 @@ pub fn profile_chart(stats: &[PackingStats]) -> crate::plot::Chart {
         });
     }
     c
+}
+
+/// A chart of the vertical network profile `name` (see [`PackingStats::network_profiles`]),
+/// height on the vertical axis, one step curve per packing; `None` if no packing has it.
+pub fn network_profile_chart(stats: &[PackingStats], name: &str) -> Option<crate::plot::Chart> {
+    let mut unit = None;
+    let mut series = Vec::new();
+    for s in stats {
+        let Some((_, u, values)) = s.network_profiles().into_iter().find(|(n, _, _)| n == name)
+        else {
+            continue;
+        };
+        unit.get_or_insert(u);
+        let mut pts = Vec::with_capacity(2 * values.len());
+        for (slab, v) in s.network_profile.iter().zip(&values) {
+            if v.is_finite() {
+                pts.push((slab.z_min, *v));
+                pts.push((slab.z_max, *v));
+            }
+        }
+        series.push(crate::plot::Series::line(s.name.clone(), pts));
+    }
+    let unit = unit?;
+    let mut c = crate::plot::Chart::new(
+        format!("Vertical profile: {name}"),
+        "height z [m]",
+        label(name, &unit),
+    );
+    c.swap_axes = true;
+    c.series = series;
+    Some(c)
 }
 
 #[cfg(test)]

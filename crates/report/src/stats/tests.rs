@@ -420,3 +420,72 @@ fn show_tables() {
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../target-report/charts/profile");
     crate::plot::write_chart(&out, &profile_chart(&[a, b])).unwrap();
 }
+
+/// Vertical network profile of a 2 × 2 × 6 simple cubic lattice in slabs of two layers: 8
+/// particles per slab, mean coordination 3.5 in the end slabs (one layer with 3 contacts, one with
+/// 4) and 4 in the middle, every contact counted once, mean forces per slab, and the caller's
+/// per-contact means; a flat profile has no spread, a sloped one its exact spread.
+#[test]
+fn network_profile_of_a_lattice() {
+    let r = 0.005;
+    let mut p = cubic_lattice(2, 2, 6, r);
+    // Force = height of the contact's midpoint [N].
+    for k in 0..p.contacts.len() {
+        let (i, j) = (p.contacts[k].i as usize, p.contacts[k].j as usize);
+        p.contacts[k].normal_force =
+            Some(0.5 * (p.particles[i].center[2] + p.particles[j].center[2]));
+    }
+    let slabs = network_profile(&p, 0.0, 0.06, 0.02, None);
+    assert_eq!(slabs.len(), 3);
+    assert!(slabs.iter().all(|s| s.particles == 8));
+    let z: Vec<f64> = slabs.iter().map(|s| s.mean_coordination).collect();
+    assert!(
+        close(z[0], 3.5, 1e-12) && close(z[1], 4.0, 1e-12) && close(z[2], 3.5, 1e-12),
+        "{z:?}"
+    );
+    assert_eq!(
+        slabs.iter().map(|s| s.contacts).sum::<usize>(),
+        p.contacts.len(),
+        "every contact in one slab"
+    );
+    for s in &slabs {
+        assert!(
+            s.mean_normal_force > s.z_min && s.mean_normal_force <= s.z_max,
+            "{s:?}"
+        );
+    }
+    let ones = vec![1.0; p.contacts.len()];
+    assert_eq!(contact_slab_means(&p, &slabs, &ones), vec![1.0; 3]);
+    let (lo, hi) = profile_spread(&[1.0, 1.0, 1.0]);
+    assert_eq!((lo, hi), (0.0, 0.0));
+    let (lo, hi) = profile_spread(&[0.5, 1.0, 1.5, f64::NAN]);
+    assert!(close(lo, -0.5, 1e-12) && close(hi, 0.5, 1e-12));
+    // Through packing_stats, with the rendered sections.
+    let opt = StatsOptions {
+        network_slab_thickness: 0.02,
+        ..all_sample(&p)
+    };
+    let mut st = packing_stats("lat", &p, &opt).unwrap();
+    assert_eq!(st.network_profile, slabs);
+    st.add_profile("contact_radius_mean", "m", vec![1.0, 2.0, 3.0]);
+    let names: Vec<String> = st.network_profiles().into_iter().map(|x| x.0).collect();
+    assert_eq!(
+        names,
+        [
+            "normal_force_mean",
+            "coordination_mean",
+            "contact_radius_mean"
+        ]
+    );
+    let text = render_text(&[st.clone()]);
+    assert!(
+        text.contains("profile: contact_radius_mean [m] (per slab)"),
+        "{text}"
+    );
+    assert!(network_profile_chart(&[st], "coordination_mean").is_some());
+    let bad = StatsOptions {
+        network_slab_thickness: 0.0,
+        ..all_sample(&p)
+    };
+    assert!(packing_stats("lat", &p, &bad).is_err());
+}
