@@ -71,11 +71,20 @@ fn write_run_produces_all_files_consistent_with_the_result() {
     assert_eq!(back.time, scene.time);
     assert_eq!(back.plates, scene.plates);
     let pvd = read("run.pvd");
-    assert_eq!(pvd.matches("<DataSet").count(), 3);
+    assert_eq!(
+        pvd.matches("<DataSet").count(),
+        6,
+        "particles and network per snapshot"
+    );
     assert!(pvd.contains("timestep=\"1800\""));
-    let vtp = read("snapshots/step_0002.vtp");
+    assert!(pvd.contains("part=\"1\" file=\"snapshots/network_0002.vtp\""));
+    let vtp = std::fs::read(dir.path().join("snapshots/step_0002.vtp")).unwrap();
+    let vtp = String::from_utf8_lossy(&vtp);
     assert!(vtp.contains(&format!("NumberOfPoints=\"{}\"", packing.particles.len())));
     assert!(vtp.contains("Name=\"theta_i\""));
+    assert!(vtp.contains("<AppendedData encoding=\"raw\">"));
+    // A real VTK reader: arrays, types, values and the network's line cells.
+    check_with_vtk_reader(dir.path(), &sim, &res.snapshots[2]);
     // no temporary files left behind
     assert!(
         std::fs::read_dir(dir.path()).unwrap().all(|e| !e
@@ -93,4 +102,98 @@ fn heat_only_scene_has_no_water_state() {
     let scene = heat_scene();
     let sim = Simulation::new(&scene, &packing).unwrap();
     assert!(sim.state.w.is_empty() && sim.state.theta_l.is_empty());
+}
+
+/// Reads `snapshots/step_0002.vtp` and `snapshots/network_0002.vtp` with VTK's own
+/// `vtkXMLPolyDataReader` (the `vtk` Python wheel, installed by `.ci/run`) and checks the array
+/// types, the particle ids and plates, the temperatures, and that the network has one line cell
+/// per internal pair between the right points with heat flux h (T_i − T_j).
+fn check_with_vtk_reader(
+    dir: &std::path::Path,
+    sim: &Simulation,
+    snap: &frostdem_thermohydro::simulation::Snapshot,
+) {
+    let script = r#"
+import sys, json, vtk
+from vtk.util.numpy_support import vtk_to_numpy as np
+def read(p):
+    r = vtk.vtkXMLPolyDataReader(); r.SetFileName(p); r.Update()
+    if r.GetErrorCode() != 0: raise SystemExit("read error " + p)
+    return r.GetOutput()
+a = read(sys.argv[1] + "/snapshots/step_0002.vtp")
+b = read(sys.argv[1] + "/snapshots/network_0002.vtp")
+pd = a.GetPointData()
+out = {
+  "n": a.GetNumberOfPoints(), "verts": a.GetNumberOfVerts(),
+  "id_type": pd.GetArray("id").GetDataTypeAsString(),
+  "plate_type": pd.GetArray("plate").GetDataTypeAsString(),
+  "id": np(pd.GetArray("id")).tolist(), "plate": np(pd.GetArray("plate")).tolist(),
+  "t": np(pd.GetArray("temperature_c")).tolist(),
+  "time": a.GetFieldData().GetArray("TimeValue").GetValue(0),
+  "lines": b.GetNumberOfLines(),
+  "line_points": [[b.GetCell(k).GetPointId(0), b.GetCell(k).GetPointId(1)] for k in range(b.GetNumberOfCells())],
+  "heat": np(b.GetCellData().GetArray("heat_flux_w")).tolist(),
+  "cond": np(b.GetCellData().GetArray("conductance_w_per_k")).tolist(),
+  "water": b.GetCellData().GetArray("water_flux_m3_s") is not None,
+  "net_id": np(b.GetPointData().GetArray("id")).tolist(),
+}
+print(json.dumps(out))
+"#;
+    let o = std::process::Command::new("python3")
+        .arg("-c")
+        .arg(script)
+        .arg(dir)
+        .output()
+        .expect(
+            "python3 runs (the VTK reader test needs python3 with `pip install vtk`, see .ci/run)",
+        );
+    assert!(
+        o.status.success(),
+        "the VTK reader failed (install it with `pip install vtk`, see .ci/run): {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let net = &sim.model.net;
+    let np = net.role.len();
+    assert_eq!(v["n"].as_u64().unwrap() as usize, np);
+    assert_eq!(v["verts"].as_u64().unwrap() as usize, np);
+    assert_eq!(v["id_type"], "long long");
+    assert_eq!(v["plate_type"], "signed char");
+    let ids: Vec<i64> = serde_json::from_value(v["id"].clone()).unwrap();
+    assert_eq!(ids, (0..np as i64).collect::<Vec<_>>());
+    let plates: Vec<i64> = serde_json::from_value(v["plate"].clone()).unwrap();
+    let temps: Vec<f64> = serde_json::from_value(v["t"].clone()).unwrap();
+    for k in 0..np {
+        use frostdem_thermohydro::network::Role;
+        let (want_plate, want_t) = match net.role[k] {
+            Role::Sample(i) => (0, Some(snap.temperature_c[i as usize])),
+            Role::Bottom => (1, None),
+            Role::Top => (2, None),
+        };
+        assert_eq!(plates[k], want_plate, "plate of particle {k}");
+        if let Some(t) = want_t {
+            assert_eq!(temps[k], t, "temperature of particle {k}");
+        }
+    }
+    assert_eq!(v["time"].as_f64().unwrap(), snap.time_s);
+    assert_eq!(v["lines"].as_u64().unwrap() as usize, net.pair_i.len());
+    let lp: Vec<[usize; 2]> = serde_json::from_value(v["line_points"].clone()).unwrap();
+    let heat: Vec<f64> = serde_json::from_value(v["heat"].clone()).unwrap();
+    let cond: Vec<f64> = serde_json::from_value(v["cond"].clone()).unwrap();
+    for p in 0..net.pair_i.len() {
+        let (i, j) = (net.pair_i[p] as usize, net.pair_j[p] as usize);
+        assert_eq!(lp[p], [i, j], "line {p}");
+        assert_eq!(cond[p], net.h[p]);
+        let q = net.h[p] * (snap.temperature_c[i] - snap.temperature_c[j]);
+        assert!(
+            (heat[p] - q).abs() <= 1e-12 * q.abs().max(1e-30),
+            "heat flux of line {p}"
+        );
+    }
+    assert!(
+        v["water"].as_bool().unwrap(),
+        "the water flux array is written"
+    );
+    let net_ids: Vec<u32> = serde_json::from_value(v["net_id"].clone()).unwrap();
+    assert_eq!(net_ids, net.particle);
 }
