@@ -234,8 +234,8 @@ fn freeze_writes_every_output_with_its_columns() {
         .unwrap()
         .count();
     assert_eq!(
-        snapshots, 3,
-        "snapshots at 0 and 60 min, and the end (120 min)"
+        snapshots, 6,
+        "particle and network snapshots at 0 and 60 min, and the end (120 min)"
     );
     // The resolved scene is a valid scene.
     let o = env.run(&["check", "run/scene.toml"]);
@@ -411,4 +411,79 @@ fn pack_generates_caches_detects_corruption_and_refuses_bad_parameters() {
         );
         assert!(!empty.exists(), "{name}: nothing written");
     }
+}
+
+/// `frostdem pack --import`: the tiny fixture's spheres as x y z r text import with the
+/// fixture's contacts, the missing forces are said, `--vtk` writes the packing and its network
+/// (read back with VTK's reader: one line per contact, Int64 ids, Int8 plates), `stats --plots`
+/// draws the vertical profiles; a malformed line exits 2 naming the file and line, writing nothing.
+#[test]
+fn pack_imports_sphere_files_and_writes_paraview_files() {
+    let env = Env::new();
+    let fixture = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/tiny-column.json");
+    let tiny = frostdem_format::read_packing(&fixture).unwrap();
+    let mut text = String::from("#format x_y_z_r\n");
+    for p in &tiny.particles {
+        text.push_str(&format!(
+            "{} {} {} {}\n",
+            p.center[0], p.center[1], p.center[2], p.radius
+        ));
+    }
+    env.write("tiny.txt", &text);
+    let o = env.run(&[
+        "pack", "--import", "tiny.txt", "--out", "imp.json", "--vtk", "vtk",
+    ]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    assert!(stderr(&o).contains("no contact forces"), "{}", stderr(&o));
+    let imp = frostdem_format::read_packing(&env.path("imp.json")).unwrap();
+    let pairs = |p: &frostdem_format::PackingFile| -> Vec<(u32, u32)> {
+        p.contacts.iter().map(|c| (c.i, c.j)).collect()
+    };
+    assert_eq!(pairs(&imp), pairs(&tiny), "the fixture's contacts");
+    let script = r#"
+import sys, vtk
+def read(p):
+    r = vtk.vtkXMLPolyDataReader(); r.SetFileName(p); r.Update()
+    if r.GetErrorCode() != 0: raise SystemExit("read error " + p)
+    return r.GetOutput()
+a = read("vtk/packing.vtp"); b = read("vtk/network.vtp")
+print(a.GetNumberOfPoints(), a.GetPointData().GetArray("id").GetDataTypeAsString().replace(" ", "_"),
+      a.GetPointData().GetArray("plate").GetDataTypeAsString().replace(" ", "_"),
+      b.GetNumberOfLines(), b.GetCellData().GetArray("overlap_m").GetNumberOfTuples())
+"#;
+    let o2 = Command::new("python3")
+        .arg("-c")
+        .arg(script)
+        .current_dir(env.path(""))
+        .output()
+        .expect("python3 runs (needs `pip install vtk`, see .ci/run)");
+    assert!(
+        o2.status.success(),
+        "VTK reader (pip install vtk, see .ci/run): {}",
+        String::from_utf8_lossy(&o2.stderr)
+    );
+    let n = imp.particles.len();
+    let c = imp.contacts.len();
+    assert_eq!(
+        String::from_utf8_lossy(&o2.stdout).trim(),
+        format!("{n} long_long signed_char {c} {c}")
+    );
+    let o = env.run(&["stats", "imp.json", "--plots", "plots"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    assert!(
+        stdout(&o).contains("profile: local_conductivity"),
+        "{}",
+        stdout(&o)
+    );
+    assert!(env.path("plots/profile_coordination_mean.svg").exists());
+    // Malformed: exit 2, the file and line named, no output written.
+    env.write("bad.txt", "0 0 0.001 0.001\n0 0 0.003\n");
+    let o = env.run(&["pack", "--import", "bad.txt", "--out", "bad.json"]);
+    assert_eq!(code(&o), 2);
+    assert!(
+        stderr(&o).contains("bad.txt") && stderr(&o).contains("line 2"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!env.path("bad.json").exists());
 }

@@ -103,6 +103,26 @@ pub struct PackArgs {
     /// Print the statistics as JSON on stdout.
     #[arg(long)]
     pub json: bool,
+    /// Import the spheres of FILE instead of generating: an `x y z r` text file (YADE
+    /// `export.text`), a LIGGGHTS/LAMMPS dump with `x y z radius` columns, or a CSV with the
+    /// header `x,y,z,r` (metres; docs/packing.md). Contacts and overlaps are computed (parry3d),
+    /// the cylinder is cut as for generated packings; there are no contact forces, so contact
+    /// radii come from the overlaps. Not cached.
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["scene", "seed"])]
+    pub import: Option<PathBuf>,
+    /// With --import: diameter of the cylinder cut from the box [m] [default: the box's
+    /// narrower side].
+    #[arg(long, value_name = "M", requires = "import")]
+    pub cylinder_diameter: Option<f64>,
+    /// With --import: remove the spheres whose top is above this height over the floor [m]
+    /// [default: no cut].
+    #[arg(long, value_name = "M", requires = "import")]
+    pub top_cut: Option<f64>,
+    /// Also write the packing for ParaView into DIR: `packing.vtp` (particles: radius, id,
+    /// plate) and `network.vtp` (contacts as lines between centres: conductance, contact
+    /// radius, overlap, normal force).
+    #[arg(long, value_name = "DIR")]
+    pub vtk: Option<PathBuf>,
     #[command(flatten)]
     pub cache: CacheArgs,
 }
@@ -150,6 +170,10 @@ pub struct StatsArgs {
     /// (a comparison beyond tolerance) [default: no check].
     #[arg(long, value_name = "D")]
     pub ks_tolerance: Option<f64>,
+    /// Write the vertical profiles (per 1 cm slab: mean normal force, contact radius,
+    /// coordination, local network conductivity) as plots `DIR/profile_<name>.svg|png`.
+    #[arg(long, value_name = "DIR")]
+    pub plots: Option<PathBuf>,
 }
 
 /// `frostdem scene`.

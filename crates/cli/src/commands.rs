@@ -158,11 +158,43 @@ fn pack(a: PackArgs, v: Verbosity) -> Result<()> {
         None => (PackingParams::default(), None),
     };
     let seed = a.seed.or(scene_seed).unwrap_or(DEFAULT_SEED);
-    let choice = PackingChoice::Generate(Box::new(params), seed);
-    let (packing, path) = obtain_packing(&choice, &a.cache, v)?;
+    let (packing, path) = match &a.import {
+        Some(file) => {
+            let opt = frostdem_packing::ImportOptions {
+                cylinder_diameter_m: a.cylinder_diameter,
+                top_cut_m: a.top_cut,
+                ..frostdem_packing::ImportOptions::default()
+            };
+            let p = frostdem_packing::import_packing(file, &opt)?;
+            log(
+                v,
+                format!(
+                    "packing: imported {} spheres from {}, {} kept in the cylinder; no contact forces: contact radii from the overlaps (heat.contact_radius = \"overlap\" in effect)",
+                    p.summary.get("particles_read").copied().unwrap_or(f64::NAN),
+                    file.display(),
+                    p.particles.len()
+                ),
+            );
+            (p, file.clone())
+        }
+        None => {
+            let choice = PackingChoice::Generate(Box::new(params), seed);
+            obtain_packing(&choice, &a.cache, v)?
+        }
+    };
     if let Some(out) = &a.out {
         frostdem_format::write_packing(out, &packing)?;
         log(v, format!("packing written to {}", out.display()));
+    }
+    if let Some(dir) = &a.vtk {
+        crate::stats_cmd::write_packing_vtk(&packing, dir)?;
+        log(
+            v,
+            format!(
+                "ParaView files: {0}/packing.vtp, {0}/network.vtp",
+                dir.display()
+            ),
+        );
     }
     let stats = crate::stats_cmd::packing_stats(&packing, &path, None, None)?;
     if a.json {

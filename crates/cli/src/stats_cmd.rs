@@ -6,9 +6,10 @@ use crate::args::StatsArgs;
 use anyhow::{Context, Result};
 use frostdem_format::PackingFile;
 use frostdem_report::stats::{
-    PackingStats, StatsOptions, compare, packing_stats as base_stats, render_text,
+    PackingStats, StatsOptions, compare, contact_slab_means, network_profile_chart,
+    packing_stats as base_stats, render_text,
 };
-use frostdem_thermohydro::network::{Network, NetworkParams};
+use frostdem_thermohydro::network::{Network, NetworkParams, conductivity_profile, contact_radius};
 use std::path::Path;
 
 /// Statistics of one packing: the geometric ones of `frostdem-report` plus the conductance
@@ -44,12 +45,35 @@ pub fn packing_stats(
         top_above_m: Some(top),
         ..NetworkParams::default()
     };
+    // Contact radius of every contact (the network's Hertz rule), per slab.
+    let radii: Vec<f64> = packing
+        .contacts
+        .iter()
+        .map(|c| {
+            let (ri, rj) = (
+                packing.particles[c.i as usize].radius,
+                packing.particles[c.j as usize].radius,
+            );
+            contact_radius(&params, ri, rj, c).map_or(f64::NAN, |(a, _, _)| a)
+        })
+        .collect();
+    let radius_profile = contact_slab_means(packing, &stats.network_profile, &radii);
+    stats.add_profile("contact_radius_mean", "m", radius_profile);
     match Network::build(packing, &params) {
         Ok(net) => {
             stats.add_scalar("k_eff (unscaled Hertz network)", "W/(m·K)", net.k_eff_hertz);
             stats.add_scalar("calibration factor to K", "-", net.factor);
             let unscaled: Vec<f64> = net.h.iter().map(|h| h / net.factor).collect();
             stats.add_distribution("contact conductance (Hertz)", "W/K", unscaled);
+            // Local conductivity of the calibrated network (as the solver uses it) per slab.
+            let mut edges: Vec<f64> = stats.network_profile.iter().map(|s| s.z_min).collect();
+            if let Some(last) = stats.network_profile.last() {
+                edges.push(last.z_max + 1e-12);
+            }
+            match conductivity_profile(&net, &net.h, &params.cg, &edges) {
+                Ok(k) => stats.add_profile("local_conductivity", "W/(m·K)", k),
+                Err(e) => eprintln!("{}: no local conductivity profile: {e}", path.display()),
+            }
         }
         Err(e) => {
             // A packing that makes no network (e.g. too thin) still has geometric statistics.
@@ -70,6 +94,25 @@ pub fn run(a: &StatsArgs) -> Result<()> {
     for path in &a.packings {
         let packing = frostdem_format::read_packing(path)?;
         all.push(packing_stats(&packing, path, a.bottom_plate, a.top_plate)?);
+    }
+    if let Some(dir) = &a.plots {
+        std::fs::create_dir_all(dir).with_context(|| format!("{}", dir.display()))?;
+        let names: Vec<String> = all
+            .first()
+            .map(|s| {
+                s.network_profiles()
+                    .into_iter()
+                    .map(|(n, _, _)| n)
+                    .collect()
+            })
+            .unwrap_or_default();
+        for name in names {
+            if let Some(chart) = network_profile_chart(&all, &name) {
+                let stem = dir.join(format!("profile_{name}"));
+                frostdem_report::plot::write_chart(&stem, &chart)
+                    .with_context(|| format!("{}", stem.display()))?;
+            }
+        }
     }
     let comparison = (all.len() == 2).then(|| compare(&all[0], &all[1]));
     if a.json {
@@ -108,5 +151,19 @@ pub fn run(a: &StatsArgs) -> Result<()> {
             .into());
         }
     }
+    Ok(())
+}
+
+/// Writes `packing.vtp` and `network.vtp` of `packing` into `dir` (`frostdem pack --vtk`), with
+/// the plates at the paper's proportions of the column (as in [`packing_stats`]) and the
+/// solver's default network parameters.
+pub fn write_packing_vtk(packing: &PackingFile, dir: &Path) -> Result<()> {
+    let height = packing.container.column_height;
+    let params = NetworkParams {
+        bottom_below_m: Some(height / 18.0),
+        top_above_m: Some(height - height / 9.0),
+        ..NetworkParams::default()
+    };
+    frostdem_thermohydro::output::write_packing_vtk(dir, packing, &params)?;
     Ok(())
 }
