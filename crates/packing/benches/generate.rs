@@ -44,11 +44,15 @@ fn main() {
         .unwrap_or_else(|| {
             PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../target/default-packing.json")
         });
+    let progress_every_s: f64 = std::env::var("FROSTDEM_PROGRESS_EVERY_S")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(5.0);
     let start = Instant::now();
     let mut last = -1.0f64;
     let mut last_phase = None;
     let result = generate(&params, seed, &mut |p| {
-        if p.wall_time_s - last >= 5.0 || last_phase != Some(p.phase) {
+        if p.wall_time_s - last >= progress_every_s || last_phase != Some(p.phase) {
             last = p.wall_time_s;
             last_phase = Some(p.phase);
             eprintln!(
