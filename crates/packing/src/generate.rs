@@ -605,6 +605,13 @@ pub fn generate(
     // Cut at the target height, then rest again (the cut barely disturbs the column). The
     // platen, if any, is moved down onto the cut column, keeping its force.
     let trimmed = sim.trim_above(p.target_height_m);
+    if let Some(d) = p.cut_rest_damping_per_s {
+        for k in 0..sim.bodies.len() {
+            let rb = &mut sim.world.bodies[sim.bodies[k]];
+            rb.set_linear_damping(d as Real);
+            rb.set_angular_damping(d as Real);
+        }
+    }
     if sim.platen.is_some() {
         let top = sim.column_top();
         sim.move_platen(top, platen_thickness);

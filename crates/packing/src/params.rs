@@ -120,6 +120,11 @@ pub struct PackingParams {
     /// released [1/s]: it removes the slow creep of the released pile. It does not bias the
     /// forces at rest (the velocities are ≈ 0). Default `10.0`.
     pub rest_damping_per_s: f64,
+    /// Linear and angular velocity damping during the rest after the top cut [1/s]; absent
+    /// (`None`, the default) keeps `rest_damping_per_s`. Left out of the parameters' JSON when
+    /// absent (the default packing's file and cache key are unchanged).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cut_rest_damping_per_s: Option<f64>,
     /// Upper bound on the steps spent settling one deposition stage. Default `3000`.
     pub max_stage_steps: u32,
     /// Upper bound on the steps spent reaching rest once all layers are released. Default `3000`.
@@ -207,6 +212,7 @@ impl Default for PackingParams {
             linear_damping_per_s: 1.0,
             angular_damping_per_s: 1.0,
             rest_damping_per_s: 10.0,
+            cut_rest_damping_per_s: None,
             max_stage_steps: 3000,
             max_rest_steps: 3000,
             remove_rattlers: true,
@@ -381,6 +387,9 @@ impl PackingParams {
         nonneg("linear_damping_per_s", self.linear_damping_per_s)?;
         nonneg("angular_damping_per_s", self.angular_damping_per_s)?;
         nonneg("rest_damping_per_s", self.rest_damping_per_s)?;
+        if let Some(d) = self.cut_rest_damping_per_s {
+            nonneg("cut_rest_damping_per_s", d)?;
+        }
         for (name, n) in [
             ("max_stage_steps", self.max_stage_steps),
             ("max_rest_steps", self.max_rest_steps),

@@ -229,6 +229,21 @@ fn params_validation_names_the_field() {
     assert_eq!(param_error_field("friction = nan"), "friction");
     assert_eq!(param_error_field("dt_s = \"fast\""), "dt_s");
     assert_eq!(
+        param_error_field("cut_rest_damping_per_s = -1.0"),
+        "cut_rest_damping_per_s"
+    );
+    let cut =
+        PackingParams::from_toml_str("cut_rest_damping_per_s = 30", Path::new("c.toml")).unwrap();
+    assert_eq!(cut.cut_rest_damping_per_s, Some(30.0));
+    assert_eq!(cut.to_json_value()["cut_rest_damping_per_s"], 30.0);
+    assert!(
+        PackingParams::default()
+            .to_json_value()
+            .get("cut_rest_damping_per_s")
+            .is_none(),
+        "absent from the default parameters' JSON (the cache key)"
+    );
+    assert_eq!(
         param_error_field("box_size_m = [0.075, 0.0, 0.25]"),
         "box_size_m[1]"
     );
