@@ -169,7 +169,7 @@ fn set_errors_exit_2_naming_the_key_and_write_nothing() {
             "invalid type",
         ),
         ("time.max_newton=2.5", "time.max_newton", "invalid type"),
-        ("heat.conductivity=-1", "heat.conductivity", "must be > 0"),
+        ("heat.conductivity=-1", "heat.conductivity", "is -1; must be in (0, "),
         (
             "plates.top.temperature_c=-500",
             "plates.top.temperature_c",

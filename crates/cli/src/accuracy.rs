@@ -108,8 +108,11 @@ pub struct RunRow {
     pub role: Role,
     /// Scheme.
     pub scheme: Scheme,
-    /// Requested step [s].
+    /// Requested step [s] (fixed-step schemes; the adaptive scheme's scene step, unused).
     pub dt_s: f64,
+    /// Adaptive scheme: relative tolerance of the run (atol = 10 rtol K and rtol for water);
+    /// NaN for the fixed-step schemes.
+    pub rtol: f64,
     /// Mean step actually taken: duration / integrator steps [s] (NaN if the run failed).
     pub effective_dt_s: f64,
     /// Wall time of the stepping loop [s].
@@ -282,7 +285,7 @@ pub fn order(h1: f64, e1: f64, h2: f64, e2: f64) -> f64 {
 /// Fills [`RunRow::order`] of the ladder rows: per scheme, rows sorted by decreasing effective
 /// step, each row's order is taken against the previous (coarser) one.
 pub fn fill_orders(rows: &mut [RunRow]) {
-    for scheme in [Scheme::Explicit, Scheme::Implicit] {
+    for scheme in [Scheme::Explicit, Scheme::Implicit, Scheme::Adaptive] {
         let mut idx: Vec<usize> = (0..rows.len())
             .filter(|&i| {
                 rows[i].role == Role::Ladder && rows[i].scheme == scheme && rows[i].errors.is_some()
@@ -326,6 +329,19 @@ pub fn check_ladder(flag: &str, v: &[f64]) -> Result<Vec<f64>> {
     for &x in v {
         if !(x.is_finite() && x > 0.0) {
             bail!("{flag}: time step {x} s is invalid; every step must be a finite number > 0");
+        }
+    }
+    let mut s = v.to_vec();
+    s.sort_by(|a, b| b.total_cmp(a));
+    s.dedup();
+    Ok(s)
+}
+
+/// Checks an adaptive tolerance ladder: every value finite and in (0, 1); sorted largest first.
+pub fn check_tolerances(flag: &str, v: &[f64]) -> Result<Vec<f64>> {
+    for &x in v {
+        if !(x > 0.0 && x < 1.0) {
+            bail!("{flag}: tolerance {x} is invalid; every tolerance must lie in (0, 1)");
         }
     }
     let mut s = v.to_vec();
@@ -453,7 +469,7 @@ fn fmt_num(x: f64) -> String {
 /// applicable).
 pub fn csv_text(rows: &[RunRow]) -> String {
     let mut o = String::from(
-        "role,scheme,dt_s,effective_dt_s,wall_time_s,steps,substeps,retries,\
+        "role,scheme,dt_s,rtol,effective_dt_s,wall_time_s,steps,substeps,retries,\
 sensor_rms_c,sensor_max_c,sensor_compared,front_rms_m,front_max_m,front_compared,front_mismatches,\
 water_rms_pct,water_max_pct,energy_residual_rel,water_residual_rel,\
 closed_form_front_rms_m,closed_form_front_max_m,closed_form_front_max_rel,\
@@ -473,10 +489,11 @@ order_sensor,order_front,order_water,status\n",
         let status = r.status.replace(['"', '\n'], " ");
         let _ = writeln!(
             o,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},\"{}\"",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},\"{}\"",
             r.role.name(),
             r.scheme.name(),
             r.dt_s,
+            fmt_num(r.rtol),
             fmt_num(r.effective_dt_s),
             fmt_num(r.wall_time_s),
             r.steps,
@@ -559,7 +576,11 @@ pub fn table_text(rows: &[RunRow]) -> String {
             "{:<16} {:<8} {:>10} {:>10} {:>9.3} {:>9} {:>10} {:>10} {:>10} {:>4} {:>10} {:>9} {:>9} {:>10} {:>6} {:>6} {:>6}{}",
             r.role.name(),
             r.scheme.name(),
-            format!("{}", r.dt_s),
+            if r.rtol.is_finite() {
+                format!("tol {:e}", r.rtol)
+            } else {
+                format!("{}", r.dt_s)
+            },
             short(r.effective_dt_s),
             r.wall_time_s,
             r.substeps,
@@ -604,7 +625,7 @@ pub fn work_precision_chart(
     let mut chart = Chart::new(title, "wall time [s]", y_label);
     chart.x_log = true;
     chart.y_log = true;
-    for scheme in [Scheme::Explicit, Scheme::Implicit] {
+    for scheme in [Scheme::Explicit, Scheme::Implicit, Scheme::Adaptive] {
         let mut pts: Vec<(f64, f64)> = rows
             .iter()
             .filter(|r| r.role == Role::Ladder && r.scheme == scheme)
@@ -649,18 +670,40 @@ fn run_one(
 ) -> Result<(RunResult, Simulation), String> {
     let mut s = scene.clone();
     s.time.scheme = scheme;
-    s.time.dt_s = dt;
+    let label = if scheme == Scheme::Adaptive {
+        apply_tolerance(&mut s, dt);
+        format!("adaptive tol={dt:e}")
+    } else {
+        s.time.dt_s = dt;
+        format!("{} dt={dt}s", scheme.name())
+    };
     let mut sim = Simulation::new(&s, packing).map_err(|e| e.to_string())?;
-    let label = format!("{} dt={dt}s", scheme.name());
     let r = run_with_progress(&mut sim, &label, v).map_err(|e| format!("{e:#}"))?;
     Ok((r, sim))
 }
 
+/// The adaptive ladder's tolerance mapping: `time.rtol` = tol, `time.atol_temperature_k` =
+/// 10 tol [K], `time.atol_water` = tol (the same scale as the scene defaults 1e-4 / 1e-3 K / 1e-4).
+pub fn apply_tolerance(scene: &mut Scene, tol: f64) {
+    scene.time.rtol = tol;
+    scene.time.atol_temperature_k = 10.0 * tol;
+    scene.time.atol_water = tol;
+}
+
+/// Default adaptive ladder (tolerances, see [`apply_tolerance`]).
+pub const DEFAULT_ADAPTIVE_LADDER: [f64; 3] = [1e-3, 1e-4, 1e-5];
+
 fn row_of(role: Role, scheme: Scheme, dt: f64, r: Result<&RunResult, &str>) -> RunRow {
+    let (dt, rtol) = if scheme == Scheme::Adaptive {
+        (f64::NAN, dt)
+    } else {
+        (dt, f64::NAN)
+    };
     match r {
         Ok(res) => RunRow {
             role,
             scheme,
+            rtol,
             dt_s: dt,
             effective_dt_s: if res.stats.substeps > 0 {
                 res.duration_s / res.stats.substeps as f64
@@ -681,6 +724,7 @@ fn row_of(role: Role, scheme: Scheme, dt: f64, r: Result<&RunResult, &str>) -> R
         Err(msg) => RunRow {
             role,
             scheme,
+            rtol,
             dt_s: dt,
             effective_dt_s: f64::NAN,
             wall_time_s: f64::NAN,
@@ -706,6 +750,11 @@ pub fn run(a: AccuracyArgs, v: Verbosity) -> Result<()> {
     let explicit = match &a.explicit_dt {
         Some(x) => Some(check_ladder("--explicit-dt", x)?),
         None => None,
+    };
+    let adaptive = match &a.adaptive_tol {
+        Some(x) if x.is_empty() => vec![],
+        Some(x) => check_tolerances("--adaptive-tol", x)?,
+        None => DEFAULT_ADAPTIVE_LADDER.to_vec(),
     };
     let mut scene = load_scene(&a.scene, &a.set, None, None)?;
     let choice = packing_choice(&scene, &a.scene, a.packing.as_ref())?;
@@ -837,6 +886,10 @@ pub fn run(a: AccuracyArgs, v: Verbosity) -> Result<()> {
     for &dt in &implicit {
         let r = run_one(&scene, &packing, Scheme::Implicit, dt, v);
         push(Role::Ladder, Scheme::Implicit, dt, r, &mut rows);
+    }
+    for &tol in &adaptive {
+        let r = run_one(&scene, &packing, Scheme::Adaptive, tol, v);
+        push(Role::Ladder, Scheme::Adaptive, tol, r, &mut rows);
     }
     fill_orders(&mut rows);
     let out = &a.out;

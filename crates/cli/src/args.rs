@@ -232,6 +232,11 @@ pub struct AccuracyArgs {
     /// Implicit time steps to try [s], comma separated [default: 10 s to 3600 s by doubling].
     #[arg(long, value_delimiter = ',', value_name = "S,S,...")]
     pub implicit_dt: Option<Vec<f64>>,
+    /// Adaptive-scheme tolerances to try, comma separated: each sets `time.rtol` = TOL,
+    /// `time.atol_temperature_k` = 10 TOL [K] and `time.atol_water` = TOL [default: 1e-3, 1e-4,
+    /// 1e-5]; an empty value (`--adaptive-tol=`) runs none.
+    #[arg(long, value_delimiter = ',', value_name = "TOL,TOL,...", num_args = 0..)]
+    pub adaptive_tol: Option<Vec<f64>>,
     #[command(flatten)]
     pub set: crate::overrides::SetArgs,
     #[command(flatten)]

@@ -372,7 +372,7 @@ mod tests {
             &[ov("heat.conductivity=-1.0")],
         ));
         assert_eq!(f, "heat.conductivity");
-        assert!(m.contains("must be > 0"), "{m}");
+        assert!(m.contains("is -1") && m.contains("must be"), "{m}");
         let (f, _) = field_of(Scene::from_toml_str_with_overrides(
             BASE,
             p,

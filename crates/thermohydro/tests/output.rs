@@ -130,6 +130,8 @@ fn names(dir: &std::path::Path) -> Vec<String> {
     let mut v: Vec<String> = std::fs::read_dir(dir)
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        // the particle snapshots (each has a contact-network companion `network_NNNN.vtp`)
+        .filter(|n| !n.starts_with("network_"))
         .collect();
     v.sort();
     v
