@@ -70,7 +70,7 @@ fn backward_euler_is_first_order_and_errors_fall_with_dt() {
         tmp.path(),
         "accuracy-tiny.toml",
         "study",
-        &["--implicit-dt", "120,60,30,15"],
+        &["--implicit-dt", "120,60,30,15", "--adaptive-tol", "1e-3,1e-4"],
     );
     assert!(stdout.contains("step-halving difference"), "{stdout}");
     let dir = tmp.path().join("study");
@@ -89,8 +89,8 @@ fn backward_euler_is_first_order_and_errors_fall_with_dt() {
     let rows = read_csv(&dir.join("accuracy.csv"));
     assert_eq!(
         rows.len(),
-        2 + 4 + 4,
-        "2 reference runs, 4 explicit, 4 implicit"
+        2 + 4 + 4 + 2,
+        "2 reference runs, 4 explicit, 4 implicit, 2 adaptive"
     );
     for r in &rows {
         assert_eq!(r["status"], "ok", "{r:?}");
@@ -107,8 +107,24 @@ fn backward_euler_is_first_order_and_errors_fall_with_dt() {
         v.sort_by(|a, b| num(b, "effective_dt_s").total_cmp(&num(a, "effective_dt_s")));
         v
     };
+    // the adaptive scheme: the tighter tolerance is more accurate, and more accurate than
+    // backward Euler at 15 s (it reaches the reference's own error level)
+    let ada = ladder("adaptive");
+    assert_eq!(ada.len(), 2);
+    assert!(num(ada[1], "rtol") < num(ada[0], "rtol"));
+    for col in ["sensor_rms_c", "water_rms_pct"] {
+        assert!(
+            num(ada[1], col) < num(ada[0], col),
+            "adaptive {col} falls with the tolerance: {:?}",
+            ada
+        );
+    }
     let imp = ladder("implicit");
     assert_eq!(imp.len(), 4);
+    assert!(
+        num(ada[1], "sensor_rms_c") < num(imp[3], "sensor_rms_c"),
+        "adaptive at 1e-4 beats backward Euler at 15 s"
+    );
     for w in imp.windows(2) {
         for col in [
             "sensor_rms_c",

@@ -1082,6 +1082,7 @@ mod tests {
     #[test]
     fn orders_follow_the_effective_step() {
         let mk = |dt: f64, e: f64| RunRow {
+            rtol: f64::NAN,
             role: Role::Ladder,
             scheme: Scheme::Implicit,
             dt_s: dt,

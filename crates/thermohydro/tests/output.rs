@@ -158,7 +158,8 @@ fn write_run_replaces_an_earlier_run_whole_and_cleans_staging() {
         "only this run's snapshot (the end)"
     );
     let pvd = std::fs::read_to_string(out.join("run.pvd")).unwrap();
-    assert_eq!(pvd.matches("<DataSet").count(), 1);
+    // one snapshot: its particles and its contact network
+    assert_eq!(pvd.matches("<DataSet").count(), 2);
     assert_eq!(
         names(parent.path()),
         vec!["run".to_string()],

@@ -306,15 +306,6 @@ impl Adaptive {
             };
             let clipped = h < hp;
             let outcome = self.attempt(model, s, h, stats);
-            if std::env::var_os("FROSTDEM_DEBUG_STEPS").is_some() {
-                match &outcome {
-                    Ok(a) => eprintln!(
-                        "t {:.3} h {:.4e} err {:.3e} order {} newton {}",
-                        s.time_s, h, a.err, a.order, stats.newton_iterations
-                    ),
-                    Err(f) => eprintln!("t {:.3} h {:.4e} failed: {f}", s.time_s, h),
-                }
-            }
             let fail_msg;
             match outcome {
                 Ok(a) if a.err <= 1.0 => {
@@ -583,30 +574,10 @@ impl Adaptive {
                     norm: rmax,
                 });
             }
-            if std::env::var_os("FROSTDEM_DEBUG_NEWTON").is_some() {
-                eprintln!("    newton {it} update {norm:.3e} rmax {rmax:.3e}");
-            }
             if conv && rmax <= RESIDUAL_FRACTION {
                 break;
             }
             if it >= p.max_newton {
-                if std::env::var_os("FROSTDEM_DEBUG_STEPS").is_some() {
-                    let mut worst = (0.0, 0usize);
-                    for i in 0..n {
-                        let de = ws.dx[2 * i] * ws.cap[i] * ws.wt[i];
-                        let dw = ws.dx[2 * i + 1] * ws.ww[i];
-                        let cl = ws.cl[i];
-                        let v = ((cl[0] * de + cl[1] * dw) / ws.wt[i]).abs().max((dw / ws.ww[i]).abs());
-                        if v > worst.0 {
-                            worst = (v, i);
-                        }
-                    }
-                    let i = worst.1;
-                    eprintln!(
-                        "  worst {:.3e} at {i}: T {} th {} W {} ihat {} dphi {} half {} full {} cl {:?} T0 {} W0 {} th0 {}",
-                        worst.0, ws.t[i], ws.th[i], ws.w_it[i], ws.i_hat[i], ws.dphi[i], ws.half[i], ws.full[i], ws.cl[i], s.t[i], s.w[i], s.theta_l[i]
-                    );
-                }
                 return Err(StepFailure::Newton {
                     iterations: it,
                     norm,

@@ -1,0 +1,100 @@
+//! The adaptive integrator: its achieved error follows the tolerance, on the paper's physics on
+//! the tiny packing fixture, for the finite phase-change rate and for equilibrium (k_ph = ∞).
+mod common;
+use common::*;
+use frostdem_format::read_packing;
+use frostdem_thermohydro::scene::*;
+use frostdem_thermohydro::{RunResult, Simulation};
+use std::path::PathBuf;
+
+fn fixture(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../fixtures")
+        .join(name)
+}
+
+/// The paper's physics on the tiny fixture (as fixtures/scenes/accuracy-tiny.toml): +1 °C
+/// below z = 5 mm, −7 °C above z = 25 mm, 2 h from +10 °C.
+fn tiny_scene(k_ph: f64, tol: f64) -> Scene {
+    let mut s = Scene::paper(-7.0);
+    s.packing = PackingSource::Path(fixture("tiny-column.json"));
+    s.plates.bottom = Some(Plate {
+        height_m: 0.005,
+        temperature_c: 1.0,
+    });
+    s.plates.top = Some(Plate {
+        height_m: 0.025,
+        temperature_c: -7.0,
+    });
+    s.phase_change.k_ph = k_ph;
+    s.time.scheme = Scheme::Adaptive;
+    s.time.rtol = tol;
+    s.time.atol_temperature_k = 10.0 * tol;
+    s.time.atol_water = tol;
+    s.time.duration_h = Some(2.0);
+    s.output.interval_min = 4.0;
+    s.output.snapshot_min = vec![];
+    s.output.sensor_heights_m = vec![0.017, 0.014, 0.011, 0.008, 0.005, 0.002];
+    s.output.sensor_slab_m = 0.003;
+    s.output.slice_m = 0.004;
+    s
+}
+
+fn run_tiny(k_ph: f64, tol: f64) -> RunResult {
+    let packing = read_packing(&fixture("tiny-column.json")).unwrap();
+    let mut sim = Simulation::new(&tiny_scene(k_ph, tol), &packing).unwrap();
+    let r = run(&mut sim);
+    assert_balances(&r, 1e-12, 1e-13, &format!("k_ph {k_ph} tol {tol}"));
+    r
+}
+
+/// RMS differences (sensor temperatures over all records [K], final fine water profile [%]).
+fn errors(a: &RunResult, b: &RunResult) -> (f64, f64) {
+    let mut s = (0.0, 0usize);
+    for (x, y) in a.sensor_temps_c.iter().zip(&b.sensor_temps_c) {
+        for (u, v) in x.iter().zip(y) {
+            if u.is_finite() && v.is_finite() {
+                s.0 += (u - v).powi(2);
+                s.1 += 1;
+            }
+        }
+    }
+    let (pa, pb) = (&a.water_profile_fine.values, &b.water_profile_fine.values);
+    let w = pa.iter().zip(pb).map(|(u, v)| (u - v).powi(2)).sum::<f64>() / pa.len() as f64;
+    ((s.0 / s.1 as f64).sqrt(), w.sqrt())
+}
+
+/// Error against a run at a 1000× tighter tolerance falls by a factor 2–30 per decade of
+/// tolerance (proportional to it within the spread a step-size controller allows), and the
+/// tightest run is close to the reference in absolute terms.
+#[test]
+fn achieved_error_follows_the_tolerance() {
+    for k_ph in [0.0051, f64::INFINITY] {
+        let reference = run_tiny(k_ph, 1e-7);
+        let mut last: Option<(f64, f64, u64)> = None;
+        for tol in [1e-3, 1e-4, 1e-5] {
+            let r = run_tiny(k_ph, tol);
+            let (es, ew) = errors(&r, &reference);
+            eprintln!(
+                "k_ph {k_ph} tol {tol:e}: {} steps, sensors {es:.3e} K, water {ew:.3e} %",
+                r.stats.substeps
+            );
+            assert!(
+                es < 50.0 * tol && ew < 500.0 * tol,
+                "k_ph {k_ph} tol {tol}: errors {es} K / {ew} % out of proportion to the tolerance"
+            );
+            if let Some((ls, lw, steps)) = last {
+                assert!(r.stats.substeps > steps, "a tighter tolerance takes more steps");
+                for (what, lo, hi) in [("sensors", es, ls), ("water", ew, lw)] {
+                    let ratio = hi / lo;
+                    assert!(
+                        (2.0..=30.0).contains(&ratio),
+                        "k_ph {k_ph}: {what} error fell by {ratio} from tol {} to {tol}",
+                        tol * 10.0
+                    );
+                }
+            }
+            last = Some((es, ew, r.stats.substeps));
+        }
+    }
+}
