@@ -92,11 +92,11 @@ impl AdaptiveParams {
 pub const ADAPTIVE_MAX_NEWTON: u32 = 8;
 /// Newton converges when the WRMS norm of its update is below this fraction of the local error
 /// tolerance [-] (so the iteration error is small against the error the controller accepts).
-pub const NEWTON_FRACTION: f64 = 0.03;
+pub const NEWTON_FRACTION: f64 = 0.1;
 /// Newton also needs every element's scaled residual (the change the conservative update still
 /// makes, in units of the error weights) below this [-]: a weighted RMS update norm alone lets a
 /// stiff (dry) element leave Newton unconverged and the flux update then overshoots there.
-pub const RESIDUAL_FRACTION: f64 = 0.1;
+pub const RESIDUAL_FRACTION: f64 = 1.0;
 /// FGMRES directions before a restart.
 pub const GMRES_RESTART: usize = 40;
 /// Largest factor by which one Newton update may change W of an element, relative to its
