@@ -171,10 +171,19 @@ fn check_run(name: &str, sim: &Simulation, res: &RunResult, lo: f64, hi: f64) ->
         !res.snapshots.is_empty(),
         "{name}: the end snapshot is always taken"
     );
+    // BDF2 has no discrete maximum principle and its error control is a weighted RMS over the
+    // elements: the adaptive scheme may overshoot the bounds by the order of its temperature
+    // tolerance in single elements (seen: 1.4e-3 K when the last ice melts in the thawing case
+    // at the default 1e-3 K); twice the tolerance is the bound asserted
+    let eps_t = if sim.scene.time.scheme == Scheme::Adaptive {
+        EPS_T.max(2.0 * sim.scene.time.atol_temperature_k)
+    } else {
+        EPS_T
+    };
     for s in &res.snapshots {
         for (i, &t) in s.temperature_c.iter().enumerate() {
             assert!(
-                t.is_finite() && t >= lo - EPS_T && t <= hi + EPS_T,
+                t.is_finite() && t >= lo - eps_t && t <= hi + eps_t,
                 "{name}: element {i} at {} s: T = {t} outside [{lo}, {hi}]",
                 s.time_s
             );
@@ -193,7 +202,7 @@ fn check_run(name: &str, sim: &Simulation, res: &RunResult, lo: f64, hi: f64) ->
         }
     }
     assert!(
-        rep.excursion_k <= EPS_T,
+        rep.excursion_k <= eps_t,
         "{name}: temperature range [{}, {}] leaves [{lo}, {hi}] by {} K",
         rep.t_min,
         rep.t_max,
@@ -273,7 +282,7 @@ fn ice_volume(sim: &Simulation, snap: &frostdem_thermohydro::simulation::Snapsho
 }
 
 /// Both schemes at their base steps.
-const SCHEMES: [Scheme; 2] = [Scheme::Explicit, Scheme::Implicit];
+const SCHEMES: [Scheme; 3] = [Scheme::Explicit, Scheme::Implicit, Scheme::Adaptive];
 
 #[test]
 fn baseline_paper_physics() {

@@ -6,8 +6,9 @@
 //! - [`network`]: the contact network built once (volumes, Hertz conductances, CSR, k_eff test);
 //! - [`model`]: resolved material constants, the [`model::Model`] and its [`model::State`];
 //! - physics: [`heat`], [`phase_change`], [`water`], [`boundary`];
-//! - [`integrators`]: explicit (forward Euler), implicit (backward Euler) and BDF2 time steppers;
-//!   [`linalg`]: preconditioned CG;
+//! - [`integrators`]: explicit (forward Euler), fixed-step implicit (split backward Euler and
+//!   BDF2) and the default adaptive monolithic BDF2 ([`integrators::adaptive`]) time steppers;
+//!   [`linalg`]: preconditioned CG, FGMRES and the two-field block preconditioner;
 //! - [`simulation`]: the run loop, [`Simulation`] and [`RunResult`];
 //! - [`diagnostics`] and [`output`];
 //! - [`verification`]: closed-form solutions the tests compare against.

@@ -522,6 +522,8 @@ impl Adaptive {
         ws.e_it.copy_from_slice(&ws.e_p);
         if has_w {
             ws.w_it.copy_from_slice(&ws.w_p);
+            let nfull = ws.full.iter().filter(|&&f| f).count() as u64;
+            stats.max_pore_full = stats.max_pore_full.max(nfull);
         }
         let f = if m.k_ph.is_infinite() {
             0.0

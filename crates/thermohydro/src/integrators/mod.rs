@@ -1,5 +1,6 @@
-//! Time integrators, separate from the physics: explicit (forward Euler, the paper's) and implicit
-//! (backward Euler). Both advance one step in the same order — water migration first (with the
+//! Time integrators, separate from the physics: the adaptive monolithic BDF2 integrator of
+//! [`adaptive`] (the default; its own module doc), and below the two fixed-step schemes,
+//! explicit (forward Euler, the paper's) and split implicit (backward Euler or BDF2). The two fixed-step schemes advance one step in the same order — water migration first (with the
 //! temperatures at the start of the step), then heat together with phase change — and both
 //! update the primary variables (e, W) from antisymmetric pair fluxes, so total water and
 //! Σ V e − ∫ plate heat flow are conserved to round-off.
