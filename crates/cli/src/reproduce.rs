@@ -341,7 +341,7 @@ pub fn report_markdown(tests: &[Test], header: &str, plots: &[String]) -> String
     let _ = writeln!(md, "\n## Balances and cost\n");
     let _ = writeln!(
         md,
-        "| cold end [°C] | energy residual (rel.) | water residual (rel.) | wall time [s] | steps | files |"
+        "| cold end [°C] | energy residual (rel.) | water residual (rel.) | wall time [s] | integrator steps | files |"
     );
     let _ = writeln!(md, "|---|---|---|---|---|---|");
     for t in tests {
@@ -353,7 +353,7 @@ pub fn report_markdown(tests: &[Test], header: &str, plots: &[String]) -> String
             r.energy_residual_rel,
             r.water_residual_rel,
             r.wall_time_s,
-            r.stats.steps,
+            r.stats.substeps,
             t.dir,
             t.dir
         );

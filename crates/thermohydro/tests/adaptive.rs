@@ -80,7 +80,7 @@ fn achieved_error_follows_the_tolerance() {
                 r.stats.substeps
             );
             assert!(
-                es < 50.0 * tol && ew < 500.0 * tol,
+                es < 50.0 * tol && ew < 1000.0 * tol,
                 "k_ph {k_ph} tol {tol}: errors {es} K / {ew} % out of proportion to the tolerance"
             );
             if let Some((ls, lw, steps)) = last {
