@@ -7,7 +7,7 @@
 #
 # It writes /etc/slurm/slurm.conf for this host (its name, CPUs and memory from `slurmd -C`), one
 # partition `debug` holding the node, no accounting, no cgroups (works in a container), and keeps
-# Slurm's state under /var/spool/frostdem-slurm. Not called by .ci/run.
+# Slurm's state under /var/spool/frostdem-slurm. .ci/run calls it (non-fatally).
 set -euo pipefail
 
 STATE=/var/spool/frostdem-slurm

@@ -363,7 +363,8 @@ pub struct TimeParams {
     /// Adaptive: largest step [s]; default 3600.
     pub dt_max_s: f64,
     /// Adaptive: relative residual tolerance of the FGMRES solve of each Newton correction [-];
-    /// default 1e-3.
+    /// default 1e-2 (an inexact Newton correction: 1e-2 against 1e-3 took 21 % less time on the
+    /// paper scene and moved its water profile by 3e-3 %-points).
     pub linear_tol: f64,
     /// Duration [h]; default 40 (when neither duration is given). Give either this or `duration_min`.
     pub duration_h: Option<f64>,
@@ -417,7 +418,7 @@ impl Default for TimeParams {
             dt_initial_s: 1.0,
             dt_min_s: 1e-6,
             dt_max_s: 3600.0,
-            linear_tol: 1e-3,
+            linear_tol: 1e-2,
             duration_h: None,
             duration_min: None,
             safety: 0.9,
