@@ -173,7 +173,7 @@ fn check_run(name: &str, sim: &Simulation, res: &RunResult, lo: f64, hi: f64) ->
     );
     // BDF2 has no discrete maximum principle and its error control is a weighted RMS over the
     // elements: the adaptive scheme may overshoot the bounds by the order of its temperature
-    // tolerance in single elements (seen: 1.4e-3 K when the last ice melts in the thawing case
+    // tolerance in single elements (seen: 8.9e-4 K, and 1.4e-3 K with FGMRES at 1e-3, when the last ice melts in the thawing case
     // at the default 1e-3 K); twice the tolerance is the bound asserted
     let eps_t = if sim.scene.time.scheme == Scheme::Adaptive {
         EPS_T.max(2.0 * sim.scene.time.atol_temperature_k)
