@@ -70,7 +70,12 @@ fn backward_euler_is_first_order_and_errors_fall_with_dt() {
         tmp.path(),
         "accuracy-tiny.toml",
         "study",
-        &["--implicit-dt", "120,60,30,15", "--adaptive-tol", "1e-3,1e-4"],
+        &[
+            "--implicit-dt",
+            "120,60,30,15",
+            "--adaptive-tol",
+            "1e-3,1e-4",
+        ],
     );
     assert!(stdout.contains("step-halving difference"), "{stdout}");
     let dir = tmp.path().join("study");

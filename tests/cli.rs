@@ -3,39 +3,10 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-/// A temporary working directory and the binary.
-struct Env {
-    dir: tempfile::TempDir,
-}
+mod support;
+use support::Env;
 
 impl Env {
-    fn new() -> Env {
-        Env {
-            dir: tempfile::tempdir().unwrap(),
-        }
-    }
-
-    fn path(&self, name: &str) -> PathBuf {
-        self.dir.path().join(name)
-    }
-
-    /// Runs `frostdem ARGS` in the directory, with the packing cache inside it.
-    fn run(&self, args: &[&str]) -> Output {
-        Command::new(env!("CARGO_BIN_EXE_frostdem"))
-            .args(args)
-            .current_dir(self.dir.path())
-            .env("XDG_CACHE_HOME", self.path("cache"))
-            .env_remove("HOME")
-            .output()
-            .expect("the binary runs")
-    }
-
-    fn write(&self, name: &str, text: &str) -> PathBuf {
-        let p = self.path(name);
-        std::fs::write(&p, text).unwrap();
-        p
-    }
-
     /// A synthetic column (simple cubic lattice, 4 × 4 × 30 spheres of 1.5 mm: 0.09 m high).
     fn lattice_packing(&self, name: &str, nx: usize) -> PathBuf {
         let p = frostdem_format::cubic_lattice(nx, nx, 30, 0.0015);

@@ -4,38 +4,10 @@
 use std::path::PathBuf;
 use std::process::{Command, Output, Stdio};
 
-struct Env {
-    dir: tempfile::TempDir,
-}
+mod support;
+use support::Env;
 
 impl Env {
-    fn new() -> Env {
-        Env {
-            dir: tempfile::tempdir().unwrap(),
-        }
-    }
-    fn path(&self, name: &str) -> PathBuf {
-        self.dir.path().join(name)
-    }
-    fn cmd(&self, args: &[&str]) -> Command {
-        let mut c = Command::new(env!("CARGO_BIN_EXE_frostdem"));
-        c.args(args)
-            .current_dir(self.dir.path())
-            .env("XDG_CACHE_HOME", self.path("cache"))
-            .env_remove("HOME");
-        c
-    }
-    fn run(&self, args: &[&str]) -> Output {
-        self.cmd(args).output().expect("the binary runs")
-    }
-    fn write(&self, name: &str, text: &str) -> PathBuf {
-        let p = self.path(name);
-        if let Some(d) = p.parent() {
-            std::fs::create_dir_all(d).unwrap();
-        }
-        std::fs::write(&p, text).unwrap();
-        p
-    }
     /// A 4 × 4 × 30 lattice of 1.5 mm spheres (0.09 m high).
     fn packing(&self, name: &str) -> PathBuf {
         let p = self.path(name);
@@ -46,6 +18,7 @@ impl Env {
             .unwrap();
         p
     }
+
     /// A scene on `packing` (as written into the file), plates at 1 cm and 7 cm.
     fn scene(&self, name: &str, packing: &str, time: &str) -> PathBuf {
         self.write(
@@ -73,7 +46,7 @@ fn stats_into_a_closed_pipe_ends_quietly() {
     let env = Env::new();
     env.packing("p.json");
     let mut child = env
-        .cmd(&["stats", "--json", "p.json", "p.json"])
+        .command(&["stats", "--json", "p.json", "p.json"])
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
@@ -155,7 +128,7 @@ fn a_saved_scene_re_runs_from_any_directory() {
     let o = env.run(&["check", "d/scene.toml"]);
     assert_eq!(code(&o), 0, "{}", stderr(&o));
     let o = env
-        .cmd(&["check", "scene.toml"])
+        .command(&["check", "scene.toml"])
         .current_dir(env.path("d"))
         .output()
         .unwrap();
@@ -212,7 +185,7 @@ fn ctrl_c_stops_cleanly_with_exit_130_and_no_output() {
         "scheme = \"explicit\"\ndt_s = 0.5\nduration_h = 400.0",
     );
     let child = env
-        .cmd(&["freeze", "--scene", "s.toml", "--out", "run"])
+        .command(&["freeze", "--scene", "s.toml", "--out", "run"])
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
@@ -245,7 +218,7 @@ fn kill_during_the_write_phase_leaves_no_half_written_run() {
         ),
     );
     let mut child = env
-        .cmd(&["-q", "freeze", "--scene", "s.toml", "--out", "run"])
+        .command(&["-q", "freeze", "--scene", "s.toml", "--out", "run"])
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
@@ -285,7 +258,12 @@ fn kill_during_the_write_phase_leaves_no_half_written_run() {
     assert_eq!(
         std::fs::read_dir(env.path("run/snapshots"))
             .unwrap()
-            .filter(|e| e.as_ref().unwrap().file_name().to_string_lossy().starts_with("step_"))
+            .filter(|e| e
+                .as_ref()
+                .unwrap()
+                .file_name()
+                .to_string_lossy()
+                .starts_with("step_"))
             .count(),
         121
     );

@@ -6,42 +6,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant, SystemTime};
 
-/// A temporary working directory and the binary.
-struct Env {
-    dir: tempfile::TempDir,
-}
-
-impl Env {
-    fn new() -> Env {
-        Env {
-            dir: tempfile::tempdir().unwrap(),
-        }
-    }
-
-    fn path(&self, name: &str) -> PathBuf {
-        self.dir.path().join(name)
-    }
-
-    fn command(&self, args: &[&str]) -> Command {
-        let mut c = Command::new(env!("CARGO_BIN_EXE_frostdem"));
-        c.args(args)
-            .current_dir(self.dir.path())
-            .env("XDG_CACHE_HOME", self.path("cache"))
-            .env_remove("HOME");
-        c
-    }
-
-    /// Runs `frostdem ARGS` in the directory, with the packing cache inside it.
-    fn run(&self, args: &[&str]) -> Output {
-        self.command(args).output().expect("the binary runs")
-    }
-
-    fn write(&self, name: &str, text: &str) -> PathBuf {
-        let p = self.path(name);
-        std::fs::write(&p, text).unwrap();
-        p
-    }
-}
+mod support;
+use support::Env;
 
 fn code(o: &Output) -> i32 {
     o.status.code().unwrap_or(-1)
@@ -169,7 +135,11 @@ fn set_errors_exit_2_naming_the_key_and_write_nothing() {
             "invalid type",
         ),
         ("time.max_newton=2.5", "time.max_newton", "invalid type"),
-        ("heat.conductivity=-1", "heat.conductivity", "is -1; must be in (0, "),
+        (
+            "heat.conductivity=-1",
+            "heat.conductivity",
+            "is -1; must be in (0, ",
+        ),
         (
             "plates.top.temperature_c=-500",
             "plates.top.temperature_c",

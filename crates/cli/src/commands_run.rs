@@ -279,9 +279,8 @@ pub fn reproduce(a: ReproduceArgs, v: Verbosity) -> Result<()> {
         }
         let scheme = a.scheme.or(Some(crate::args::SchemeArg::Adaptive));
         // the fixed-step schemes take 300 s unless told otherwise; the adaptive one its tolerance
-        let dt = a.dt.or(
-            (scheme != Some(crate::args::SchemeArg::Adaptive)).then_some(REPRODUCE_DT_S),
-        );
+        let dt =
+            a.dt.or((scheme != Some(crate::args::SchemeArg::Adaptive)).then_some(REPRODUCE_DT_S));
         apply_overrides(&mut scene, Path::new("(the paper's scene)"), scheme, dt)?;
         let sim = Simulation::new(&scene, &packing)
             .with_context(|| format!("the paper's scene at {} °C", row.cold_end_c))?;

@@ -104,8 +104,7 @@ impl Curve {
                     (0.0, 0.0, 0.0)
                 } else {
                     let s = 1.0 / (liquidus - solidus);
-                    let f = (t - solidus) * s;
-                    (w * f, w * s, f)
+                    (w * (t - solidus) * s, w * s, (t - solidus) * s)
                 }
             }
             Curve::Step { tf } => {

@@ -74,45 +74,9 @@ pub fn equilibrate(m: &Material, e: f64, w: f64, theta_old: f64, f: f64, guess: 
         }
     }
     let theta_old = theta_old.min(w);
-    let mut lo = f * theta_old;
-    let mut hi = w;
-    let t_of = |th: f64| (e + m.latent * (w - th)) / (c_w + dc * th);
-    let mut th = guess.clamp(lo, hi);
-    let mut it = 0u32;
-    let mut q_last;
-    loop {
-        it += 1;
-        let c = c_w + dc * th;
-        let t = (e + m.latent * (w - th)) / c;
-        let (u, du) = m.curve.unfrozen(t, w);
-        let q = u * (1.0 - f) + f * theta_old - th;
-        q_last = q;
-        if q.abs() < 1e-15 {
-            break;
-        }
-        if q > 0.0 {
-            lo = th
-        } else {
-            hi = th
-        }
-        if hi - lo <= 1e-15 * w.max(1e-300) || it >= 200 {
-            break;
-        }
-        let dtdth = -(m.latent + dc * t) / c;
-        let dq = (1.0 - f) * du * dtdth - 1.0;
-        let newton = th - q / dq;
-        let next = if newton > lo && newton < hi {
-            newton
-        } else {
-            0.5 * (lo + hi)
-        };
-        if (next - th).abs() <= 1e-16 {
-            break;
-        }
-        th = next;
-    }
+    let (th, q_last, it) = solve_liquid(m, 0.0, e, w, theta_old, f, guess);
     let c = c_w + dc * th;
-    let t = t_of(th);
+    let t = (e + m.latent * (w - th)) / (c_w + dc * th);
     // On a jump of the curve (isothermal step) the bracket collapses with q ≠ 0: a plateau.
     let dt_de = if q_last.abs() > 1e-10 {
         0.0
@@ -217,42 +181,7 @@ pub fn equilibrate_coupled(
         }
     }
     let theta_old = theta_old.clamp(0.0, w);
-    let mut lo = f * theta_old;
-    let mut hi = w;
-    let mut th = guess.clamp(lo, hi);
-    let mut it = 0u32;
-    let mut q_last;
-    loop {
-        it += 1;
-        let c = c_w + dc * th;
-        let t = (e + m.latent * (w - th)) / c;
-        let (u, du, _) = m.curve.unfrozen_smooth(t, w, eps);
-        let q = u * g + f * theta_old - th;
-        q_last = q;
-        if q.abs() < CLOSURE_ABS_TOL {
-            break;
-        }
-        if q > 0.0 {
-            lo = th
-        } else {
-            hi = th
-        }
-        if hi - lo <= CLOSURE_REL_TOL * w || it >= CLOSURE_MAX_ITER {
-            break;
-        }
-        let dtdth = -(m.latent + dc * t) / c;
-        let dq = g * du * dtdth - 1.0;
-        let newton = th - q / dq;
-        let next = if newton > lo && newton < hi {
-            newton
-        } else {
-            0.5 * (lo + hi)
-        };
-        if (next - th).abs() <= CLOSURE_STEP_TOL {
-            break;
-        }
-        th = next;
-    }
+    let (th, q_last, it) = solve_liquid(m, eps, e, w, theta_old, f, guess);
     let c = c_w + dc * th;
     let t = (e + m.latent * (w - th)) / c;
     if q_last.abs() > CLOSURE_PLATEAU_RESIDUAL {
@@ -284,3 +213,58 @@ pub const CLOSURE_MAX_ITER: u32 = 200;
 /// A closure residual [-] above this after the bracket collapsed marks a jump of the curve (an
 /// isothermal plateau).
 pub const CLOSURE_PLATEAU_RESIDUAL: f64 = 1e-10;
+
+/// The scalar solve both closures share: θ in [f θ_old, W] with
+/// q(θ) = (1 − f) u(T(θ), W) + f θ_old − θ = 0, T(θ) = (e + ρ_w L_f (W − θ))/C_v(W, θ), u the curve
+/// with its cap smoothed over `eps` (0 = sharp); q is strictly decreasing, so safeguarded Newton
+/// (bisection where a Newton step leaves the bracket) converges. Returns (θ, the last residual
+/// q, iterations). Needs W > 0 and 0 ≤ θ_old ≤ W.
+fn solve_liquid(
+    m: &Material,
+    eps: f64,
+    e: f64,
+    w: f64,
+    theta_old: f64,
+    f: f64,
+    guess: f64,
+) -> (f64, f64, u32) {
+    let dc = m.c_liq - m.c_ice_eq;
+    let c_w = m.c_dry + m.c_ice_eq * w;
+    let mut lo = f * theta_old;
+    let mut hi = w;
+    let mut th = guess.clamp(lo, hi);
+    let mut it = 0u32;
+    let mut q_last;
+    loop {
+        it += 1;
+        let c = c_w + dc * th;
+        let t = (e + m.latent * (w - th)) / c;
+        let (u, du, _) = m.curve.unfrozen_smooth(t, w, eps);
+        let q = u * (1.0 - f) + f * theta_old - th;
+        q_last = q;
+        if q.abs() < CLOSURE_ABS_TOL {
+            break;
+        }
+        if q > 0.0 {
+            lo = th
+        } else {
+            hi = th
+        }
+        if hi - lo <= CLOSURE_REL_TOL * w.max(1e-300) || it >= CLOSURE_MAX_ITER {
+            break;
+        }
+        let dtdth = -(m.latent + dc * t) / c;
+        let dq = (1.0 - f) * du * dtdth - 1.0;
+        let newton = th - q / dq;
+        let next = if newton > lo && newton < hi {
+            newton
+        } else {
+            0.5 * (lo + hi)
+        };
+        if (next - th).abs() <= CLOSURE_STEP_TOL {
+            break;
+        }
+        th = next;
+    }
+    (th, q_last, it)
+}

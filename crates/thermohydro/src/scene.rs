@@ -1050,7 +1050,12 @@ impl Scene {
             "water.segregation_temperature_c",
             w.segregation_temperature_c,
         )?;
-        c.range("water.segregation_width_k", w.segregation_width_k, 0.0, 10.0)?;
+        c.range(
+            "water.segregation_width_k",
+            w.segregation_width_k,
+            0.0,
+            10.0,
+        )?;
         c.range(
             "phase_change.onset_width",
             self.phase_change.onset_width,
@@ -1564,7 +1569,11 @@ impl Scene {
             f(t.dt_s),
             "s; explicit/implicit time step (explicit sub-steps below it)"
         );
-        line!("rtol", f(t.rtol), "-; adaptive: relative local error tolerance");
+        line!(
+            "rtol",
+            f(t.rtol),
+            "-; adaptive: relative local error tolerance"
+        );
         line!(
             "atol_temperature_k",
             f(t.atol_temperature_k),

@@ -84,7 +84,10 @@ fn achieved_error_follows_the_tolerance() {
                 "k_ph {k_ph} tol {tol}: errors {es} K / {ew} % out of proportion to the tolerance"
             );
             if let Some((ls, lw, steps)) = last {
-                assert!(r.stats.substeps > steps, "a tighter tolerance takes more steps");
+                assert!(
+                    r.stats.substeps > steps,
+                    "a tighter tolerance takes more steps"
+                );
                 for (what, lo, hi) in [("sensors", es, ls), ("water", ew, lw)] {
                     let ratio = hi / lo;
                     assert!(

@@ -99,6 +99,10 @@ fn water_reaches_the_gravity_suction_balance() {
     ] {
         set_scheme(&mut scene, scheme);
         scene.time.dt_s = dt;
+        // a uniform head within 1e-5 m needs θ to ≈ 1e-9 here (dφ/dθ ≈ 1e4 m): the adaptive
+        // scheme's Newton stops at a fraction of its water tolerance, so set that tolerance
+        scene.time.atol_water = 1e-10;
+        scene.time.rtol = 1e-9;
         scene.time.duration_h = Some(60.0);
         scene.time.duration_min = None;
         scene.output.interval_min = 600.0;

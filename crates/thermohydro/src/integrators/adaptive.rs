@@ -595,7 +595,11 @@ impl Adaptive {
                 ws.dx[2 * i] = 0.0;
                 ws.dx[2 * i + 1] = 0.0;
                 let (sh, sw) = (
-                    if model.heat { gamma / (v * c * wt) } else { 0.0 },
+                    if model.heat {
+                        gamma / (v * c * wt)
+                    } else {
+                        0.0
+                    },
                     if model.water { gamma / (v * ww) } else { 0.0 },
                 );
                 ws.sys.scale[i] = [sh, sw];
@@ -769,7 +773,10 @@ fn close(model: &Model, ws: &mut Work, f: f64) -> u64 {
                 let (old, dold) = old_of(wi, ih[i]);
                 let (th_, dth) = if model.phase {
                     let (u, _, uw) = m.curve.unfrozen_smooth(tf[i], wi, eps);
-                    ((f * old + (1.0 - f) * u).clamp(0.0, wi), f * dold + (1.0 - f) * uw)
+                    (
+                        (f * old + (1.0 - f) * u).clamp(0.0, wi),
+                        f * dold + (1.0 - f) * uw,
+                    )
                 } else {
                     (wi, 1.0)
                 };

@@ -193,7 +193,11 @@ pub fn gmres_in_place<A: Operator>(
             if !r.is_finite() {
                 return Err(GmresError::Breakdown { iterations: its });
             }
-            let (c, s) = if r == 0.0 { (1.0, 0.0) } else { (a / r, bb / r) };
+            let (c, s) = if r == 0.0 {
+                (1.0, 0.0)
+            } else {
+                (a / r, bb / r)
+            };
             wk.cs[k] = c;
             wk.sn[k] = s;
             wk.h[hix(k, k)] = r;
@@ -286,7 +290,11 @@ mod tests {
         };
         let info = gmres_in_place(&mut op, &b, &mut x, &p, &mut GmresWork::default()).unwrap();
         assert!(info.iterations > 5, "restarted at least once: {info:?}");
-        let err = x.iter().zip(&xs).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        let err = x
+            .iter()
+            .zip(&xs)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
         assert!(err < 1e-10, "error {err}");
         let p = GmresParams {
             tol: 1e-12,
@@ -295,6 +303,9 @@ mod tests {
         };
         let mut x = vec![0.0; n];
         let e = gmres_in_place(&mut op, &b, &mut x, &p, &mut GmresWork::default()).unwrap_err();
-        assert!(matches!(e, GmresError::NoConvergence { iterations: 3, .. }), "{e}");
+        assert!(
+            matches!(e, GmresError::NoConvergence { iterations: 3, .. }),
+            "{e}"
+        );
     }
 }

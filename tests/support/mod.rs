@@ -1,0 +1,51 @@
+//! The helper the binary's integration tests share: a temporary working directory with the
+//! packing cache inside it, and the real `frostdem` binary run there.
+#![allow(dead_code)]
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+/// A temporary working directory and the binary.
+pub struct Env {
+    /// The directory (removed when dropped).
+    pub dir: tempfile::TempDir,
+}
+
+impl Env {
+    /// A new empty directory.
+    pub fn new() -> Env {
+        Env {
+            dir: tempfile::tempdir().unwrap(),
+        }
+    }
+
+    /// A path inside the directory.
+    pub fn path(&self, name: &str) -> PathBuf {
+        self.dir.path().join(name)
+    }
+
+    /// `frostdem ARGS` as a command in the directory: the packing cache inside it, no HOME.
+    pub fn command(&self, args: &[&str]) -> Command {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_frostdem"));
+        c.args(args)
+            .current_dir(self.dir.path())
+            .env("XDG_CACHE_HOME", self.path("cache"))
+            .env_remove("HOME");
+        c
+    }
+
+    /// Runs `frostdem ARGS` in the directory and waits for it.
+    pub fn run(&self, args: &[&str]) -> Output {
+        self.command(args).output().expect("the binary runs")
+    }
+
+    /// Writes a file (creating its directories) and returns its path.
+    pub fn write(&self, name: &str, text: &str) -> PathBuf {
+        let p = self.path(name);
+        if let Some(d) = p.parent() {
+            std::fs::create_dir_all(d).unwrap();
+        }
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+}
