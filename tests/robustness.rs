@@ -2,7 +2,7 @@
 //! one clear line naming the file and the field.
 
 use std::path::PathBuf;
-use std::process::{Command, Output, Stdio};
+use std::process::{Output, Stdio};
 
 mod support;
 use support::Env;
