@@ -1,0 +1,189 @@
+//! The explicit scheme (forward Euler, the paper's): sub-steps below the stability limits,
+//! or a refusal naming the limit in strict mode (formulas in the parent module's doc).
+
+use super::*;
+
+/// Explicit stability limits (heat, water) [s] with the element that sets each (sample index).
+/// Water limits need `water_prep`, `water_heads` and [`water_pass`] done for this state.
+fn explicit_limits(model: &Model, s: &State, ws: &Workspace) -> ((f64, usize), (f64, usize)) {
+    let m = &model.mat;
+    let net = &model.net;
+    let mut heat = (f64::INFINITY, 0usize);
+    if model.heat {
+        for i in 0..net.n {
+            let c = if model.has_water_state() {
+                heat_capacity(m, s.w[i], s.theta_l[i])
+            } else {
+                m.c_heat_only
+            };
+            let sh = if model.kfr_ratio.is_some() {
+                f64::NAN
+            } else {
+                ws.sum_h[i]
+            };
+            let sh = if sh.is_nan() {
+                // frozen conductivity: Σ h·factor
+                let mut x = plate_diag(&model.plates, &net.hb_bottom, &net.hb_top, i);
+                for k in net.row_ptr[i] as usize..net.row_ptr[i + 1] as usize {
+                    let p = net.csr_pair[k] as usize;
+                    x += net.h[p] * ws.kfr[p];
+                }
+                x
+            } else {
+                sh
+            };
+            if sh > 0.0 {
+                let lim = net.volume[i] * c / sh;
+                if lim < heat.0 {
+                    heat = (lim, i);
+                }
+            }
+        }
+    }
+    let mut water = (f64::INFINITY, 0usize);
+    if model.water {
+        for i in 0..net.n {
+            let d = ws.dphi[i] * ws.csum[i];
+            if ws.active[i] && d > 0.0 {
+                let lim = net.volume[i] / d;
+                if lim < water.0 {
+                    water = (lim, i);
+                }
+            }
+        }
+    }
+    (heat, water)
+}
+
+impl Stepper {
+    pub(super) fn advance_explicit(
+        &mut self,
+        model: &Model,
+        s: &mut State,
+        dt: f64,
+    ) -> Result<(), SolverError> {
+        let t_end = s.time_s + dt;
+        let mut remaining = dt;
+        let mut nsub = 0u64;
+        let mut first = true;
+        while remaining > 0.0 {
+            let ws = &mut self.ws;
+            if model.has_water_state() {
+                update_kfr(model, s, ws);
+            }
+            // Rates first (they do not depend on the sub-step), then the limits from the
+            // conductances of the same pass, then the sub-step.
+            ws.rate_e.iter_mut().for_each(|x| *x = 0.0);
+            if model.water {
+                let nfull = water_prep(model, s, ws);
+                self.stats.max_pore_full = self.stats.max_pore_full.max(nfull);
+                water_heads(model, &s.theta_l, ws);
+                water_pass(model, &s.t, ws, model.heat, model.heat);
+            } else if model.heat {
+                let kfr = model.kfr_ratio.map(|_| &ws.kfr[..]);
+                let net = &model.net;
+                add_conduction(&net.pair_i, &net.pair_j, &net.h, kfr, &s.t, &mut ws.rate_e);
+            }
+            let plate_w = if model.heat {
+                let net = &model.net;
+                add_plate_flows(
+                    &model.plates,
+                    &net.hb_bottom,
+                    &net.hb_top,
+                    &s.t,
+                    &mut ws.rate_e,
+                )
+            } else {
+                (0.0, 0.0)
+            };
+            let ((lh, ih), (lw, iw)) = explicit_limits(model, s, ws);
+            self.stats.min_heat_limit_s = self.stats.min_heat_limit_s.min(lh);
+            self.stats.min_water_limit_s = self.stats.min_water_limit_s.min(lw);
+            let (lim, who, proc_) = if lh <= lw {
+                (lh, ih, "heat")
+            } else {
+                (lw, iw, "water")
+            };
+            let allowed = self.params.safety * lim;
+            if first && self.params.strict && dt > allowed {
+                return Err(SolverError::Stability {
+                    process: proc_,
+                    dt_s: dt,
+                    limit_s: lim,
+                    allowed_s: allowed,
+                    particle: model.net.particle[who] as usize,
+                    time_s: s.time_s,
+                });
+            }
+            first = false;
+            let h = if remaining <= allowed {
+                remaining
+            } else {
+                let k = (remaining / allowed).ceil();
+                if nsub as f64 + k > self.params.max_substeps as f64 {
+                    return Err(SolverError::TooManySubsteps {
+                        process: proc_,
+                        dt_s: dt,
+                        limit_s: lim,
+                        needed: nsub as f64 + k,
+                        max: self.params.max_substeps,
+                        particle: model.net.particle[who] as usize,
+                        time_s: s.time_s,
+                    });
+                }
+                remaining / k
+            };
+            self.explicit_substep(model, s, h, plate_w)?;
+            nsub += 1;
+            remaining -= h;
+            if remaining < 1e-12 * dt {
+                break;
+            }
+        }
+        s.time_s = t_end;
+        self.stats.substeps += nsub;
+        self.stats.max_substeps_per_step = self.stats.max_substeps_per_step.max(nsub);
+        Ok(())
+    }
+
+    /// One forward-Euler sub-step of size h from the rates in the workspace (computed for this
+    /// state by `advance_explicit`); `plate_w` = the plate heat flows (bottom, top) [W].
+    fn explicit_substep(
+        &mut self,
+        model: &Model,
+        s: &mut State,
+        h: f64,
+        plate_w: (f64, f64),
+    ) -> Result<(), SolverError> {
+        let ws = &mut self.ws;
+        let net = &model.net;
+        if model.heat {
+            s.heat_in_bottom_j += h * plate_w.0;
+            s.heat_in_top_j += h * plate_w.1;
+            for i in 0..net.n {
+                s.e[i] += h * ws.rate_e[i] / net.volume[i];
+            }
+        }
+        if model.water {
+            for i in 0..net.n {
+                let dw = h * ws.rate_w[i] / net.volume[i];
+                s.w[i] += dw;
+                s.theta_l[i] += dw;
+                if !(s.theta_l[i] > 0.0) {
+                    return Err(SolverError::OutOfRange {
+                        time_s: s.time_s,
+                        particle: net.particle[i] as usize,
+                        message: format!("explicit water step made θ_l = {} ≤ 0", s.theta_l[i]),
+                    });
+                }
+            }
+        }
+        // the phase change relaxes from the liquid content after migration
+        if model.has_water_state() {
+            ws.theta_old.copy_from_slice(&s.theta_l);
+        }
+        let f = relaxation_factor(model.mat.k_ph, h);
+        self.stats.closure_iterations += close_all(model, s, ws, f);
+        Ok(())
+    }
+}

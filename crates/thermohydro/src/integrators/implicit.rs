@@ -1,0 +1,350 @@
+//! The fixed-step split implicit scheme (backward Euler or variable-step BDF2): water
+//! migration by a mass-conservative Newton iteration, then heat with phase change by Newton in
+//! the enthalpy (formulas in the parent module's doc).
+
+use super::*;
+
+/// Solves a Newton correction (diag(`ws.diag`) + L(`ws.coef_csr`)) `ws.dx` = `ws.rhs` over the
+/// `ws.free` elements by preconditioned CG from `ws.dx` = 0; returns the CG iterations. The same
+/// symmetric positive definite structure serves the heat and the water Newton iterations.
+fn solve_newton_correction(
+    ws: &mut Workspace,
+    row_ptr: &[u32],
+    col: &[u32],
+    cgp: &CgParams,
+    what: &str,
+) -> Result<u64, String> {
+    let sys = LaplacianSystem {
+        diag: &ws.diag,
+        coef: &ws.coef_csr,
+        row_ptr,
+        col,
+        free: Some(&ws.free),
+    };
+    let info = cg_in_place(&sys, &ws.rhs, &mut ws.dx, cgp, &mut ws.cg)
+        .map_err(|e| format!("{what}: {e}"))?;
+    Ok(info.iterations as u64)
+}
+
+impl Stepper {
+    pub(super) fn advance_implicit(
+        &mut self,
+        model: &Model,
+        s: &mut State,
+        dt: f64,
+    ) -> Result<(), SolverError> {
+        let t_end = s.time_s + dt;
+        let mut remaining = dt;
+        let mut h = dt;
+        let mut halvings = 0u32;
+        while remaining > 1e-12 * dt {
+            h = h.min(remaining);
+            // Save the state for a retry (reusing the allocation).
+            match &mut self.ws.save {
+                Some(sv) => sv.clone_from(s),
+                None => self.ws.save = Some(s.clone()),
+            }
+            match self.implicit_step(model, s, h) {
+                Ok(()) => {
+                    // The previous step: BDF2's second level and the Newton predictor.
+                    {
+                        let sv = self.ws.save.as_ref().expect("saved");
+                        let hist = &mut self.hist;
+                        hist.e.clone_from(&sv.e);
+                        hist.w.clone_from(&sv.w);
+                        hist.h = h;
+                        hist.db_bottom = s.heat_in_bottom_j - sv.heat_in_bottom_j;
+                        hist.db_top = s.heat_in_top_j - sv.heat_in_top_j;
+                        hist.valid = true;
+                    }
+                    self.stats.substeps += 1;
+                    remaining -= h;
+                    s.time_s = t_end - remaining;
+                    if halvings > 0 && h < dt {
+                        // grow back towards dt after a success
+                        h = (2.0 * h).min(dt);
+                        halvings = halvings.saturating_sub(1);
+                    }
+                }
+                Err(msg) => {
+                    s.clone_from(self.ws.save.as_ref().expect("saved"));
+                    self.stats.retries += 1;
+                    halvings += 1;
+                    if halvings > self.params.max_retries {
+                        return Err(SolverError::NoConvergence {
+                            time_s: s.time_s,
+                            retries: halvings - 1,
+                            dt_s: h,
+                            message: msg,
+                        });
+                    }
+                    h *= 0.5;
+                }
+            }
+        }
+        s.time_s = t_end;
+        Ok(())
+    }
+
+    /// One backward-Euler step of size h; Err(message) if Newton or CG fails (state then invalid).
+    fn implicit_step(&mut self, model: &Model, s: &mut State, h: f64) -> Result<(), String> {
+        let precond = match self.params.preconditioner {
+            crate::scene::PreconditionerKind::Jacobi => crate::linalg::Preconditioner::Jacobi,
+            crate::scene::PreconditionerKind::Sgs => {
+                crate::linalg::Preconditioner::SymmetricGaussSeidel
+            }
+        };
+        let cgp = CgParams {
+            tol: self.params.cg_tol,
+            max_iter: self.params.cg_max_iter as usize,
+            precond,
+        };
+        let tol = self.params.newton_tol;
+        let max_newton = self.params.max_newton;
+        let net = &model.net;
+        let m = &model.mat;
+        let n = net.n;
+        let use_bdf2 = self.bdf2();
+        let ws = &mut self.ws;
+        // BDF2 (variable step) or backward Euler: y^{n+1} = a1 y^n − a2 y^{n−1} + h b f^{n+1}.
+        let hist = &self.hist;
+        let (a2, b) = if use_bdf2 && hist.valid && h / hist.h <= BDF2_MAX_RATIO {
+            let (_, a2, b) = bdf2_coefficients(h, hist.h);
+            (a2, b)
+        } else {
+            (0.0, 1.0)
+        };
+        let bdf = a2 != 0.0;
+        let hb = h * b; // effective step of the implicit flux term
+        // Newton starts from the linear extrapolation of the last step,
+        // y_guess = y* + (ω − a2)(y^n − y^{n−1}), ω = h/h_prev (y* = the start value the scheme
+        // uses: y^n, or BDF2's y^n + a2 (y^n − y^{n−1})); it changes where Newton starts, not
+        // the equations it solves.
+        let predict = if hist.valid { h / hist.h - a2 } else { 0.0 };
+        if model.has_water_state() {
+            update_kfr(model, s, ws);
+        }
+        if bdf && model.water {
+            // W* = a1 W^n − a2 W^{n−1} = W^n + a2 (W^n − W^{n−1}); the liquid carries the change.
+            for i in 0..n {
+                let dw = a2 * (s.w[i] - hist.w[i]);
+                s.w[i] += dw;
+                s.theta_l[i] += dw;
+                if !(s.theta_l[i] > 0.0) {
+                    return Err(format!(
+                        "BDF2 extrapolation made θ_l = {} ≤ 0 at particle {}",
+                        s.theta_l[i], net.particle[i]
+                    ));
+                }
+            }
+        }
+        ws.rate_e.iter_mut().for_each(|x| *x = 0.0);
+        // ---- water ----
+        if model.water {
+            let nfull = water_prep(model, s, ws);
+            self.stats.max_pore_full = self.stats.max_pore_full.max(nfull);
+            ws.theta_it.copy_from_slice(&s.theta_l);
+            if predict != 0.0 {
+                // migration alone changes W, so W^n − W^{n−1} is the migration part of Δθ_l
+                let sv = ws.save.as_ref().expect("the step's start state is saved");
+                for i in 0..n {
+                    let hi = m.theta_s.max(s.theta_l[i]);
+                    let g = s.theta_l[i] + predict * (sv.w[i] - hist.w[i]);
+                    ws.theta_it[i] = g.clamp(1e-4, hi);
+                }
+            }
+            let mut converged = false;
+            for _ in 0..max_newton {
+                self.stats.newton_iterations += 1;
+                self.stats.newton_water += 1;
+                let th = std::mem::take(&mut ws.theta_it);
+                water_heads(model, &th, ws);
+                ws.theta_it = th;
+                // residual R_i = V_i (θ_i − θ_i^n) − h Σ C (φ_j − φ_i)
+                water_pass(model, &s.t, ws, false, false);
+                let mut rmax = 0.0f64;
+                for i in 0..n {
+                    let r = net.volume[i] * (ws.theta_it[i] - s.theta_l[i]) - hb * ws.rate_w[i];
+                    ws.resid[i] = r;
+                    let free = ws.active[i] && ws.csum[i] > 0.0;
+                    ws.free[i] = free;
+                    if free {
+                        // The residual cannot be computed more exactly than the round-off of
+                        // its flux terms, h Σ_j C_ij (φ_j − φ_i) with heads |φ| up to 1e8 m in a
+                        // dry soil: measure it against tol plus that floor (64 ε h Σ C |φ_i| / V_i;
+                        // the conservative update below keeps the water balance exact anyway).
+                        let floor = 64.0 * f64::EPSILON * hb * ws.csum[i] * ws.phi[i].abs();
+                        rmax = rmax.max((r.abs() - floor).max(0.0) / net.volume[i]);
+                    }
+                }
+                if rmax <= tol {
+                    converged = true;
+                    break;
+                }
+                for i in 0..n {
+                    ws.diag[i] = if ws.free[i] {
+                        net.volume[i] / ws.dphi[i].max(1e-3)
+                    } else {
+                        0.0
+                    };
+                    ws.rhs[i] = if ws.free[i] { -ws.resid[i] } else { 0.0 };
+                    ws.dx[i] = 0.0;
+                }
+                for p in 0..ws.cw.len() {
+                    ws.coef[p] = hb * ws.cw[p];
+                }
+                scatter_pairs(&ws.coef, &net.csr_pair, &mut ws.coef_csr);
+                let its = solve_newton_correction(ws, &net.row_ptr, &net.col, &cgp, "water")?;
+                self.stats.cg_iterations += its;
+                self.stats.cg_water += its;
+                self.stats.cg_solves += 1;
+                for i in 0..n {
+                    if ws.free[i] {
+                        // Damped: a Newton update may change θ_l by at most half of itself. The
+                        // suction of a dry soil rises super-exponentially as θ_l falls, so an
+                        // undamped linearised step overshoots by orders of magnitude there (it
+                        // failed at t = 0 for θ0 = 0.02 even at dt/2¹²); near θ0 ≈ 0.26 the cap
+                        // never binds.
+                        let d = ws.dx[i] / ws.dphi[i].max(1e-3);
+                        let cap = 0.5 * ws.theta_it[i];
+                        let d = d.clamp(-cap, cap);
+                        // Only θ_l ≤ θ_s bounds the iterate. The pore-full rule is applied as
+                        // it is in the explicit scheme, lagged: `water_prep` flags elements full at
+                        // the start of the step and their inflow conductances are zero. Clamping
+                        // the iterate to the free pore space as well contradicts that flag for an
+                        // element just short of full (its inflow stays open but its content cannot
+                        // rise), and Newton then stalls at a fixed residual (seen at T = T_s).
+                        let hi = m.theta_s.max(s.theta_l[i]);
+                        ws.theta_it[i] = (ws.theta_it[i] + d).clamp(1e-4, hi);
+                    }
+                }
+            }
+            if !converged {
+                return Err(format!(
+                    "water Newton did not reach {tol:e} in {max_newton} iterations"
+                ));
+            }
+            // Conservative update with the final heads (computed in the last iteration).
+            ws.rate_w.iter_mut().for_each(|x| *x = 0.0);
+            water_flux_rates(model, &s.t, ws, model.heat);
+            for i in 0..n {
+                let dw = hb * ws.rate_w[i] / net.volume[i];
+                s.w[i] += dw;
+                s.theta_l[i] += dw;
+                if !(s.theta_l[i] > 0.0) {
+                    return Err(format!(
+                        "water step made θ_l = {} ≤ 0 at particle {}",
+                        s.theta_l[i], net.particle[i]
+                    ));
+                }
+            }
+            if model.heat {
+                for i in 0..n {
+                    s.e[i] += hb * ws.rate_e[i] / net.volume[i];
+                }
+            }
+        }
+        if model.has_water_state() {
+            ws.theta_old.copy_from_slice(&s.theta_l);
+        }
+        let f = relaxation_factor(m.k_ph, h);
+        if !model.heat {
+            self.stats.closure_iterations += close_all(model, s, ws, f);
+            return Ok(());
+        }
+        // ---- heat + phase change ----
+        if bdf {
+            // e* = a1 e^n − a2 e^{n−1} (+ advected heat, already added to s.e)
+            let sv = ws.save.as_ref().expect("the step's start state is saved");
+            for i in 0..n {
+                s.e[i] += a2 * (sv.e[i] - hist.e[i]);
+            }
+        }
+        ws.e_star.copy_from_slice(&s.e);
+        if predict != 0.0 {
+            let sv = ws.save.as_ref().expect("the step's start state is saved");
+            for i in 0..n {
+                s.e[i] += predict * (sv.e[i] - hist.e[i]);
+            }
+        }
+        self.stats.closure_iterations += close_all(model, s, ws, f);
+        let kfr_on = model.kfr_ratio.is_some();
+        for p in 0..net.h.len() {
+            ws.coef[p] = hb * net.h[p] * if kfr_on { ws.kfr[p] } else { 1.0 };
+        }
+        scatter_pairs(&ws.coef, &net.csr_pair, &mut ws.coef_csr);
+        let mut converged = false;
+        for _ in 0..max_newton {
+            self.stats.newton_iterations += 1;
+            // flux rates at the current iterate
+            ws.rate_w.iter_mut().for_each(|x| *x = 0.0); // reuse as heat rate
+            let kfr = if kfr_on { Some(&ws.kfr[..]) } else { None };
+            add_conduction(&net.pair_i, &net.pair_j, &net.h, kfr, &s.t, &mut ws.rate_w);
+            add_plate_flows(
+                &model.plates,
+                &net.hb_bottom,
+                &net.hb_top,
+                &s.t,
+                &mut ws.rate_w,
+            );
+            let mut rmax = 0.0f64;
+            for i in 0..n {
+                let r = net.volume[i] * (s.e[i] - ws.e_star[i]) - hb * ws.rate_w[i];
+                ws.resid[i] = r;
+                let c = if model.has_water_state() {
+                    heat_capacity(m, s.w[i], s.theta_l[i])
+                } else {
+                    m.c_heat_only
+                };
+                rmax = rmax.max(r.abs() / (net.volume[i] * c));
+            }
+            if rmax <= tol {
+                converged = true;
+                break;
+            }
+            for i in 0..n {
+                let d = ws.dtde[i];
+                ws.free[i] = d > 0.0;
+                let pd = hb * plate_diag(&model.plates, &net.hb_bottom, &net.hb_top, i);
+                ws.diag[i] = if d > 0.0 { net.volume[i] / d + pd } else { 0.0 };
+                ws.rhs[i] = if d > 0.0 { -ws.resid[i] } else { 0.0 };
+                ws.dx[i] = 0.0;
+            }
+            let its = solve_newton_correction(ws, &net.row_ptr, &net.col, &cgp, "heat")?;
+            self.stats.cg_iterations += its;
+            self.stats.cg_solves += 1;
+            // δe_i = (−R_i − Σ_k coef (δT_i − δT_j) − h h_ib δT_i)/V_i
+            for i in 0..n {
+                let dti = ws.dx[i];
+                let mut a = -ws.resid[i]
+                    - hb * plate_diag(&model.plates, &net.hb_bottom, &net.hb_top, i) * dti;
+                for k in net.row_ptr[i] as usize..net.row_ptr[i + 1] as usize {
+                    a -= ws.coef_csr[k] * (dti - ws.dx[net.col[k] as usize]);
+                }
+                s.e[i] += a / net.volume[i];
+            }
+            self.stats.closure_iterations += close_all(model, s, ws, f);
+        }
+        if !converged {
+            return Err(format!(
+                "heat Newton did not reach {tol:e} K in {max_newton} iterations"
+            ));
+        }
+        // Conservative update from the fluxes at the converged temperatures (in ws.rate_w).
+        let (qb, qt) =
+            crate::boundary::plate_flows(&model.plates, &net.hb_bottom, &net.hb_top, &s.t);
+        // plate heat with the scheme's own quadrature: ΔB^{n+1} = a2 ΔB^n + h b Q^{n+1}
+        let (db_b, db_t) = if bdf {
+            (hist.db_bottom, hist.db_top)
+        } else {
+            (0.0, 0.0)
+        };
+        s.heat_in_bottom_j += a2 * db_b + hb * qb;
+        s.heat_in_top_j += a2 * db_t + hb * qt;
+        for i in 0..n {
+            s.e[i] = ws.e_star[i] + hb * ws.rate_w[i] / net.volume[i];
+        }
+        self.stats.closure_iterations += close_all(model, s, ws, f);
+        Ok(())
+    }
+}
