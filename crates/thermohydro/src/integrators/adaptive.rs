@@ -253,6 +253,16 @@ impl Adaptive {
             f0_w: z(),
             f0_i: z(),
         };
+        let mut ws = ws;
+        if model.heat {
+            for i in 0..n {
+                ws.sys.plate[i] =
+                    plate_diag(&model.plates, &model.net.hb_bottom, &model.net.hb_top, i);
+            }
+            for k in 0..nnz {
+                ws.sys.coef[k][0] = model.net.h[model.net.csr_pair[k] as usize];
+            }
+        }
         let lvl = || Level {
             t: 0.0,
             e: z(),
@@ -270,11 +280,6 @@ impl Adaptive {
             ice: z(),
             ws,
         }
-    }
-
-    /// The step the controller proposes next [s].
-    pub fn next_step(&self) -> f64 {
-        self.h_next
     }
 
     /// Advances `s` by exactly `dt` [s] in adaptive steps.
@@ -615,15 +620,16 @@ impl Adaptive {
                     dp * cl[2] * c * wt,
                     dp * cl[3] * ww,
                 ];
-                ws.sys.plate[i] = if model.heat {
-                    plate_diag(&model.plates, &net.hb_bottom, &net.hb_top, i)
-                } else {
-                    0.0
-                };
             }
+            // the plate diagonal is constant (set in `new`), the heat conductances too unless
+            // the frozen-conductivity factors move them
+            let kfr = model.kfr_ratio.is_some();
             for k in 0..net.col.len() {
                 let pp = net.csr_pair[k] as usize;
-                ws.sys.coef[k] = [net.h[pp] * ws.kfr[pp], ws.cw[pp]];
+                if kfr {
+                    ws.sys.coef[k][0] = net.h[pp] * ws.kfr[pp];
+                }
+                ws.sys.coef[k][1] = ws.cw[pp];
             }
             ws.sys.factor(&graph);
             let info = {

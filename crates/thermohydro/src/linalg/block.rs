@@ -5,17 +5,16 @@
 //! enthalpy density and of the water content in units of their error weights; rows scaled the
 //! same way, so the volume terms become the identity. The matrix is
 //!
-//! (J u)_i = u_i + P_i u_i + s_i ⊙ ( Σ_i ⊙ z_i − Σ_{k ∈ row i} c_k ⊙ z_col(k) ),  z_j = Ã_j u_j,
+//! (J u)_i = u_i + s_i ⊙ ( Σ_i ⊙ z_i − Σ_{k ∈ row i} c_k ⊙ z_col(k) ),  z_j = Ã_j u_j,
 //!
 //! with Ã_j the element's local 2 × 2 map from u_j to (δT_j, δφ_j) (the linearised phase-change
 //! closure and water retention), c_k = (h_k, C_k) the heat [W/K] and water [m²/s] conductances of
 //! CSR entry k, Σ_i = (Σ_k h_k + h_plate,i, Σ_k C_k) their row sums plus the plate conductance,
-//! s_i the row scales (γ/(V_i C_i w_T,i), γ/(V_i w_W,i)) and P_i a local 2 × 2 coupling (terms of
-//! one element's own state that enter the other field). Each field's coupling is a weighted graph
+//! and s_i the row scales (γ/(V_i C_i w_T,i), γ/(V_i w_W,i)). Each field's coupling is a weighted graph
 //! Laplacian; the fields meet only inside the 2 × 2 blocks.
 //!
 //! Preconditioner: symmetric Gauss–Seidel on the 2 × 2 blocks, M = (D + L) D⁻¹ (D + U),
-//! D_i = I + P_i + diag(s_i) diag(Σ_i) Ã_i; rows sorted by column, so each sweep stops at the
+//! D_i = I + diag(s_i) diag(Σ_i) Ã_i; rows sorted by column, so each sweep stops at the
 //! diagonal.
 
 use super::gmres::Operator;
@@ -46,8 +45,6 @@ pub struct BlockSystem {
     pub scale: Vec<[f64; 2]>,
     /// Local maps Ã_i.
     pub amap: Vec<Mat2>,
-    /// Local couplings P_i.
-    pub local: Vec<Mat2>,
     dinv: Vec<Mat2>,
     z: Vec<[f64; 2]>,
     rsum: Vec<[f64; 2]>,
@@ -70,7 +67,6 @@ impl BlockSystem {
             plate: vec![0.0; n],
             scale: vec![[0.0; 2]; n],
             amap: vec![[0.0; 4]; n],
-            local: vec![[0.0; 4]; n],
             dinv: vec![[1.0, 0.0, 0.0, 1.0]; n],
             z: vec![[0.0; 2]; n],
             rsum: vec![[0.0; 2]; n],
@@ -88,15 +84,10 @@ impl BlockSystem {
                 s[1] += self.coef[k][1];
             }
             self.rsum[i] = s;
-            let (a, sc, p) = (&self.amap[i], self.scale[i], &self.local[i]);
+            let (a, sc) = (&self.amap[i], self.scale[i]);
             let r0 = sc[0] * s[0];
             let r1 = sc[1] * s[1];
-            let d = [
-                1.0 + p[0] + r0 * a[0],
-                p[1] + r0 * a[1],
-                p[2] + r1 * a[2],
-                1.0 + p[3] + r1 * a[3],
-            ];
+            let d = [1.0 + r0 * a[0], r0 * a[1], r1 * a[2], 1.0 + r1 * a[3]];
             self.dinv[i] = inv2(&d);
         }
     }
@@ -132,11 +123,9 @@ impl Operator for BlockOperator<'_> {
                 a[0] -= c[0] * zj[0];
                 a[1] -= c[1] * zj[1];
             }
-            let xi = [x[2 * i], x[2 * i + 1]];
-            let p = mul2(&s.local[i], xi);
             let sc = s.scale[i];
-            y[2 * i] = xi[0] + p[0] + sc[0] * a[0];
-            y[2 * i + 1] = xi[1] + p[1] + sc[1] * a[1];
+            y[2 * i] = x[2 * i] + sc[0] * a[0];
+            y[2 * i + 1] = x[2 * i + 1] + sc[1] * a[1];
         }
     }
 
