@@ -9,7 +9,7 @@ use frostdem_report::stats::{
     PackingStats, StatsOptions, compare, contact_slab_means, network_profile_chart,
     packing_stats as base_stats, render_text,
 };
-use frostdem_thermohydro::network::{Network, NetworkParams, conductivity_profile, contact_radius};
+use frostdem_thermohydro::network::{Network, NetworkParams, conductivity_profile, contact_radii};
 use std::path::Path;
 
 /// Statistics of one packing: the geometric ones of `frostdem-report` plus the conductance
@@ -46,17 +46,7 @@ pub fn packing_stats(
         ..NetworkParams::default()
     };
     // Contact radius of every contact (the network's Hertz rule), per slab.
-    let radii: Vec<f64> = packing
-        .contacts
-        .iter()
-        .map(|c| {
-            let (ri, rj) = (
-                packing.particles[c.i as usize].radius,
-                packing.particles[c.j as usize].radius,
-            );
-            contact_radius(&params, ri, rj, c).map_or(f64::NAN, |(a, _, _)| a)
-        })
-        .collect();
+    let radii = contact_radii(packing, &params);
     let radius_profile = contact_slab_means(packing, &stats.network_profile, &radii);
     stats.add_profile("contact_radius_mean", "m", radius_profile);
     match Network::build(packing, &params) {

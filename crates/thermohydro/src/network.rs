@@ -88,6 +88,22 @@ pub fn maxwell_eucken_solid(k: f64, k2: f64, v2: f64) -> f64 {
     (-b + (b * b - 4.0 * a * c).sqrt()) / (2.0 * a)
 }
 
+/// [`contact_radius`] of every contact of a packing, in the packing's order [m] (NaN where the
+/// source is `force` and the contact has none).
+pub fn contact_radii(packing: &frostdem_format::PackingFile, params: &NetworkParams) -> Vec<f64> {
+    packing
+        .contacts
+        .iter()
+        .map(|c| {
+            let (ri, rj) = (
+                packing.particles[c.i as usize].radius,
+                packing.particles[c.j as usize].radius,
+            );
+            contact_radius(params, ri, rj, c).map_or(f64::NAN, |(a, _, _)| a)
+        })
+        .collect()
+}
+
 /// Contact radius a_ij [m] of contact `ct` between spheres of radii `ri`, `rj` [m] (MODEL §4):
 /// a = (3 F_n R*/(4E*))^(1/3) where the contact holds a normal force (and the source is `auto`
 /// or `force`), else a = sqrt(R* max(δ, 0)); raised to a_min = `min_radius_factor` · R*,

@@ -680,17 +680,7 @@ pub fn write_packing_vtk(
     let factor = crate::network::Network::build(packing, params)
         .map(|net| net.factor * net.solid_conductivity)
         .unwrap_or(f64::NAN);
-    let radius: Vec<f64> = packing
-        .contacts
-        .iter()
-        .map(|c| {
-            let (ri, rj) = (
-                packing.particles[c.i as usize].radius,
-                packing.particles[c.j as usize].radius,
-            );
-            crate::network::contact_radius(params, ri, rj, c).map_or(f64::NAN, |(a, _, _)| a)
-        })
-        .collect();
+    let radius = crate::network::contact_radii(packing, params);
     let lines: Vec<[i64; 2]> = packing
         .contacts
         .iter()
