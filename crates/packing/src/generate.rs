@@ -355,6 +355,28 @@ pub fn cut_cylinder(particles: &[Particle], cylinder: &Cylinder) -> Vec<usize> {
         .collect()
 }
 
+/// Removes the rattlers (particles without any contact) and finds the contacts of the rest
+/// again; returns the indices (into the old `particles`) of those kept, or `None` (nothing
+/// changed) when there is no rattler.
+pub fn drop_rattlers(
+    particles: &mut Vec<Particle>,
+    contacts: &mut Vec<Contact>,
+    gap_tolerance: f64,
+) -> Option<Vec<usize>> {
+    let mut z = vec![0u32; particles.len()];
+    for c in contacts.iter() {
+        z[c.i as usize] += 1;
+        z[c.j as usize] += 1;
+    }
+    if z.iter().all(|&k| k > 0) {
+        return None;
+    }
+    let keep: Vec<usize> = (0..particles.len()).filter(|&k| z[k] > 0).collect();
+    *particles = keep.iter().map(|&k| particles[k]).collect();
+    *contacts = find_contacts(particles, gap_tolerance);
+    Some(keep)
+}
+
 /// All pairs `i < j` of `particles` whose surfaces are at most `gap_tolerance` [m] apart
 /// (overlap ≥ −gap_tolerance), with overlap and branch vector computed in f64 from the centres.
 /// Candidate pairs come from a parry3d BVH over the particles' bounding boxes loosened by half
@@ -732,19 +754,11 @@ pub fn generate(
     // Rattlers: kept particles without any contact (caged, carrying no load) are removed, so
     // every particle of the packing belongs to the contact network.
     let mut rattlers = 0usize;
-    if p.remove_rattlers {
-        let mut z = vec![0u32; particles.len()];
-        for c in &contacts {
-            z[c.i as usize] += 1;
-            z[c.j as usize] += 1;
-        }
-        rattlers = z.iter().filter(|&&k| k == 0).count();
-        if rattlers > 0 {
-            let keep: Vec<usize> = (0..particles.len()).filter(|&k| z[k] > 0).collect();
-            kept = keep.iter().map(|&k| kept[k]).collect();
-            particles = keep.iter().map(|&k| particles[k]).collect();
-            contacts = find_contacts(&particles, p.contact_gap_tolerance_m);
-        }
+    if p.remove_rattlers
+        && let Some(keep) = drop_rattlers(&mut particles, &mut contacts, p.contact_gap_tolerance_m)
+    {
+        rattlers = kept.len() - keep.len();
+        kept = keep.iter().map(|&k| kept[k]).collect();
     }
     for c in &mut contacts {
         let (i, j) = (kept[c.i as usize] as u32, kept[c.j as usize] as u32);

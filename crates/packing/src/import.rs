@@ -15,7 +15,9 @@
 //! - **CSV**: a header line naming the columns `x,y,z,r` (exactly these, in this order), then one
 //!   sphere per line, metres.
 
-use crate::{GENERATOR_VERSION, PHYSICS_VERSIONS, PackingError, cut_cylinder, find_contacts};
+use crate::{
+    GENERATOR_VERSION, PHYSICS_VERSIONS, PackingError, cut_cylinder, drop_rattlers, find_contacts,
+};
 use frostdem_format::{
     Container, Cylinder, Generator, PackingFile, Particle, SCHEMA_VERSION, Units, params_hash,
 };
@@ -373,22 +375,12 @@ pub fn import_packing(path: &Path, opt: &ImportOptions) -> Result<PackingFile, P
         .collect();
     let mut contacts = find_contacts(&particles, opt.contact_gap_tolerance_m);
     let mut rattlers = 0usize;
-    if opt.remove_rattlers {
-        let mut z = vec![0u32; particles.len()];
-        for c in &contacts {
-            z[c.i as usize] += 1;
-            z[c.j as usize] += 1;
-        }
-        rattlers = z.iter().filter(|&&k| k == 0).count();
-        if rattlers > 0 {
-            particles = particles
-                .iter()
-                .zip(&z)
-                .filter(|(_, k)| **k > 0)
-                .map(|(p, _)| *p)
-                .collect();
-            contacts = find_contacts(&particles, opt.contact_gap_tolerance_m);
-        }
+    let before = particles.len();
+    if opt.remove_rattlers
+        && let Some(keep) =
+            drop_rattlers(&mut particles, &mut contacts, opt.contact_gap_tolerance_m)
+    {
+        rattlers = before - keep.len();
     }
     if particles.is_empty() {
         return Err(opt_err(
