@@ -84,7 +84,9 @@ fn write_run_produces_all_files_consistent_with_the_result() {
     assert!(vtp.contains("Name=\"theta_i\""));
     assert!(vtp.contains("<AppendedData encoding=\"raw\">"));
     // A real VTK reader: arrays, types, values and the network's line cells.
-    check_with_vtk_reader(dir.path(), &sim, &res.snapshots[2]);
+    if vtk_reader_available() {
+        check_with_vtk_reader(dir.path(), &sim, &res.snapshots[2]);
+    }
     // no temporary files left behind
     assert!(
         std::fs::read_dir(dir.path()).unwrap().all(|e| !e

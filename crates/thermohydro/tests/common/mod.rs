@@ -68,3 +68,23 @@ pub fn set_scheme(scene: &mut Scene, name: &str) {
         ImplicitMethod::BackwardEuler
     };
 }
+
+/// Whether VTK's Python reader can run here (`python3 -c "import vtk"`). Where it cannot, the
+/// VTK-reader checks are skipped with a printed reason, unless `FROSTDEM_REQUIRE_VTK` is set (as
+/// `.ci/run` sets it, after installing the `vtk` wheel): then a missing reader fails the test.
+pub fn vtk_reader_available() -> bool {
+    let ok = std::process::Command::new("python3")
+        .args(["-c", "import vtk"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !ok {
+        assert!(
+            std::env::var_os("FROSTDEM_REQUIRE_VTK").is_none(),
+            "FROSTDEM_REQUIRE_VTK is set but python3 cannot import vtk (python3 -m pip install vtk)"
+        );
+        eprintln!(
+            "skipped: the VTK reader check needs python3 with the vtk wheel (python3 -m pip install vtk)"
+        );
+    }
+    ok
+}
