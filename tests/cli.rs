@@ -420,16 +420,16 @@ fn pack_imports_sphere_files_and_writes_paraview_files() {
     assert_eq!(pairs(&imp), pairs(&tiny), "the fixture's contacts");
     if support::vtk_reader_available() {
         let script = r#"
-    import sys, vtk
-    def read(p):
-        r = vtk.vtkXMLPolyDataReader(); r.SetFileName(p); r.Update()
-        if r.GetErrorCode() != 0: raise SystemExit("read error " + p)
-        return r.GetOutput()
-    a = read("vtk/packing.vtp"); b = read("vtk/network.vtp")
-    print(a.GetNumberOfPoints(), a.GetPointData().GetArray("id").GetDataTypeAsString().replace(" ", "_"),
-          a.GetPointData().GetArray("plate").GetDataTypeAsString().replace(" ", "_"),
-          b.GetNumberOfLines(), b.GetCellData().GetArray("overlap_m").GetNumberOfTuples())
-    "#;
+import sys, vtk
+def read(p):
+    r = vtk.vtkXMLPolyDataReader(); r.SetFileName(p); r.Update()
+    if r.GetErrorCode() != 0: raise SystemExit("read error " + p)
+    return r.GetOutput()
+a = read("vtk/packing.vtp"); b = read("vtk/network.vtp")
+print(a.GetNumberOfPoints(), a.GetPointData().GetArray("id").GetDataTypeAsString().replace(" ", "_"),
+      a.GetPointData().GetArray("plate").GetDataTypeAsString().replace(" ", "_"),
+      b.GetNumberOfLines(), b.GetCellData().GetArray("overlap_m").GetNumberOfTuples())
+"#;
         let o2 = Command::new("python3")
             .arg("-c")
             .arg(script)
