@@ -496,9 +496,11 @@ fn very_fast_migration_k_s_1e_minus_5() {
         rep.substeps > 100 * rep.steps,
         "many water sub-steps: {rep:?}"
     );
-    let mut s = base(Scheme::Implicit);
-    s.water.hydraulic_conductivity = 1e-5;
-    run_case("K_s = 1e-5 m/s", &s, &p, &[]);
+    for sc in [Scheme::Implicit, Scheme::Adaptive] {
+        let mut s = base(sc);
+        s.water.hydraulic_conductivity = 1e-5;
+        run_case("K_s = 1e-5 m/s", &s, &p, &[]);
+    }
 }
 
 /// K_s = 0: nothing migrates; every element's total water W stays θ0 exactly.
@@ -598,12 +600,38 @@ fn nearly_dry_theta0_0_02() {
 
 /// θ0 = 0.02 with backward Euler: finishes within every bound. (It failed at t = 0 even at
 /// dt/2¹² before the water Newton measured its residual against the round-off floor of heads of
-/// ~1e8 m and damped its updates; docs/stability.md.)
+/// ~1e8 m and damped its updates; docs/stability.md.) The adaptive scheme stops in the first
+/// second with its clear error (Newton fails below `time.dt_min_s`; docs/stability.md): never a
+/// panic, NaN or a state out of bounds.
 #[test]
 fn nearly_dry_implicit_finishes() {
     let mut s = base(Scheme::Implicit);
     s.initial.water_content_pct = 0.02 / 1.3176 * 100.0;
     run_case("θ0 = 0.02 (near dry)", &s, &tiny(), &[]);
+    let mut s = base(Scheme::Adaptive);
+    s.initial.water_content_pct = 0.02 / 1.3176 * 100.0;
+    let mut sim = Simulation::new(&s, &tiny()).unwrap();
+    match sim.run(&mut |_| {}) {
+        Ok(res) => {
+            let (lo, hi) = bounds(&s, &[]);
+            let rep = check_run("θ0 = 0.02 (near dry)", &sim, &res, lo, hi);
+            print_row("θ0 = 0.02 (near dry)", &s, "finished", &rep);
+        }
+        Err(e) => {
+            let msg = e.to_string();
+            print_error("θ0 = 0.02 (near dry)", &s, &msg);
+            assert!(
+                matches!(e, SolverError::NoConvergence { .. })
+                    && msg.contains("adaptive step failed")
+                    && msg.contains("time.dt_min_s"),
+                "{msg}"
+            );
+            assert!(
+                sim.state.t.iter().all(|t| t.is_finite())
+                    && sim.state.theta_l.iter().all(|&l| l > 0.0)
+            );
+        }
+    }
 }
 
 /// Implicit steps of one hour over 12 h (records every hour, so the loop does not shorten them).
@@ -618,6 +646,33 @@ fn implicit_one_hour_steps() {
     let (_, res, rep) = run_case("implicit dt = 1 h", &s, &p, &[]);
     assert_eq!(rep.steps, 12, "one step per hour");
     // Steady: the sample approaches the linear profile between the plates, a front exists.
+    assert!(res.front_height_m.last().unwrap().is_finite());
+}
+
+/// The adaptive scheme over 12 h with hourly records and steps up to one hour: its steps pass
+/// the records (each record is interpolated), so it needs fewer steps than records once the
+/// sample is near steady, and every record still passes the checker (balances at round-off at
+/// interpolated records too).
+#[test]
+fn adaptive_long_steps_pass_records() {
+    let p = tiny();
+    let mut s = base(Scheme::Adaptive);
+    s.time.duration_h = Some(12.0);
+    s.time.dt_max_s = 3600.0;
+    s.output.interval_min = 20.0;
+    s.output.snapshot_min = vec![0.0, 60.0, 360.0];
+    let (_, res, _) = run_case("adaptive, 12 h, records every 20 min", &s, &p, &[]);
+    // over the last 6 h (18 records) the steps are longer than the record interval
+    let d = &res.diagnostics;
+    let half = d.iter().position(|r| r.time_min >= 360.0).unwrap();
+    let (steps, records) = (
+        d.last().unwrap().substeps - d[half].substeps,
+        (d.len() - 1 - half) as u64,
+    );
+    assert!(
+        steps < records,
+        "steps pass the records: {steps} steps for {records} records in the last 6 h"
+    );
     assert!(res.front_height_m.last().unwrap().is_finite());
 }
 

@@ -393,6 +393,22 @@ pub struct TimeParams {
     /// Implicit: CG preconditioner, `jacobi` or `sgs` (symmetric Gauss–Seidel); default `sgs`
     /// (2.5–3.9× fewer CG iterations than Jacobi on the lattice benchmarks, see docs/solver.md).
     pub preconditioner: PreconditionerKind,
+    /// Adaptive: preconditioner of the FGMRES solves of the two-field Newton matrix, `sgs`
+    /// (point-block symmetric Gauss–Seidel; default) or `amg` (unsmoothed-aggregation multigrid
+    /// V-cycle with block Gauss–Seidel smoothing: about half the FGMRES iterations, the same run
+    /// time on the paper scene, docs/solver.md).
+    pub block_preconditioner: BlockPreconditionerKind,
+}
+
+/// Preconditioner of the adaptive scheme's FGMRES solves, as named in scene files.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum BlockPreconditionerKind {
+    /// Point-block symmetric Gauss–Seidel.
+    #[default]
+    Sgs,
+    /// Aggregation algebraic multigrid (one V-cycle).
+    Amg,
 }
 
 /// CG preconditioner as named in scene files.
@@ -430,6 +446,7 @@ impl Default for TimeParams {
             cg_tol: 1e-5,
             cg_max_iter: 2000,
             preconditioner: PreconditionerKind::Sgs,
+            block_preconditioner: BlockPreconditionerKind::Sgs,
         }
     }
 }
@@ -1643,6 +1660,14 @@ impl Scene {
                 PreconditionerKind::Sgs => "sgs",
             }),
             "jacobi | sgs (symmetric Gauss–Seidel)"
+        );
+        line!(
+            "block_preconditioner",
+            toml_string(match t.block_preconditioner {
+                BlockPreconditionerKind::Sgs => "sgs",
+                BlockPreconditionerKind::Amg => "amg",
+            }),
+            "adaptive: sgs | amg (aggregation multigrid)"
         );
         let out = &self.output;
         o.push_str("\n[output]\n");

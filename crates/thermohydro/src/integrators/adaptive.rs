@@ -25,19 +25,27 @@
 //! levels for BDF2, linear for backward Euler), scaled by the method's error constant,
 //! err = ‖c (y − y_pred)‖ in the weighted RMS norm with weights w = atol + rtol |y| per
 //! component (T in K, W and I in volume fraction). A step is accepted when err ≤ 1; the next
-//! step is h · clamp(0.9 err^(−1/(p+1)), 0.2, 2), p the order. Records land on the output
-//! times (the last steps before one are stretched or split to hit it).
+//! step is h · clamp(0.9 err^(−1/(p+1)), 0.2, 2), p the order. Steps do not stop at output
+//! times: a step that passes one hands the caller the method's interpolant there (Lagrange
+//! through the last three levels, [`Adaptive::advance`]); only the run's end is landed on
+//! (the last steps before it stretched or split).
+//!
+//! Newton: the update test extrapolates the contraction rate (CVODE's test), and the RMS of
+//! the scaled residual must be small too ([`RESIDUAL_FRACTION`]); a sharp migration switch
+//! that flips back and forth is locked (`locked_activity`); after a Newton failure the steps
+//! are capped below the failed one ([`NEWTON_CAP_FACTOR`]).
 
 use super::{BDF2_MAX_RATIO, PAR_ELEMS, StepStats, bdf2_coefficients, par_enabled};
 use crate::boundary::{add_plate_flows, plate_diag};
 use crate::error::SolverError;
 use crate::heat::{enthalpy_density, frozen_factor, harmonic, heat_capacity};
+use crate::linalg::amg::{Amg, AmgParams};
 use crate::linalg::block::{BlockOperator, BlockSystem, Graph};
 use crate::linalg::gmres::{GmresError, GmresParams, GmresWork, gmres_in_place};
 use crate::model::Model;
 use crate::model::State;
 use crate::phase_change::{CoupledClosure, equilibrate_coupled};
-use crate::scene::TimeParams;
+use crate::scene::{BlockPreconditionerKind, TimeParams};
 use crate::water::{activity, half_impedance, head};
 
 /// Parameters of the adaptive integrator (resolved from the scene's `[time]` table).
@@ -63,6 +71,11 @@ pub struct AdaptiveParams {
     pub max_failures: u32,
     /// Linear solver parameters.
     pub gmres: GmresParams,
+    /// Whether FGMRES is preconditioned by the aggregation AMG (else block SGS).
+    pub amg: bool,
+    /// End of the run [s]: steps are not taken beyond it (earlier output times are reached by
+    /// interpolation, see [`Adaptive::advance`]).
+    pub t_stop: f64,
 }
 
 impl AdaptiveParams {
@@ -83,6 +96,8 @@ impl AdaptiveParams {
                 restart: GMRES_RESTART,
                 max_iter: t.cg_max_iter as usize,
             },
+            amg: t.block_preconditioner == BlockPreconditionerKind::Amg,
+            t_stop: t.duration_s(),
         }
     }
 }
@@ -93,10 +108,20 @@ pub const ADAPTIVE_MAX_NEWTON: u32 = 8;
 /// Newton converges when the WRMS norm of its update is below this fraction of the local error
 /// tolerance [-] (so the iteration error is small against the error the controller accepts).
 pub const NEWTON_FRACTION: f64 = 0.1;
-/// Newton also needs every element's scaled residual (the change the conservative update still
-/// makes, in units of the error weights) below this [-]: a weighted RMS update norm alone lets a
-/// stiff (dry) element leave Newton unconverged and the flux update then overshoots there.
-pub const RESIDUAL_FRACTION: f64 = 1.0;
+/// Newton also needs the RMS of the scaled residual (the change the conservative update still
+/// makes, in units of the error weights) below this [-]: the update norm measures the state's
+/// iteration error, the residual that error times the step's stiffness, which the conservative
+/// update turns into a state change. 0.3 (measured on the paper's −7 °C scene: 1.0 let the
+/// error test reject steps, 0.1 cost 9 % more Newton iterations for no change in the answer).
+pub const RESIDUAL_FRACTION: f64 = 0.3;
+/// And every element's scaled residual below this [-] (a single stiff, drying element must not
+/// leave Newton far from its solution).
+pub const RESIDUAL_MAX_FRACTION: f64 = 100.0;
+/// Largest contraction rate the Newton convergence test extrapolates with [-].
+pub const NEWTON_RATE_MAX: f64 = 0.9;
+/// Flips of an element's sharp migration activity allowed in one attempted step before it is
+/// locked (see `locked_activity`).
+pub const ACTIVITY_MAX_FLIPS: u8 = 2;
 /// FGMRES directions before a restart.
 pub const GMRES_RESTART: usize = 40;
 /// Largest factor by which one Newton update may change W of an element, relative to its
@@ -107,6 +132,11 @@ pub const NEWTON_WATER_DAMPING: f64 = 0.5;
 /// small for rayon's synchronisation at ≈ 10 loops per Newton iteration; also measured with the
 /// FGMRES operator and dot products in parallel: × 1.22 wall against serial, docs/benchmarks.md).
 pub const PARALLEL_ELEMENT_LOOPS: bool = false;
+/// After a Newton (or linear-solver) failure at step h, later steps are capped at this × h
+/// [-]: the error test alone would grow them back into the same failure.
+pub const NEWTON_CAP_FACTOR: f64 = 0.8;
+/// Growth of that cap per accepted step [-].
+pub const NEWTON_CAP_GROWTH: f64 = 1.2;
 /// Step-size factor after a failed Newton or linear solve.
 pub const FAILURE_SHRINK: f64 = 0.25;
 /// Bounds of the step-size factor after an error test.
@@ -149,6 +179,8 @@ struct Level {
     e: Vec<f64>,
     w: Vec<f64>,
     ice: Vec<f64>,
+    /// Cumulative plate heats (bottom, top) [J].
+    heat: (f64, f64),
 }
 
 /// Work arrays (allocated once).
@@ -169,7 +201,15 @@ struct Work {
     phi: Vec<f64>,
     dphi: Vec<f64>,
     half: Vec<f64>,
+    /// ∂ ln ĥ/∂T of each element [1/K] (the migration zone's smoothstep; 0 when sharp).
+    dlh_t: Vec<f64>,
+    /// ∂ ln ĥ/∂(W − θ_l) of each element [-] (the ice impedance; 0 without ice).
+    dlh_i: Vec<f64>,
     full: Vec<bool>,
+    /// Sharp migration activity of each element at the last iterate of this attempt (0, 1;
+    /// [`ACT_UNSET`] before the first), and how often it has flipped in this attempt.
+    act: Vec<u8>,
+    flips: Vec<u8>,
     fk: Vec<f64>,
     cw: Vec<f64>,
     kfr: Vec<f64>,
@@ -181,6 +221,7 @@ struct Work {
     ww: Vec<f64>,
     cap: Vec<f64>,
     sys: BlockSystem,
+    amg: Option<Amg>,
     gw: GmresWork,
     plate_q: (f64, f64),
     have_f0: bool,
@@ -208,6 +249,12 @@ pub struct Adaptive {
     started: bool,
     db_last: (f64, f64),
     ice: Vec<f64>,
+    /// Step cap after Newton failures [s] (∞ until one; grows by [`NEWTON_CAP_GROWTH`] per
+    /// accepted step).
+    h_cap: f64,
+    /// The integrator's own state when its last step went past the caller's output time
+    /// (the caller then holds an interpolated state at that time).
+    ahead: Option<State>,
     ws: Work,
 }
 
@@ -234,7 +281,11 @@ impl Adaptive {
             phi: z(),
             dphi: z(),
             half: z(),
+            dlh_t: z(),
+            dlh_i: z(),
             full: vec![false; n],
+            act: vec![ACT_UNSET; n],
+            flips: vec![0; n],
             fk: vec![1.0; n],
             cw: vec![0.0; np],
             kfr: vec![1.0; np],
@@ -246,6 +297,9 @@ impl Adaptive {
             ww: z(),
             cap: z(),
             sys: BlockSystem::new(n, nnz),
+            amg: params
+                .amg
+                .then(|| Amg::new(&model.net.row_ptr, &model.net.col, AmgParams::default())),
             gw: GmresWork::default(),
             plate_q: (0.0, 0.0),
             have_f0: false,
@@ -268,6 +322,7 @@ impl Adaptive {
             e: z(),
             w: z(),
             ice: z(),
+            heat: (0.0, 0.0),
         };
         Adaptive {
             h_next: params.dt_initial,
@@ -278,11 +333,16 @@ impl Adaptive {
             started: false,
             db_last: (0.0, 0.0),
             ice: z(),
+            ahead: None,
+            h_cap: f64::INFINITY,
             ws,
         }
     }
 
-    /// Advances `s` by exactly `dt` [s] in adaptive steps.
+    /// Advances `s` by exactly `dt` [s] in adaptive steps. When the last step passes
+    /// t + dt, `s` receives the interpolated state at t + dt and the integrator keeps its own
+    /// state for the next call, which must continue from the `s` it was handed (a caller that
+    /// edits `s` between calls has its edit overwritten).
     pub fn advance(
         &mut self,
         model: &Model,
@@ -291,6 +351,16 @@ impl Adaptive {
         stats: &mut StepStats,
     ) -> Result<(), SolverError> {
         let t_end = s.time_s + dt;
+        let scale = dt.max(1.0);
+        if let Some(a) = self.ahead.take() {
+            if a.time_s >= t_end - TIME_EPS_REL * scale {
+                self.interpolate_into(model, &a, s, t_end);
+                self.ahead = Some(a);
+                return Ok(());
+            }
+            *s = a;
+        }
+        let t_stop = self.params.t_stop.max(t_end);
         let has_w = model.has_water_state();
         if !self.started {
             self.started = true;
@@ -302,11 +372,11 @@ impl Adaptive {
         }
         let mut failures = 0u32;
         loop {
-            let remaining = t_end - s.time_s;
-            if remaining <= TIME_EPS_REL * dt.max(1.0) {
+            if t_end - s.time_s <= TIME_EPS_REL * scale {
                 break;
             }
-            let hp = self.h_next.min(self.params.dt_max);
+            let remaining = t_stop - s.time_s;
+            let hp = self.h_next.min(self.params.dt_max).min(self.h_cap);
             let h = if hp >= remaining * (1.0 - 1e-9) {
                 remaining
             } else if 2.0 * hp > remaining {
@@ -334,11 +404,20 @@ impl Adaptive {
                     }
                     self.failed_last = false;
                     failures = 0;
+                    self.h_cap *= NEWTON_CAP_GROWTH;
                     self.h_next = if clipped && fac >= 1.0 {
                         (h * fac).max(hp)
                     } else {
                         h * fac
                     };
+                    if s.time_s > t_end + TIME_EPS_REL * scale {
+                        // past the output time: keep the step's state, hand back the
+                        // interpolant at t_end
+                        let a = s.clone();
+                        self.interpolate_into(model, &a, s, t_end);
+                        self.ahead = Some(a);
+                        return Ok(());
+                    }
                     continue;
                 }
                 Ok(a) => {
@@ -350,6 +429,9 @@ impl Adaptive {
                 }
                 Err(f) => {
                     self.h_next = h * FAILURE_SHRINK;
+                    if matches!(f, StepFailure::Newton { .. } | StepFailure::LinearSolver(_)) {
+                        self.h_cap = self.h_cap.min(NEWTON_CAP_FACTOR * h);
+                    }
                     fail_msg = f.to_string();
                 }
             }
@@ -383,6 +465,7 @@ impl Adaptive {
         lv.t = s.time_s;
         lv.e.copy_from_slice(&s.e);
         lv.ice.copy_from_slice(&self.ice);
+        lv.heat = (s.heat_in_bottom_j, s.heat_in_top_j);
         if has_w {
             lv.w.copy_from_slice(&s.w);
         }
@@ -400,6 +483,54 @@ impl Adaptive {
         s.heat_in_top_j += a.db.1;
         self.db_last = a.db;
         s.time_s += h;
+    }
+
+    /// The state at time `tau` inside the last step (from `prev[0].t` to `cur.time_s`, the
+    /// integrator's own state `cur`) into `out`: e, W, I and the cumulative plate heats by the
+    /// Lagrange polynomial through the last three levels (two after the first step), the step's
+    /// own interpolant of the same order as the method; then θ_l = W − I (I kept in [0, W]) and
+    /// T = (e + L I)/C(W, θ_l) from the enthalpy definition. The weights sum to one, so the
+    /// energy and water balances of the interpolated state hold as exactly as at the levels.
+    fn interpolate_into(&self, model: &Model, cur: &State, out: &mut State, tau: f64) {
+        let m = &model.mat;
+        let has_w = model.has_water_state();
+        let (t2, t1, t0) = (cur.time_s, self.prev[0].t, self.prev[1].t);
+        let (l2, l1, l0) = if self.nprev >= 2 {
+            (
+                (tau - t1) * (tau - t0) / ((t2 - t1) * (t2 - t0)),
+                (tau - t2) * (tau - t0) / ((t1 - t2) * (t1 - t0)),
+                (tau - t2) * (tau - t1) / ((t0 - t2) * (t0 - t1)),
+            )
+        } else {
+            let x = (tau - t1) / (t2 - t1);
+            (x, 1.0 - x, 0.0)
+        };
+        let (p1, p0) = (&self.prev[0], &self.prev[1]);
+        // y = y_cur + l1 (y1 − y_cur) + l0 (y0 − y_cur) (l2 = 1 − l1 − l0): a level-constant
+        // value is reproduced exactly
+        let _ = l2;
+        let mix = |a: f64, b: f64, c: f64| a + l1 * (b - a) + l0 * (c - a);
+        out.time_s = tau;
+        out.heat_in_bottom_j = mix(cur.heat_in_bottom_j, p1.heat.0, p0.heat.0);
+        out.heat_in_top_j = mix(cur.heat_in_top_j, p1.heat.1, p0.heat.1);
+        for i in 0..model.net.n {
+            let e = mix(cur.e[i], p1.e[i], p0.e[i]);
+            out.e[i] = e;
+            if has_w {
+                let w = mix(cur.w[i], p1.w[i], p0.w[i]);
+                let ice = mix(self.ice[i], p1.ice[i], p0.ice[i]).clamp(0.0, w.max(0.0));
+                let th = w - ice;
+                out.w[i] = w;
+                out.theta_l[i] = th;
+                out.t[i] = if model.heat {
+                    (e + m.latent * ice) / heat_capacity(m, w, th)
+                } else {
+                    cur.t[i]
+                };
+            } else {
+                out.t[i] = e / m.c_heat_only;
+            }
+        }
     }
 
     /// The rates de/dt, dW/dt and dI/dt of the initial state (for the first step's predictor).
@@ -530,6 +661,8 @@ impl Adaptive {
             }
         }
         ws.e_it.copy_from_slice(&ws.e_p);
+        ws.act.iter_mut().for_each(|a| *a = ACT_UNSET);
+        ws.flips.iter_mut().for_each(|f| *f = 0);
         if has_w {
             ws.w_it.copy_from_slice(&ws.w_p);
             let nfull = ws.full.iter().filter(|&&f| f).count() as u64;
@@ -555,6 +688,7 @@ impl Adaptive {
         };
         let mut conv = false;
         let mut norm = f64::INFINITY;
+        let mut prev_norm = f64::INFINITY;
         let mut it = 0u32;
         loop {
             stats.closure_iterations += close(model, ws, f);
@@ -562,6 +696,7 @@ impl Adaptive {
             // scaled residual (what the conservative update would still change, in units of
             // the error weights) and the block system
             let mut rmax = 0.0f64;
+            let mut rss = 0.0f64;
             for i in 0..n {
                 let v = net.volume[i];
                 let c = ws.cap[i];
@@ -579,6 +714,7 @@ impl Adaptive {
                 ws.rhs[2 * i] = -re / (v * c * wt);
                 ws.rhs[2 * i + 1] = -rw / (v * ww);
                 rmax = rmax.max(ws.rhs[2 * i].abs()).max(ws.rhs[2 * i + 1].abs());
+                rss += ws.rhs[2 * i].powi(2) + ws.rhs[2 * i + 1].powi(2);
             }
             if !rmax.is_finite() {
                 return Err(StepFailure::Newton {
@@ -586,7 +722,8 @@ impl Adaptive {
                     norm: rmax,
                 });
             }
-            if conv && rmax <= RESIDUAL_FRACTION {
+            let rrms = (rss / (2 * n) as f64).sqrt();
+            if conv && rrms <= RESIDUAL_FRACTION && rmax <= RESIDUAL_MAX_FRACTION {
                 break;
             }
             if it >= p.max_newton {
@@ -614,28 +751,49 @@ impl Adaptive {
                 );
                 ws.sys.scale[i] = [sh, sw];
                 let dp = if model.water { ws.dphi[i] } else { 0.0 };
+                // δ ln ĥ = ∂lnĥ/∂T δT + ∂lnĥ/∂(W−θ) (δW − δθ)
+                let (lt, li) = if model.water {
+                    (ws.dlh_t[i], ws.dlh_i[i])
+                } else {
+                    (0.0, 0.0)
+                };
                 ws.sys.amap[i] = [
                     cl[0] * c * wt,
                     cl[1] * ww,
                     dp * cl[2] * c * wt,
                     dp * cl[3] * ww,
+                    (lt * cl[0] - li * cl[2]) * c * wt,
+                    (lt * cl[1] + li * (1.0 - cl[3])) * ww,
                 ];
             }
             // the plate diagonal is constant (set in `new`), the heat conductances too unless
             // the frozen-conductivity factors move them
             let kfr = model.kfr_ratio.is_some();
-            for k in 0..net.col.len() {
-                let pp = net.csr_pair[k] as usize;
-                if kfr {
-                    ws.sys.coef[k][0] = net.h[pp] * ws.kfr[pp];
+            for r in 0..n {
+                for k in net.row_ptr[r] as usize..net.row_ptr[r + 1] as usize {
+                    let pp = net.csr_pair[k] as usize;
+                    if kfr {
+                        ws.sys.coef[k][0] = net.h[pp] * ws.kfr[pp];
+                    }
+                    let cw = ws.cw[pp];
+                    ws.sys.coef[k][1] = cw;
+                    ws.sys.coef[k][2] = if cw > 0.0 {
+                        cw * (ws.phi[net.col[k] as usize] - ws.phi[r])
+                    } else {
+                        0.0
+                    };
                 }
-                ws.sys.coef[k][1] = ws.cw[pp];
             }
             ws.sys.factor(&graph);
+            if let Some(amg) = ws.amg.as_mut() {
+                ws.sys.to_bsr(&graph, &mut amg.levels[0]);
+                amg.update();
+            }
             let info = {
                 let mut op = BlockOperator {
                     sys: &mut ws.sys,
                     graph,
+                    amg: ws.amg.as_mut(),
                 };
                 gmres_in_place(&mut op, &ws.rhs, &mut ws.dx, &p.gmres, &mut ws.gw)?
             };
@@ -667,7 +825,8 @@ impl Adaptive {
                     norm,
                 });
             }
-            conv = norm <= p.newton_frac;
+            conv = newton_converged(norm, prev_norm, p.newton_frac);
+            prev_norm = norm;
         }
         // conservative update from the fluxes at the final iterate, then the closure
         for i in 0..n {
@@ -845,6 +1004,46 @@ fn close(model: &Model, ws: &mut Work, f: f64) -> u64 {
     }
 }
 
+/// The Newton convergence test on the WRMS update norms of this and the previous iteration (in
+/// units of the error tolerance): from the second iteration on, with the contraction rate
+/// ρ = min(‖δ_m‖/‖δ_{m−1}‖, [`NEWTON_RATE_MAX`]), the remaining iteration error is estimated as
+/// ‖δ_m‖ ρ/(1 − ρ) (as in CVODE's BDF Newton test) and compared with `frac`; the first iteration
+/// needs ‖δ_1‖ ≤ `frac` itself.
+#[inline]
+fn newton_converged(norm: f64, prev: f64, frac: f64) -> bool {
+    if prev.is_finite() && prev > 0.0 {
+        let rho = (norm / prev).min(NEWTON_RATE_MAX);
+        norm * rho / (1.0 - rho) <= frac || norm <= 0.1 * frac
+    } else {
+        norm <= frac
+    }
+}
+
+/// Marks an element whose sharp activity has not been evaluated in the current attempt.
+const ACT_UNSET: u8 = 2;
+
+/// The sharp migration activity `a` (0 or 1) of one element at a Newton iterate, with
+/// switch locking: the first [`ACTIVITY_MAX_FLIPS`] flips of an attempt are taken, a further one
+/// is refused and the element keeps its last value for the rest of the attempt. An element in a
+/// sliding mode (active it cools below T_s, inactive it warms above) has no implicit solution on
+/// either side of the switch; locked, Newton converges to a state within the iteration's reach
+/// of T_s (a Filippov selection a ∈ {0, 1} at T ≈ T_s), and the error test judges the step.
+#[inline]
+fn locked_activity(a: f64, last: &mut u8, flips: &mut u8) -> f64 {
+    let now = u8::from(a > 0.0);
+    if *last == ACT_UNSET {
+        *last = now;
+    } else if now != *last {
+        if *flips < ACTIVITY_MAX_FLIPS {
+            *flips += 1;
+            *last = now;
+        } else {
+            return f64::from(*last);
+        }
+    }
+    a
+}
+
 /// θ_old = W − Î of the ice equation, kept in [0, W], and ∂θ_old/∂W.
 #[inline]
 fn old_of(w: f64, i_hat: f64) -> (f64, f64) {
@@ -873,10 +1072,21 @@ fn fluxes(model: &Model, ws: &mut Work) {
     }
     if model.water {
         let (th, t, w, c) = (&ws.th, &ws.t, &ws.w_it, &net.center);
-        let body = |start: usize, phi: &mut [f64], dphi: &mut [f64], half: &mut [f64]| {
+        let dimp = 0.5 * m.imp_f * std::f64::consts::LN_10 * m.rho_w / m.rho_i;
+        let body = |start: usize,
+                    phi: &mut [f64],
+                    dphi: &mut [f64],
+                    half: &mut [f64],
+                    dlt: &mut [f64],
+                    dli: &mut [f64],
+                    act: &mut [u8],
+                    flips: &mut [u8]| {
             for k in 0..phi.len() {
                 let i = start + k;
-                let (a, _) = activity(t[i], m.t_seg, m.seg_width);
+                let (mut a, da) = activity(t[i], m.t_seg, m.seg_width);
+                if m.seg_width <= 0.0 {
+                    a = locked_activity(a, &mut act[k], &mut flips[k]);
+                }
                 if a > 0.0 {
                     let ice = m.ice(w[i], th[i]);
                     half[k] = if ice > 0.0 {
@@ -884,12 +1094,16 @@ fn fluxes(model: &Model, ws: &mut Work) {
                     } else {
                         a
                     };
+                    dlt[k] = da / a;
+                    dli[k] = if ice > 0.0 { dimp } else { 0.0 };
                     let (pv, dp) = head(m, th[i], c[i][2]);
                     phi[k] = pv;
                     dphi[k] = dp;
                 } else {
                     half[k] = 0.0;
                     dphi[k] = 0.0;
+                    dlt[k] = 0.0;
+                    dli[k] = 0.0;
                 }
             }
         };
@@ -899,10 +1113,25 @@ fn fluxes(model: &Model, ws: &mut Work) {
                 .par_chunks_mut(PAR_ELEMS)
                 .zip(ws.dphi.par_chunks_mut(PAR_ELEMS))
                 .zip(ws.half.par_chunks_mut(PAR_ELEMS))
+                .zip(ws.dlh_t.par_chunks_mut(PAR_ELEMS))
+                .zip(ws.dlh_i.par_chunks_mut(PAR_ELEMS))
+                .zip(ws.act.par_chunks_mut(PAR_ELEMS))
+                .zip(ws.flips.par_chunks_mut(PAR_ELEMS))
                 .enumerate()
-                .for_each(|(b, ((p, d), hh))| body(b * PAR_ELEMS, p, d, hh));
+                .for_each(|(b, ((((((p, d), hh), lt), li), ac), fl))| {
+                    body(b * PAR_ELEMS, p, d, hh, lt, li, ac, fl)
+                });
         } else {
-            body(0, &mut ws.phi, &mut ws.dphi, &mut ws.half);
+            body(
+                0,
+                &mut ws.phi,
+                &mut ws.dphi,
+                &mut ws.half,
+                &mut ws.dlh_t,
+                &mut ws.dlh_i,
+                &mut ws.act,
+                &mut ws.flips,
+            );
         }
     }
     let ks = m.k_sat;

@@ -3,24 +3,41 @@
 //!
 //! Unknowns per element i: u_i = (δe_i/(C_i w_T,i), δW_i/w_W,i), the Newton corrections of the
 //! enthalpy density and of the water content in units of their error weights; rows scaled the
-//! same way, so the volume terms become the identity. The matrix is
+//! same way, so the volume terms become the identity. With z_j = Ã_j u_j the element's local
+//! 3 × 2 map from u_j to (δT_j, δφ_j, δ ln ĥ_j) (the linearised phase-change closure, water
+//! retention, and the log of the half-conductance ĥ = a(T) 10^(F θ_ice/2) of the migration
+//! zones and the ice impedance), the matrix is
 //!
-//! (J u)_i = u_i + s_i ⊙ ( Σ_i ⊙ z_i − Σ_{k ∈ row i} c_k ⊙ z_col(k) ),  z_j = Ã_j u_j,
+//! (J u)_i,T = u_i,T + s_i,T ( Σ_i,T z_i,T − Σ_{k ∈ row i} h_k z_col(k),T )
+//! (J u)_i,W = u_i,W + s_i,W ( Σ_i,W z_i,W − Σ_k C_k z_col(k),W − R_i z_i,ĥ − Σ_k Q_k z_col(k),ĥ )
 //!
-//! with Ã_j the element's local 2 × 2 map from u_j to (δT_j, δφ_j) (the linearised phase-change
-//! closure and water retention), c_k = (h_k, C_k) the heat [W/K] and water [m²/s] conductances of
-//! CSR entry k, Σ_i = (Σ_k h_k + h_plate,i, Σ_k C_k) their row sums plus the plate conductance,
-//! and s_i the row scales (γ/(V_i C_i w_T,i), γ/(V_i w_W,i)). Each field's coupling is a weighted graph
-//! Laplacian; the fields meet only inside the 2 × 2 blocks.
+//! with h_k [W/K] and C_k [m²/s] the heat and water conductances of CSR entry k, Q_k [m³/s] its
+//! water flow into row i (a flow Q_ij = C_ij (φ_j − φ_i) with C_ij ∝ ĥ_i ĥ_j has
+//! δQ_ij = C_ij (δφ_j − δφ_i) + Q_ij (δ ln ĥ_i + δ ln ĥ_j)), Σ_i = (Σ_k h_k + h_plate,i,
+//! Σ_k C_k) the row sums plus the plate conductance, R_i = Σ_k Q_k the net inflow, and s_i the
+//! row scales (γ/(V_i C_i w_T,i), γ/(V_i w_W,i)). Each field's coupling is a weighted graph
+//! Laplacian; the fields meet inside the element blocks and through the Q_k ĥ terms.
 //!
 //! Preconditioner: symmetric Gauss–Seidel on the 2 × 2 blocks, M = (D + L) D⁻¹ (D + U),
-//! D_i = I + diag(s_i) diag(Σ_i) Ã_i; rows sorted by column, so each sweep stops at the
-//! diagonal.
+//! D_i = I + diag(s_i) M_i, M_i = (Σ_i,T Ã_i,T ; Σ_i,W Ã_i,W − R_i Ã_i,ĥ); rows sorted by column,
+//! so each sweep stops at the diagonal.
 
+use super::amg::{Amg, Bsr2};
 use super::gmres::Operator;
 
 /// 2 × 2 matrix, row-major [a00, a01, a10, a11].
 pub type Mat2 = [f64; 4];
+/// 3 × 2 matrix, row-major [a00, a01, a10, a11, a20, a21] (an element's local map Ã).
+pub type Mat32 = [f64; 6];
+
+#[inline]
+fn mul32(a: &Mat32, x: [f64; 2]) -> [f64; 3] {
+    [
+        a[0] * x[0] + a[1] * x[1],
+        a[2] * x[0] + a[3] * x[1],
+        a[4] * x[0] + a[5] * x[1],
+    ]
+}
 
 #[inline]
 fn mul2(a: &Mat2, x: [f64; 2]) -> [f64; 2] {
@@ -37,17 +54,19 @@ fn inv2(a: &Mat2) -> Mat2 {
 /// The block matrix (see the module doc) over a CSR graph it borrows.
 #[derive(Clone, Debug, Default)]
 pub struct BlockSystem {
-    /// Conductances (heat [W/K], water [m²/s]) of each CSR entry.
-    pub coef: Vec<[f64; 2]>,
+    /// Per CSR entry: heat conductance h_k [W/K], water conductance C_k [m²/s] (in head units:
+    /// flow per metre of head) and the water flow Q_k into the row's element [m³/s].
+    pub coef: Vec<[f64; 3]>,
     /// Plate conductance of each element's heat row [W/K].
     pub plate: Vec<f64>,
     /// Row scales s_i.
     pub scale: Vec<[f64; 2]>,
-    /// Local maps Ã_i.
-    pub amap: Vec<Mat2>,
+    /// Local maps Ã_i (rows δT, δφ, δ ln ĥ per unit of u_i).
+    pub amap: Vec<Mat32>,
+    dblk: Vec<Mat2>,
     dinv: Vec<Mat2>,
-    z: Vec<[f64; 2]>,
-    rsum: Vec<[f64; 2]>,
+    z: Vec<[f64; 3]>,
+    rsum: Vec<[f64; 3]>,
 }
 
 /// The CSR graph a [`BlockSystem`] acts on (rows sorted by column, no diagonal entries).
@@ -63,13 +82,14 @@ impl BlockSystem {
     /// A system for `n` elements and `nnz` CSR entries (all zero).
     pub fn new(n: usize, nnz: usize) -> Self {
         BlockSystem {
-            coef: vec![[0.0; 2]; nnz],
+            coef: vec![[0.0; 3]; nnz],
             plate: vec![0.0; n],
             scale: vec![[0.0; 2]; n],
-            amap: vec![[0.0; 4]; n],
+            amap: vec![[0.0; 6]; n],
+            dblk: vec![[1.0, 0.0, 0.0, 1.0]; n],
             dinv: vec![[1.0, 0.0, 0.0, 1.0]; n],
-            z: vec![[0.0; 2]; n],
-            rsum: vec![[0.0; 2]; n],
+            z: vec![[0.0; 3]; n],
+            rsum: vec![[0.0; 3]; n],
         }
     }
 
@@ -78,17 +98,48 @@ impl BlockSystem {
     pub fn factor(&mut self, g: &Graph) {
         let n = self.plate.len();
         for i in 0..n {
-            let mut s = [self.plate[i], 0.0];
+            let mut s = [self.plate[i], 0.0, 0.0];
             for k in g.row_ptr[i] as usize..g.row_ptr[i + 1] as usize {
-                s[0] += self.coef[k][0];
-                s[1] += self.coef[k][1];
+                let c = self.coef[k];
+                s[0] += c[0];
+                s[1] += c[1];
+                s[2] += c[2];
             }
             self.rsum[i] = s;
             let (a, sc) = (&self.amap[i], self.scale[i]);
             let r0 = sc[0] * s[0];
-            let r1 = sc[1] * s[1];
-            let d = [1.0 + r0 * a[0], r0 * a[1], r1 * a[2], 1.0 + r1 * a[3]];
+            let (r1, r2) = (sc[1] * s[1], sc[1] * s[2]);
+            let d = [
+                1.0 + r0 * a[0],
+                r0 * a[1],
+                r1 * a[2] - r2 * a[4],
+                1.0 + r1 * a[3] - r2 * a[5],
+            ];
+            self.dblk[i] = d;
             self.dinv[i] = inv2(&d);
+        }
+    }
+}
+
+impl BlockSystem {
+    /// Writes the matrix in explicit 2 × 2 block-CSR form into `m` (on the same graph; call
+    /// after [`BlockSystem::factor`]): diagonal blocks D_i, and for entry k (row i, column j)
+    /// B_k = −diag(s_i) (h_k Ã_j,T ; C_k Ã_j,W + Q_k Ã_j,ĥ).
+    pub fn to_bsr(&self, g: &Graph, m: &mut Bsr2) {
+        let n = self.plate.len();
+        m.diag.copy_from_slice(&self.dblk);
+        for i in 0..n {
+            let sc = self.scale[i];
+            for k in g.row_ptr[i] as usize..g.row_ptr[i + 1] as usize {
+                let a = &self.amap[g.col[k] as usize];
+                let c = self.coef[k];
+                m.off[k] = [
+                    (-sc[0] * c[0] * a[0]) as f32,
+                    (-sc[0] * c[0] * a[1]) as f32,
+                    (-sc[1] * (c[1] * a[2] + c[2] * a[4])) as f32,
+                    (-sc[1] * (c[1] * a[3] + c[2] * a[5])) as f32,
+                ];
+            }
         }
     }
 }
@@ -99,6 +150,9 @@ pub struct BlockOperator<'a> {
     pub sys: &'a mut BlockSystem,
     /// Its graph.
     pub graph: Graph<'a>,
+    /// The AMG preconditioner (its fine level filled by [`BlockSystem::to_bsr`] and updated);
+    /// `None`: block symmetric Gauss–Seidel.
+    pub amg: Option<&'a mut Amg>,
 }
 
 impl Operator for BlockOperator<'_> {
@@ -111,17 +165,17 @@ impl Operator for BlockOperator<'_> {
         let g = &self.graph;
         let n = s.plate.len();
         for j in 0..n {
-            s.z[j] = mul2(&s.amap[j], [x[2 * j], x[2 * j + 1]]);
+            s.z[j] = mul32(&s.amap[j], [x[2 * j], x[2 * j + 1]]);
         }
         for i in 0..n {
             let zi = s.z[i];
             let rs = s.rsum[i];
-            let mut a = [rs[0] * zi[0], rs[1] * zi[1]];
+            let mut a = [rs[0] * zi[0], rs[1] * zi[1] - rs[2] * zi[2]];
             for k in g.row_ptr[i] as usize..g.row_ptr[i + 1] as usize {
                 let zj = s.z[g.col[k] as usize];
                 let c = s.coef[k];
                 a[0] -= c[0] * zj[0];
-                a[1] -= c[1] * zj[1];
+                a[1] -= c[1] * zj[1] + c[2] * zj[2];
             }
             let sc = s.scale[i];
             y[2 * i] = x[2 * i] + sc[0] * a[0];
@@ -130,6 +184,10 @@ impl Operator for BlockOperator<'_> {
     }
 
     fn precondition(&mut self, r: &[f64], out: &mut [f64]) {
+        if let Some(amg) = self.amg.as_deref_mut() {
+            amg.apply(r, out);
+            return;
+        }
         let s = &mut *self.sys;
         let g = &self.graph;
         let n = s.plate.len();
@@ -144,7 +202,7 @@ impl Operator for BlockOperator<'_> {
                 let zj = s.z[j];
                 let c = s.coef[k];
                 a[0] += c[0] * zj[0];
-                a[1] += c[1] * zj[1];
+                a[1] += c[1] * zj[1] + c[2] * zj[2];
             }
             let sc = s.scale[i];
             let y = mul2(
@@ -153,7 +211,7 @@ impl Operator for BlockOperator<'_> {
             );
             out[2 * i] = y[0];
             out[2 * i + 1] = y[1];
-            s.z[i] = mul2(&s.amap[i], y);
+            s.z[i] = mul32(&s.amap[i], y);
         }
         // backward: x_i = y_i + D_i⁻¹ (s_i ⊙ Σ_{j>i} c ⊙ z_j), z_i = Ã_i x_i
         for i in (0..n).rev() {
@@ -166,14 +224,14 @@ impl Operator for BlockOperator<'_> {
                 let zj = s.z[j];
                 let c = s.coef[k];
                 a[0] += c[0] * zj[0];
-                a[1] += c[1] * zj[1];
+                a[1] += c[1] * zj[1] + c[2] * zj[2];
             }
             let sc = s.scale[i];
             let d = mul2(&s.dinv[i], [sc[0] * a[0], sc[1] * a[1]]);
             let x = [out[2 * i] + d[0], out[2 * i + 1] + d[1]];
             out[2 * i] = x[0];
             out[2 * i + 1] = x[1];
-            s.z[i] = mul2(&s.amap[i], x);
+            s.z[i] = mul32(&s.amap[i], x);
         }
     }
 }

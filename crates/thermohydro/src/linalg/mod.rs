@@ -312,5 +312,6 @@ pub fn cg_in_place(
     })
 }
 
+pub mod amg;
 pub mod block;
 pub mod gmres;
