@@ -263,7 +263,7 @@ fn kill_during_the_write_phase_leaves_no_half_written_run() {
                 .unwrap()
                 .file_name()
                 .to_string_lossy()
-                .starts_with("step_"))
+                .starts_with("particles_"))
             .count(),
         121
     );

@@ -57,10 +57,26 @@ fn write_run_produces_all_files_consistent_with_the_result() {
         wp.lines().count(),
         1 + res.water_profile.values.len() + res.water_profile_fine.values.len()
     );
-    assert!(read("temperature_profile.csv").starts_with("height_m,temperature_c\n"));
+    assert!(read("temperature_profile.csv").starts_with("height_m,temperature_c,z_m\n"));
+    // Both height frames: z_m = height_m + the bottom face of summary.json.
+    let z0 = sim.model.net.z_bottom;
+    for line in wp.lines().skip(1) {
+        let f: Vec<f64> = line
+            .split(',')
+            .map(|x| x.parse().unwrap_or(f64::NAN))
+            .collect();
+        assert!((f[3] - (f[1] + z0)).abs() < 1e-12, "{line}");
+    }
+    let positions = read("sensor_positions.csv");
+    assert_eq!(positions.lines().count(), 1 + res.sensor_heights_m.len());
     assert_eq!(read("diagnostics.csv").lines().count(), 6);
     let summary: serde_json::Value = serde_json::from_str(&read("summary.json")).unwrap();
     assert_eq!(summary["scheme"], "implicit");
+    assert_eq!(summary["sample_bottom_z_m"].as_f64().unwrap(), z0);
+    assert_eq!(
+        summary["sample_top_z_m"].as_f64().unwrap(),
+        sim.model.net.z_top
+    );
     assert!(
         (summary["max_water_content_pct"].as_f64().unwrap() - res.max_water_content_pct).abs()
             < 1e-12
@@ -77,8 +93,8 @@ fn write_run_produces_all_files_consistent_with_the_result() {
         "particles and network per snapshot"
     );
     assert!(pvd.contains("timestep=\"1800\""));
-    assert!(pvd.contains("part=\"1\" file=\"snapshots/network_0002.vtp\""));
-    let vtp = std::fs::read(dir.path().join("snapshots/step_0002.vtp")).unwrap();
+    assert!(pvd.contains("part=\"1\" file=\"snapshots/network_0060min.vtp\""));
+    let vtp = std::fs::read(dir.path().join("snapshots/particles_0060min.vtp")).unwrap();
     let vtp = String::from_utf8_lossy(&vtp);
     assert!(vtp.contains(&format!("NumberOfPoints=\"{}\"", packing.particles.len())));
     assert!(vtp.contains("Name=\"theta_i\""));
@@ -132,7 +148,7 @@ fn names(dir: &std::path::Path) -> Vec<String> {
     let mut v: Vec<String> = std::fs::read_dir(dir)
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        // the particle snapshots (each has a contact-network companion `network_NNNN.vtp`)
+        // the particle snapshots (each has a contact-network companion `network_<t>min.vtp`)
         .filter(|n| !n.starts_with("network_"))
         .collect();
     v.sort();
@@ -156,7 +172,7 @@ fn write_run_replaces_an_earlier_run_whole_and_cleans_staging() {
     write_run(&out, &scene, &res, &sim).unwrap();
     assert_eq!(
         names(&out.join("snapshots")),
-        vec!["step_0000.vtp".to_string()],
+        vec!["particles_0060min.vtp".to_string()],
         "only this run's snapshot (the end)"
     );
     let pvd = std::fs::read_to_string(out.join("run.pvd")).unwrap();
@@ -243,7 +259,7 @@ fn a_non_finite_state_stops_the_run_naming_the_particle() {
     assert!(e.contains("top plate heat"), "{e}");
 }
 
-/// Reads `snapshots/step_0002.vtp` and `snapshots/network_0002.vtp` with VTK's own
+/// Reads `snapshots/particles_0060min.vtp` and `snapshots/network_0060min.vtp` with VTK's own
 /// `vtkXMLPolyDataReader` (the `vtk` Python wheel, installed by `.ci/run`) and checks the array
 /// types, the particle ids and plates, the temperatures, and that the network has one line cell
 /// per internal pair between the right points with heat flux h (T_i − T_j).
@@ -259,8 +275,8 @@ def read(p):
     r = vtk.vtkXMLPolyDataReader(); r.SetFileName(p); r.Update()
     if r.GetErrorCode() != 0: raise SystemExit("read error " + p)
     return r.GetOutput()
-a = read(sys.argv[1] + "/snapshots/step_0002.vtp")
-b = read(sys.argv[1] + "/snapshots/network_0002.vtp")
+a = read(sys.argv[1] + "/snapshots/particles_0060min.vtp")
+b = read(sys.argv[1] + "/snapshots/network_0060min.vtp")
 pd = a.GetPointData()
 out = {
   "n": a.GetNumberOfPoints(), "verts": a.GetNumberOfVerts(),
