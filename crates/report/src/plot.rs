@@ -705,7 +705,7 @@ fn f(v: f64) -> String {
 
 /// The font size (at most `size`, at least 60 % of it) at which `text` fits in `room` px.
 fn fit_size(text: &str, size: f64, room: f64) -> f64 {
-    let w = text_width(text, size);
+    let w = text_width(&plain(text), size);
     if w <= room || w <= 0.0 {
         size
     } else {
@@ -939,7 +939,7 @@ fn legend_entries(chart: &Chart) -> Vec<usize> {
 fn legend_size(chart: &Chart, entries: &[usize]) -> (f64, f64) {
     let text = entries
         .iter()
-        .map(|&k| text_width(&chart.series[k].label, LEGEND_SIZE))
+        .map(|&k| text_width(&plain(&chart.series[k].label), LEGEND_SIZE))
         .fold(0.0, f64::max);
     (
         2.0 * LEGEND_PAD + LEGEND_SAMPLE + 6.0 + text,
@@ -975,7 +975,7 @@ fn drawn_samples(chart: &Chart, l: &Layout) -> Vec<(f64, f64)> {
         if l.x.ok(m.x) && l.y.ok(m.y) {
             let (x, y) = (l.x.px(m.x), l.y.px(m.y));
             out.push((x, y));
-            let w = text_width(&m.label, NOTE_SIZE);
+            let w = text_width(&plain(&m.label), NOTE_SIZE);
             for i in 0..=((w / 4.0) as usize) {
                 out.push((x + 8.0 + 4.0 * i as f64, y - 8.0));
             }
@@ -994,7 +994,7 @@ fn drawn_samples(chart: &Chart, l: &Layout) -> Vec<(f64, f64)> {
         .iter()
         .filter(|r| !r.label.is_empty() && l.y.ok(r.value))
     {
-        let w = text_width(&line.label, NOTE_SIZE);
+        let w = text_width(&plain(&line.label), NOTE_SIZE);
         label_box(
             l.plot.x1 - 4.0 - w,
             l.y.px(line.value) - 4.0 - NOTE_SIZE,
@@ -1007,7 +1007,7 @@ fn drawn_samples(chart: &Chart, l: &Layout) -> Vec<(f64, f64)> {
         .iter()
         .filter(|r| !r.label.is_empty() && l.x.ok(r.value))
     {
-        let w = text_width(&line.label, NOTE_SIZE);
+        let w = text_width(&plain(&line.label), NOTE_SIZE);
         label_box(
             l.x.px(line.value) - 4.0 - NOTE_SIZE,
             l.plot.y0 + 6.0,
@@ -1119,7 +1119,7 @@ fn svg_sized(chart_in: &Chart, w: f64, h: f64) -> String {
         "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" viewBox=\"0 0 {w} {h}\" font-family=\"{FONT_FAMILY}\">"
     );
     if !chart.title.is_empty() {
-        let _ = writeln!(s, "<title>{}</title>", esc(&chart.title));
+        let _ = writeln!(s, "<title>{}</title>", esc(&plain(&chart.title)));
     }
     let _ = writeln!(s, "<rect width=\"{w}\" height=\"{h}\" fill=\"#ffffff\"/>");
     let _ = writeln!(
@@ -1202,7 +1202,7 @@ fn svg_sized(chart_in: &Chart, w: f64, h: f64) -> String {
             f(0.5 * (p.x0 + p.x1)),
             f(p.y1 + TICK_LEN + 6.0 + TICK_SIZE * 1.25 + 6.0 + LABEL_SIZE),
             f(fit_size(&chart.x_label, LABEL_SIZE, p.x1 - p.x0 + 20.0)),
-            esc(&chart.x_label)
+            rich(&chart.x_label)
         );
     }
     if !chart.y_label.is_empty() {
@@ -1215,7 +1215,7 @@ fn svg_sized(chart_in: &Chart, w: f64, h: f64) -> String {
             f(fit_size(&chart.y_label, LABEL_SIZE, p.y1 - p.y0 + 20.0)),
             f(x),
             f(y),
-            esc(&chart.y_label)
+            rich(&chart.y_label)
         );
     }
     // Reference lines.
@@ -1235,10 +1235,15 @@ fn svg_sized(chart_in: &Chart, w: f64, h: f64) -> String {
             if !line.label.is_empty() {
                 let _ = write!(
                     notes,
-                    "<text x=\"{}\" y=\"{}\" font-size=\"{NOTE_SIZE}\" text-anchor=\"end\" fill=\"{c}\">{}</text>",
+                    "<text x=\"{}\" y=\"{}\" font-size=\"{NOTE_SIZE}\" text-anchor=\"end\" fill=\"{c}\" stroke=\"#ffffff\" stroke-width=\"3\" paint-order=\"stroke\">{}</text>",
                     f(p.x1 - 4.0),
-                    f(y - 4.0),
-                    esc(&line.label)
+                    // above the line, or below it where the frame would clip the text
+                    f(if y - 4.0 - NOTE_SIZE >= p.y0 {
+                        y - 4.0
+                    } else {
+                        y + 4.0 + NOTE_SIZE
+                    }),
+                    rich(&line.label)
                 );
             }
         }
@@ -1255,15 +1260,17 @@ fn svg_sized(chart_in: &Chart, w: f64, h: f64) -> String {
                 f(p.y1)
             );
             if !line.label.is_empty() {
-                let (tx, ty) = (x - 4.0, p.y0 + 6.0);
+                // Beside the line: the glyphs lie left of the baseline, a subscript or descender
+                // reaches ≈ 3 px right of it, so 7 px keep the text off the dashes.
+                let (tx, ty) = (x - 7.0, p.y0 + 6.0);
                 let _ = write!(
                     notes,
-                    "<text x=\"{}\" y=\"{}\" font-size=\"{NOTE_SIZE}\" text-anchor=\"end\" fill=\"{c}\" transform=\"rotate(-90 {} {})\">{}</text>",
+                    "<text x=\"{}\" y=\"{}\" font-size=\"{NOTE_SIZE}\" text-anchor=\"end\" fill=\"{c}\" stroke=\"#ffffff\" stroke-width=\"3\" paint-order=\"stroke\" transform=\"rotate(-90 {} {})\">{}</text>",
                     f(tx),
                     f(ty),
                     f(tx),
                     f(ty),
-                    esc(&line.label)
+                    rich(&line.label)
                 );
             }
         }
@@ -1341,7 +1348,7 @@ fn svg_sized(chart_in: &Chart, w: f64, h: f64) -> String {
             f(y - 8.0)
         );
         if !m.label.is_empty() {
-            let tw = text_width(&m.label, NOTE_SIZE);
+            let tw = text_width(&plain(&m.label), NOTE_SIZE);
             let right_side = x + 9.0 + tw <= p.x1 - 2.0;
             let (tx, anchor) = if right_side {
                 (x + 9.0, "start")
@@ -1358,7 +1365,7 @@ fn svg_sized(chart_in: &Chart, w: f64, h: f64) -> String {
                 "<text x=\"{}\" y=\"{}\" font-size=\"{NOTE_SIZE}\" text-anchor=\"{anchor}\" fill=\"{c}\" stroke=\"#ffffff\" stroke-width=\"3\" paint-order=\"stroke\">{}</text>",
                 f(tx),
                 f(ty),
-                esc(&m.label)
+                rich(&m.label)
             );
         }
     }
@@ -1409,7 +1416,7 @@ fn svg_sized(chart_in: &Chart, w: f64, h: f64) -> String {
                 "<text class=\"legend-entry\" x=\"{}\" y=\"{}\">{}</text>",
                 f(x0 + LEGEND_SAMPLE + 6.0),
                 f(cy + 0.36 * LEGEND_SIZE),
-                esc(&chart.series[k].label)
+                rich(&chart.series[k].label)
             );
         }
         let _ = writeln!(s, "</g>");
@@ -1422,7 +1429,7 @@ fn svg_sized(chart_in: &Chart, w: f64, h: f64) -> String {
             f(0.5 * w),
             f(12.0 + TITLE_SIZE),
             f(size),
-            esc(&chart.title)
+            rich(&chart.title)
         );
     }
     s.push_str("</svg>\n");
@@ -1496,5 +1503,7 @@ pub fn write_chart(path_stem: &Path, chart: &Chart) -> Result<(), PlotError> {
 
 #[cfg(test)]
 mod gallery;
+mod markup;
+use markup::{plain, rich};
 #[cfg(test)]
 mod tests;

@@ -52,6 +52,9 @@ use serde::Serialize;
 use std::f64::consts::PI;
 use std::fmt::Write as _;
 
+mod structure;
+pub use structure::{OVERLAP_WARN_SHARE, Structure, structure};
+
 /// Parameters of the statistics.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct StatsOptions {
