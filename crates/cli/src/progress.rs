@@ -25,6 +25,8 @@ pub fn log(v: Verbosity, msg: impl AsRef<str>) {
 /// A progress reporter for one long step: `update(done, total, message)`.
 pub struct Progress {
     bar: Option<ProgressBar>,
+    /// The group the bar is drawn in, for lines printed above the group.
+    multi: Option<MultiProgress>,
     verbosity: Verbosity,
     label: String,
     last_log: Instant,
@@ -49,11 +51,11 @@ impl Progress {
     ) -> Progress {
         let on_terminal = std::io::stderr().is_terminal();
         let bar = (verbosity != Verbosity::Quiet && on_terminal).then(|| {
-            let bar = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
-            let bar = match multi {
-                Some(m) => m.add(bar),
-                None => bar,
-            };
+            // Styled while hidden, then shown: a bar in a group gets the group's draw target
+            // only once it is complete (drawn earlier, alone or with the default style, it
+            // would show twice).
+            let bar = ProgressBar::hidden();
+            bar.set_length(total);
             let template =
                 format!("{{prefix:>12}} [{{bar:30}}] {{pos}}/{{len}} {unit} {{msg}} (ETA {{eta}})");
             bar.set_style(
@@ -62,10 +64,17 @@ impl Progress {
                     .progress_chars("=> "),
             );
             bar.set_prefix(label.to_string());
-            bar
+            match multi {
+                Some(m) => m.add(bar),
+                None => {
+                    bar.set_draw_target(ProgressDrawTarget::stderr());
+                    bar
+                }
+            }
         });
         Progress {
             bar,
+            multi: multi.cloned(),
             verbosity,
             label: label.to_string(),
             last_log: Instant::now(),
@@ -95,10 +104,29 @@ impl Progress {
         }
     }
 
-    /// Ends the bar.
+    /// Prints a log line (unless quiet): above the group of bars when the bar is drawn in one,
+    /// so that the group's redraw does not overwrite it, else on stderr.
+    pub fn println(&self, msg: impl AsRef<str>) {
+        if self.verbosity == Verbosity::Quiet {
+            return;
+        }
+        match (&self.bar, &self.multi) {
+            (Some(_), Some(m)) if m.println(msg.as_ref()).is_ok() => {}
+            _ => eprintln!("{}", msg.as_ref()),
+        }
+    }
+
+    /// Ends the bar: a bar alone is cleared; a bar in a group is removed from it (the group
+    /// redraws the others in place, so no line is lost or doubled).
     pub fn finish(self) {
         if let Some(bar) = self.bar {
-            bar.finish_and_clear();
+            match &self.multi {
+                Some(m) => {
+                    bar.finish_and_clear();
+                    m.remove(&bar);
+                }
+                None => bar.finish_and_clear(),
+            }
         }
     }
 }
