@@ -1,0 +1,148 @@
+//! Reads a run directory written by `freeze`, `reproduce` or `sweep` back into
+//! [`RunCurves`] (for `frostdem plot` and `freeze`'s own figures): `sensors.csv`, `front.csv`,
+//! `water_profile.csv`, `temperature_profile.csv`, `summary.json` (the sample's faces) and
+//! `scene.toml` (w₀ and T_f). Columns are found by name, so files with extra columns (or an
+//! older run without `z_m` columns or faces: bottom face taken as z = 0) are read too.
+
+use crate::figures::RunCurves;
+use anyhow::{Context, Result, bail};
+use std::path::Path;
+
+/// A CSV file as its header and rows of numbers (empty field = NaN).
+struct Table {
+    header: Vec<String>,
+    rows: Vec<Vec<f64>>,
+}
+
+impl Table {
+    fn read(path: &Path) -> Result<Table> {
+        let mut r = csv::Reader::from_path(path).with_context(|| format!("{}", path.display()))?;
+        let header: Vec<String> = r
+            .headers()
+            .with_context(|| format!("{}: no header", path.display()))?
+            .iter()
+            .map(str::to_string)
+            .collect();
+        let mut rows = Vec::new();
+        for (k, rec) in r.records().enumerate() {
+            let rec = rec.with_context(|| format!("{}: row {}", path.display(), k + 2))?;
+            let row = rec
+                .iter()
+                .map(|f| {
+                    if f.is_empty() {
+                        Ok(f64::NAN)
+                    } else {
+                        f.parse::<f64>()
+                    }
+                })
+                .collect::<Result<Vec<f64>, _>>()
+                .with_context(|| format!("{}: row {}: not a number", path.display(), k + 2))?;
+            rows.push(row);
+        }
+        Ok(Table { header, rows })
+    }
+
+    fn column(&self, name: &str, path: &Path) -> Result<Vec<f64>> {
+        let Some(k) = self.header.iter().position(|h| h == name) else {
+            bail!("{}: has no column `{name}`", path.display());
+        };
+        Ok(self
+            .rows
+            .iter()
+            .map(|r| r.get(k).copied().unwrap_or(f64::NAN))
+            .collect())
+    }
+}
+
+/// The height [m] of a `sensors.csv` column `T_<h>m_c`.
+fn sensor_height(column: &str) -> Option<f64> {
+    column.strip_prefix("T_")?.strip_suffix("m_c")?.parse().ok()
+}
+
+/// Reads the run in `dir`; `label` names it in overlays.
+pub fn read_run(dir: &Path, label: &str) -> Result<RunCurves> {
+    if !dir.join("summary.json").is_file() {
+        bail!(
+            "{}: is not a run directory (no summary.json; `frostdem freeze --out DIR` writes one)",
+            dir.display()
+        );
+    }
+    let p = dir.join("summary.json");
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&p).with_context(|| format!("{}", p.display()))?)
+            .with_context(|| format!("{}: not JSON", p.display()))?;
+    let bottom = summary["sample_bottom_z_m"].as_f64().unwrap_or(0.0);
+    let top = summary["sample_top_z_m"].as_f64().unwrap_or(f64::NAN);
+
+    let p = dir.join("sensors.csv");
+    let t = Table::read(&p)?;
+    let times_min = t.column("time_min", &p)?;
+    let mut sensors = Vec::new();
+    for name in t.header.iter().skip(1) {
+        if let Some(h) = sensor_height(name) {
+            sensors.push((h, t.column(name, &p)?));
+        }
+    }
+    let p = dir.join("front.csv");
+    let front_height_m = Table::read(&p)?.column("front_height_m", &p)?;
+
+    let p = dir.join("water_profile.csv");
+    let t = Table::read(&p)?;
+    let (slice, h, w) = (
+        t.column("slice_m", &p)?,
+        t.column("height_m", &p)?,
+        t.column("water_content_pct", &p)?,
+    );
+    let coarse_dz = slice.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let fine_dz = slice.iter().copied().fold(f64::INFINITY, f64::min);
+    let (mut water_coarse, mut water_fine) = (Vec::new(), Vec::new());
+    for k in 0..slice.len() {
+        if slice[k] == coarse_dz {
+            water_coarse.push((h[k], w[k]));
+        } else {
+            water_fine.push((h[k], w[k]));
+        }
+    }
+    let p = dir.join("temperature_profile.csv");
+    let t = Table::read(&p)?;
+    let temperature = t
+        .column("height_m", &p)?
+        .into_iter()
+        .zip(t.column("temperature_c", &p)?)
+        .collect();
+
+    let scene: Option<toml::Table> = std::fs::read_to_string(dir.join("scene.toml"))
+        .ok()
+        .and_then(|s| s.parse().ok());
+    let get = |section: &str, key: &str| -> Option<f64> {
+        let v = scene.as_ref()?.get(section)?.get(key)?;
+        v.as_float().or_else(|| v.as_integer().map(|i| i as f64))
+    };
+    let has_water = w.iter().any(|x| x.is_finite());
+    Ok(RunCurves {
+        label: label.to_string(),
+        bottom_z_m: bottom,
+        top_z_m: top,
+        times_min,
+        sensors,
+        front_height_m,
+        water_coarse,
+        water_fine,
+        coarse_slice_m: coarse_dz,
+        fine_slice_m: fine_dz,
+        temperature,
+        initial_water_pct: get("initial", "water_content_pct").filter(|_| has_water),
+        freezing_c: get("phase_change", "freezing_temperature_c"),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::sensor_height;
+
+    #[test]
+    fn sensor_columns_give_their_height() {
+        assert_eq!(sensor_height("T_0.02m_c"), Some(0.02));
+        assert_eq!(sensor_height("time_min"), None);
+    }
+}
