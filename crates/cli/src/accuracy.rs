@@ -320,6 +320,64 @@ pub fn default_implicit_ladder() -> Vec<f64> {
     v
 }
 
+/// The explicit step of `--quick` [s] (the paper's).
+pub const QUICK_EXPLICIT_DT_S: f64 = 2.0;
+
+/// The adaptive tolerances of `--quick`.
+pub const QUICK_ADAPTIVE_LADDER: [f64; 2] = [1e-3, 1e-4];
+
+/// The implicit ladder of `--quick`: the output interval, 1/2 and 1/4 of it (three steps, the
+/// fewest that show an order twice) [s].
+pub fn quick_implicit_ladder(interval_s: f64) -> Vec<f64> {
+    vec![interval_s, interval_s / 2.0, interval_s / 4.0]
+}
+
+/// The run loop ends every step at the next output record, so a step above the output
+/// interval runs as the interval: a ladder of such steps would repeat one run. Refuses them.
+pub fn refuse_above_interval(flag: &str, ladder: Vec<f64>, interval_s: f64) -> Result<Vec<f64>> {
+    let above: Vec<String> = ladder
+        .iter()
+        .filter(|&&dt| dt > interval_s * (1.0 + 1e-12))
+        .map(|dt| format!("{dt}"))
+        .collect();
+    if !above.is_empty() {
+        bail!(
+            "{flag}: {} s above the scene's output interval ({interval_s} s = output.interval_min); \
+             the run loop shortens every step to the interval, so these would repeat the {interval_s} s run; \
+             give steps ≤ {interval_s} s, or raise the interval (--set output.interval_min=…)",
+            above.join(", ")
+        );
+    }
+    Ok(ladder)
+}
+
+/// The default ladder without the steps above the output interval (they would run as the
+/// interval, see [`refuse_above_interval`]), saying which were left out; at least the interval
+/// itself remains.
+pub fn cap_default_ladder(ladder: Vec<f64>, interval_s: f64, v: Verbosity) -> Vec<f64> {
+    let (kept, dropped): (Vec<f64>, Vec<f64>) = ladder
+        .into_iter()
+        .partition(|&dt| dt <= interval_s * (1.0 + 1e-12));
+    let mut kept = kept;
+    if !dropped.is_empty() {
+        if kept.first().is_none_or(|&d| d < interval_s * (1.0 - 1e-12)) {
+            kept.insert(0, interval_s);
+        }
+        log(
+            v,
+            format!(
+                "implicit ladder capped at the output interval ({interval_s} s): {} s left out (they would run as {interval_s} s steps)",
+                dropped
+                    .iter()
+                    .map(|d| format!("{d}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        );
+    }
+    kept
+}
+
 /// Checks a ladder given on the command line: every step finite and > 0; sorted, deduplicated,
 /// largest first. `flag` names the option in the error.
 pub fn check_ladder(flag: &str, v: &[f64]) -> Result<Vec<f64>> {
@@ -743,20 +801,32 @@ fn row_of(role: Role, scheme: Scheme, dt: f64, r: Result<&RunResult, &str>) -> R
 
 /// Runs `frostdem accuracy`.
 pub fn run(a: AccuracyArgs, v: Verbosity) -> Result<()> {
+    let mut scene = load_scene(&a.scene, &a.set, None, None)?;
+    let interval_s = scene.output.interval_min * 60.0;
     let implicit = match &a.implicit_dt {
-        Some(x) => check_ladder("--implicit-dt", x)?,
-        None => default_implicit_ladder(),
+        Some(x) => refuse_above_interval(
+            "--implicit-dt",
+            check_ladder("--implicit-dt", x)?,
+            interval_s,
+        )?,
+        None if a.quick => quick_implicit_ladder(interval_s),
+        None => cap_default_ladder(default_implicit_ladder(), interval_s, v),
     };
     let explicit = match &a.explicit_dt {
-        Some(x) => Some(check_ladder("--explicit-dt", x)?),
+        Some(x) => Some(refuse_above_interval(
+            "--explicit-dt",
+            check_ladder("--explicit-dt", x)?,
+            interval_s,
+        )?),
+        None if a.quick => Some(vec![QUICK_EXPLICIT_DT_S.min(interval_s)]),
         None => None,
     };
     let adaptive = match &a.adaptive_tol {
         Some(x) if x.is_empty() => vec![],
         Some(x) => check_tolerances("--adaptive-tol", x)?,
+        None if a.quick => QUICK_ADAPTIVE_LADDER.to_vec(),
         None => DEFAULT_ADAPTIVE_LADDER.to_vec(),
     };
-    let mut scene = load_scene(&a.scene, &a.set, None, None)?;
     let choice = packing_choice(&scene, &a.scene, a.packing.as_ref())?;
     let (packing, packing_path) = obtain_packing(&choice, &a.cache, v)?;
     let neumann = NeumannCase::detect(&scene, &packing);
@@ -779,20 +849,6 @@ pub fn run(a: AccuracyArgs, v: Verbosity) -> Result<()> {
             packing_path.display()
         )
     })?;
-    let interval_s = interval_min * 60.0;
-    let all: Vec<f64> = implicit
-        .iter()
-        .chain(explicit.iter().flatten())
-        .copied()
-        .collect();
-    if all.iter().any(|&dt| dt > interval_s * (1.0 + 1e-12)) {
-        log(
-            v,
-            format!(
-                "note: steps above the output interval ({interval_s} s) are shortened to it by the run loop; see effective_dt_s"
-            ),
-        );
-    }
     let dt_ref = reference_dt(&implicit);
     log(
         v,

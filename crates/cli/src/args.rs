@@ -26,24 +26,37 @@ pub enum Command {
     /// The main job: the paper's packing (generated or cached) and its three freezing tests
     /// (cold end −5, −7, −10 °C; warm end +1 °C; 40 h), with CSVs, ParaView files, plots and a
     /// report that puts FrostDEM's results beside the paper's.
+    #[command(after_help = crate::help::REPRODUCE)]
     Reproduce(ReproduceArgs),
     /// Generate a packing (or fetch it from the cache) and print where it is and its statistics.
+    #[command(after_help = crate::help::PACK)]
     Pack(PackArgs),
-    /// Run one freezing simulation from a scene file.
+    /// Run one freezing simulation from a scene file; writes its CSVs, ParaView files and
+    /// figures.
+    #[command(after_help = crate::help::FREEZE)]
     Freeze(FreezeArgs),
     /// Packing statistics side by side, one column per packing; for two packings, differences
     /// and Kolmogorov–Smirnov statistics.
+    #[command(after_help = crate::help::STATS)]
     Stats(StatsArgs),
     /// Print a scene: `--default` prints the paper's scene with every parameter and its unit.
+    #[command(after_help = crate::help::SCENE)]
     Scene(SceneArgs),
     /// Validate a scene file without running it.
+    #[command(after_help = crate::help::CHECK)]
     Check(CheckArgs),
     /// Error against run time: a scene run with each scheme at a ladder of time steps against a
     /// converged reference; CSV, table and work–precision plot.
+    #[command(after_help = crate::help::ACCURACY)]
     Accuracy(AccuracyArgs),
     /// Many runs of a scene: parameters as lists or ranges, product or zip, packing seeds; in
     /// parallel here (resumable) or as a Slurm job array; `results.csv` and plots.
+    #[command(after_help = crate::help::SWEEP)]
     Sweep(crate::sweep_args::SweepArgs),
+    /// Figures of finished runs overlaid (front, water and temperature profiles; sensors per
+    /// run): run directories of `freeze`, `reproduce` or `sweep`.
+    #[command(after_help = crate::help::PLOT)]
+    Plot(PlotArgs),
 }
 
 /// Where packings are cached.
@@ -65,8 +78,12 @@ pub enum SchemeArg {
     Adaptive,
     /// Forward Euler, the paper's scheme; sub-steps at its stability limit.
     Explicit,
-    /// Backward Euler for heat with phase change and for water.
+    /// Fixed step, backward Euler for heat with phase change and for water
+    /// (`time.implicit_method = "backward-euler"`).
     Implicit,
+    /// Fixed step, implicit with variable-step BDF2 (`time.scheme = "implicit"`,
+    /// `time.implicit_method = "bdf2"`).
+    Bdf2,
 }
 
 /// `frostdem reproduce`.
@@ -143,7 +160,7 @@ pub struct FreezeArgs {
     /// Packing file to use instead of the scene's `[packing]` section.
     #[arg(long, value_name = "FILE")]
     pub packing: Option<PathBuf>,
-    /// Output directory [default: frostdem-freeze].
+    /// Output directory (replaced whole; see the files below).
     #[arg(long, value_name = "DIR", default_value = "frostdem-freeze")]
     pub out: PathBuf,
     /// Time-integration scheme [default: the scene's].
@@ -152,10 +169,25 @@ pub struct FreezeArgs {
     /// Time step [s] [default: the scene's].
     #[arg(long, value_name = "S")]
     pub dt: Option<f64>,
+    /// Do not draw the run's figures (`plots/`).
+    #[arg(long)]
+    pub no_plots: bool,
     #[command(flatten)]
     pub set: crate::overrides::SetArgs,
     #[command(flatten)]
     pub cache: CacheArgs,
+}
+
+/// `frostdem plot`.
+#[derive(Debug, Args)]
+pub struct PlotArgs {
+    /// Run directories (each with summary.json and the CSVs a run writes).
+    #[arg(required = true, value_name = "DIR")]
+    pub runs: Vec<PathBuf>,
+    /// Output directory for the figures (created if needed; existing figures of the same
+    /// names are replaced).
+    #[arg(long, value_name = "DIR", default_value = "frostdem-plots")]
+    pub out: PathBuf,
 }
 
 /// `frostdem stats`.
@@ -167,12 +199,15 @@ pub struct StatsArgs {
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
-    /// Height of the top of the bottom plate [m] (particles below are plate) [default: the
-    /// paper's proportion, column height / 18: 0.01 m for its 0.18 m column].
+    /// Height of the top of the bottom plate [m] (particles whose centre is below are plate)
+    /// [default: 0.01 m, the face `reproduce` uses, for a column of 0.09 m or more; column
+    /// height / 18 for shorter ones].
     #[arg(long, value_name = "M")]
     pub bottom_plate: Option<f64>,
-    /// Thickness of the top plate [m] (particles above column height minus this are plate)
-    /// [default: the paper's proportion, column height / 9: 0.02 m for its 0.18 m column].
+    /// Thickness of the top plate [m] (particles whose centre is above column height minus
+    /// this are plate) [default: down to the face `reproduce` uses, z = 0.16 m for a column
+    /// within 2 mm of the paper's 0.18 m, else 0.02 m, for a column of 0.09 m or more; column
+    /// height / 9 for shorter ones].
     #[arg(long, value_name = "M")]
     pub top_plate: Option<f64>,
     /// For two packings: exit with code 1 if a Kolmogorov–Smirnov statistic exceeds this
@@ -198,7 +233,7 @@ pub struct SceneArgs {
     pub resolve: Option<PathBuf>,
     #[command(flatten)]
     pub set: crate::overrides::SetArgs,
-    /// Cold-end temperature of the printed scene [°C] [default: −7].
+    /// Cold-end temperature of the printed scene [°C].
     #[arg(long, value_name = "C", default_value_t = -7.0, allow_hyphen_values = true)]
     pub cold_end: f64,
 }
@@ -225,11 +260,12 @@ pub struct AccuracyArgs {
     /// Output directory (accuracy.csv, work-precision.svg/png).
     #[arg(long, value_name = "DIR", default_value = "frostdem-accuracy")]
     pub out: PathBuf,
-    /// Explicit time steps to try [s], comma separated [default: 2 and the stable limit's
-    /// fractions].
+    /// Explicit time steps to try [s], comma separated, each at most the scene's output
+    /// interval [default: 2 and the stable limit's fractions].
     #[arg(long, value_delimiter = ',', value_name = "S,S,...")]
     pub explicit_dt: Option<Vec<f64>>,
-    /// Implicit time steps to try [s], comma separated [default: 10 s to 3600 s by doubling].
+    /// Implicit time steps to try [s], comma separated, each at most the scene's output
+    /// interval [default: 3600 s halved down to 10 s, the steps above the interval left out].
     #[arg(long, value_delimiter = ',', value_name = "S,S,...")]
     pub implicit_dt: Option<Vec<f64>>,
     /// Adaptive-scheme tolerances to try, comma separated: each sets `time.rtol` = TOL,
@@ -237,6 +273,10 @@ pub struct AccuracyArgs {
     /// 1e-5]; an empty value (`--adaptive-tol=`) runs none.
     #[arg(long, value_delimiter = ',', value_name = "TOL,TOL,...", num_args = 0..)]
     pub adaptive_tol: Option<Vec<f64>>,
+    /// A short ladder for small scenes: implicit at the output interval, 1/2 and 1/4 of it,
+    /// explicit at 2 s only, adaptive at 1e-3 and 1e-4 (each unless given by its own option).
+    #[arg(long)]
+    pub quick: bool,
     #[command(flatten)]
     pub set: crate::overrides::SetArgs,
     #[command(flatten)]

@@ -26,6 +26,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Check(a) => crate::commands_run::check(a, v),
         Command::Accuracy(a) => crate::accuracy::run(a, v),
         Command::Sweep(a) => crate::sweep::run(a, v),
+        Command::Plot(a) => crate::commands_run::plot(a, v),
     }
 }
 
@@ -220,5 +221,16 @@ pub fn scheme_of(s: SchemeArg) -> frostdem_thermohydro::Scheme {
         SchemeArg::Explicit => frostdem_thermohydro::Scheme::Explicit,
         SchemeArg::Implicit => frostdem_thermohydro::Scheme::Implicit,
         SchemeArg::Adaptive => frostdem_thermohydro::Scheme::Adaptive,
+        SchemeArg::Bdf2 => frostdem_thermohydro::Scheme::Implicit,
+    }
+}
+
+/// The implicit method a CLI scheme sets (`None`: the scene's stays).
+pub fn implicit_method_of(s: SchemeArg) -> Option<frostdem_thermohydro::scene::ImplicitMethod> {
+    use frostdem_thermohydro::scene::ImplicitMethod;
+    match s {
+        SchemeArg::Implicit => Some(ImplicitMethod::BackwardEuler),
+        SchemeArg::Bdf2 => Some(ImplicitMethod::Bdf2),
+        SchemeArg::Explicit | SchemeArg::Adaptive => None,
     }
 }

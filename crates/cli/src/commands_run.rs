@@ -1,14 +1,13 @@
-//! The commands that run or inspect freezing scenes: `freeze`, `reproduce`, `scene`, `check`.
+//! The commands that run or inspect freezing scenes: `freeze`, `scene`, `check` (and the
+//! helpers `reproduce`, in `crate::reproduce_run`, shares).
 
-use crate::args::{CacheArgs, CheckArgs, FreezeArgs, ReproduceArgs, SceneArgs};
+use crate::args::{CheckArgs, FreezeArgs, SceneArgs};
 use crate::commands::{
     DEFAULT_SEED, PackingChoice, obtain_packing, params_from_generate_table, scheme_of,
 };
 use crate::progress::{Progress, Verbosity, log};
-use crate::reproduce::{PAPER, Test, report_markdown, write_plots};
+pub use crate::reproduce_run::{paper_faces, reproduce};
 use anyhow::{Context, Result};
-use frostdem_format::PackingFile;
-use frostdem_packing::PackingParams;
 use frostdem_thermohydro::{PackingSource, RunResult, Scene, Simulation, output};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -45,7 +44,7 @@ pub fn load_scene(
     Ok(scene)
 }
 
-fn apply_overrides(
+pub(crate) fn apply_overrides(
     scene: &mut Scene,
     path: &Path,
     scheme: Option<crate::args::SchemeArg>,
@@ -53,6 +52,9 @@ fn apply_overrides(
 ) -> Result<()> {
     if let Some(s) = scheme {
         scene.time.scheme = scheme_of(s);
+        if let Some(m) = crate::commands::implicit_method_of(s) {
+            scene.time.implicit_method = m;
+        }
     }
     if let Some(dt) = dt {
         scene.time.dt_s = dt;
@@ -70,7 +72,7 @@ pub fn run_with_progress(sim: &mut Simulation, label: &str, v: Verbosity) -> Res
 }
 
 /// [`run_with_progress`] with the bar in a group of bars shown together.
-fn run_with_progress_in(
+pub(crate) fn run_with_progress_in(
     multi: Option<&indicatif::MultiProgress>,
     sim: &mut Simulation,
     label: &str,
@@ -81,7 +83,7 @@ fn run_with_progress_in(
     let started = Instant::now();
     let result = sim.run(&mut |p| {
         if v == Verbosity::Verbose {
-            eprintln!("{label}: {}", record_line(p));
+            bar.println(format!("{label}: {}", record_line(p)));
         }
         let msg = format!(
             "steps {} (+{} sub, {} retries)",
@@ -93,21 +95,34 @@ fn run_with_progress_in(
             &msg,
         );
     });
-    bar.finish();
-    let result = result?;
-    log(
-        v,
+    let result = match result {
+        Ok(r) => r,
+        Err(e) => {
+            bar.finish();
+            return Err(e.into());
+        }
+    };
+    // The summary goes above the group's other bars, before this bar leaves the group.
+    // The adaptive scheme has no fixed step: its range of steps instead.
+    let step = if result.scheme == frostdem_thermohydro::Scheme::Adaptive.name() {
         format!(
-            "{label}: {} scheme, dt {} s, {} steps, {:.2} s wall ({:.2} s total), energy residual {:.1e}, water residual {:.1e}",
-            result.scheme,
-            result.dt_s,
-            result.stats.steps,
-            result.wall_time_s,
-            started.elapsed().as_secs_f64(),
-            result.energy_residual_rel,
-            result.water_residual_rel
-        ),
-    );
+            "steps {:.3}–{:.0} s",
+            result.stats.min_step_s, result.stats.max_step_s
+        )
+    } else {
+        format!("dt {} s", result.dt_s)
+    };
+    bar.println(format!(
+        "{label}: {} scheme, {step}, {} steps ({} integrator steps), {:.2} s wall ({:.2} s total), energy residual {:.1e}, water residual {:.1e}",
+        result.scheme,
+        result.stats.steps,
+        result.stats.substeps,
+        result.wall_time_s,
+        started.elapsed().as_secs_f64(),
+        result.energy_residual_rel,
+        result.water_residual_rel
+    ));
+    bar.finish();
     Ok(result)
 }
 
@@ -172,9 +187,70 @@ pub fn freeze(a: FreezeArgs, v: Verbosity) -> Result<()> {
         )
     })?;
     let result = run_with_progress(&mut sim, "freeze", v)?;
-    output::write_run(&a.out, &scene, &result, &sim)?;
+    write_run_and_figures(&a.out, &scene, &result, &sim, !a.no_plots)?;
     log(v, format!("results in {}", a.out.display()));
     println!("{}", serde_json::to_string_pretty(&headline(&result))?);
+    Ok(())
+}
+
+/// Writes a run's directory (`output::write_run_with`) and, with `plots`, its figures into its
+/// `plots/`, drawn from the files just written (`crate::run_files`), all or nothing.
+pub fn write_run_and_figures(
+    dir: &Path,
+    scene: &Scene,
+    result: &RunResult,
+    sim: &Simulation,
+    plots: bool,
+) -> Result<()> {
+    let label = dir
+        .file_name()
+        .map_or_else(|| "run".to_string(), |n| n.to_string_lossy().into_owned());
+    output::write_run_with(dir, scene, result, sim, &mut |staging| {
+        if !plots {
+            return Ok(());
+        }
+        let figures = || -> Result<()> {
+            let curves = crate::run_files::read_run(staging, &label)?;
+            crate::figures::write_run_figures(&staging.join("plots"), &curves)
+        };
+        figures().map_err(|e| frostdem_thermohydro::SolverError::Io {
+            path: dir.join("plots"),
+            source: std::io::Error::other(format!("{e:#}")),
+        })
+    })?;
+    Ok(())
+}
+
+/// `frostdem plot DIR [DIR...]`.
+pub fn plot(a: crate::args::PlotArgs, v: Verbosity) -> Result<()> {
+    let mut runs = Vec::new();
+    for dir in &a.runs {
+        let label = dir.file_name().map_or_else(
+            || dir.display().to_string(),
+            |n| n.to_string_lossy().into_owned(),
+        );
+        runs.push(crate::run_files::read_run(dir, &label)?);
+    }
+    // Two runs of the same directory name (e.g. `a/run b/run`): label by the whole path.
+    let mut names: Vec<&str> = runs.iter().map(|r| r.label.as_str()).collect();
+    names.sort_unstable();
+    if names.windows(2).any(|w| w[0] == w[1]) {
+        for (r, dir) in runs.iter_mut().zip(&a.runs) {
+            r.label = dir.display().to_string();
+        }
+    }
+    std::fs::create_dir_all(&a.out).with_context(|| format!("--out {}", a.out.display()))?;
+    let stems = crate::figures::write_overlay_figures(&a.out, &runs)?;
+    log(
+        v,
+        format!(
+            "{} figures of {} runs in {} ({})",
+            stems.len(),
+            runs.len(),
+            a.out.display(),
+            stems.join(", ")
+        ),
+    );
     Ok(())
 }
 
@@ -190,196 +266,6 @@ fn headline(r: &RunResult) -> serde_json::Value {
         "wall_time_s": r.wall_time_s,
         "steps": r.stats.steps,
     })
-}
-
-/// The paper's packing, or the one `--packing` names.
-fn reproduce_packing(
-    packing: Option<&PathBuf>,
-    cache: &CacheArgs,
-    v: Verbosity,
-) -> Result<(PackingFile, PathBuf)> {
-    let choice = match packing {
-        Some(p) => PackingChoice::File(p.clone()),
-        None => PackingChoice::Generate(Box::new(PackingParams::default()), DEFAULT_SEED),
-    };
-    obtain_packing(&choice, cache, v)
-}
-
-/// The paper's plates are the lowest 1 cm and the highest 2 cm of a 0.18 m column. On a packing of
-/// another height (a user's own, or a small test column) the top plate is moved to keep its 2 cm.
-fn adapt_plates(scene: &mut Scene, packing: &PackingFile, v: Verbosity) {
-    let height = packing.container.column_height;
-    if let Some(top) = scene.plates.top.as_mut() {
-        let wanted = height - 0.02;
-        if (top.height_m - wanted).abs() > 0.002 {
-            log(
-                v,
-                format!(
-                    "packing column is {height:.4} m high: top plate moved from z > {} m to z > {wanted:.4} m",
-                    top.height_m
-                ),
-            );
-            top.height_m = wanted;
-        }
-    }
-    // Sensors above the (shorter) sample are dropped: they would see no element.
-    let z_bottom = scene.plates.bottom.as_ref().map_or(0.0, |b| b.height_m);
-    let z_top = scene.plates.top.as_ref().map_or(height, |t| t.height_m);
-    let sample = z_top - z_bottom;
-    let before = scene.output.sensor_heights_m.len();
-    scene
-        .output
-        .sensor_heights_m
-        .retain(|&h| (0.0..=sample).contains(&h));
-    if scene.output.sensor_heights_m.len() < before {
-        log(
-            v,
-            format!(
-                "sample is {sample:.4} m high: {} sensors above it dropped",
-                before - scene.output.sensor_heights_m.len()
-            ),
-        );
-    }
-}
-
-/// Default time step of `frostdem reproduce` [s]: backward Euler at this step runs the three
-/// 40 h tests in a few minutes on 2 cores; `docs/accuracy.md` gives its error against a
-/// converged reference (the paper's explicit 2 s step takes 50 min or more per 40 h test on the default packing here:
-/// a run did 32.1 % in 1002 s, docs/benchmarks.md).
-pub const REPRODUCE_DT_S: f64 = 300.0;
-
-/// `frostdem reproduce`.
-pub fn reproduce(a: ReproduceArgs, v: Verbosity) -> Result<()> {
-    let started = Instant::now();
-    let overrides = a.set.parse()?;
-    if let Some(o) = overrides
-        .iter()
-        .find(|o| o.key.split('.').next() == Some("packing"))
-    {
-        anyhow::bail!(
-            "--set {}: `reproduce` runs the paper's packing or the one --packing names; the packing cannot be set",
-            o.display()
-        );
-    }
-    // Check the overrides before the (possibly minutes-long) packing generation.
-    Scene::paper(-7.0).with_overrides(&overrides, Path::new("(the paper's scene)"))?;
-    let (packing, packing_path) = reproduce_packing(a.packing.as_ref(), &a.cache, v)?;
-    // Validate every scene and build every simulation before anything is written.
-    let mut sims = Vec::new();
-    for row in PAPER {
-        let mut scene = Scene::paper(row.cold_end_c);
-        scene.packing = PackingSource::Path(packing_path.clone());
-        adapt_plates(&mut scene, &packing, v);
-        if let Some(m) = a.minutes {
-            scene.time.duration_h = None;
-            scene.time.duration_min = Some(m);
-        }
-        if !overrides.is_empty() {
-            scene = scene.with_overrides(&overrides, Path::new("(the paper's scene)"))?;
-        }
-        let scheme = a.scheme.or(Some(crate::args::SchemeArg::Adaptive));
-        // the fixed-step schemes take 300 s unless told otherwise; the adaptive one its tolerance
-        let dt =
-            a.dt.or((scheme != Some(crate::args::SchemeArg::Adaptive)).then_some(REPRODUCE_DT_S));
-        apply_overrides(&mut scene, Path::new("(the paper's scene)"), scheme, dt)?;
-        let sim = Simulation::new(&scene, &packing)
-            .with_context(|| format!("the paper's scene at {} °C", row.cold_end_c))?;
-        let dir = a.out.join(format!("cold-end-{}c", -row.cold_end_c as i64));
-        output::check_out_dir(&dir).context("--out")?;
-        sims.push((row, scene, sim));
-    }
-    // The three tests are independent: run them at the same time (the solver's inner loops are
-    // mostly serial, so this is what uses both cores of a small machine).
-    let multi = indicatif::MultiProgress::new();
-    let outcomes: Vec<Result<RunResult>> = std::thread::scope(|scope| {
-        let handles: Vec<_> = sims
-            .iter_mut()
-            .map(|(row, _, sim)| {
-                let label = format!("{} °C", row.cold_end_c);
-                let multi = &multi;
-                // One thread each: the solver's rayon loops would otherwise oversubscribe the
-                // cores three times over (rayon's idle workers spin), which halved throughput.
-                scope.spawn(
-                    move || match rayon::ThreadPoolBuilder::new().num_threads(1).build() {
-                        Ok(pool) => {
-                            pool.install(|| run_with_progress_in(Some(multi), sim, &label, v))
-                        }
-                        Err(_) => run_with_progress_in(Some(multi), sim, &label, v),
-                    },
-                )
-            })
-            .collect();
-        handles
-            .into_iter()
-            .map(|h| {
-                h.join()
-                    .unwrap_or_else(|_| Err(anyhow::anyhow!("a freezing run panicked")))
-            })
-            .collect()
-    });
-    let mut results = Vec::new();
-    for ((row, scene, sim), outcome) in sims.iter().zip(outcomes) {
-        let result =
-            outcome.with_context(|| format!("the paper's scene at {} °C", row.cold_end_c))?;
-        let dir = format!("cold-end-{}c", -row.cold_end_c as i64);
-        output::write_run(&a.out.join(&dir), scene, &result, sim)?;
-        results.push((*row, result, dir));
-    }
-    let tests: Vec<Test> = results
-        .iter()
-        .map(|(row, r, dir)| Test {
-            paper: *row,
-            result: r,
-            dir: dir.clone(),
-        })
-        .collect();
-    let plots = write_plots(&a.out.join("plots"), &tests)?;
-    let total = started.elapsed().as_secs_f64();
-    let first = &tests[0].result;
-    let header = format!(
-        "Packing: `{}` ({} sample elements; network conductivity k_eff = {:.3} W/(m·K), unscaled Hertz {:.4} W/(m·K), factor {:.1}).\n\
-         Scheme: {}, {}, {} min simulated per test. Whole command: {:.1} s on this machine \
-         (`frostdem reproduce`, version {}).\n",
-        packing_path.display(),
-        first.elements,
-        first.k_eff,
-        first.k_eff_hertz,
-        first.conductance_factor,
-        first.scheme,
-        step_description(&sims[0].1, first),
-        first.duration_s / 60.0,
-        total,
-        env!("CARGO_PKG_VERSION"),
-    );
-    let md = report_markdown(&tests, &header, &plots);
-    let report = a.out.join("report.md");
-    frostdem_format::write_atomic(&report, md.as_bytes())
-        .with_context(|| format!("{}: cannot write", report.display()))?;
-    log(
-        v,
-        format!("report: {} ({total:.1} s in all)", report.display()),
-    );
-    Ok(())
-}
-
-/// How a run chose its steps, for reports: the fixed step, or the adaptive tolerances and the
-/// steps taken.
-pub fn step_description(scene: &Scene, r: &RunResult) -> String {
-    let t = &scene.time;
-    if t.scheme == frostdem_thermohydro::Scheme::Adaptive {
-        format!(
-            "local error tolerance rtol {:e}, atol {:e} K (temperature) and {:e} (water), \
-             {} steps of {:.3}–{:.0} s",
-            t.rtol,
-            t.atol_temperature_k,
-            t.atol_water,
-            r.stats.substeps,
-            r.stats.min_step_s,
-            r.stats.max_step_s
-        )
-    } else {
-        format!("time step {} s", t.dt_s)
-    }
 }
 
 /// `frostdem scene --default` and `frostdem scene --resolve FILE`.

@@ -1,9 +1,12 @@
 //! The reproduction report: the paper's figures redrawn from FrostDEM's runs and its Table 4 and
 //! §5.1 statements beside FrostDEM's numbers.
 
-use frostdem_report::plot::{Chart, Marker, PALETTE, RefLine, Series, write_chart};
+use crate::figures::{
+    RunCurves, at_time, freezing_line, front_chart, num, sensor_chart, temperature_chart,
+    water_chart,
+};
+use frostdem_report::plot::{Marker, PALETTE, write_chart};
 use frostdem_thermohydro::RunResult;
-use std::fmt::Write as _;
 use std::path::Path;
 
 /// What the paper reports for one cold-end temperature (Table 4 and §5.1; MODEL.md §1).
@@ -47,16 +50,23 @@ pub const PAPER: [PaperRow; 3] = [
 ];
 
 /// Freezing temperature the paper's §5.1 reads its plateau at [°C].
-const PAPER_T_F_C: f64 = -0.6;
+pub const PAPER_T_F_C: f64 = -0.6;
+
+/// When the paper's 0.10 m sensor reaches T_f at −7 °C (§5.1: "≈ 400 min") [min].
+pub const PAPER_T_F_CROSSING_MIN: f64 = 400.0;
 
 /// One finished test.
 pub struct Test<'a> {
+    /// The resolved scene the test ran.
+    pub scene: &'a frostdem_thermohydro::Scene,
     /// The paper's row it is compared with.
     pub paper: PaperRow,
     /// FrostDEM's run.
     pub result: &'a RunResult,
     /// Directory of the run's files, relative to the report.
     pub dir: String,
+    /// The run's curves for the figures (label: "cold end −7 °C").
+    pub curves: RunCurves,
 }
 
 /// First time [min] at which `temps` (°C over `times_s`) falls to `level` or below, linearly
@@ -88,7 +98,8 @@ pub fn max_change_after(result: &RunResult, from_min: f64) -> f64 {
         .fold(0.0, f64::max)
 }
 
-fn last_front(result: &RunResult) -> Option<f64> {
+/// The front at the last record [m above the bottom face], if there is one.
+pub fn last_front(result: &RunResult) -> Option<f64> {
     result
         .front_height_m
         .last()
@@ -96,37 +107,24 @@ fn last_front(result: &RunResult) -> Option<f64> {
         .filter(|h| h.is_finite())
 }
 
-fn fmt_opt(x: Option<f64>, digits: usize) -> String {
+/// `x` with `digits` decimals, "—" for `None`.
+pub fn fmt_opt(x: Option<f64>, digits: usize) -> String {
     x.map(|v| format!("{v:.digits$}"))
         .unwrap_or_else(|| "—".into())
 }
 
-fn fmt_diff(ours: Option<f64>, theirs: Option<f64>, digits: usize) -> String {
+/// `ours − theirs` signed with `digits` decimals, "—" if either is missing.
+pub fn fmt_diff(ours: Option<f64>, theirs: Option<f64>, digits: usize) -> String {
     match (ours, theirs) {
         (Some(a), Some(b)) => format!("{:+.digits$}", a - b),
         _ => "—".into(),
     }
 }
 
-/// A series over time [min] from values sampled at `times_s` [s].
-fn over_time(times_s: &[f64], values: &[f64]) -> Vec<(f64, f64)> {
-    times_s
-        .iter()
-        .zip(values)
-        .map(|(t, y)| (t / 60.0, *y))
-        .collect()
-}
-
-/// A profile as (value, height) points, height on the vertical axis as in the paper's figures.
-fn along_height(p: &frostdem_thermohydro::Profile) -> Vec<(f64, f64)> {
-    p.heights_m
-        .iter()
-        .zip(&p.values)
-        .map(|(h, v)| (*v, *h))
-        .collect()
-}
-
-/// Writes the four figures (SVG and PNG) into `plots_dir`; returns their file stems.
+/// Writes the four figures (SVG and PNG) into `plots_dir`; returns their file stems. The
+/// run's own charts (`crate::figures`, absolute z) with the paper's values on top: the §5.1
+/// crossing of the 0.10 m sensor (Fig. 7), the −7 °C front at 2400 min (Fig. 8), the Table 4
+/// maxima (Fig. 9).
 pub fn write_plots(plots_dir: &Path, tests: &[Test]) -> anyhow::Result<Vec<String>> {
     let mut stems = Vec::new();
     // Fig. 7: sensor temperatures against time at −7 °C (or the first test).
@@ -134,235 +132,74 @@ pub fn write_plots(plots_dir: &Path, tests: &[Test]) -> anyhow::Result<Vec<Strin
         .iter()
         .find(|t| t.paper.cold_end_c == -7.0)
         .unwrap_or(&tests[0]);
-    let mut chart = Chart::new(
-        format!(
+    let mut chart = sensor_chart(
+        &t7.curves,
+        &format!(
             "Sensor temperatures, cold end {} °C (paper Fig. 7)",
-            t7.paper.cold_end_c
+            num(t7.paper.cold_end_c, 0)
         ),
-        "time [min]",
-        "temperature [°C]",
     );
-    for (h, temps) in t7
-        .result
-        .sensor_heights_m
-        .iter()
-        .zip(&t7.result.sensor_temps_c)
-    {
-        let pts = over_time(&t7.result.times_s, temps);
-        chart.series.push(Series::line(format!("{h:.2} m"), pts));
+    if t7.paper.cold_end_c == -7.0 {
+        chart.markers.push(Marker {
+            x: PAPER_T_F_CROSSING_MIN,
+            y: PAPER_T_F_C,
+            label: format!(
+                "paper: sensor 0.10 m above bottom face (z = {} m) at T_{{f}}, ≈ 400 min",
+                num(0.10 + t7.curves.bottom_z_m, 3)
+            ),
+            color: None,
+        });
     }
-    chart.hlines.push(RefLine {
-        value: PAPER_T_F_C,
-        label: "T_f = −0.6 °C".into(),
-        color: None,
-    });
+    if t7.curves.freezing_c.is_none() {
+        chart.hlines.push(freezing_line(PAPER_T_F_C));
+    }
     write_chart(&plots_dir.join("fig7-sensor-temperatures"), &chart)?;
     stems.push("fig7-sensor-temperatures".to_string());
 
-    // Fig. 8: front height against time for the three tests.
-    let mut chart = Chart::new(
-        "Freezing front (paper Fig. 8)",
-        "time [min]",
-        "front height [m]",
-    );
-    for t in tests {
-        let pts = over_time(&t.result.times_s, &t.result.front_height_m);
-        chart.series.push(Series::line(
-            format!("cold end {} °C", t.paper.cold_end_c),
-            pts,
-        ));
-    }
+    let curves: Vec<&RunCurves> = tests.iter().map(|t| &t.curves).collect();
+    let z0 = tests[0].curves.bottom_z_m;
+    // Fig. 8: front against time for the three tests.
+    let mut chart = front_chart(&curves, "Freezing front (paper Fig. 8)");
     if let Some(f) = PAPER[1].front_end_m {
         chart.markers.push(Marker {
             x: 2400.0,
-            y: f,
-            label: "paper, −7 °C".into(),
-            color: None,
+            y: f + z0,
+            label: format!(
+                "paper, {} °C: ≈ {f} m above bottom face (z = {} m)",
+                num(-7.0, 0),
+                num(f + z0, 3)
+            ),
+            color: Some(PALETTE[1]),
         });
     }
     write_chart(&plots_dir.join("fig8-front"), &chart)?;
     stems.push("fig8-front".to_string());
 
-    // Fig. 9: total water content along the height, with the paper's Table 4 maxima.
-    let mut chart = Chart::new(
-        "Total water content at the end (paper Fig. 9)",
-        "water content [%]",
-        "height [m]",
+    let end = at_time(tests[0].curves.end_min());
+    // Fig. 9: total water content along z, with the paper's Table 4 maxima.
+    let mut chart = water_chart(
+        &curves,
+        &format!("Total water content at {end} (paper Fig. 9)"),
     );
     for (k, t) in tests.iter().enumerate() {
-        // One colour per test for its fine profile, its 1 cm slices and the paper's maximum.
-        let color = PALETTE[k % PALETTE.len()];
-        let pts = along_height(&t.result.water_profile_fine);
-        chart.series.push(
-            Series::line(format!("{} °C, 2 mm slices", t.paper.cold_end_c), pts).with_color(color),
-        );
-        let pts = along_height(&t.result.water_profile);
-        chart.series.push(
-            Series::points(
-                format!("{} °C, 1 cm slices (lab cut)", t.paper.cold_end_c),
-                pts,
-            )
-            .with_color(color),
-        );
         chart.markers.push(Marker {
             x: t.paper.max_water_pct,
-            y: t.paper.max_water_height_m,
-            label: format!("paper max {} °C", t.paper.cold_end_c),
-            color: Some(color),
+            y: t.paper.max_water_height_m + t.curves.bottom_z_m,
+            label: format!("paper max, {} °C", num(t.paper.cold_end_c, 0)),
+            color: Some(PALETTE[k % PALETTE.len()]),
         });
     }
     write_chart(&plots_dir.join("fig9-water-content"), &chart)?;
     stems.push("fig9-water-content".to_string());
 
     // Fig. 10: temperature profiles at the end.
-    let mut chart = Chart::new(
-        "Temperature along the height at the end (paper Fig. 10)",
-        "temperature [°C]",
-        "height [m]",
+    let chart = temperature_chart(
+        &curves,
+        &format!("Temperature along the height at {end} (paper Fig. 10)"),
     );
-    for t in tests {
-        let pts = along_height(&t.result.temperature_profile);
-        chart.series.push(Series::line(
-            format!("cold end {} °C", t.paper.cold_end_c),
-            pts,
-        ));
-    }
-    chart.vlines.push(RefLine {
-        value: PAPER_T_F_C,
-        label: "T_f".into(),
-        color: None,
-    });
     write_chart(&plots_dir.join("fig10-temperature-profile"), &chart)?;
     stems.push("fig10-temperature-profile".to_string());
     Ok(stems)
-}
-
-/// The Markdown report.
-pub fn report_markdown(tests: &[Test], header: &str, plots: &[String]) -> String {
-    let mut md = String::new();
-    let _ = writeln!(
-        md,
-        "# FrostDEM reproduction of the MatDEM unidirectional freezing tests\n"
-    );
-    md.push_str(header);
-    md.push('\n');
-
-    let _ = writeln!(
-        md,
-        "## Table 4: maximum total water content and its height\n"
-    );
-    let _ = writeln!(
-        md,
-        "| cold end [°C] | paper max [%] | FrostDEM max [%] | difference [%] | paper height [m] | FrostDEM height [m] | difference [m] |"
-    );
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|");
-    for t in tests {
-        let r = t.result;
-        let _ = writeln!(
-            md,
-            "| {} | {:.1} | {:.2} | {:+.2} | {:.3} | {:.3} | {:+.3} |",
-            t.paper.cold_end_c,
-            t.paper.max_water_pct,
-            r.max_water_content_pct,
-            r.max_water_content_pct - t.paper.max_water_pct,
-            t.paper.max_water_height_m,
-            r.max_water_height_m,
-            r.max_water_height_m - t.paper.max_water_height_m
-        );
-    }
-
-    let _ = writeln!(md, "\n## Freezing front at the end of the run\n");
-    let _ = writeln!(
-        md,
-        "| cold end [°C] | paper [m] | steady linear profile [m] | FrostDEM [m] | FrostDEM − paper [m] |"
-    );
-    let _ = writeln!(md, "|---|---|---|---|---|");
-    for t in tests {
-        let ours = last_front(t.result);
-        let _ = writeln!(
-            md,
-            "| {} | {} | {:.3} | {} | {} |",
-            t.paper.cold_end_c,
-            fmt_opt(t.paper.front_end_m, 3),
-            t.paper.front_linear_m,
-            fmt_opt(ours, 3),
-            fmt_diff(ours, t.paper.front_end_m, 3)
-        );
-    }
-    let _ = writeln!(
-        md,
-        "\nWith fixed plate temperatures and one conductivity the steady profile is linear, so the front \
-         cannot reach the paper's 0.06 m at −7 °C without a lower frozen conductivity or a plate contact \
-         resistance (MODEL.md §1); the difference is reported, not tuned away."
-    );
-
-    if let Some(t) = tests.iter().find(|t| t.paper.cold_end_c == -7.0) {
-        let r = t.result;
-        let _ = writeln!(md, "\n## §5.1 at −7 °C\n");
-        let _ = writeln!(md, "| statement | paper | FrostDEM |");
-        let _ = writeln!(md, "|---|---|---|");
-        let idx = r
-            .sensor_heights_m
-            .iter()
-            .position(|h| (h - 0.10).abs() < 1e-9);
-        let cross =
-            idx.and_then(|k| first_crossing_min(&r.times_s, &r.sensor_temps_c[k], PAPER_T_F_C));
-        let _ = writeln!(
-            md,
-            "| sensor at 0.10 m reaches T_f = −0.6 °C | ≈ 400 min | {} min |",
-            fmt_opt(cross, 0)
-        );
-        let first = r
-            .sensor_heights_m
-            .iter()
-            .cloned()
-            .fold(f64::NEG_INFINITY, f64::max);
-        let k_top = r.sensor_heights_m.iter().position(|h| *h == first);
-        let cross_top =
-            k_top.and_then(|k| first_crossing_min(&r.times_s, &r.sensor_temps_c[k], PAPER_T_F_C));
-        let _ = writeln!(
-            md,
-            "| the sensor at {first:.2} m freezes first | yes | reaches T_f at {} min |",
-            fmt_opt(cross_top, 0)
-        );
-        let _ = writeln!(
-            md,
-            "| stable period 1800–2400 min | \"only minimal changes\" | largest sensor change {:.3} K |",
-            max_change_after(r, 1800.0)
-        );
-        let _ = writeln!(
-            md,
-            "| rapid cooling to ≈ 400 min | yes | largest sensor change 0–400 min {:.2} K, 400–1800 min {:.2} K |",
-            change_between(r, 0.0, 400.0),
-            change_between(r, 400.0, 1800.0)
-        );
-    }
-
-    let _ = writeln!(md, "\n## Balances and cost\n");
-    let _ = writeln!(
-        md,
-        "| cold end [°C] | energy residual (rel.) | water residual (rel.) | wall time [s] | integrator steps | files |"
-    );
-    let _ = writeln!(md, "|---|---|---|---|---|---|");
-    for t in tests {
-        let r = t.result;
-        let _ = writeln!(
-            md,
-            "| {} | {:.2e} | {:.2e} | {:.2} | {} | [{}]({}/) |",
-            t.paper.cold_end_c,
-            r.energy_residual_rel,
-            r.water_residual_rel,
-            r.wall_time_s,
-            r.stats.substeps,
-            t.dir,
-            t.dir
-        );
-    }
-    let _ = writeln!(md, "\n## Figures\n");
-    for stem in plots {
-        let _ = writeln!(md, "![{stem}](plots/{stem}.png)\n");
-    }
-    md
 }
 
 /// Largest change [K] of any sensor between two times [min].

@@ -6,8 +6,8 @@ use crate::args::StatsArgs;
 use anyhow::{Context, Result};
 use frostdem_format::PackingFile;
 use frostdem_report::stats::{
-    PackingStats, StatsOptions, compare, contact_slab_means, network_profile_chart,
-    packing_stats as base_stats, render_text,
+    OVERLAP_WARN_SHARE, PackingStats, StatsOptions, compare, contact_slab_means,
+    network_profile_chart, packing_stats as base_stats, render_text, structure,
 };
 use frostdem_thermohydro::network::{Network, NetworkParams, conductivity_profile, contact_radii};
 use std::path::Path;
@@ -17,8 +17,13 @@ use std::path::Path;
 /// (`hertz-paper`, unscaled, so that packings can be compared; the calibration factor that
 /// `hertz-calibrated` would apply is reported too).
 ///
-/// Plates default to the paper's proportions of the column (bottom 1/18, top 1/9 of its height:
-/// 0.01 m and 0.02 m of 0.18 m), so short test columns have plates too.
+/// Plates default to the faces `reproduce` uses ([`crate::commands_run::paper_faces`]), so
+/// that the sample counted here is the one a reproduction runs; `bottom_plate` is the bottom
+/// face's z [m], `top_plate` the top plate's thickness below the column height [m].
+///
+/// Also adds porosity, void ratio, the touching-only coordination and the overlap shares
+/// (`frostdem_report::stats::structure`), and warns on stderr about overlaps above
+/// [`OVERLAP_WARN_SHARE`] of the smaller radius.
 pub fn packing_stats(
     packing: &PackingFile,
     path: &Path,
@@ -26,8 +31,9 @@ pub fn packing_stats(
     top_plate: Option<f64>,
 ) -> Result<PackingStats> {
     let height = packing.container.column_height;
-    let bottom_plate = bottom_plate.unwrap_or(height / 18.0);
-    let top_plate = top_plate.unwrap_or(height / 9.0);
+    let (face_bottom, face_top) = crate::commands_run::paper_faces(height);
+    let bottom_plate = bottom_plate.unwrap_or(face_bottom);
+    let top_plate = top_plate.unwrap_or(height - face_top);
     let opt = StatsOptions {
         z_bottom_plate: bottom_plate,
         top_plate_gap: top_plate,
@@ -40,6 +46,37 @@ pub fn packing_stats(
     let mut stats =
         base_stats(&name, packing, &opt).with_context(|| format!("{}", path.display()))?;
     let top = height - top_plate;
+    let st = structure(packing, bottom_plate, top, stats.sample_solid_fraction);
+    stats.add_scalar("porosity n = 1 − solid fraction (sample)", "-", st.porosity);
+    stats.add_scalar("void ratio e = n/(1 − n) (sample)", "-", st.void_ratio);
+    stats.add_scalar(
+        "Z touching only (overlap ≥ 0)",
+        "-",
+        st.touching_coordination,
+    );
+    stats.add_scalar(
+        "largest overlap / smaller radius",
+        "-",
+        st.max_overlap_share,
+    );
+    stats.add_scalar(
+        format!(
+            "contacts with overlap > {:.0} % of smaller radius",
+            100.0 * OVERLAP_WARN_SHARE
+        ),
+        "-",
+        st.large_overlaps as f64,
+    );
+    if st.large_overlaps > 0 {
+        eprintln!(
+            "warning: {}: {} contacts overlap by more than {:.0} % of the smaller radius (largest {:.3} mm = {:.0} %); not a packing of nearly rigid spheres (wrong unit, not at rest?)",
+            path.display(),
+            st.large_overlaps,
+            100.0 * OVERLAP_WARN_SHARE,
+            1e3 * st.max_overlap_m,
+            100.0 * st.max_overlap_share
+        );
+    }
     let params = NetworkParams {
         bottom_below_m: Some(bottom_plate),
         top_above_m: Some(top),
@@ -163,10 +200,10 @@ pub fn run(a: &StatsArgs) -> Result<()> {
 /// the plates at the paper's proportions of the column (as in [`packing_stats`]) and the
 /// solver's default network parameters.
 pub fn write_packing_vtk(packing: &PackingFile, dir: &Path) -> Result<()> {
-    let height = packing.container.column_height;
+    let (bottom, top) = crate::commands_run::paper_faces(packing.container.column_height);
     let params = NetworkParams {
-        bottom_below_m: Some(height / 18.0),
-        top_above_m: Some(height - height / 9.0),
+        bottom_below_m: Some(bottom),
+        top_above_m: Some(top),
         ..NetworkParams::default()
     };
     frostdem_thermohydro::output::write_packing_vtk(dir, packing, &params)?;

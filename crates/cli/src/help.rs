@@ -1,0 +1,115 @@
+//! The text after each command's options in `--help` (clap `after_help`): the files the command
+//! writes and examples to copy. Kept apart from `args.rs` so that the argument definitions stay
+//! short.
+
+/// `frostdem reproduce`.
+pub const REPRODUCE: &str = "\
+Writes (into --out):
+  cold-end-5c/, cold-end-7c/, cold-end-10c/   one run directory per test, as `freeze` writes
+  plots/fig7-sensor-temperatures, fig8-front, fig9-water-content, fig10-temperature-profile
+                                              (.svg and .png; the paper's values overlaid)
+  report.md                                   FrostDEM beside the paper's Table 4 and §5.1
+
+Examples:
+  frostdem reproduce
+  frostdem reproduce --packing target/default-packing.json --out repro
+  frostdem reproduce --scheme implicit --dt 300 --minutes 600";
+
+/// `frostdem pack`.
+pub const PACK: &str = "\
+Writes: the packing into the cache (printed path), --out FILE (JSON) if given, and with
+--vtk DIR: DIR/packing.vtp and DIR/network.vtp. Prints the packing's statistics.
+
+Examples:
+  frostdem pack
+  frostdem pack --seed 7 --out packing.json
+  frostdem pack --import spheres.txt --out imported.json --vtk paraview/";
+
+/// `frostdem freeze`.
+pub const FREEZE: &str = "\
+Writes (into --out, all or nothing):
+  sensors.csv              time_min, one column T_<height>m_c per sensor [°C]
+  sensor_positions.csv     each sensor's height above the bottom face, absolute z_m, the faces
+  front.csv                time_min, front_height_m, front_z_m
+  water_profile.csv        slice_m, height_m, water_content_pct, z_m (final, 1 cm and 2 mm)
+  temperature_profile.csv  height_m, temperature_c, z_m (final, fine slices)
+  diagnostics.csv          balances, extremes, counters per record (time_min)
+  summary.json             headline numbers, sample faces (sample_bottom_z_m, sample_top_z_m)
+  scene.toml               the resolved scene, every parameter documented
+  run.pvd, snapshots/      ParaView: particles_<t>min.vtp, network_<t>min.vtp (time in s)
+  plots/                   sensors, front, water-profile, temperature-profile (.svg, .png);
+                           not with --no-plots
+Heights: height_m is above the sample's bottom face, z_m is absolute (packing, ParaView).
+
+Examples:
+  frostdem scene --default > my.toml && frostdem freeze --scene my.toml --out run
+  frostdem freeze --scene my.toml --packing packing.json --scheme bdf2 --dt 300
+  frostdem freeze --scene my.toml --set plates.top.temperature_c=-10 --no-plots";
+
+/// `frostdem plot`.
+pub const PLOT: &str = "\
+Writes (into --out): front, water-profile, temperature-profile with one curve (set) per run,
+and sensors-<run> per run (.svg and .png). A run directory is what `freeze`, `reproduce`
+(cold-end-*c/) or `sweep` (runs/<hash>/) write.
+
+Examples:
+  frostdem plot run-a run-b --out compare
+  frostdem plot frostdem-reproduce/cold-end-*c --out repro-overlay
+  frostdem plot my-sweep/runs/* --out sweep-plots";
+
+/// `frostdem stats`.
+pub const STATS: &str = "\
+Definitions (docs/packing.md, \"Statistics\"):
+  sample        particles whose centre lies between the plate faces (defaults below)
+  Z             mean contacts per sample particle, every contact of the packing file (surface
+                gap up to the file's gap tolerance, 30 µm for generated packings)
+  Z touching    the same counting only touching contacts (overlap ≥ 0)
+  rattler       a sample particle with fewer than 4 (= d + 1) contacts, removed repeatedly
+                with its contacts until none is left; plate particles never are
+  porosity n    1 − solid fraction between the plate faces; void ratio e = n / (1 − n)
+  overlap warning  a contact whose overlap exceeds 10 % of the smaller radius is counted
+                and reported (a larger share is not a rigid-sphere packing)
+Writes: nothing unless --plots DIR (profile_<name>.svg/.png).
+
+Examples:
+  frostdem stats packing.json
+  frostdem stats a.json b.json --ks-tolerance 0.1
+  frostdem stats packing.json --json --plots stats-plots";
+
+/// `frostdem scene`.
+pub const SCENE: &str = "\
+Writes: the scene on stdout (TOML, every parameter with its unit and default).
+
+Examples:
+  frostdem scene --default > my.toml
+  frostdem scene --default --cold-end -10
+  frostdem scene --resolve my.toml --set time.scheme=explicit";
+
+/// `frostdem check`.
+pub const CHECK: &str = "\
+Writes: nothing; exit code 0 if the scene is valid (and its packing file fits it), 2 otherwise.
+
+Examples:
+  frostdem check my.toml
+  frostdem check my.toml --set output.interval_min=5";
+
+/// `frostdem accuracy`.
+pub const ACCURACY: &str = "\
+Writes (into --out): accuracy.csv (one row per run: errors against the reference, wall time,
+steps), work-precision.svg and .png. Steps above the scene's output interval are refused
+(the run loop would shorten them to the interval); the default ladder stops at it.
+
+Examples:
+  frostdem accuracy --scene fixtures/scenes/accuracy-tiny.toml --quick
+  frostdem accuracy --scene my.toml --implicit-dt 600,300,150 --adaptive-tol=
+  frostdem accuracy --scene my.toml --explicit-dt 2,1 --out acc";
+
+/// `frostdem sweep`.
+pub const SWEEP: &str = "\
+Writes (into --out): sweep.json (the run list), runs/<hash>/ (one run directory each, as
+`freeze` writes without plots), results.csv, plots/.
+
+Examples:
+  frostdem sweep fixtures/sweep-tiny.toml --jobs 2
+  frostdem sweep my-sweep.toml --slurm --partition short --time 30:00
+  frostdem sweep collect my-sweep-sweep && frostdem plot my-sweep-sweep/runs/* --out cmp";

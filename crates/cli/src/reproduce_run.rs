@@ -1,0 +1,272 @@
+//! `frostdem reproduce`: the paper's three tests on one packing, run at the same time, then the
+//! report and figures (`crate::reproduce`).
+
+use crate::args::{CacheArgs, ReproduceArgs};
+use crate::commands::{DEFAULT_SEED, PackingChoice, obtain_packing};
+use crate::commands_run::{apply_overrides, run_with_progress_in};
+use crate::figures::RunCurves;
+use crate::progress::{Verbosity, log};
+use crate::report_md::report_markdown;
+use crate::reproduce::{PAPER, PaperRow, Test, write_plots};
+use anyhow::{Context, Result};
+use frostdem_format::PackingFile;
+use frostdem_thermohydro::scene::ImplicitMethod;
+use frostdem_thermohydro::{PackingSource, RunResult, Scene, Simulation, output};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// The paper's packing, or the one `--packing` names.
+fn reproduce_packing(
+    packing: Option<&PathBuf>,
+    cache: &CacheArgs,
+    v: Verbosity,
+) -> Result<(PackingFile, PathBuf)> {
+    let choice = match packing {
+        Some(p) => PackingChoice::File(p.clone()),
+        None => PackingChoice::Generate(Box::default(), DEFAULT_SEED),
+    };
+    obtain_packing(&choice, cache, v)
+}
+
+/// The top face `reproduce` puts on a column `height` [m] high: the paper's z = 0.16 m while the
+/// column is within 2 mm of the paper's 0.18 m, else 2 cm below the column's top (the paper's
+/// top plate thickness).
+pub fn reproduce_top_face(height: f64) -> f64 {
+    const PAPER_TOP: f64 = 0.16;
+    let wanted = height - 0.02;
+    if (PAPER_TOP - wanted).abs() > 0.002 {
+        wanted
+    } else {
+        PAPER_TOP
+    }
+}
+
+/// The sample's faces (bottom z, top z) [m] that `stats`, `pack` and `pack --vtk` assume for a
+/// column `height` [m] high: those `reproduce` runs (bottom face z = 0.01 m, top face
+/// [`reproduce_top_face`]) for a column of at least 0.09 m (half the paper's), so that their
+/// sample counts agree; for shorter columns the paper's proportions (bottom 1/18, top plate 1/9
+/// of the height), which leave a sample in any column.
+pub fn paper_faces(height: f64) -> (f64, f64) {
+    if height >= 0.09 {
+        (0.01, reproduce_top_face(height))
+    } else {
+        (height / 18.0, height - height / 9.0)
+    }
+}
+
+/// The paper's plates are the lowest 1 cm and the highest 2 cm of a 0.18 m column. On a packing of
+/// another height (a user's own, or a small test column) the top plate is moved to keep its 2 cm
+/// ([`reproduce_top_face`]); `say` logs the move (once for the three tests).
+fn adapt_plates(scene: &mut Scene, packing: &PackingFile, v: Verbosity, say: bool) {
+    let height = packing.container.column_height;
+    if let Some(top) = scene.plates.top.as_mut() {
+        let wanted = reproduce_top_face(height);
+        if wanted != top.height_m {
+            if say {
+                log(
+                    v,
+                    format!(
+                        "packing column is {height:.4} m high: top plate moved from z > {} m to z > {wanted:.4} m (every test)",
+                        top.height_m
+                    ),
+                );
+            }
+            top.height_m = wanted;
+        }
+    }
+    // Sensors above the (shorter) sample are dropped: they would see no element.
+    let z_bottom = scene.plates.bottom.as_ref().map_or(0.0, |b| b.height_m);
+    let z_top = scene.plates.top.as_ref().map_or(height, |t| t.height_m);
+    let sample = z_top - z_bottom;
+    let before = scene.output.sensor_heights_m.len();
+    scene
+        .output
+        .sensor_heights_m
+        .retain(|&h| (0.0..=sample).contains(&h));
+    if scene.output.sensor_heights_m.len() < before && say {
+        log(
+            v,
+            format!(
+                "sample is {sample:.4} m high: {} sensors above it dropped (every test)",
+                before - scene.output.sensor_heights_m.len()
+            ),
+        );
+    }
+}
+
+/// Default time step of `frostdem reproduce` [s]: backward Euler at this step runs the three
+/// 40 h tests in a few minutes on 2 cores; `docs/accuracy.md` gives its error against a
+/// converged reference (the paper's explicit 2 s step takes 50 min or more per 40 h test on the default packing here:
+/// a run did 32.1 % in 1002 s, docs/benchmarks.md).
+pub const REPRODUCE_DT_S: f64 = 300.0;
+
+/// One test prepared: the paper's row, its resolved scene and the simulation.
+type Prepared = (PaperRow, Scene, Simulation);
+
+/// `frostdem reproduce`.
+pub fn reproduce(a: ReproduceArgs, v: Verbosity) -> Result<()> {
+    let started = Instant::now();
+    let overrides = a.set.parse()?;
+    if let Some(o) = overrides
+        .iter()
+        .find(|o| o.key.split('.').next() == Some("packing"))
+    {
+        anyhow::bail!(
+            "--set {}: `reproduce` runs the paper's packing or the one --packing names; the packing cannot be set",
+            o.display()
+        );
+    }
+    // Check the overrides before the (possibly minutes-long) packing generation.
+    Scene::paper(-7.0).with_overrides(&overrides, Path::new("(the paper's scene)"))?;
+    let (packing, packing_path) = reproduce_packing(a.packing.as_ref(), &a.cache, v)?;
+    let mut sims = prepare(&a, &overrides, &packing, &packing_path, v)?;
+    let outcomes = run_concurrently(&mut sims, v);
+    let mut results = Vec::new();
+    for ((row, scene, sim), outcome) in sims.iter().zip(outcomes) {
+        let result =
+            outcome.with_context(|| format!("the paper's scene at {} °C", row.cold_end_c))?;
+        let dir = format!("cold-end-{}c", -row.cold_end_c as i64);
+        crate::commands_run::write_run_and_figures(&a.out.join(&dir), scene, &result, sim, true)?;
+        results.push((*row, result, dir));
+    }
+    let tests: Vec<Test> = results
+        .iter()
+        .zip(&sims)
+        .map(|((row, r, dir), (_, scene, sim))| Test {
+            paper: *row,
+            scene,
+            result: r,
+            dir: dir.clone(),
+            curves: RunCurves::from_run(
+                format!("cold end {} °C", crate::figures::num(row.cold_end_c, 0)),
+                r,
+                scene,
+                sim,
+            ),
+        })
+        .collect();
+    let plots = write_plots(&a.out.join("plots"), &tests)?;
+    let total = started.elapsed().as_secs_f64();
+    let first = &tests[0].result;
+    let net = &sims[0].2.model.net;
+    let header = format!(
+        "Packing: `{}`: {} sample elements (particles whose centre lies between the sample's \
+         faces z = {:.3} m and z = {:.3} m; `frostdem stats` counts the same sample by default); \
+         network conductivity k_eff = {:.3} W/(m·K), unscaled Hertz {:.4} W/(m·K), factor {:.1}.\n\n\
+         Scheme: {}, {}, {} min simulated per test. Whole command: {:.1} s on this machine \
+         (`frostdem reproduce`, version {}).\n",
+        packing_path.display(),
+        first.elements,
+        net.z_bottom,
+        net.z_top,
+        first.k_eff,
+        first.k_eff_hertz,
+        first.conductance_factor,
+        first.scheme,
+        step_description(&sims[0].1, first),
+        first.duration_s / 60.0,
+        total,
+        env!("CARGO_PKG_VERSION"),
+    );
+    let md = report_markdown(&tests, &header, &plots);
+    let report = a.out.join("report.md");
+    frostdem_format::write_atomic(&report, md.as_bytes())
+        .with_context(|| format!("{}: cannot write", report.display()))?;
+    log(
+        v,
+        format!("report: {} ({total:.1} s in all)", report.display()),
+    );
+    Ok(())
+}
+
+/// Validates every test's scene and builds every simulation before anything runs or is written.
+fn prepare(
+    a: &ReproduceArgs,
+    overrides: &[frostdem_thermohydro::Override],
+    packing: &PackingFile,
+    packing_path: &Path,
+    v: Verbosity,
+) -> Result<Vec<Prepared>> {
+    let mut sims = Vec::new();
+    for (k, row) in PAPER.iter().enumerate() {
+        let mut scene = Scene::paper(row.cold_end_c);
+        scene.packing = PackingSource::Path(packing_path.to_path_buf());
+        adapt_plates(&mut scene, packing, v, k == 0);
+        if let Some(m) = a.minutes {
+            scene.time.duration_h = None;
+            scene.time.duration_min = Some(m);
+        }
+        if !overrides.is_empty() {
+            scene = scene.with_overrides(overrides, Path::new("(the paper's scene)"))?;
+        }
+        let scheme = a.scheme.or(Some(crate::args::SchemeArg::Adaptive));
+        // the fixed-step schemes take 300 s unless told otherwise; the adaptive one its tolerance
+        let dt =
+            a.dt.or((scheme != Some(crate::args::SchemeArg::Adaptive)).then_some(REPRODUCE_DT_S));
+        apply_overrides(&mut scene, Path::new("(the paper's scene)"), scheme, dt)?;
+        let sim = Simulation::new(&scene, packing)
+            .with_context(|| format!("the paper's scene at {} °C", row.cold_end_c))?;
+        let dir = a.out.join(format!("cold-end-{}c", -row.cold_end_c as i64));
+        output::check_out_dir(&dir).context("--out")?;
+        sims.push((*row, scene, sim));
+    }
+    Ok(sims)
+}
+
+/// Runs the tests at the same time (they are independent and the solver's inner loops are
+/// mostly serial, so this is what uses both cores of a small machine), one progress bar each
+/// in one group.
+fn run_concurrently(sims: &mut [Prepared], v: Verbosity) -> Vec<Result<RunResult>> {
+    let multi = indicatif::MultiProgress::new();
+    std::thread::scope(|scope| {
+        let handles: Vec<_> = sims
+            .iter_mut()
+            .map(|(row, _, sim)| {
+                let label = format!("{} °C", crate::figures::num(row.cold_end_c, 0));
+                let multi = &multi;
+                // One thread each: the solver's rayon loops would otherwise oversubscribe the
+                // cores three times over (rayon's idle workers spin), which halved throughput.
+                scope.spawn(
+                    move || match rayon::ThreadPoolBuilder::new().num_threads(1).build() {
+                        Ok(pool) => {
+                            pool.install(|| run_with_progress_in(Some(multi), sim, &label, v))
+                        }
+                        Err(_) => run_with_progress_in(Some(multi), sim, &label, v),
+                    },
+                )
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| {
+                h.join()
+                    .unwrap_or_else(|_| Err(anyhow::anyhow!("a freezing run panicked")))
+            })
+            .collect()
+    })
+}
+
+/// How a run chose its steps, for reports: the fixed step, or the adaptive tolerances and the
+/// steps taken.
+pub fn step_description(scene: &Scene, r: &RunResult) -> String {
+    let t = &scene.time;
+    if t.scheme == frostdem_thermohydro::Scheme::Adaptive {
+        format!(
+            "local error tolerance rtol {:e}, atol {:e} K (temperature) and {:e} (water), \
+             {} steps of {:.3}–{:.0} s",
+            t.rtol,
+            t.atol_temperature_k,
+            t.atol_water,
+            r.stats.substeps,
+            r.stats.min_step_s,
+            r.stats.max_step_s
+        )
+    } else {
+        let method = match (t.scheme, t.implicit_method) {
+            (frostdem_thermohydro::Scheme::Implicit, ImplicitMethod::Bdf2) => " (BDF2)",
+            (frostdem_thermohydro::Scheme::Implicit, _) => " (backward Euler)",
+            _ => "",
+        };
+        format!("time step {} s{method}", t.dt_s)
+    }
+}
