@@ -261,9 +261,9 @@ fn reproduce_writes_the_report_and_plots() {
     let report = std::fs::read_to_string(env.path("rep/report.md")).unwrap();
     for needle in [
         "Table 4",
-        "| -5 | 25.2 |",
-        "| -7 | 24.3 |",
-        "| -10 | 22.7 |",
+        "| \u{2212}5 | 25.2 |",
+        "| \u{2212}7 | 24.3 |",
+        "| \u{2212}10 | 22.7 |",
         "§5.1",
     ] {
         assert!(report.contains(needle), "report lacks {needle}:\n{report}");
