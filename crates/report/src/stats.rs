@@ -1401,7 +1401,12 @@ fn build_table(stats: &[PackingStats]) -> Table {
         "sample_solid_fraction",
     );
     section(&mut rows, "coordination (sample)");
-    push_scalar(&mut rows, "mean Z", "-", "coordination_mean");
+    push_scalar(
+        &mut rows,
+        "mean Z (all contacts, gaps ≤ tolerance)",
+        "-",
+        "coordination_mean",
+    );
     push_scalar(
         &mut rows,
         "mean Z without rattlers",
