@@ -92,11 +92,12 @@ pub struct ReproduceArgs {
     /// Output directory (one sub-directory per test, plus `report.md` and `plots/`).
     #[arg(long, value_name = "DIR", default_value = "frostdem-reproduce")]
     pub out: PathBuf,
-    /// Time-integration scheme for the three runs [default: implicit].
+    /// Time-integration scheme for the three runs [default: adaptive, at the scene's
+    /// tolerances].
     #[arg(long, value_enum)]
     pub scheme: Option<SchemeArg>,
-    /// Time step [s] [default: 300; the explicit scheme sub-steps below it at its stability
-    /// limit].
+    /// Time step of the fixed-step schemes [s] [default: 300; the explicit scheme sub-steps
+    /// below it at its stability limit; the adaptive scheme chooses its own steps].
     #[arg(long, value_name = "S")]
     pub dt: Option<f64>,
     /// A packing file to use instead of the paper's generated packing.

@@ -144,7 +144,7 @@ pub fn write_plots(plots_dir: &Path, tests: &[Test]) -> anyhow::Result<Vec<Strin
             x: PAPER_T_F_CROSSING_MIN,
             y: PAPER_T_F_C,
             label: format!(
-                "paper: sensor 0.10 m above bottom face (z = {} m) at T_{{f}}, ≈ 400 min",
+                "paper: 0.10 m sensor (z = {} m) at T_{{f}} ≈ 400 min",
                 num(0.10 + t7.curves.bottom_z_m, 3)
             ),
             color: None,

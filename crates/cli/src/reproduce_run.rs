@@ -94,8 +94,9 @@ fn adapt_plates(scene: &mut Scene, packing: &PackingFile, v: Verbosity, say: boo
     }
 }
 
-/// Default time step of `frostdem reproduce` [s]: backward Euler at this step runs the three
-/// 40 h tests in a few minutes on 2 cores; `docs/accuracy.md` gives its error against a
+/// Default time step of `frostdem reproduce` with a fixed-step scheme (`--scheme implicit`,
+/// `bdf2`, `explicit`) [s]: backward Euler at this step runs the three 40 h tests in a few
+/// minutes on 2 cores; `docs/accuracy.md` gives its error against a
 /// converged reference (the paper's explicit 2 s step takes 50 min or more per 40 h test on the default packing here:
 /// a run did 32.1 % in 1002 s, docs/benchmarks.md).
 pub const REPRODUCE_DT_S: f64 = 300.0;

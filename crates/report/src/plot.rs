@@ -1349,11 +1349,14 @@ fn svg_sized(chart_in: &Chart, w: f64, h: f64) -> String {
         );
         if !m.label.is_empty() {
             let tw = text_width(&plain(&m.label), NOTE_SIZE);
-            let right_side = x + 9.0 + tw <= p.x1 - 2.0;
-            let (tx, anchor) = if right_side {
+            // Right of the point if it fits, else left of it if that fits, else as far right
+            // as the plot area allows (never cut at the image's edge).
+            let (tx, anchor) = if x + 9.0 + tw <= p.x1 - 2.0 {
                 (x + 9.0, "start")
-            } else {
+            } else if x - 9.0 - tw >= p.x0 + 2.0 {
                 (x - 9.0, "end")
+            } else {
+                ((p.x1 - 2.0 - tw).max(p.x0 + 2.0), "start")
             };
             let ty = if y - 9.0 - NOTE_SIZE > p.y0 {
                 y - 9.0

@@ -323,3 +323,27 @@ fn chart_json_round_trip_with_defaults() {
     assert_eq!(c.series[0].style, Style::Line);
     assert!(render_svg(&c).contains(">a</text>"));
 }
+
+/// A marker label too long for either side of its point stays inside the image, and labels
+/// with `_{…}` get a subscript.
+#[test]
+fn long_marker_labels_stay_in_the_image_and_subscripts_render() {
+    let mut chart = Chart::new("t", "x", "y");
+    chart
+        .series
+        .push(Series::line("s", vec![(0.0, 0.0), (100.0, 1.0)]));
+    let label = "a label far too long for either side of the point it marks, T_{f}";
+    chart.markers.push(Marker {
+        x: 12.0,
+        y: 0.5,
+        label: label.into(),
+        color: None,
+    });
+    let svg = render_svg(&chart);
+    let notes = &svg[svg.find("<g class=\"notes\">").unwrap()..];
+    let text = &notes[notes.find("<text x=\"").unwrap() + 9..];
+    let x: f64 = text[..text.find('"').unwrap()].parse().unwrap();
+    assert!(x >= 0.0, "label starts inside the image: x = {x}");
+    assert!(notes.contains("text-anchor=\"start\""));
+    assert!(notes.contains("<tspan baseline-shift=\"sub\""), "{notes}");
+}
