@@ -33,14 +33,16 @@
 
 use crate::args::AccuracyArgs;
 use crate::commands::obtain_packing;
+mod ladder;
 use crate::commands_run::{load_scene, packing_choice, run_with_progress};
 use crate::progress::{Verbosity, log};
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use frostdem_format::PackingFile;
 use frostdem_report::plot::{Chart, Series, write_chart};
 use frostdem_thermohydro::scene::{CurveKind, ImplicitMethod, Scene, Scheme};
 use frostdem_thermohydro::verification::neumann_lambda;
 use frostdem_thermohydro::{RunResult, Simulation};
+pub use ladder::*;
 use std::fmt::Write as _;
 
 /// What a run is for.
@@ -307,47 +309,6 @@ pub fn fill_orders(rows: &mut [RunRow]) {
             rows[w[1]].order = p;
         }
     }
-}
-
-/// Default implicit ladder: 3600 s halved down to ≥ 10 s (3600, 1800, …, 14.0625 s).
-pub fn default_implicit_ladder() -> Vec<f64> {
-    let mut v = vec![];
-    let mut dt = 3600.0;
-    while dt >= 10.0 {
-        v.push(dt);
-        dt *= 0.5;
-    }
-    v
-}
-
-/// Checks a ladder given on the command line: every step finite and > 0; sorted, deduplicated,
-/// largest first. `flag` names the option in the error.
-pub fn check_ladder(flag: &str, v: &[f64]) -> Result<Vec<f64>> {
-    if v.is_empty() {
-        bail!("{flag}: give at least one time step");
-    }
-    for &x in v {
-        if !(x.is_finite() && x > 0.0) {
-            bail!("{flag}: time step {x} s is invalid; every step must be a finite number > 0");
-        }
-    }
-    let mut s = v.to_vec();
-    s.sort_by(|a, b| b.total_cmp(a));
-    s.dedup();
-    Ok(s)
-}
-
-/// Checks an adaptive tolerance ladder: every value finite and in (0, 1); sorted largest first.
-pub fn check_tolerances(flag: &str, v: &[f64]) -> Result<Vec<f64>> {
-    for &x in v {
-        if !(x > 0.0 && x < 1.0) {
-            bail!("{flag}: tolerance {x} is invalid; every tolerance must lie in (0, 1)");
-        }
-    }
-    let mut s = v.to_vec();
-    s.sort_by(|a, b| b.total_cmp(a));
-    s.dedup();
-    Ok(s)
 }
 
 /// The reference step dt_ref [s]: a quarter of the smallest implicit ladder step. The reference
@@ -690,9 +651,6 @@ pub fn apply_tolerance(scene: &mut Scene, tol: f64) {
     scene.time.atol_water = tol;
 }
 
-/// Default adaptive ladder (tolerances, see [`apply_tolerance`]).
-pub const DEFAULT_ADAPTIVE_LADDER: [f64; 3] = [1e-3, 1e-4, 1e-5];
-
 fn row_of(role: Role, scheme: Scheme, dt: f64, r: Result<&RunResult, &str>) -> RunRow {
     let (dt, rtol) = if scheme == Scheme::Adaptive {
         (f64::NAN, dt)
@@ -743,20 +701,9 @@ fn row_of(role: Role, scheme: Scheme, dt: f64, r: Result<&RunResult, &str>) -> R
 
 /// Runs `frostdem accuracy`.
 pub fn run(a: AccuracyArgs, v: Verbosity) -> Result<()> {
-    let implicit = match &a.implicit_dt {
-        Some(x) => check_ladder("--implicit-dt", x)?,
-        None => default_implicit_ladder(),
-    };
-    let explicit = match &a.explicit_dt {
-        Some(x) => Some(check_ladder("--explicit-dt", x)?),
-        None => None,
-    };
-    let adaptive = match &a.adaptive_tol {
-        Some(x) if x.is_empty() => vec![],
-        Some(x) => check_tolerances("--adaptive-tol", x)?,
-        None => DEFAULT_ADAPTIVE_LADDER.to_vec(),
-    };
     let mut scene = load_scene(&a.scene, &a.set, None, None)?;
+    let interval_s = scene.output.interval_min * 60.0;
+    let (implicit, explicit, adaptive) = ladders(&a, interval_s, v)?;
     let choice = packing_choice(&scene, &a.scene, a.packing.as_ref())?;
     let (packing, packing_path) = obtain_packing(&choice, &a.cache, v)?;
     let neumann = NeumannCase::detect(&scene, &packing);
@@ -779,20 +726,6 @@ pub fn run(a: AccuracyArgs, v: Verbosity) -> Result<()> {
             packing_path.display()
         )
     })?;
-    let interval_s = interval_min * 60.0;
-    let all: Vec<f64> = implicit
-        .iter()
-        .chain(explicit.iter().flatten())
-        .copied()
-        .collect();
-    if all.iter().any(|&dt| dt > interval_s * (1.0 + 1e-12)) {
-        log(
-            v,
-            format!(
-                "note: steps above the output interval ({interval_s} s) are shortened to it by the run loop; see effective_dt_s"
-            ),
-        );
-    }
     let dt_ref = reference_dt(&implicit);
     log(
         v,

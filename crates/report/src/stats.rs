@@ -52,6 +52,9 @@ use serde::Serialize;
 use std::f64::consts::PI;
 use std::fmt::Write as _;
 
+mod structure;
+pub use structure::{OVERLAP_WARN_SHARE, Structure, structure};
+
 /// Parameters of the statistics.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct StatsOptions {
@@ -1398,7 +1401,12 @@ fn build_table(stats: &[PackingStats]) -> Table {
         "sample_solid_fraction",
     );
     section(&mut rows, "coordination (sample)");
-    push_scalar(&mut rows, "mean Z", "-", "coordination_mean");
+    push_scalar(
+        &mut rows,
+        "mean Z (all contacts, gaps ≤ tolerance)",
+        "-",
+        "coordination_mean",
+    );
     push_scalar(
         &mut rows,
         "mean Z without rattlers",
