@@ -26,9 +26,9 @@
 //! err = ‖c (y − y_pred)‖ in the weighted RMS norm with weights w = atol + rtol |y| per
 //! component (T in K, W and I in volume fraction). A step is accepted when err ≤ 1; the next
 //! step is h · clamp(0.9 err^(−1/(p+1)), 0.2, 2), p the order. Steps do not stop at output
-//! times: a step that passes one hands the caller the method's interpolant there (Lagrange
-//! through the last three levels, [`Adaptive::advance`]); only the run's end is landed on
-//! (the last steps before it stretched or split).
+//! times: a step that passes one hands the caller the linear interpolant between the step's
+//! two levels there ([`Adaptive::advance`]); only the run's end is landed on (the last steps
+//! before it stretched or split).
 //!
 //! Newton: the update test extrapolates the contraction rate (CVODE's test), and the RMS of
 //! the scaled residual must be small too ([`RESIDUAL_FRACTION`]); a sharp migration switch
@@ -115,8 +115,13 @@ pub const NEWTON_FRACTION: f64 = 0.1;
 /// error test reject steps, 0.1 cost 9 % more Newton iterations for no change in the answer).
 pub const RESIDUAL_FRACTION: f64 = 0.3;
 /// And every element's scaled residual below this [-] (a single stiff, drying element must not
-/// leave Newton far from its solution).
-pub const RESIDUAL_MAX_FRACTION: f64 = 100.0;
+/// leave Newton far from its solution). 10: on the paper's −7 °C scene with k_ph = ∞ (40 h)
+/// 100 took 911 steps with 141 Newton failures, 10 took 736 with 100.
+pub const RESIDUAL_MAX_FRACTION: f64 = 10.0;
+/// The residual test also passes when every element's scaled residual is below this [-]
+/// (whatever the RMS): with equilibrium phase change many elements of the mushy zone keep
+/// residuals of a few tenths that Newton no longer reduces.
+pub const RESIDUAL_ELEMENT_FRACTION: f64 = 1.0;
 /// Largest contraction rate the Newton convergence test extrapolates with [-].
 pub const NEWTON_RATE_MAX: f64 = 0.9;
 /// Flips of an element's sharp migration activity allowed in one attempted step before it is
@@ -486,39 +491,31 @@ impl Adaptive {
     }
 
     /// The state at time `tau` inside the last step (from `prev[0].t` to `cur.time_s`, the
-    /// integrator's own state `cur`) into `out`: e, W, I and the cumulative plate heats by the
-    /// Lagrange polynomial through the last three levels (two after the first step), the step's
-    /// own interpolant of the same order as the method; then θ_l = W − I (I kept in [0, W]) and
-    /// T = (e + L I)/C(W, θ_l) from the enthalpy definition. The weights sum to one, so the
-    /// energy and water balances of the interpolated state hold as exactly as at the levels.
+    /// integrator's own state `cur`) into `out`: e, W, I and the cumulative plate heats
+    /// interpolated linearly between the step's two levels, y = y_n + x (y_{n+1} − y_n),
+    /// x = (τ − t_n)/h; then θ_l = W − I and T = (e + L I)/C(W, θ_l) from the enthalpy
+    /// definition. A convex combination of two states: the balances hold as exactly as at the
+    /// levels, θ_l and I stay in [0, W], and since C is linear in (W, θ_l) the interpolated T is
+    /// a C-weighted mean of the two levels' temperatures, so no record leaves the bounds the
+    /// steps keep (the quadratic through three levels overshot by 1.5e-3 K on the thawing case
+    /// of tests/stability.rs). The interpolation error, h²/8 |y''|, is below the step's local
+    /// error wherever steps are long (near steady state).
     fn interpolate_into(&self, model: &Model, cur: &State, out: &mut State, tau: f64) {
         let m = &model.mat;
         let has_w = model.has_water_state();
-        let (t2, t1, t0) = (cur.time_s, self.prev[0].t, self.prev[1].t);
-        let (l2, l1, l0) = if self.nprev >= 2 {
-            (
-                (tau - t1) * (tau - t0) / ((t2 - t1) * (t2 - t0)),
-                (tau - t2) * (tau - t0) / ((t1 - t2) * (t1 - t0)),
-                (tau - t2) * (tau - t1) / ((t0 - t2) * (t0 - t1)),
-            )
-        } else {
-            let x = (tau - t1) / (t2 - t1);
-            (x, 1.0 - x, 0.0)
-        };
-        let (p1, p0) = (&self.prev[0], &self.prev[1]);
-        // y = y_cur + l1 (y1 − y_cur) + l0 (y0 − y_cur) (l2 = 1 − l1 − l0): a level-constant
-        // value is reproduced exactly
-        let _ = l2;
-        let mix = |a: f64, b: f64, c: f64| a + l1 * (b - a) + l0 * (c - a);
+        let lv = &self.prev[0];
+        let x = (tau - lv.t) / (cur.time_s - lv.t);
+        // y_n + x (y_{n+1} − y_n): a level-constant value is reproduced exactly
+        let mix = |a: f64, b: f64| b + x * (a - b);
         out.time_s = tau;
-        out.heat_in_bottom_j = mix(cur.heat_in_bottom_j, p1.heat.0, p0.heat.0);
-        out.heat_in_top_j = mix(cur.heat_in_top_j, p1.heat.1, p0.heat.1);
+        out.heat_in_bottom_j = mix(cur.heat_in_bottom_j, lv.heat.0);
+        out.heat_in_top_j = mix(cur.heat_in_top_j, lv.heat.1);
         for i in 0..model.net.n {
-            let e = mix(cur.e[i], p1.e[i], p0.e[i]);
+            let e = mix(cur.e[i], lv.e[i]);
             out.e[i] = e;
             if has_w {
-                let w = mix(cur.w[i], p1.w[i], p0.w[i]);
-                let ice = mix(self.ice[i], p1.ice[i], p0.ice[i]).clamp(0.0, w.max(0.0));
+                let w = mix(cur.w[i], lv.w[i]);
+                let ice = mix(self.ice[i], lv.ice[i]);
                 let th = w - ice;
                 out.w[i] = w;
                 out.theta_l[i] = th;
@@ -723,7 +720,9 @@ impl Adaptive {
                 });
             }
             let rrms = (rss / (2 * n) as f64).sqrt();
-            if conv && rrms <= RESIDUAL_FRACTION && rmax <= RESIDUAL_MAX_FRACTION {
+            let small = (rrms <= RESIDUAL_FRACTION && rmax <= RESIDUAL_MAX_FRACTION)
+                || rmax <= RESIDUAL_ELEMENT_FRACTION;
+            if conv && small {
                 break;
             }
             if it >= p.max_newton {

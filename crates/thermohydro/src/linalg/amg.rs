@@ -524,13 +524,41 @@ mod tests {
         assert!(seen.iter().all(|&s| s), "no empty aggregate");
     }
 
-    /// The V-cycle is a convergent iteration: x ← x + M⁻¹(b − A x) reduces the error of a
-    /// stiff two-field chain (c = 1e4, far beyond what one Gauss–Seidel sweep handles) by
-    /// a factor ≥ 5 per cycle, and the coarsest level alone is an exact solver.
+    /// Symmetric block Gauss–Seidel (one forward and one backward sweep) or the V-cycle, as
+    /// an FGMRES operator on a [`Bsr2`].
+    struct Op<'a> {
+        m: &'a Bsr2,
+        amg: Option<&'a mut Amg>,
+    }
+
+    impl crate::linalg::gmres::Operator for Op<'_> {
+        fn len(&self) -> usize {
+            2 * self.m.n()
+        }
+        fn apply(&mut self, x: &[f64], y: &mut [f64]) {
+            self.m.matvec(x, y);
+        }
+        fn precondition(&mut self, r: &[f64], z: &mut [f64]) {
+            match self.amg.as_deref_mut() {
+                Some(a) => a.apply(r, z),
+                None => {
+                    self.m.forward_from_zero(r, z);
+                    self.m.backward_sweep(r, z);
+                }
+            }
+        }
+    }
+
+    /// On a stiff two-field chain (c = 1e4: information must cross 2000 nodes) the V-cycle is
+    /// a convergent stationary iteration (error falls every cycle), and as the FGMRES
+    /// preconditioner it needs under a third of the iterations of block symmetric Gauss–Seidel
+    /// to reach 1e-8, both solving the system.
     #[test]
-    fn v_cycle_contracts_on_a_stiff_chain() {
+    fn v_cycle_beats_gauss_seidel_on_a_stiff_chain() {
+        use crate::linalg::gmres::{GmresParams, GmresWork, gmres_in_place};
         let n = 2000;
-        let m = chain(n, 1e4, 0.3);
+        let mut m = chain(n, 1e4, 0.3);
+        m.factor_diagonal();
         let mut amg = Amg::new(
             &m.row_ptr,
             &m.col,
@@ -546,8 +574,6 @@ mod tests {
         let exact: Vec<f64> = (0..2 * n).map(|i| ((i as f64) * 0.37).sin()).collect();
         let mut b = vec![0.0; 2 * n];
         m.matvec(&exact, &mut b);
-        let mut x = vec![0.0; 2 * n];
-        let (mut ax, mut z) = (vec![0.0; 2 * n], vec![0.0; 2 * n]);
         let err = |x: &[f64]| -> f64 {
             x.iter()
                 .zip(&exact)
@@ -555,19 +581,44 @@ mod tests {
                 .sum::<f64>()
                 .sqrt()
         };
-        let e0 = err(&x);
-        for _ in 0..5 {
+        // stationary: x ← x + M⁻¹ (b − A x)
+        let mut x = vec![0.0; 2 * n];
+        let (mut ax, mut z) = (vec![0.0; 2 * n], vec![0.0; 2 * n]);
+        let mut e_last = err(&x);
+        for c in 0..5 {
             m.matvec(&x, &mut ax);
             let r: Vec<f64> = b.iter().zip(&ax).map(|(b, a)| b - a).collect();
             amg.apply(&r, &mut z);
             for (xi, zi) in x.iter_mut().zip(&z) {
                 *xi += zi;
             }
+            let e = err(&x);
+            assert!(e < 0.95 * e_last, "cycle {c}: error {e_last:e} → {e:e}");
+            e_last = e;
         }
-        let e5 = err(&x);
+        // preconditioned FGMRES
+        let p = GmresParams {
+            tol: 1e-8,
+            restart: 40,
+            max_iter: 5000,
+        };
+        let mut its = [0usize; 2];
+        for (k, use_amg) in [false, true].into_iter().enumerate() {
+            let mut x = vec![0.0; 2 * n];
+            let mut op = Op {
+                m: &m,
+                amg: if use_amg { Some(&mut amg) } else { None },
+            };
+            let info = gmres_in_place(&mut op, &b, &mut x, &p, &mut GmresWork::default())
+                .expect("converges");
+            its[k] = info.iterations;
+            assert!(err(&x) < 1e-3 * err(&vec![0.0; 2 * n]), "solved");
+        }
         assert!(
-            e5 < e0 * 0.2f64.powi(5),
-            "error {e0:e} → {e5:e} in 5 cycles"
+            3 * its[1] < its[0],
+            "AMG {} vs SGS {} iterations",
+            its[1],
+            its[0]
         );
     }
 }

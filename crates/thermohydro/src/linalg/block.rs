@@ -18,9 +18,10 @@
 //! row scales (γ/(V_i C_i w_T,i), γ/(V_i w_W,i)). Each field's coupling is a weighted graph
 //! Laplacian; the fields meet inside the element blocks and through the Q_k ĥ terms.
 //!
-//! Preconditioner: symmetric Gauss–Seidel on the 2 × 2 blocks, M = (D + L) D⁻¹ (D + U),
-//! D_i = I + diag(s_i) M_i, M_i = (Σ_i,T Ã_i,T ; Σ_i,W Ã_i,W − R_i Ã_i,ĥ); rows sorted by column,
-//! so each sweep stops at the diagonal.
+//! Preconditioner: symmetric Gauss–Seidel on the 2 × 2 blocks of the matrix without its Q ĥ
+//! terms (R_i has either sign and can make a diagonal block singular), M = (D + L) D⁻¹ (D + U),
+//! D_i = I + diag(s_i) M_i, M_i = (Σ_i,T Ã_i,T ; Σ_i,W Ã_i,W); rows sorted by column, so each
+//! sweep stops at the diagonal.
 
 use super::amg::{Amg, Bsr2};
 use super::gmres::Operator;
@@ -108,13 +109,11 @@ impl BlockSystem {
             self.rsum[i] = s;
             let (a, sc) = (&self.amap[i], self.scale[i]);
             let r0 = sc[0] * s[0];
-            let (r1, r2) = (sc[1] * s[1], sc[1] * s[2]);
-            let d = [
-                1.0 + r0 * a[0],
-                r0 * a[1],
-                r1 * a[2] - r2 * a[4],
-                1.0 + r1 * a[3] - r2 * a[5],
-            ];
+            let r1 = sc[1] * s[1];
+            // the preconditioner's diagonal block leaves out the −R_i Ã_i,ĥ term: R_i (the net
+            // inflow) has either sign and can make the block singular (seen as FGMRES blowing
+            // up to 1e60 on the paper scene with k_ph = ∞); the operator keeps it
+            let d = [1.0 + r0 * a[0], r0 * a[1], r1 * a[2], 1.0 + r1 * a[3]];
             self.dblk[i] = d;
             self.dinv[i] = inv2(&d);
         }
@@ -122,9 +121,10 @@ impl BlockSystem {
 }
 
 impl BlockSystem {
-    /// Writes the matrix in explicit 2 × 2 block-CSR form into `m` (on the same graph; call
-    /// after [`BlockSystem::factor`]): diagonal blocks D_i, and for entry k (row i, column j)
-    /// B_k = −diag(s_i) (h_k Ã_j,T ; C_k Ã_j,W + Q_k Ã_j,ĥ).
+    /// Writes the preconditioner's matrix (the Newton matrix without its Q ĥ terms, see the
+    /// module doc) in explicit 2 × 2 block-CSR form into `m` (on the same graph; call after
+    /// [`BlockSystem::factor`]): diagonal blocks D_i, and for entry k (row i, column j)
+    /// B_k = −diag(s_i) (h_k Ã_j,T ; C_k Ã_j,W).
     pub fn to_bsr(&self, g: &Graph, m: &mut Bsr2) {
         let n = self.plate.len();
         m.diag.copy_from_slice(&self.dblk);
@@ -136,8 +136,8 @@ impl BlockSystem {
                 m.off[k] = [
                     (-sc[0] * c[0] * a[0]) as f32,
                     (-sc[0] * c[0] * a[1]) as f32,
-                    (-sc[1] * (c[1] * a[2] + c[2] * a[4])) as f32,
-                    (-sc[1] * (c[1] * a[3] + c[2] * a[5])) as f32,
+                    (-sc[1] * c[1] * a[2]) as f32,
+                    (-sc[1] * c[1] * a[3]) as f32,
                 ];
             }
         }
@@ -202,7 +202,7 @@ impl Operator for BlockOperator<'_> {
                 let zj = s.z[j];
                 let c = s.coef[k];
                 a[0] += c[0] * zj[0];
-                a[1] += c[1] * zj[1] + c[2] * zj[2];
+                a[1] += c[1] * zj[1];
             }
             let sc = s.scale[i];
             let y = mul2(
@@ -224,7 +224,7 @@ impl Operator for BlockOperator<'_> {
                 let zj = s.z[j];
                 let c = s.coef[k];
                 a[0] += c[0] * zj[0];
-                a[1] += c[1] * zj[1] + c[2] * zj[2];
+                a[1] += c[1] * zj[1];
             }
             let sc = s.scale[i];
             let d = mul2(&s.dinv[i], [sc[0] * a[0], sc[1] * a[1]]);
