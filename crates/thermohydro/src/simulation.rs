@@ -1,7 +1,7 @@
 //! The run loop: builds the model from a scene and a packing, steps it to the end, records
 //! sensors, front, diagnostics and snapshots, and returns a [`RunResult`].
 
-use crate::boundary::{PlateValues, plate_flows};
+use crate::boundary::{PlateValues, element_factors, plate_flows};
 use crate::diagnostics::{
     DiagnosticsRow, Groups, Profile, extremes, front_height, profile, slab_mean,
 };
@@ -313,7 +313,9 @@ impl Simulation {
             |i| s.t[i],
         );
         rec.front.push(front_height(&tp, self.model.mat.t_freeze));
-        let (qb, qt) = plate_flows(&self.model.plates, &net.hb_bottom, &net.hb_top, &s.t);
+        let fk = element_factors(self.model.kfr_ratio, &s.w, &s.theta_l);
+        let fk = (!fk.is_empty()).then_some(&fk[..]);
+        let (qb, qt) = plate_flows(&self.model.plates, &net.hb_bottom, &net.hb_top, fk, &s.t);
         rec.qb.push(qb);
         rec.qt.push(qt);
         let (er, err) = self.energy_residual(h0, e_scale);

@@ -32,10 +32,31 @@ pub fn erfc(x: f64) -> f64 {
 /// `k` [W/(m·K)] (one for both phases), volumetric latent heat `lv` [J/m³], cold-face, freezing
 /// and initial temperatures `tc` < `tf` ≤ `ti` [°C].
 pub fn neumann_lambda(cs: f64, cl: f64, k: f64, lv: f64, tc: f64, tf: f64, ti: f64) -> f64 {
-    let nu = ((k / cs) / (k / cl)).sqrt();
+    neumann_lambda_two_k(cs, cl, k, k, lv, tc, tf, ti)
+}
+
+/// λ of the two-phase Neumann (Stefan) problem with different frozen and unfrozen
+/// conductivities `ks`, `kl` [W/(m·K)] (other arguments as [`neumann_lambda`]), by bisection on
+/// (1e-6, 3): the root of
+/// e^{−λ²}/erf λ − (k_l/k_s) ν (T_i − T_f)/(T_f − T_c) e^{−λ²ν²}/erfc(λν) = λ √π L_v/(C_s (T_f − T_c)),
+/// ν = √(α_s/α_l), α_s = k_s/C_s, α_l = k_l/C_l (the Stefan condition
+/// k_s ∂T_s/∂x − k_l ∂T_l/∂x = L_v dX/dt with the erf/erfc similarity profiles). The front is
+/// X(t) = 2λ √(α_s t) from the cold face.
+#[allow(clippy::too_many_arguments)]
+pub fn neumann_lambda_two_k(
+    cs: f64,
+    cl: f64,
+    ks: f64,
+    kl: f64,
+    lv: f64,
+    tc: f64,
+    tf: f64,
+    ti: f64,
+) -> f64 {
+    let nu = ((ks / cs) / (kl / cl)).sqrt();
     let f = |l: f64| {
         (-l * l).exp() / erf(l)
-            - nu * (ti - tf) / (tf - tc) * (-l * l * nu * nu).exp() / erfc(l * nu)
+            - (kl / ks) * nu * (ti - tf) / (tf - tc) * (-l * l * nu * nu).exp() / erfc(l * nu)
             - l * std::f64::consts::PI.sqrt() * lv / (cs * (tf - tc))
     };
     let (mut a, mut b) = (1e-6, 3.0);
@@ -63,5 +84,22 @@ mod tests {
         // Superheat slows the front.
         assert!(neumann_lambda(c, c, k, lv, -10.0, 0.0, 5.0) < l);
         assert!((erf(0.5) - 0.520_499_877_813_046_5).abs() < 1e-13);
+        // Equal conductivities: the two-conductivity root is the one-conductivity one; a larger
+        // frozen conductivity moves the front faster in units of its own diffusion length only
+        // through ν, so check the Stefan condition directly instead.
+        let l5 = neumann_lambda(c, 0.9 * c, k, lv, -10.0, 0.0, 5.0);
+        assert_eq!(l5, neumann_lambda_two_k(c, 0.9 * c, k, k, lv, -10.0, 0.0, 5.0));
+        let (cs, cl, ks, kl, tc, tf, ti) = (1.9e6, 2.4e6, 2.2, 1.3, -10.0, 0.0, 4.0);
+        let l2 = neumann_lambda_two_k(cs, cl, ks, kl, lv, tc, tf, ti);
+        let (als, all) = (ks / cs, kl / cl);
+        let t = 3600.0;
+        let x = 2.0 * l2 * (als * t).sqrt();
+        let pi = std::f64::consts::PI;
+        let gs = (tf - tc) * (-l2 * l2).exp() / (erf(l2) * (pi * als * t).sqrt());
+        let nu = (als / all).sqrt();
+        let gl = (ti - tf) * (-l2 * l2 * nu * nu).exp() / (erfc(l2 * nu) * (pi * all * t).sqrt());
+        let dxdt = x / (2.0 * t);
+        let stefan = ks * gs - kl * gl - lv * dxdt;
+        assert!(stefan.abs() < 1e-6 * lv * dxdt, "Stefan residual {stefan}");
     }
 }

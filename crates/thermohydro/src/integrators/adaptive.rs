@@ -256,8 +256,13 @@ impl Adaptive {
         let mut ws = ws;
         if model.heat {
             for i in 0..n {
-                ws.sys.plate[i] =
-                    plate_diag(&model.plates, &model.net.hb_bottom, &model.net.hb_top, i);
+                ws.sys.plate[i] = plate_diag(
+                    &model.plates,
+                    &model.net.hb_bottom,
+                    &model.net.hb_top,
+                    None,
+                    i,
+                );
             }
             for k in 0..nnz {
                 ws.sys.coef[k][0] = model.net.h[model.net.csr_pair[k] as usize];
@@ -631,6 +636,12 @@ impl Adaptive {
                 }
                 ws.sys.coef[k][1] = ws.cw[pp];
             }
+            if kfr {
+                for i in 0..n {
+                    ws.sys.plate[i] =
+                        plate_diag(&model.plates, &net.hb_bottom, &net.hb_top, Some(&ws.fk), i);
+                }
+            }
             ws.sys.factor(&graph);
             let info = {
                 let mut op = BlockOperator {
@@ -942,6 +953,7 @@ fn fluxes(model: &Model, ws: &mut Work) {
             &model.plates,
             &net.hb_bottom,
             &net.hb_top,
+            model.kfr_ratio.map(|_| &ws.fk[..]),
             &ws.t,
             &mut ws.rate_e,
         )

@@ -23,7 +23,13 @@ fn explicit_limits(model: &Model, s: &State, ws: &Workspace) -> ((f64, usize), (
             };
             let sh = if sh.is_nan() {
                 // frozen conductivity: Σ h·factor
-                let mut x = plate_diag(&model.plates, &net.hb_bottom, &net.hb_top, i);
+                let mut x = plate_diag(
+                    &model.plates,
+                    &net.hb_bottom,
+                    &net.hb_top,
+                    plate_fk(model, ws),
+                    i,
+                );
                 for k in net.row_ptr[i] as usize..net.row_ptr[i + 1] as usize {
                     let p = net.csr_pair[k] as usize;
                     x += net.h[p] * ws.kfr[p];
@@ -90,6 +96,7 @@ impl Stepper {
                     &model.plates,
                     &net.hb_bottom,
                     &net.hb_top,
+                    model.kfr_ratio.map(|_| &ws.fk[..]),
                     &s.t,
                     &mut ws.rate_e,
                 )

@@ -284,6 +284,7 @@ impl Stepper {
                 &model.plates,
                 &net.hb_bottom,
                 &net.hb_top,
+                model.kfr_ratio.map(|_| &ws.fk[..]),
                 &s.t,
                 &mut ws.rate_w,
             );
@@ -305,7 +306,14 @@ impl Stepper {
             for i in 0..n {
                 let d = ws.dtde[i];
                 ws.free[i] = d > 0.0;
-                let pd = hb * plate_diag(&model.plates, &net.hb_bottom, &net.hb_top, i);
+                let pd = hb
+                    * plate_diag(
+                        &model.plates,
+                        &net.hb_bottom,
+                        &net.hb_top,
+                        plate_fk(model, ws),
+                        i,
+                    );
                 ws.diag[i] = if d > 0.0 { net.volume[i] / d + pd } else { 0.0 };
                 ws.rhs[i] = if d > 0.0 { -ws.resid[i] } else { 0.0 };
                 ws.dx[i] = 0.0;
@@ -317,7 +325,13 @@ impl Stepper {
             for i in 0..n {
                 let dti = ws.dx[i];
                 let mut a = -ws.resid[i]
-                    - hb * plate_diag(&model.plates, &net.hb_bottom, &net.hb_top, i) * dti;
+                    - hb * plate_diag(
+                        &model.plates,
+                        &net.hb_bottom,
+                        &net.hb_top,
+                        plate_fk(model, ws),
+                        i,
+                    ) * dti;
                 for k in net.row_ptr[i] as usize..net.row_ptr[i + 1] as usize {
                     a -= ws.coef_csr[k] * (dti - ws.dx[net.col[k] as usize]);
                 }
@@ -331,8 +345,13 @@ impl Stepper {
             ));
         }
         // Conservative update from the fluxes at the converged temperatures (in ws.rate_w).
-        let (qb, qt) =
-            crate::boundary::plate_flows(&model.plates, &net.hb_bottom, &net.hb_top, &s.t);
+        let (qb, qt) = crate::boundary::plate_flows(
+            &model.plates,
+            &net.hb_bottom,
+            &net.hb_top,
+            plate_fk(model, ws),
+            &s.t,
+        );
         // plate heat with the scheme's own quadrature: ΔB^{n+1} = a2 ΔB^n + h b Q^{n+1}
         let (db_b, db_t) = if bdf {
             (hist.db_bottom, hist.db_top)

@@ -91,6 +91,7 @@ pub struct Workspace {
     cw: Vec<f64>,
     csum: Vec<f64>,
     kfr: Vec<f64>,
+    fk: Vec<f64>,
     sum_h: Vec<f64>,
     theta_old: Vec<f64>,
     theta_it: Vec<f64>,
@@ -118,7 +119,13 @@ impl Workspace {
             sum_h[model.net.pair_j[p] as usize] += model.net.h[p];
         }
         for (i, s) in sum_h.iter_mut().enumerate() {
-            *s += plate_diag(&model.plates, &model.net.hb_bottom, &model.net.hb_top, i);
+            *s += plate_diag(
+                &model.plates,
+                &model.net.hb_bottom,
+                &model.net.hb_top,
+                None,
+                i,
+            );
         }
         Workspace {
             rate_e: vec![0.0; n],
@@ -132,6 +139,11 @@ impl Workspace {
             csum: vec![0.0; n],
             kfr: if model.kfr_ratio.is_some() {
                 vec![1.0; np]
+            } else {
+                vec![]
+            },
+            fk: if model.kfr_ratio.is_some() {
+                vec![1.0; n]
             } else {
                 vec![]
             },
@@ -281,17 +293,25 @@ fn water_flux_rates(model: &Model, t: &[f64], ws: &mut Workspace, heat: bool) {
     }
 }
 
-/// Frozen-conductivity pair factors (lagged: state at the start of the step).
+/// Frozen-conductivity element factors `fk` (for the plate conductances) and pair factors `kfr`
+/// (lagged: state at the start of the step).
 fn update_kfr(model: &Model, s: &State, ws: &mut Workspace) {
     if let Some(ratio) = model.kfr_ratio {
         let net = &model.net;
+        for i in 0..net.n {
+            ws.fk[i] = frozen_factor(ratio, s.w[i], s.theta_l[i]);
+        }
         for p in 0..net.h.len() {
             let (i, j) = (net.pair_i[p] as usize, net.pair_j[p] as usize);
-            let fi = frozen_factor(ratio, s.w[i], s.theta_l[i]);
-            let fj = frozen_factor(ratio, s.w[j], s.theta_l[j]);
-            ws.kfr[p] = harmonic(fi, fj);
+            ws.kfr[p] = harmonic(ws.fk[i], ws.fk[j]);
         }
     }
+}
+
+/// The element factors for [`crate::boundary::scaled_plate_conductance`] (`None` without a frozen
+/// conductivity).
+fn plate_fk<'a>(model: &Model, ws: &'a Workspace) -> Option<&'a [f64]> {
+    model.kfr_ratio.map(|_| &ws.fk[..])
 }
 
 /// Closure of all elements after the primary variables (e, W) have been updated: θ_l and T
