@@ -106,7 +106,7 @@ pub fn contact_radii(packing: &frostdem_format::PackingFile, params: &NetworkPar
 
 /// Contact radius a_ij [m] of contact `ct` between spheres of radii `ri`, `rj` [m] (MODEL §4):
 /// a = (3 F_n R*/(4E*))^(1/3) where the contact holds a normal force (and the source is `auto`
-/// or `force`), else a = sqrt(R* max(δ, 0)); raised to a_min = `min_radius_factor` · R*,
+/// or `force`), a = R* with the source `uniform`, else a = sqrt(R* max(δ, 0)); raised to a_min = `min_radius_factor` · R*,
 /// R* = r_i r_j/(r_i + r_j). Returns `(a, from force, raised to a_min)`, or `None` if the
 /// source is `force` and the contact has no force.
 pub fn contact_radius(
@@ -122,6 +122,7 @@ pub fn contact_radius(
             true,
         ),
         (ContactRadius::Force, None) => return None,
+        (ContactRadius::Uniform, _) => (rstar, false),
         _ => ((rstar * ct.overlap.max(0.0)).sqrt(), false),
     };
     let amin = params.min_radius_factor * rstar;

@@ -186,6 +186,11 @@ pub enum ContactRadius {
     Force,
     /// Always Hertz geometry, a = sqrt(R* max(δ, 0)).
     Overlap,
+    /// The same contact radius relative to the pair's size everywhere, a = R* (no force or
+    /// overlap): a network without the gravity-settled column's height gradient of contact
+    /// radii, so its local conductivity is flat up to the packing's geometry (contact count and
+    /// particle sizes). With `hertz-calibrated` the common factor is scaled so that k_eff = K.
+    Uniform,
 }
 
 /// Heat conduction parameters (MODEL §4).
@@ -1466,8 +1471,9 @@ impl Scene {
                 ContactRadius::Auto => "auto",
                 ContactRadius::Force => "force",
                 ContactRadius::Overlap => "overlap",
+                ContactRadius::Uniform => "uniform",
             }),
-            "auto (force if present, else overlap) | force | overlap"
+            "auto (force if present, else overlap) | force | overlap | uniform (a = R*, flat)"
         );
         match h.frozen_conductivity {
             Some(k) => { line!("frozen_conductivity", f(k), "W/(m·K); K_fr, linear in the ice share"); }
