@@ -44,6 +44,9 @@ pub enum Command {
     /// Many runs of a scene: parameters as lists or ranges, product or zip, packing seeds; in
     /// parallel here (resumable) or as a Slurm job array; `results.csv` and plots.
     Sweep(crate::sweep_args::SweepArgs),
+    /// Fit named scene parameters to observations on one test (weighted least squares,
+    /// Levenberg–Marquardt) and predict the other tests (docs/validation.md).
+    Calibrate(CalibrateArgs),
 }
 
 /// Where packings are cached.
@@ -237,6 +240,63 @@ pub struct AccuracyArgs {
     /// 1e-5]; an empty value (`--adaptive-tol=`) runs none.
     #[arg(long, value_delimiter = ',', value_name = "TOL,TOL,...", num_args = 0..)]
     pub adaptive_tol: Option<Vec<f64>>,
+    #[command(flatten)]
+    pub set: crate::overrides::SetArgs,
+    #[command(flatten)]
+    pub cache: CacheArgs,
+}
+
+/// `frostdem calibrate`.
+#[derive(Debug, Args)]
+pub struct CalibrateArgs {
+    /// Scene file (TOML) of the calibration; each test sets its cold end
+    /// (`plates.top.temperature_c`) on it.
+    #[arg(long, value_name = "FILE")]
+    pub scene: PathBuf,
+    /// Observation file (TOML), e.g. fixtures/paper/observations.toml.
+    #[arg(long, value_name = "FILE")]
+    pub observations: PathBuf,
+    /// Scene keys to fit (dotted, as `--set` takes them), comma-separated, e.g.
+    /// water.hydraulic_conductivity,heat.frozen_conductivity.
+    #[arg(
+        long,
+        value_name = "KEY[,KEY...]",
+        value_delimiter = ',',
+        required = true
+    )]
+    pub fit: Vec<String>,
+    /// The test (a key of the observation file's [tests]) whose observations are fitted.
+    #[arg(long, value_name = "TEST")]
+    pub on: String,
+    /// Tests to predict with the fitted scene, comma-separated.
+    #[arg(long, value_name = "TEST[,TEST...]", value_delimiter = ',')]
+    pub predict: Vec<String>,
+    /// Bounds of a fitted key, KEY=LO:HI (repeatable) [default: a table for the usual keys;
+    /// conductivities and rates on a log scale].
+    #[arg(long, value_name = "KEY=LO:HI")]
+    pub bounds: Vec<String>,
+    /// Fit only these quantities of the test, comma-separated (e.g.
+    /// max_water_pct,max_water_height_m) [default: all its observations].
+    #[arg(long, value_name = "QUANTITY[,...]", value_delimiter = ',')]
+    pub only: Vec<String>,
+    /// Most model evaluations of the fit.
+    #[arg(long, value_name = "N", default_value_t = 40)]
+    pub max_evaluations: usize,
+    /// Runs at a time (finite-difference neighbours and predictions run in parallel).
+    #[arg(long, value_name = "N", default_value_t = 2)]
+    pub jobs: usize,
+    /// Output directory.
+    #[arg(long, value_name = "DIR", default_value = "frostdem-calibrate")]
+    pub out: PathBuf,
+    /// Packing file to use instead of the scene's `[packing]` section.
+    #[arg(long, value_name = "FILE")]
+    pub packing: Option<PathBuf>,
+    /// Time-integration scheme [default: the scene's].
+    #[arg(long, value_enum)]
+    pub scheme: Option<SchemeArg>,
+    /// Simulated duration [min] [default: the scene's].
+    #[arg(long, value_name = "MIN")]
+    pub minutes: Option<f64>,
     #[command(flatten)]
     pub set: crate::overrides::SetArgs,
     #[command(flatten)]

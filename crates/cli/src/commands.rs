@@ -26,6 +26,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Check(a) => crate::commands_run::check(a, v),
         Command::Accuracy(a) => crate::accuracy::run(a, v),
         Command::Sweep(a) => crate::sweep::run(a, v),
+        Command::Calibrate(a) => crate::calibrate::run(a, v),
     }
 }
 

@@ -7,6 +7,8 @@
 
 mod accuracy;
 mod args;
+mod calibrate;
+mod calibrate_report;
 mod commands;
 mod commands_run;
 mod overrides;

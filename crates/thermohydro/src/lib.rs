@@ -11,7 +11,8 @@
 //!   [`linalg`]: preconditioned CG, FGMRES and the two-field block preconditioner;
 //! - [`simulation`]: the run loop, [`Simulation`] and [`RunResult`];
 //! - [`diagnostics`] and [`output`];
-//! - [`verification`]: closed-form solutions the tests compare against.
+//! - [`verification`]: closed-form solutions the tests compare against;
+//! - [`calibration`]: observations, fitted parameters and the least-squares fit.
 //!
 //! Sign convention everywhere: a flow (heat [W] or water [m³/s]) is positive INTO the element
 //! it is accumulated on. Heights are reported above the sample's bottom face.
@@ -24,6 +25,7 @@
 #![allow(rustdoc::broken_intra_doc_links)]
 
 pub mod boundary;
+pub mod calibration;
 pub mod diagnostics;
 pub mod error;
 pub mod heat;

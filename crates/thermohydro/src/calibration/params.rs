@@ -1,0 +1,168 @@
+//! Fitted scene parameters: dotted scene keys (as `--set KEY=VALUE` takes them), bounds, scale.
+
+use super::CalibrationError;
+use crate::scene::Scene;
+use crate::scene_overrides::Override;
+use std::path::Path;
+
+/// One fitted parameter. The optimiser works in the internal coordinate u = ln p (log scale) or
+/// u = p (linear), inside [u(lower), u(upper)].
+#[derive(Clone, Debug, PartialEq)]
+pub struct FitParam {
+    /// Dotted scene key, e.g. `water.hydraulic_conductivity`.
+    pub key: String,
+    /// Lower bound (physical unit of the key, > 0 on a log scale).
+    pub lower: f64,
+    /// Upper bound (> lower).
+    pub upper: f64,
+    /// Log scale (conductivities, rates).
+    pub log: bool,
+    /// Starting value: the scene's value of the key (physical unit).
+    pub start: f64,
+}
+
+/// Default bounds and scale of the keys a calibration usually fits: (lower, upper, log).
+/// Conductivities and rates on a log scale. Other keys need explicit bounds.
+pub fn default_bounds(key: &str) -> Option<(f64, f64, bool)> {
+    Some(match key {
+        "water.hydraulic_conductivity" => (1e-13, 1e-7, true),
+        "heat.conductivity" | "heat.frozen_conductivity" => (0.1, 10.0, true),
+        "heat.effective_modulus_pa" => (1e5, 1e11, true),
+        "phase_change.k_ph" => (1e-5, 10.0, true),
+        "water.impedance_f" => (-30.0, 0.0, false),
+        "water.segregation_temperature_c" => (-5.0, -0.7, false),
+        "phase_change.freezing_temperature_c" => (-2.0, 0.0, false),
+        _ => return None,
+    })
+}
+
+/// Keys whose value is a conductivity or rate (log scale by default with explicit bounds too).
+fn log_by_default(key: &str) -> bool {
+    default_bounds(key).is_some_and(|b| b.2)
+        || key.ends_with("conductivity")
+        || key.ends_with("_pa")
+}
+
+/// The numeric value of a dotted key in a scene (its documented TOML), if set.
+pub fn scene_value(scene: &Scene, key: &str) -> Option<f64> {
+    let text = scene.to_documented_toml();
+    let table: toml::Table = toml::from_str(&text).ok()?;
+    let mut v = &toml::Value::Table(table);
+    for part in key.split('.') {
+        v = v.as_table()?.get(part)?;
+    }
+    v.as_float().or_else(|| v.as_integer().map(|i| i as f64))
+}
+
+impl FitParam {
+    /// A parameter for `key` on `scene`: bounds from `bounds` (`Some((lo, hi))`, from
+    /// `--bounds KEY=LO:HI`) or [`default_bounds`]; start from the scene's value of the key
+    /// (an unset `heat.frozen_conductivity` starts at `heat.conductivity`). Checks that the key is
+    /// a numeric scene key (by applying it to the scene), that lower < start-range upper, that
+    /// bounds are finite and positive on a log scale. Errors name the option and what is allowed.
+    pub fn new(
+        scene: &Scene,
+        scene_path: &Path,
+        key: &str,
+        bounds: Option<(f64, f64)>,
+    ) -> Result<FitParam, CalibrationError> {
+        let opt = |message: String| CalibrationError::Option {
+            option: format!("--fit {key}"),
+            message,
+        };
+        let (lower, upper, log) = match (bounds, default_bounds(key)) {
+            (Some((lo, hi)), _) => (lo, hi, log_by_default(key)),
+            (None, Some(b)) => b,
+            (None, None) => {
+                return Err(opt(format!(
+                    "no default bounds for this key: give --bounds {key}=LO:HI (keys with defaults: water.hydraulic_conductivity, heat.conductivity, heat.frozen_conductivity, heat.effective_modulus_pa, phase_change.k_ph, water.impedance_f, water.segregation_temperature_c, phase_change.freezing_temperature_c)"
+                )));
+            }
+        };
+        let bopt = |message: String| CalibrationError::Option {
+            option: format!("--bounds {key}={lower}:{upper}"),
+            message,
+        };
+        if !(lower.is_finite() && upper.is_finite() && lower < upper) {
+            return Err(bopt("bounds must be finite with LO < HI".into()));
+        }
+        if log && lower <= 0.0 {
+            return Err(bopt(
+                "this key is fitted on a log scale: LO must be > 0".into(),
+            ));
+        }
+        let start = match scene_value(scene, key) {
+            Some(v) => v,
+            None if key == "heat.frozen_conductivity" => scene.heat.conductivity,
+            None => {
+                // Either not a scene key or not numeric: let the scene's own checks say which.
+                let o = Override::new(key, toml::Value::Float(lower)).map_err(opt)?;
+                scene
+                    .with_overrides(&[o], scene_path)
+                    .map_err(|e| opt(format!("not a numeric scene key: {e}")))?;
+                return Err(opt(
+                    "the scene gives this key no numeric value to start from".into(),
+                ));
+            }
+        };
+        // The scene accepts both bounds (range checks of the scene itself).
+        for b in [lower, upper] {
+            let o = Override::new(key, toml::Value::Float(b)).map_err(opt)?;
+            scene
+                .with_overrides(&[o], scene_path)
+                .map_err(|e| bopt(format!("the scene refuses this bound: {e}")))?;
+        }
+        if !(lower..=upper).contains(&start) {
+            return Err(bopt(format!(
+                "the scene's value {start} (the start of the fit) lies outside the bounds"
+            )));
+        }
+        Ok(FitParam {
+            key: key.to_string(),
+            lower,
+            upper,
+            log,
+            start,
+        })
+    }
+
+    /// Internal coordinate of a physical value.
+    pub fn to_internal(&self, p: f64) -> f64 {
+        if self.log { p.ln() } else { p }
+    }
+
+    /// Physical value of an internal coordinate.
+    pub fn to_physical(&self, u: f64) -> f64 {
+        if self.log { u.exp() } else { u }
+    }
+
+    /// Internal bounds (lower, upper).
+    pub fn internal_bounds(&self) -> (f64, f64) {
+        (self.to_internal(self.lower), self.to_internal(self.upper))
+    }
+
+    /// The override `key = value` for a physical value.
+    pub fn override_for(&self, p: f64) -> Override {
+        Override {
+            key: self.key.clone(),
+            value: toml::Value::Float(p),
+        }
+    }
+}
+
+/// Parses `KEY=LO:HI` (the form of `--bounds`).
+pub fn parse_bounds(arg: &str) -> Result<(String, (f64, f64)), CalibrationError> {
+    let bad = |m: &str| CalibrationError::Option {
+        option: format!("--bounds {arg}"),
+        message: format!(
+            "{m}; the form is KEY=LO:HI, e.g. water.hydraulic_conductivity=1e-12:1e-8"
+        ),
+    };
+    let (k, r) = arg.split_once('=').ok_or_else(|| bad("no `=`"))?;
+    let (lo, hi) = r
+        .split_once(':')
+        .ok_or_else(|| bad("no `:` between LO and HI"))?;
+    let lo: f64 = lo.trim().parse().map_err(|_| bad("LO is not a number"))?;
+    let hi: f64 = hi.trim().parse().map_err(|_| bad("HI is not a number"))?;
+    Ok((k.trim().to_string(), (lo, hi)))
+}
