@@ -186,6 +186,11 @@ pub struct StatsArgs {
     /// coordination, local network conductivity) as plots `DIR/profile_<name>.svg|png`.
     #[arg(long, value_name = "DIR")]
     pub plots: Option<PathBuf>,
+    /// Contact-radius rule of the network whose local conductivity is profiled: auto (force if
+    /// present, else overlap; the solver's default), force, overlap or uniform (a = R*, no
+    /// height gradient from the contact forces).
+    #[arg(long, value_name = "RULE", default_value = "auto")]
+    pub contact_radius: String,
 }
 
 /// `frostdem scene`.

@@ -386,7 +386,7 @@ fn write_results(a: &CalibrateArgs, r: &Runner, fit: &Fit, v: Verbosity) -> Resu
                         v,
                         format!(
                             "prediction {t} ({}): {:.1} s",
-                            if *fitted { "fitted" } else { "nominal" },
+                            if *fitted { "fitted" } else { "start" },
                             t0.elapsed().as_secs_f64()
                         ),
                     );
@@ -427,7 +427,7 @@ fn plot(
     best: &[(String, RunResult)],
 ) -> Result<()> {
     let mut chart = Chart::new(
-        "Total water content at the end: observed maxima, nominal and fitted model",
+        "Total water content at the end: observed maxima, model at the start values and fitted",
         "water content [%]",
         "height [m]",
     );
@@ -446,7 +446,7 @@ fn plot(
             .push(Series::line(format!("{t} fitted"), along(rb)).with_color(color));
         if let Some((_, rn)) = nominal.iter().find(|(n, _)| n == t) {
             chart.series.push(
-                Series::line(format!("{t} nominal"), along(rn))
+                Series::line(format!("{t} start"), along(rn))
                     .with_color(color)
                     .dashed(),
             );

@@ -107,8 +107,8 @@ pub fn markdown(
         o.cost_start, o.cost, o.evaluations, o.iterations, o.reason, fit.wall_s
     )
     .ok();
-    writeln!(s, "## Every observation, nominal and fitted model\n").ok();
-    writeln!(s, "| id | test | source | observed ± σ | nominal | fitted | (fitted − observed)/σ | fitted on |\n|---|---|---|---|---|---|---|---|").ok();
+    writeln!(s, "## Every observation: model at the start values and fitted\n").ok();
+    writeln!(s, "| id | test | source | observed ± σ | start | fitted | (fitted − observed)/σ | fitted on |\n|---|---|---|---|---|---|---|---|").ok();
     for ob in &file.observations {
         let run = |runs: &[(String, RunResult)]| {
             runs.iter()
@@ -138,7 +138,7 @@ pub fn markdown(
         "\n## Table 4: maximum total water content and its height\n"
     )
     .ok();
-    writeln!(s, "| test | cold end [°C] | paper max [%] | nominal max [%] | fitted max [%] | fitted − paper [%] | paper height [m] | nominal height [m] | fitted height [m] | fitted − paper [m] | fitted 1 cm slice [m] |\n|---|---|---|---|---|---|---|---|---|---|---|").ok();
+    writeln!(s, "| test | cold end [°C] | paper max [%] | start max [%] | fitted max [%] | fitted − paper [%] | paper height [m] | start height [m] | fitted height [m] | fitted − paper [m] | fitted 1 cm slice [m] |\n|---|---|---|---|---|---|---|---|---|---|---|").ok();
     let mut tests: Vec<&String> = vec![&a.on];
     tests.extend(a.predict.iter());
     for t in tests {

@@ -198,7 +198,13 @@ fn pack(a: PackArgs, v: Verbosity) -> Result<()> {
             ),
         );
     }
-    let stats = crate::stats_cmd::packing_stats(&packing, &path, None, None)?;
+    let stats = crate::stats_cmd::packing_stats(
+        &packing,
+        &path,
+        None,
+        None,
+        frostdem_thermohydro::scene::ContactRadius::Auto,
+    )?;
     if a.json {
         println!(
             "{}",

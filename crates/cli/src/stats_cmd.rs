@@ -10,6 +10,7 @@ use frostdem_report::stats::{
     packing_stats as base_stats, render_text,
 };
 use frostdem_thermohydro::network::{Network, NetworkParams, conductivity_profile, contact_radii};
+use frostdem_thermohydro::scene::ContactRadius;
 use std::path::Path;
 
 /// Statistics of one packing: the geometric ones of `frostdem-report` plus the conductance
@@ -24,6 +25,7 @@ pub fn packing_stats(
     path: &Path,
     bottom_plate: Option<f64>,
     top_plate: Option<f64>,
+    contact_radius: ContactRadius,
 ) -> Result<PackingStats> {
     let height = packing.container.column_height;
     let bottom_plate = bottom_plate.unwrap_or(height / 18.0);
@@ -43,6 +45,7 @@ pub fn packing_stats(
     let params = NetworkParams {
         bottom_below_m: Some(bottom_plate),
         top_above_m: Some(top),
+        contact_radius,
         ..NetworkParams::default()
     };
     // Contact radius of every contact (the network's Hertz rule), per slab.
@@ -95,10 +98,24 @@ pub fn run(a: &StatsArgs) -> Result<()> {
             anyhow::bail!("{name}: is {x}; must be a finite height ≥ 0 [m]");
         }
     }
+    let rule: ContactRadius = toml::Value::String(a.contact_radius.clone())
+        .try_into()
+        .map_err(|_| {
+            anyhow::anyhow!(
+                "--contact-radius {}: must be auto, force, overlap or uniform",
+                a.contact_radius
+            )
+        })?;
     let mut all = Vec::new();
     for path in &a.packings {
         let packing = frostdem_format::read_packing(path)?;
-        all.push(packing_stats(&packing, path, a.bottom_plate, a.top_plate)?);
+        all.push(packing_stats(
+            &packing,
+            path,
+            a.bottom_plate,
+            a.top_plate,
+            rule,
+        )?);
     }
     if let Some(dir) = &a.plots {
         std::fs::create_dir_all(dir).with_context(|| format!("{}", dir.display()))?;

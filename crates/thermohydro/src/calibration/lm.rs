@@ -6,9 +6,10 @@
 //! [lo, hi] of internal coordinates u (ln p for log-scale parameters). Each iteration solves
 //! (JᵀJ + μ D) δ = −Jᵀr, D = diag(JᵀJ) (Marquardt's scaling, floored at 1e-12 × its largest
 //! entry), projects u + δ onto the box, and accepts the step if the gain ratio
-//! ρ = (S(u) − S(u+δ)) / (predicted decrease −δᵀJᵀr − ½δᵀJᵀJδ) is positive; μ follows Nielsen's
-//! rule (accepted: μ ← μ max(1/3, 1 − (2ρ − 1)³), ν ← 2; rejected: μ ← μν, ν ← 2ν), starting at
-//! μ = 1e-3 max diag(JᵀJ); a step longer than `max_step` (largest component) is shortened to
+//! ρ = (S(u) − S(u+δ)) / (predicted decrease −δᵀJᵀr − ½δᵀJᵀJδ) is positive. The damping μ is
+//! dimensionless (D carries the scale) and starts at 1e-3; accepted: μ ← μ max(1/3,
+//! 1 − (2ρ − 1)³) (Nielsen); rejected: μ ← 2μ + 1, which at least halves the D-scaled step, so a
+//! rejection costs one batch instead of the many doublings a small μ would need; a step longer than `max_step` (largest component) is shortened to
 //! it. The Jacobian at a trial point is evaluated speculatively in the same
 //! batch as the point, J_k ≈ (r(u + h_k e_k) − r(u))/h_k (h_k negative where the forward step
 //! would leave the box), so an accepted step already has its Jacobian.
@@ -273,9 +274,7 @@ pub fn levenberg_marquardt(
     };
     let cost_start = cost_of(&r);
     let mut cost = cost_start;
-    let (a0, _) = normal_equations(&j, &r, n);
-    let mut mu = 1e-3 * (0..n).map(|k| a0[k][k]).fold(0.0f64, f64::max).max(1e-12);
-    let mut nu = 2.0;
+    let mut mu = 1e-3;
     let mut iterations = 0;
     let (reason, converged) = loop {
         let (a, g) = normal_equations(&j, &r, n);
@@ -335,7 +334,6 @@ pub fn levenberg_marquardt(
             r = rt;
             iterations += 1;
             mu *= (1.0 - (2.0 * rho - 1.0).powi(3)).max(1.0 / 3.0);
-            nu = 2.0;
             match jt {
                 Some(jt) => j = jt,
                 None => {
@@ -358,8 +356,7 @@ pub fn levenberg_marquardt(
                 );
             }
         } else {
-            mu *= nu;
-            nu *= 2.0;
+            mu = 2.0 * mu + 1.0;
         }
     };
     let (a, _) = normal_equations(&j, &r, n);
