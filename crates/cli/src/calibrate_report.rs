@@ -103,11 +103,15 @@ pub fn markdown(
     }
     writeln!(
         s,
-        "\nMisfit S = ½ Σ ((model − observed)/σ)²: {:.4} at the start, {:.4} fitted. {} model evaluations ({} accepted steps), stopped: {}. Wall time of the fit and predictions {:.0} s.\n",
+        "\nMisfit S = ½ Σ ((model − observed)/σ)²: {:.4} at the start, {:.4} fitted. {} model evaluations ({} accepted steps), stopped: {}. Wall time of the fit {:.0} s (loading the packing included, the prediction runs not).\n",
         o.cost_start, o.cost, o.evaluations, o.iterations, o.reason, fit.wall_s
     )
     .ok();
-    writeln!(s, "## Every observation: model at the start values and fitted\n").ok();
+    writeln!(
+        s,
+        "## Every observation: model at the start values and fitted\n"
+    )
+    .ok();
     writeln!(s, "| id | test | source | observed ± σ | start | fitted | (fitted − observed)/σ | fitted on |\n|---|---|---|---|---|---|---|---|").ok();
     for ob in &file.observations {
         let run = |runs: &[(String, RunResult)]| {
@@ -133,12 +137,25 @@ pub fn markdown(
         )
         .ok();
     }
+    table4(&mut s, a, file, nominal, best);
+    s
+}
+
+/// The Table 4 form of report.md: per test the paper's maximum and height, the model at the
+/// start values and fitted, and the differences.
+fn table4(
+    s: &mut String,
+    a: &CalibrateArgs,
+    file: &ObservationFile,
+    nominal: &[(String, RunResult)],
+    best: &[(String, RunResult)],
+) {
     writeln!(
-        s,
+        *s,
         "\n## Table 4: maximum total water content and its height\n"
     )
     .ok();
-    writeln!(s, "| test | cold end [°C] | paper max [%] | start max [%] | fitted max [%] | fitted − paper [%] | paper height [m] | start height [m] | fitted height [m] | fitted − paper [m] | fitted 1 cm slice [m] |\n|---|---|---|---|---|---|---|---|---|---|---|").ok();
+    writeln!(*s, "| test | cold end [°C] | paper max [%] | start max [%] | fitted max [%] | fitted − paper [%] | paper height [m] | start height [m] | fitted height [m] | fitted − paper [m] | fitted 1 cm slice [m] |\n|---|---|---|---|---|---|---|---|---|---|---|").ok();
     let mut tests: Vec<&String> = vec![&a.on];
     tests.extend(a.predict.iter());
     for t in tests {
@@ -178,8 +195,7 @@ pub fn markdown(
         )
         .ok();
     }
-    writeln!(s, "\nHeights: the vertex of the parabola through the 2 mm profile's maximum (the fitted quantity `max_water_height_m`); the last column is report.md's 1 cm slice centre. Plot: `plots/calibration-water-profiles.svg`.").ok();
-    s
+    writeln!(*s, "\nHeights: the vertex of the parabola through the 2 mm profile's maximum (the fitted quantity `max_water_height_m`); the last column is report.md's 1 cm slice centre. Plot: `plots/calibration-water-profiles.svg`.").ok();
 }
 
 /// `calibration.json`.
