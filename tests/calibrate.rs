@@ -71,6 +71,16 @@ fn calibrate(env: &Env, args: &[&str]) -> serde_json::Value {
 /// reported standard errors (each below the value itself), with a misfit far below the start's.
 #[test]
 fn calibrate_recovers_known_parameters_from_synthetic_observations() {
+    synthetic_recovery(&[]);
+}
+
+/// The same recovery with the derivative-free method (Nelder–Mead, argmin).
+#[test]
+fn nelder_mead_recovers_known_parameters_from_synthetic_observations() {
+    synthetic_recovery(&["--method", "nelder-mead", "--max-evaluations", "60"]);
+}
+
+fn synthetic_recovery(method: &[&str]) {
     let env = Env::new();
     let scene = tiny_scene();
     let scene = scene.to_str().unwrap();
@@ -123,6 +133,7 @@ fn calibrate_recovers_known_parameters_from_synthetic_observations() {
         "--predict",
         "cold-10",
     ]);
+    args.extend(method.iter().copied());
     let r = calibrate(&env, &args);
     let fitted: Vec<f64> = serde_json::from_value(r["fitted"].clone()).unwrap();
     let se: Vec<f64> = serde_json::from_value(r["standard_errors"].clone()).unwrap();

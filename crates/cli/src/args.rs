@@ -287,6 +287,10 @@ pub struct CalibrateArgs {
     /// Most model evaluations of the fit.
     #[arg(long, value_name = "N", default_value_t = 40)]
     pub max_evaluations: usize,
+    /// Optimiser: Levenberg–Marquardt (finite-difference Jacobian, parallel) or Nelder–Mead
+    /// (argmin; derivative-free, one run at a time, a Jacobian at the end for the errors).
+    #[arg(long, value_enum, default_value = "lm")]
+    pub method: FitMethod,
     /// Runs at a time (finite-difference neighbours and predictions run in parallel).
     #[arg(long, value_name = "N", default_value_t = 2)]
     pub jobs: usize,
@@ -306,4 +310,13 @@ pub struct CalibrateArgs {
     pub set: crate::overrides::SetArgs,
     #[command(flatten)]
     pub cache: CacheArgs,
+}
+
+/// The optimiser of `frostdem calibrate`.
+#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
+pub enum FitMethod {
+    /// Bounded Levenberg–Marquardt.
+    Lm,
+    /// Nelder–Mead simplex (argmin).
+    NelderMead,
 }

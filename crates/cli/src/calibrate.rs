@@ -7,7 +7,7 @@
 //! `evaluations.csv` is rewritten atomically after every batch; the other files are written at
 //! the end.
 
-use crate::args::CalibrateArgs;
+use crate::args::{CalibrateArgs, FitMethod};
 use crate::commands::obtain_packing;
 use crate::commands_run::{load_scene, packing_choice};
 use crate::progress::{Verbosity, log};
@@ -183,7 +183,7 @@ pub fn run(a: CalibrateArgs, v: Verbosity) -> Result<()> {
         max_evaluations: a.max_evaluations,
         ..LmOptions::default()
     };
-    let fit = fit(&runner, &opts, &a.out, v, started)?;
+    let fit = fit(&runner, &opts, a.method, &a.out, v, started)?;
     write_results(&a, &runner, &fit, v)?;
     log(
         v,
@@ -213,7 +213,14 @@ fn parse_quantities(only: &[String]) -> Result<Vec<Quantity>> {
 }
 
 /// Runs the fit; every evaluation goes to stderr and to `evaluations.csv`.
-fn fit(r: &Runner, opts: &LmOptions, out: &Path, v: Verbosity, started: Instant) -> Result<Fit> {
+fn fit(
+    r: &Runner,
+    opts: &LmOptions,
+    method: FitMethod,
+    out: &Path,
+    v: Verbosity,
+    started: Instant,
+) -> Result<Fit> {
     let problem = r.problem;
     let rows: Mutex<Vec<EvalRow>> = Mutex::new(Vec::new());
     let start_runs: Mutex<Option<Vec<(String, RunResult)>>> = Mutex::new(None);
@@ -301,7 +308,16 @@ fn fit(r: &Runner, opts: &LmOptions, out: &Path, v: Verbosity, started: Instant)
         results
     };
     let (u0, b, steps) = (problem.start(), problem.bounds(), problem.steps(opts));
-    let outcome = cal::levenberg_marquardt(&u0, &b, &steps, opts, &mut eval)?;
+    let outcome = match method {
+        FitMethod::Lm => cal::levenberg_marquardt(&u0, &b, &steps, opts, &mut eval)?,
+        FitMethod::NelderMead => {
+            let o = cal::NmOptions {
+                max_evaluations: opts.max_evaluations,
+                ..cal::NmOptions::default()
+            };
+            cal::nelder_mead(&u0, &b, &steps, &o, &mut eval)?
+        }
+    };
     let latest = latest.into_inner().expect("latest");
     let best_runs = latest
         .into_iter()

@@ -208,6 +208,7 @@ pub fn json(
     let p = &fit.problem;
     let o = &fit.outcome;
     serde_json::json!({
+        "method": format!("{:?}", a.method),
         "on": a.on,
         "predict": a.predict,
         "keys": p.params.iter().map(|q| q.key.clone()).collect::<Vec<_>>(),

@@ -163,11 +163,11 @@ pub fn correlation(c: &[Vec<f64>]) -> Vec<Vec<f64>> {
         .collect()
 }
 
-fn cost_of(r: &[f64]) -> f64 {
+pub(super) fn cost_of(r: &[f64]) -> f64 {
     0.5 * r.iter().map(|x| x * x).sum::<f64>()
 }
 
-fn normal_equations(j: &[Vec<f64>], r: &[f64], n: usize) -> (Vec<Vec<f64>>, Vec<f64>) {
+pub(super) fn normal_equations(j: &[Vec<f64>], r: &[f64], n: usize) -> (Vec<Vec<f64>>, Vec<f64>) {
     let mut a = vec![vec![0.0; n]; n];
     let mut g = vec![0.0; n];
     for (row, rk) in j.iter().zip(r) {
@@ -182,7 +182,7 @@ fn normal_equations(j: &[Vec<f64>], r: &[f64], n: usize) -> (Vec<Vec<f64>>, Vec<
 }
 
 /// The batch for point `u`: the point and its finite-difference neighbours, with their steps.
-fn batch_for(
+pub(super) fn batch_for(
     u: &[f64],
     bounds: &[(f64, f64)],
     steps: &[f64],
@@ -203,11 +203,11 @@ fn batch_for(
     (pts, hs)
 }
 
-type Batch = Vec<Result<Vec<f64>, String>>;
+pub(super) type Batch = Vec<Result<Vec<f64>, String>>;
 
 /// Residuals and Jacobian from an evaluated batch (None if any run failed or gave a non-finite
 /// residual).
-fn unpack(res: Batch, hs: &[f64]) -> (Option<Vec<f64>>, Option<Vec<Vec<f64>>>, String) {
+pub(super) fn unpack(res: Batch, hs: &[f64]) -> (Option<Vec<f64>>, Option<Vec<Vec<f64>>>, String) {
     let mut it = res.into_iter();
     let finite = |r: &Vec<f64>| r.iter().all(|x| x.is_finite());
     let r0 = match it.next() {

@@ -5,7 +5,8 @@
 //!   sources) and the model value of each observation on a run;
 //! - [`params`]: fitted parameters (dotted scene keys as `--set` takes them, bounds, log scale);
 //! - [`lm`]: bounded Levenberg–Marquardt with a batched forward-difference Jacobian, standard
-//!   errors and correlations from (JᵀJ)⁻¹.
+//!   errors and correlations from (JᵀJ)⁻¹;
+//! - [`nm`]: Nelder–Mead (argmin) on the same misfit, derivative-free.
 //!
 //! The residual of observation k is r_k = (model_k − observed_k)/σ_k; the misfit is
 //! S = ½ Σ_k r_k². A run is one [`crate::Simulation`] of a scene with the fitted parameters and
@@ -13,10 +14,12 @@
 //! (the CLI runs the points of one batch in parallel).
 
 pub mod lm;
+pub mod nm;
 pub mod observations;
 pub mod params;
 
 pub use lm::{EvalKind, LmOptions, LmOutcome, levenberg_marquardt};
+pub use nm::{NmOptions, nelder_mead};
 pub use observations::{Observation, ObservationFile, Quantity, TestSpec};
 pub use params::{FitParam, default_bounds, parse_bounds};
 
