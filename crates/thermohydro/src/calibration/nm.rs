@@ -16,7 +16,8 @@ use std::cell::RefCell;
 /// Options of [`nelder_mead`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct NmOptions {
-    /// Most model evaluations of the simplex search (the final Jacobian batch comes on top).
+    /// Budget of model evaluations of the simplex search: (max − n − 1)/2 iterations (most
+    /// take one or two; the final Jacobian batch comes on top).
     pub max_evaluations: usize,
     /// Stop when the standard deviation of S over the simplex is below this (default 1e-3).
     pub sd_tolerance: f64,
@@ -119,8 +120,8 @@ pub fn nelder_mead(
         let solver = NelderMead::new(simplex)
             .with_sd_tolerance(opts.sd_tolerance)
             .map_err(|e| CalibrationError::Run(format!("Nelder–Mead: {e}")))?;
-        // one or two evaluations per iteration, n + 1 for the start simplex
-        let iters = opts.max_evaluations.saturating_sub(n + 1).max(1) as u64;
+        // n + 1 evaluations for the start simplex, then mostly one or two per iteration
+        let iters = (opts.max_evaluations.saturating_sub(n + 1) / 2).max(1) as u64;
         let res = Executor::new(problem, solver)
             .configure(|s| s.max_iters(iters))
             .run()
@@ -152,7 +153,7 @@ pub fn nelder_mead(
         covariance: invert(&a),
         evaluations: evaluations + pts.len(),
         iterations,
-        converged: reason.contains("tolerance"),
+        converged: reason.contains("converged") || reason.contains("tolerance"),
         reason,
     })
 }
