@@ -23,6 +23,9 @@ use std::path::Path;
 use std::sync::Mutex;
 use std::time::Instant;
 
+/// Runs of the tests of one point: (test, result).
+type Runs = Vec<(String, RunResult)>;
+
 /// One evaluation as logged in `evaluations.csv`.
 struct EvalRow {
     index: usize,
@@ -56,7 +59,7 @@ impl Runner<'_> {
     }
 
     /// Runs every calibration test at internal coordinates `u`: the runs and the residuals.
-    fn point(&self, u: &[f64]) -> Result<(Vec<(String, RunResult)>, Vec<f64>)> {
+    fn point(&self, u: &[f64]) -> Result<(Runs, Vec<f64>)> {
         let ov = self.problem.overrides(u);
         let mut runs = Vec::new();
         for t in self.problem.tests() {
@@ -225,7 +228,7 @@ fn fit(
     let rows: Mutex<Vec<EvalRow>> = Mutex::new(Vec::new());
     let start_runs: Mutex<Option<Vec<(String, RunResult)>>> = Mutex::new(None);
     // the runs of every point of the current batch, to keep the accepted one's
-    let latest: Mutex<Vec<(Vec<f64>, Vec<(String, RunResult)>)>> = Mutex::new(Vec::new());
+    let latest: Mutex<Vec<(Vec<f64>, Runs)>> = Mutex::new(Vec::new());
     let csv_path = out.join("evaluations.csv");
     let mut eval = |pts: &[(Vec<f64>, EvalKind)]| -> Vec<Result<Vec<f64>, String>> {
         use rayon::prelude::*;

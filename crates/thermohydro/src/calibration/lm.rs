@@ -105,7 +105,7 @@ pub struct LmOutcome {
 /// Solves A x = b by Gaussian elimination with partial pivoting; None if singular.
 pub fn solve_dense(a: &[Vec<f64>], b: &[f64]) -> Option<Vec<f64>> {
     let n = b.len();
-    let mut m: Vec<Vec<f64>> = a.iter().map(|r| r.clone()).collect();
+    let mut m: Vec<Vec<f64>> = a.to_vec();
     let mut x = b.to_vec();
     let scale = a.iter().flatten().fold(0.0f64, |s, v| s.max(v.abs()));
     if !(scale > 0.0) || !scale.is_finite() {
@@ -205,9 +205,16 @@ pub(super) fn batch_for(
 
 pub(super) type Batch = Vec<Result<Vec<f64>, String>>;
 
+/// A batch evaluator: points (internal coordinates, why each is evaluated) to each point's
+/// weighted residuals or an error text.
+pub type Evaluator<'a> = dyn FnMut(&[(Vec<f64>, EvalKind)]) -> Vec<Result<Vec<f64>, String>> + 'a;
+
+/// Residuals, Jacobian (None if a run failed) and why not.
+type Unpacked = (Option<Vec<f64>>, Option<Vec<Vec<f64>>>, String);
+
 /// Residuals and Jacobian from an evaluated batch (None if any run failed or gave a non-finite
 /// residual).
-pub(super) fn unpack(res: Batch, hs: &[f64]) -> (Option<Vec<f64>>, Option<Vec<Vec<f64>>>, String) {
+pub(super) fn unpack(res: Batch, hs: &[f64]) -> Unpacked {
     let mut it = res.into_iter();
     let finite = |r: &Vec<f64>| r.iter().all(|x| x.is_finite());
     let r0 = match it.next() {
@@ -254,7 +261,7 @@ pub fn levenberg_marquardt(
     bounds: &[(f64, f64)],
     steps: &[f64],
     opts: &LmOptions,
-    eval: &mut dyn FnMut(&[(Vec<f64>, EvalKind)]) -> Batch,
+    eval: &mut Evaluator<'_>,
 ) -> Result<LmOutcome, CalibrationError> {
     let n = u0.len();
     let clamp = |v: &mut Vec<f64>| {
