@@ -57,6 +57,10 @@ pub enum Command {
     /// run): run directories of `freeze`, `reproduce` or `sweep`.
     #[command(after_help = crate::help::PLOT)]
     Plot(PlotArgs),
+    /// Fit named scene parameters to observations on one test (weighted least squares,
+    /// Levenberg–Marquardt) and predict the other tests (docs/validation.md).
+    #[command(after_help = crate::help::CALIBRATE)]
+    Calibrate(CalibrateArgs),
 }
 
 /// Where packings are cached.
@@ -219,6 +223,11 @@ pub struct StatsArgs {
     /// coordination, local network conductivity) as plots `DIR/profile_<name>.svg|png`.
     #[arg(long, value_name = "DIR")]
     pub plots: Option<PathBuf>,
+    /// Contact-radius rule of the network whose local conductivity is profiled: auto (force if
+    /// present, else overlap; the solver's default), force, overlap or uniform (a = R*, no
+    /// height gradient from the contact forces).
+    #[arg(long, value_name = "RULE", default_value = "auto")]
+    pub contact_radius: String,
 }
 
 /// `frostdem scene`.
@@ -282,4 +291,74 @@ pub struct AccuracyArgs {
     pub set: crate::overrides::SetArgs,
     #[command(flatten)]
     pub cache: CacheArgs,
+}
+
+/// `frostdem calibrate`.
+#[derive(Debug, Args)]
+pub struct CalibrateArgs {
+    /// Scene file (TOML) of the calibration; each test sets its cold end
+    /// (`plates.top.temperature_c`) on it.
+    #[arg(long, value_name = "FILE")]
+    pub scene: PathBuf,
+    /// Observation file (TOML), e.g. fixtures/paper/observations.toml.
+    #[arg(long, value_name = "FILE")]
+    pub observations: PathBuf,
+    /// Scene keys to fit (dotted, as `--set` takes them), comma-separated, e.g.
+    /// water.hydraulic_conductivity,heat.frozen_conductivity.
+    #[arg(
+        long,
+        value_name = "KEY[,KEY...]",
+        value_delimiter = ',',
+        required = true
+    )]
+    pub fit: Vec<String>,
+    /// The test (a key of the observation file's [tests]) whose observations are fitted.
+    #[arg(long, value_name = "TEST")]
+    pub on: String,
+    /// Tests to predict with the fitted scene, comma-separated.
+    #[arg(long, value_name = "TEST[,TEST...]", value_delimiter = ',')]
+    pub predict: Vec<String>,
+    /// Bounds of a fitted key, KEY=LO:HI (repeatable) [default: a table for the usual keys;
+    /// conductivities and rates on a log scale].
+    #[arg(long, value_name = "KEY=LO:HI")]
+    pub bounds: Vec<String>,
+    /// Fit only these quantities of the test, comma-separated (e.g.
+    /// max_water_pct,max_water_height_m) [default: all its observations].
+    #[arg(long, value_name = "QUANTITY[,...]", value_delimiter = ',')]
+    pub only: Vec<String>,
+    /// Most model evaluations of the fit.
+    #[arg(long, value_name = "N", default_value_t = 40)]
+    pub max_evaluations: usize,
+    /// Optimiser: Levenberg–Marquardt (finite-difference Jacobian, parallel) or Nelder–Mead
+    /// (argmin; derivative-free, one run at a time, a Jacobian at the end for the errors).
+    #[arg(long, value_enum, default_value = "lm")]
+    pub method: FitMethod,
+    /// Runs at a time (finite-difference neighbours and predictions run in parallel).
+    #[arg(long, value_name = "N", default_value_t = 2)]
+    pub jobs: usize,
+    /// Output directory.
+    #[arg(long, value_name = "DIR", default_value = "frostdem-calibrate")]
+    pub out: PathBuf,
+    /// Packing file to use instead of the scene's `[packing]` section.
+    #[arg(long, value_name = "FILE")]
+    pub packing: Option<PathBuf>,
+    /// Time-integration scheme [default: the scene's].
+    #[arg(long, value_enum)]
+    pub scheme: Option<SchemeArg>,
+    /// Simulated duration [min] [default: the scene's].
+    #[arg(long, value_name = "MIN")]
+    pub minutes: Option<f64>,
+    #[command(flatten)]
+    pub set: crate::overrides::SetArgs,
+    #[command(flatten)]
+    pub cache: CacheArgs,
+}
+
+/// The optimiser of `frostdem calibrate`.
+#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
+pub enum FitMethod {
+    /// Bounded Levenberg–Marquardt.
+    Lm,
+    /// Nelder–Mead simplex (argmin).
+    NelderMead,
 }

@@ -27,6 +27,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Accuracy(a) => crate::accuracy::run(a, v),
         Command::Sweep(a) => crate::sweep::run(a, v),
         Command::Plot(a) => crate::commands_run::plot(a, v),
+        Command::Calibrate(a) => crate::calibrate::run(a, v),
     }
 }
 
@@ -198,7 +199,13 @@ fn pack(a: PackArgs, v: Verbosity) -> Result<()> {
             ),
         );
     }
-    let stats = crate::stats_cmd::packing_stats(&packing, &path, None, None)?;
+    let stats = crate::stats_cmd::packing_stats(
+        &packing,
+        &path,
+        None,
+        None,
+        frostdem_thermohydro::scene::ContactRadius::Auto,
+    )?;
     if a.json {
         println!(
             "{}",

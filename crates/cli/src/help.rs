@@ -113,3 +113,16 @@ Examples:
   frostdem sweep fixtures/sweep-tiny.toml --jobs 2
   frostdem sweep my-sweep.toml --slurm --partition short --time 30:00
   frostdem sweep collect my-sweep-sweep && frostdem plot my-sweep-sweep/runs/* --out cmp";
+
+/// `calibrate`: the files it writes and examples.
+pub const CALIBRATE: &str = "\
+Writes (into --out): evaluations.csv (every evaluation's parameters and misfit, rewritten after
+each batch), fitted-scene.toml, calibration.md (fitted values, standard errors, correlations,
+misfit before and after, predictions beside the paper), calibration.json, plots/.
+
+Examples:
+  frostdem calibrate --scene fixtures/scenes/calibrate-paper-7c.toml \\
+      --observations fixtures/paper/observations.toml --fit water.hydraulic_conductivity \\
+      --on cold-7 --predict cold-5,cold-10 --set water.hydraulic_conductivity=1e-10 --out cal-ks
+  frostdem calibrate --scene my.toml --observations obs.toml \\
+      --fit water.hydraulic_conductivity,heat.frozen_conductivity --on cold-7 --method nelder-mead";
