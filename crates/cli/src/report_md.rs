@@ -63,9 +63,9 @@ pub fn time_error(t: &TimeParams) -> TimeError {
             let le = if t.rtol < d.rtol { "≤ " } else { "" };
             TimeError {
                 basis: format!(
-                    "the adaptive default (rtol 1e-4) against the explicit 2 s run at −7 °C on the default packing ({DOC}, \"Time-step error of this run\"); tighter tolerances err less"
+                    "the adaptive default (rtol 1e-4) against the explicit 2 s runs on the default packing (Table 4 at −5/−7/−10 °C, the −7 °C profiles and sensors; {DOC}, \"Time-step error of this run\"); tighter tolerances err less"
                 ),
-                water_pct: format!("{le}±0.02 %-point"),
+                water_pct: format!("{le}±0.11 %-point"),
                 height_m: format!("{le}0 (same 1 cm slice)"),
                 front_m: format!("{le}±0.0001 m"),
                 crossing_min: format!("{le}±1 min"),
@@ -220,10 +220,12 @@ fn front_table(md: &mut String, tests: &[Test], err: &TimeError) {
     }
     let _ = writeln!(
         md,
-        "\nWith fixed plate temperatures and one conductivity the steady profile is linear, so the \
-         front cannot reach the paper's 0.06 m at −7 °C without a lower frozen conductivity or a \
-         plate contact resistance (MODEL.md §1); the difference is reported, not tuned away \
-         ([{DOC}, front]({DOC}#freezing-front-at-2400-min))."
+        "\nThe fronts end 7–9 mm above the linear steady profile's because the gravity-settled \
+         packing's conductivity falls from ≈ 1.8 W/(m·K) at the bottom to ≈ 1.0 at the top (the \
+         steady profile through it puts the fronts where the runs end); the paper's 0.06 m at \
+         −7 °C is not reached without a lower frozen conductivity or a plate contact resistance \
+         (MODEL.md §1): the difference is reported, not tuned away \
+         ([{DOC}, front]({DOC}#freezing-front-at-2400-min); calibration: docs/validation.md)."
     );
 }
 
@@ -315,7 +317,7 @@ mod tests {
     #[test]
     fn time_error_is_documented_only_for_measured_settings() {
         let mut t = TimeParams::default();
-        assert_eq!(time_error(&t).water_pct, "±0.02 %-point");
+        assert_eq!(time_error(&t).water_pct, "±0.11 %-point");
         t.rtol = 1e-5;
         assert!(time_error(&t).water_pct.starts_with('≤'));
         t.rtol = 1e-3;

@@ -88,7 +88,10 @@ mod tests {
         // frozen conductivity moves the front faster in units of its own diffusion length only
         // through ν, so check the Stefan condition directly instead.
         let l5 = neumann_lambda(c, 0.9 * c, k, lv, -10.0, 0.0, 5.0);
-        assert_eq!(l5, neumann_lambda_two_k(c, 0.9 * c, k, k, lv, -10.0, 0.0, 5.0));
+        assert_eq!(
+            l5,
+            neumann_lambda_two_k(c, 0.9 * c, k, k, lv, -10.0, 0.0, 5.0)
+        );
         let (cs, cl, ks, kl, tc, tf, ti) = (1.9e6, 2.4e6, 2.2, 1.3, -10.0, 0.0, 4.0);
         let l2 = neumann_lambda_two_k(cs, cl, ks, kl, lv, tc, tf, ti);
         let (als, all) = (ks / cs, kl / cl);

@@ -46,16 +46,27 @@ fn check_spacing(r: f64, nn: usize) {
     let w = m.theta0;
     let cs = m.c_dry + m.c_ice_eq * w;
     let cl = m.c_dry + m.c_liq * w;
-    assert!(cs < 0.9 * cl, "the two phases' heat capacities differ: {cs} {cl}");
+    assert!(
+        cs < 0.9 * cl,
+        "the two phases' heat capacities differ: {cs} {cl}"
+    );
     let lam = neumann_lambda_two_k(cs, cl, kfr, k, m.latent * w, -10.0, 0.0, 4.0);
     let front = |t: f64| 2.0 * lam * (kfr / cs * t).sqrt();
     let t_end = 6.0 * 3600.0;
-    assert!(front(t_end) < 0.3 * nn as f64 * d, "the far end stays undisturbed");
+    assert!(
+        front(t_end) < 0.3 * nn as f64 * d,
+        "the far end stays undisturbed"
+    );
     scene.time.duration_h = None;
     scene.time.duration_min = Some(t_end / 60.0);
     scene.output.interval_min = 30.0;
     scene.output.snapshot_min = (2..=12).map(|k| 30.0 * k as f64).collect();
-    for (scheme, dt) in [("explicit", 2.0), ("implicit", 5.0), ("bdf2", 5.0), ("adaptive", 1.0)] {
+    for (scheme, dt) in [
+        ("explicit", 2.0),
+        ("implicit", 5.0),
+        ("bdf2", 5.0),
+        ("adaptive", 1.0),
+    ] {
         set_scheme(&mut scene, scheme);
         scene.time.dt_s = dt;
         let mut sim = Simulation::new(&scene, &packing).unwrap();
@@ -75,7 +86,10 @@ fn check_spacing(r: f64, nn: usize) {
                 100.0 * rel
             );
         }
-        eprintln!("{scheme} dt={dt} d={d}: worst front error {:.3} %", 100.0 * worst);
+        eprintln!(
+            "{scheme} dt={dt} d={d}: worst front error {:.3} %",
+            100.0 * worst
+        );
         assert_balances(&res, 1e-9, 1e-12, scheme);
     }
 }
