@@ -222,10 +222,10 @@ pub fn aggregate(row_ptr: &[u32], col: &[u32]) -> (Vec<u32>, usize) {
     // pass 2: the rest join the aggregate of a pass-1 neighbour (the first found)
     let first = agg.clone();
     for i in 0..n {
-        if agg[i] == FREE {
-            if let Some(&j) = nbrs(i).iter().find(|&&j| first[j as usize] != FREE) {
-                agg[i] = first[j as usize];
-            }
+        if agg[i] == FREE
+            && let Some(&j) = nbrs(i).iter().find(|&&j| first[j as usize] != FREE)
+        {
+            agg[i] = first[j as usize];
         }
     }
     // pass 3: nodes without an aggregated neighbour found their own
