@@ -1,27 +1,16 @@
 //! Closed-form solutions the verification tests and `frostdem accuracy` compare against.
 
-/// erf x by its Taylor series, erf x = 2/√π Σ_n (−1)ⁿ x^(2n+1)/(n! (2n+1)); accurate to about
-/// 1e-13 for |x| ≤ 4, and ±1 (to f64 precision) beyond |x| = 5.
+/// The error function erf x = 2/√π ∫₀ˣ e^{−t²} dt, from `libm` (a port of FreeBSD's msun:
+/// rational approximations, relative error ≈ 1 ulp over the whole line; the earlier Taylor
+/// series here was 4e-12 off at x = 4).
 pub fn erf(x: f64) -> f64 {
-    if x.abs() > 5.0 {
-        return x.signum();
-    }
-    let (mut sum, mut term, mut n) = (0.0, x, 0.0);
-    loop {
-        let t = term / (2.0 * n + 1.0);
-        sum += t;
-        if t.abs() < 1e-17 * sum.abs().max(1e-300) || n > 400.0 {
-            break;
-        }
-        n += 1.0;
-        term *= -x * x / n;
-    }
-    sum * 2.0 / std::f64::consts::PI.sqrt()
+    libm::erf(x)
 }
 
-/// erfc x = 1 − erf x.
+/// The complementary error function erfc x = 1 − erf x, from `libm`, computed directly (no
+/// cancellation: erfc 10 ≈ 2.09e-45, where 1 − erf x is 0 beyond x ≈ 6).
 pub fn erfc(x: f64) -> f64 {
-    1.0 - erf(x)
+    libm::erfc(x)
 }
 
 /// λ of the two-phase Neumann (Stefan) problem on a semi-infinite column, by bisection on
@@ -83,7 +72,13 @@ mod tests {
         );
         // Superheat slows the front.
         assert!(neumann_lambda(c, c, k, lv, -10.0, 0.0, 5.0) < l);
-        assert!((erf(0.5) - 0.520_499_877_813_046_5).abs() < 1e-13);
+        assert!((erf(0.5) - 0.520_499_877_813_046_5).abs() < 1e-15);
+        // tails: erf 4 and erfc 5, 10 to 1e-14 relative (tabulated values; CPython math.erfc
+        // agrees to 2e-16)
+        assert!((erf(4.0) - 0.999_999_984_582_742_1).abs() < 1e-15);
+        assert!((erfc(5.0) / 1.537_459_794_428_034_8e-12 - 1.0).abs() < 1e-14);
+        assert!((erfc(10.0) / 2.088_487_583_762_544_8e-45 - 1.0).abs() < 1e-14);
+        assert_eq!(erf(-2.0), -erf(2.0));
         // Equal conductivities: the two-conductivity root is the one-conductivity one; a larger
         // frozen conductivity moves the front faster in units of its own diffusion length only
         // through ν, so check the Stefan condition directly instead.
