@@ -7,6 +7,8 @@ use crate::figures::{
 };
 use frostdem_report::plot::{Marker, PALETTE, write_chart};
 use frostdem_thermohydro::RunResult;
+/// The sensor-curve measures shared with the calibration's observations.
+pub use frostdem_thermohydro::calibration::observations::{first_crossing_min, max_change_after};
 use std::path::Path;
 
 /// What the paper reports for one cold-end temperature (Table 4 and §5.1; MODEL.md §1).
@@ -67,35 +69,6 @@ pub struct Test<'a> {
     pub dir: String,
     /// The run's curves for the figures (label: "cold end −7 °C").
     pub curves: RunCurves,
-}
-
-/// First time [min] at which `temps` (°C over `times_s`) falls to `level` or below, linearly
-/// interpolated between samples; `None` if it never does.
-pub fn first_crossing_min(times_s: &[f64], temps: &[f64], level: f64) -> Option<f64> {
-    for k in 1..temps.len().min(times_s.len()) {
-        let (a, b) = (temps[k - 1], temps[k]);
-        if a > level && b <= level {
-            let f = (a - level) / (a - b);
-            return Some((times_s[k - 1] + f * (times_s[k] - times_s[k - 1])) / 60.0);
-        }
-    }
-    None
-}
-
-/// Largest change [K] of any sensor between `from_min` and the end of the run.
-pub fn max_change_after(result: &RunResult, from_min: f64) -> f64 {
-    let start = result.times_s.iter().position(|&t| t >= from_min * 60.0);
-    let Some(start) = start else { return f64::NAN };
-    result
-        .sensor_temps_c
-        .iter()
-        .map(|s| {
-            let tail = &s[start..];
-            let hi = tail.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-            let lo = tail.iter().cloned().fold(f64::INFINITY, f64::min);
-            hi - lo
-        })
-        .fold(0.0, f64::max)
 }
 
 /// The front at the last record [m above the bottom face], if there is one.
