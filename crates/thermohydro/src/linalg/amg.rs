@@ -13,16 +13,10 @@
 //!
 //! One application x = M⁻¹ r is a V-cycle: on each level a forward block Gauss–Seidel sweep
 //! from x = 0 ((D + L) x = r), the residual r − A x = −U x, restriction r_c = Pᵀ(r − A x),
-//! the coarse correction x += α P x_c (α = [`AmgParams::coarse_scale`], the over-correction that
-//! unsmoothed aggregation needs), and a backward block Gauss–Seidel sweep; the coarsest level is
-//! solved exactly.
+//! the coarse correction x += α P x_c (α = [`AmgParams::coarse_scale`], default 1), and a
+//! backward block Gauss–Seidel sweep; the coarsest level is solved exactly.
 
-use super::block::Mat2;
-
-#[inline]
-fn mul2(a: &Mat2, x: [f64; 2]) -> [f64; 2] {
-    [a[0] * x[0] + a[1] * x[1], a[2] * x[0] + a[3] * x[1]]
-}
+use super::block::{Mat2, inv2, mul2};
 
 /// A 2 × 2 block in single precision.
 pub type Mat2f = [f32; 4];
@@ -56,12 +50,6 @@ fn add2(a: &mut Mat2, b: &Mat2) {
     }
 }
 
-#[inline]
-fn inv2(a: &Mat2) -> Mat2 {
-    let r = 1.0 / (a[0] * a[3] - a[1] * a[2]);
-    [a[3] * r, -a[1] * r, -a[2] * r, a[0] * r]
-}
-
 /// AMG parameters.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct AmgParams {
@@ -71,7 +59,7 @@ pub struct AmgParams {
     pub max_levels: usize,
     /// Scale α of the coarse-grid correction [-]; default 1 (the plain Galerkin correction;
     /// on the paper's −7 °C scene α = 1.0 / 1.6 / 2.0 took 1521 / 1898 / 2289 FGMRES
-    /// iterations over 10 h).
+    /// iterations over 10 h, measured with α set in a development build, docs/solver.md †).
     pub coarse_scale: f64,
 }
 

@@ -40,13 +40,15 @@ fn mul32(a: &Mat32, x: [f64; 2]) -> [f64; 3] {
     ]
 }
 
+/// y = A x for a 2 × 2 block.
 #[inline]
-fn mul2(a: &Mat2, x: [f64; 2]) -> [f64; 2] {
+pub(crate) fn mul2(a: &Mat2, x: [f64; 2]) -> [f64; 2] {
     [a[0] * x[0] + a[1] * x[1], a[2] * x[0] + a[3] * x[1]]
 }
 
+/// The inverse of a 2 × 2 block.
 #[inline]
-fn inv2(a: &Mat2) -> Mat2 {
+pub(crate) fn inv2(a: &Mat2) -> Mat2 {
     let det = a[0] * a[3] - a[1] * a[2];
     let r = 1.0 / det;
     [a[3] * r, -a[1] * r, -a[2] * r, a[0] * r]
@@ -144,6 +146,14 @@ impl BlockSystem {
     }
 }
 
+/// a += (h_k z_T, C_k z_W): the preconditioner's off-diagonal coupling of one CSR entry (without
+/// its Q ĥ term, see the module doc).
+#[inline]
+fn add_coupling(a: &mut [f64; 2], c: &[f64; 3], z: &[f64; 3]) {
+    a[0] += c[0] * z[0];
+    a[1] += c[1] * z[1];
+}
+
 /// A [`BlockSystem`] on its graph, as a GMRES [`Operator`] on flat vectors (u_i at 2i, 2i + 1).
 pub struct BlockOperator<'a> {
     /// The matrix.
@@ -199,10 +209,7 @@ impl Operator for BlockOperator<'_> {
                 if j >= i {
                     break;
                 }
-                let zj = s.z[j];
-                let c = s.coef[k];
-                a[0] += c[0] * zj[0];
-                a[1] += c[1] * zj[1];
+                add_coupling(&mut a, &s.coef[k], &s.z[j]);
             }
             let sc = s.scale[i];
             let y = mul2(
@@ -221,10 +228,7 @@ impl Operator for BlockOperator<'_> {
                 if j <= i {
                     break;
                 }
-                let zj = s.z[j];
-                let c = s.coef[k];
-                a[0] += c[0] * zj[0];
-                a[1] += c[1] * zj[1];
+                add_coupling(&mut a, &s.coef[k], &s.z[j]);
             }
             let sc = s.scale[i];
             let d = mul2(&s.dinv[i], [sc[0] * a[0], sc[1] * a[1]]);
