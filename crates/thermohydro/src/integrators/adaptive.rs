@@ -32,8 +32,7 @@
 //!
 //! Newton: the update test extrapolates the contraction rate (CVODE's test), and the RMS of
 //! the scaled residual must be small too ([`RESIDUAL_FRACTION`]); a sharp migration switch
-//! that flips back and forth is locked (`locked_activity`); after a Newton failure the steps
-//! are capped below the failed one ([`NEWTON_CAP_FACTOR`]).
+//! that flips back and forth is locked (`locked_activity`).
 
 use super::{BDF2_MAX_RATIO, PAR_ELEMS, StepStats, bdf2_coefficients, par_enabled};
 use crate::boundary::{add_plate_flows, plate_diag};
@@ -137,11 +136,6 @@ pub const NEWTON_WATER_DAMPING: f64 = 0.5;
 /// small for rayon's synchronisation at ≈ 10 loops per Newton iteration; also measured with the
 /// FGMRES operator and dot products in parallel: × 1.22 wall against serial, docs/benchmarks.md).
 pub const PARALLEL_ELEMENT_LOOPS: bool = false;
-/// After a Newton (or linear-solver) failure at step h, later steps are capped at this × h
-/// [-]: the error test alone would grow them back into the same failure.
-pub const NEWTON_CAP_FACTOR: f64 = 0.8;
-/// Growth of that cap per accepted step [-].
-pub const NEWTON_CAP_GROWTH: f64 = 1.2;
 /// Step-size factor after a failed Newton or linear solve.
 pub const FAILURE_SHRINK: f64 = 0.25;
 /// Bounds of the step-size factor after an error test.
@@ -254,9 +248,6 @@ pub struct Adaptive {
     started: bool,
     db_last: (f64, f64),
     ice: Vec<f64>,
-    /// Step cap after Newton failures [s] (∞ until one; grows by [`NEWTON_CAP_GROWTH`] per
-    /// accepted step).
-    h_cap: f64,
     /// The integrator's own state when its last step went past the caller's output time
     /// (the caller then holds an interpolated state at that time).
     ahead: Option<State>,
@@ -344,7 +335,6 @@ impl Adaptive {
             db_last: (0.0, 0.0),
             ice: z(),
             ahead: None,
-            h_cap: f64::INFINITY,
             ws,
         }
     }
@@ -386,7 +376,7 @@ impl Adaptive {
                 break;
             }
             let remaining = t_stop - s.time_s;
-            let hp = self.h_next.min(self.params.dt_max).min(self.h_cap);
+            let hp = self.h_next.min(self.params.dt_max);
             let h = if hp >= remaining * (1.0 - 1e-9) {
                 remaining
             } else if 2.0 * hp > remaining {
@@ -414,7 +404,6 @@ impl Adaptive {
                     }
                     self.failed_last = false;
                     failures = 0;
-                    self.h_cap *= NEWTON_CAP_GROWTH;
                     self.h_next = if clipped && fac >= 1.0 {
                         (h * fac).max(hp)
                     } else {
@@ -439,9 +428,6 @@ impl Adaptive {
                 }
                 Err(f) => {
                     self.h_next = h * FAILURE_SHRINK;
-                    if matches!(f, StepFailure::Newton { .. } | StepFailure::LinearSolver(_)) {
-                        self.h_cap = self.h_cap.min(NEWTON_CAP_FACTOR * h);
-                    }
                     fail_msg = f.to_string();
                 }
             }
