@@ -3,18 +3,9 @@
 //! output) for bad observation files, unknown keys and bounds.
 
 use std::path::{Path, PathBuf};
-use std::process::Output;
 
 mod support;
-use support::Env;
-
-fn code(o: &Output) -> i32 {
-    o.status.code().unwrap_or(-1)
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
+use support::{Env, code, stderr};
 
 /// The tiny-packing accuracy scene of the fixtures (20 mm sample, −7 °C top plate, implicit
 /// 60 s), as an absolute path.

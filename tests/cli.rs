@@ -1,10 +1,10 @@
 //! Integration tests that drive the real `frostdem` binary in a temporary directory.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Command;
 
 mod support;
-use support::Env;
+use support::{Env, code, stderr, stdout};
 
 impl Env {
     /// A synthetic column (simple cubic lattice, 4 × 4 × 30 spheres of 1.5 mm: 0.09 m high).
@@ -26,18 +26,6 @@ impl Env {
         );
         self.write(name, &text)
     }
-}
-
-fn code(o: &Output) -> i32 {
-    o.status.code().unwrap_or(-1)
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
 }
 
 #[test]

@@ -5,26 +5,9 @@
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
-use std::process::Output;
 
 mod support;
-use support::Env;
-
-fn code(o: &Output) -> i32 {
-    o.status.code().unwrap_or(-1)
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
+use support::{Env, code, repo, stderr, stdout};
 
 /// A 4 × 4 × 30 simple cubic lattice of 1.5 mm spheres (layer k at z = 1.5 mm + 3 mm · k) and a
 /// 2 h scene on it: bottom plate z < 0.01 m, top plate z > 0.07 m, one sensor at 0.0215 m above

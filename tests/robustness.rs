@@ -2,10 +2,10 @@
 //! one clear line naming the file and the field.
 
 use std::path::PathBuf;
-use std::process::{Output, Stdio};
+use std::process::Stdio;
 
 mod support;
-use support::Env;
+use support::{Env, code, stderr};
 
 impl Env {
     /// A 4 × 4 × 30 lattice of 1.5 mm spheres (0.09 m high).
@@ -33,13 +33,6 @@ impl Env {
 }
 
 const SHORT: &str = "scheme = \"implicit\"\ndt_s = 60.0\nduration_min = 120.0";
-
-fn code(o: &Output) -> i32 {
-    o.status.code().unwrap_or(-1)
-}
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
 
 #[test]
 fn stats_into_a_closed_pipe_ends_quietly() {
