@@ -400,10 +400,11 @@ pub struct TimeParams {
     /// Implicit: CG preconditioner, `jacobi` or `sgs` (symmetric Gauss–Seidel); default `sgs`
     /// (2.5–3.9× fewer CG iterations than Jacobi on the lattice benchmarks, see docs/solver.md).
     pub preconditioner: PreconditionerKind,
-    /// Adaptive: preconditioner of the FGMRES solves of the two-field Newton matrix, `amg`
-    /// (unsmoothed-aggregation multigrid V-cycle with block Gauss–Seidel smoothing; default:
-    /// half the FGMRES iterations of `sgs` and × 0.93 its run time on the paper's 40 h −7 °C
-    /// scene, docs/benchmarks.md) or `sgs` (point-block symmetric Gauss–Seidel).
+    /// Adaptive: preconditioner of the FGMRES solves of the two-field Newton matrix, `sgs`
+    /// (point-block symmetric Gauss–Seidel; default) or `amg` (unsmoothed-aggregation multigrid
+    /// V-cycle with block Gauss–Seidel smoothing: half the FGMRES iterations and × 0.93 the run
+    /// time of `sgs` on the paper's 40 h −7 °C scene, but × 1.8 with k_ph = ∞, where Newton
+    /// fails more often; docs/benchmarks.md).
     pub block_preconditioner: BlockPreconditionerKind,
 }
 
@@ -412,9 +413,9 @@ pub struct TimeParams {
 #[serde(rename_all = "lowercase")]
 pub enum BlockPreconditionerKind {
     /// Point-block symmetric Gauss–Seidel.
+    #[default]
     Sgs,
     /// Aggregation algebraic multigrid (one V-cycle).
-    #[default]
     Amg,
 }
 
@@ -453,7 +454,7 @@ impl Default for TimeParams {
             cg_tol: 1e-5,
             cg_max_iter: 2000,
             preconditioner: PreconditionerKind::Sgs,
-            block_preconditioner: BlockPreconditionerKind::Amg,
+            block_preconditioner: BlockPreconditionerKind::Sgs,
         }
     }
 }
