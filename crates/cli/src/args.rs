@@ -52,7 +52,7 @@ pub enum Command {
     /// Many runs of a scene: parameters as lists or ranges, product or zip, packing seeds; in
     /// parallel here (resumable) or as a Slurm job array; `results.csv` and plots.
     #[command(after_help = crate::help::SWEEP)]
-    Sweep(crate::sweep_args::SweepArgs),
+    Sweep(crate::commands::sweep::args::SweepArgs),
     /// Figures of finished runs overlaid (front, water and temperature profiles; sensors per
     /// run): run directories of `freeze`, `reproduce` or `sweep`.
     #[command(after_help = crate::help::PLOT)]

@@ -5,24 +5,14 @@
 //! Exit codes: 0 ok; 1 a comparison found a difference beyond its tolerance; 2 an error (bad
 //! input, failed run), reported as one line naming the file, the field and what is allowed.
 
-mod accuracy;
 mod args;
-mod calibrate;
-mod calibrate_report;
 mod commands;
-mod commands_run;
 mod figures;
 mod help;
 mod overrides;
 mod progress;
-mod report_md;
-mod reproduce;
-mod reproduce_run;
 mod run_files;
-mod slurm;
-mod stats_cmd;
-mod sweep;
-mod sweep_args;
+mod setup;
 
 use clap::Parser;
 use std::process::ExitCode;

@@ -2,8 +2,8 @@
 //! every observation against the nominal and fitted model, the Table 4 form of report.md) and
 //! `calibration.json`.
 
+use super::Fit;
 use crate::args::CalibrateArgs;
-use crate::calibrate::Fit;
 use frostdem_thermohydro::RunResult;
 use frostdem_thermohydro::calibration::{ObservationFile, Quantity};
 use std::fmt::Write as _;

@@ -4,9 +4,9 @@
 //! which reads the run list from `DIR/sweep.json`, skips a complete run and writes the run's
 //! directory; `frostdem sweep collect DIR` gathers whatever ran where. docs/cluster.md.
 
+use super::args::SweepArgs;
+use super::{Sweep, run_state};
 use crate::progress::{Verbosity, log};
-use crate::sweep::{Sweep, run_state};
-use crate::sweep_args::SweepArgs;
 use anyhow::{Context, Result, bail};
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -176,7 +176,7 @@ pub fn submit(sweep: &Sweep, out: &Path, a: &SweepArgs, v: Verbosity) -> Result<
                 sweep.runs.len()
             ),
         );
-        crate::sweep::collect(out, v)?;
+        super::collect(out, v)?;
         return Ok(());
     }
     let script_s = script.to_string_lossy().into_owned();

@@ -18,7 +18,7 @@ use std::path::Path;
 /// (`hertz-paper`, unscaled, so that packings can be compared; the calibration factor that
 /// `hertz-calibrated` would apply is reported too).
 ///
-/// Plates default to the faces `reproduce` uses ([`crate::commands_run::paper_faces`]), so
+/// Plates default to the faces `reproduce` uses ([`crate::setup::paper_faces`]), so
 /// that the sample counted here is the one a reproduction runs; `bottom_plate` is the bottom
 /// face's z [m], `top_plate` the top plate's thickness below the column height [m].
 ///
@@ -33,7 +33,7 @@ pub fn packing_stats(
     contact_radius: ContactRadius,
 ) -> Result<PackingStats> {
     let height = packing.container.column_height;
-    let (face_bottom, face_top) = crate::commands_run::paper_faces(height);
+    let (face_bottom, face_top) = crate::setup::paper_faces(height);
     let bottom_plate = bottom_plate.unwrap_or(face_bottom);
     let top_plate = top_plate.unwrap_or(height - face_top);
     let opt = StatsOptions {
@@ -217,7 +217,7 @@ pub fn run(a: &StatsArgs) -> Result<()> {
 /// the plates at the paper's proportions of the column (as in [`packing_stats`]) and the
 /// solver's default network parameters.
 pub fn write_packing_vtk(packing: &PackingFile, dir: &Path) -> Result<()> {
-    let (bottom, top) = crate::commands_run::paper_faces(packing.container.column_height);
+    let (bottom, top) = crate::setup::paper_faces(packing.container.column_height);
     let params = NetworkParams {
         bottom_below_m: Some(bottom),
         top_above_m: Some(top),

@@ -1,17 +1,20 @@
 //! `frostdem reproduce`: the paper's three tests on one packing, run at the same time, then the
-//! report and figures (`crate::reproduce`).
+//! report and figures ([`paper`], [`report_md`]).
+
+mod paper;
+mod report_md;
 
 use crate::args::{CacheArgs, ReproduceArgs};
-use crate::commands::{DEFAULT_SEED, PackingChoice, obtain_packing};
-use crate::commands_run::{apply_overrides, run_with_progress_in};
 use crate::figures::RunCurves;
 use crate::progress::{Verbosity, log};
-use crate::report_md::report_markdown;
-use crate::reproduce::{PAPER, PaperRow, Test, write_plots};
+use crate::setup::{DEFAULT_SEED, PackingChoice, obtain_packing};
+use crate::setup::{apply_overrides, reproduce_top_face, run_with_progress_in};
 use anyhow::{Context, Result};
 use frostdem_format::PackingFile;
 use frostdem_thermohydro::scene::ImplicitMethod;
 use frostdem_thermohydro::{PackingSource, RunResult, Scene, Simulation, output};
+use paper::{PAPER, PaperRow, Test, write_plots};
+use report_md::report_markdown;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -26,32 +29,6 @@ fn reproduce_packing(
         None => PackingChoice::Generate(Box::default(), DEFAULT_SEED),
     };
     obtain_packing(&choice, cache, v)
-}
-
-/// The top face `reproduce` puts on a column `height` [m] high: the paper's z = 0.16 m while the
-/// column is within 2 mm of the paper's 0.18 m, else 2 cm below the column's top (the paper's
-/// top plate thickness).
-pub fn reproduce_top_face(height: f64) -> f64 {
-    const PAPER_TOP: f64 = 0.16;
-    let wanted = height - 0.02;
-    if (PAPER_TOP - wanted).abs() > 0.002 {
-        wanted
-    } else {
-        PAPER_TOP
-    }
-}
-
-/// The sample's faces (bottom z, top z) [m] that `stats`, `pack` and `pack --vtk` assume for a
-/// column `height` [m] high: those `reproduce` runs (bottom face z = 0.01 m, top face
-/// [`reproduce_top_face`]) for a column of at least 0.09 m (half the paper's), so that their
-/// sample counts agree; for shorter columns the paper's proportions (bottom 1/18, top plate 1/9
-/// of the height), which leave a sample in any column.
-pub fn paper_faces(height: f64) -> (f64, f64) {
-    if height >= 0.09 {
-        (0.01, reproduce_top_face(height))
-    } else {
-        (height / 18.0, height - height / 9.0)
-    }
 }
 
 /// The paper's plates are the lowest 1 cm and the highest 2 cm of a 0.18 m column. On a packing of
@@ -105,7 +82,7 @@ pub const REPRODUCE_DT_S: f64 = 300.0;
 type Prepared = (PaperRow, Scene, Simulation);
 
 /// `frostdem reproduce`.
-pub fn reproduce(a: ReproduceArgs, v: Verbosity) -> Result<()> {
+pub fn run(a: ReproduceArgs, v: Verbosity) -> Result<()> {
     let started = Instant::now();
     let overrides = a.set.parse()?;
     if let Some(o) = overrides
@@ -127,7 +104,7 @@ pub fn reproduce(a: ReproduceArgs, v: Verbosity) -> Result<()> {
         let result =
             outcome.with_context(|| format!("the paper's scene at {} °C", row.cold_end_c))?;
         let dir = format!("cold-end-{}c", -row.cold_end_c as i64);
-        crate::commands_run::write_run_and_figures(&a.out.join(&dir), scene, &result, sim, true)?;
+        crate::setup::write_run_and_figures(&a.out.join(&dir), scene, &result, sim, true)?;
         results.push((*row, result, dir));
     }
     let tests: Vec<Test> = results

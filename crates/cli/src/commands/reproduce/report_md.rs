@@ -5,11 +5,11 @@
 //! Heights in the tables are above the sample's bottom face (the paper's frame) with the
 //! absolute z beside them; the figures use absolute z.
 
-use crate::figures::{minus, num};
-use crate::reproduce::{
+use super::paper::{
     PAPER_T_F_C, PAPER_T_F_CROSSING_MIN, Test, change_between, first_crossing_min, fmt_diff,
     fmt_opt, last_front, max_change_after,
 };
+use crate::figures::{minus, num};
 use frostdem_thermohydro::Scheme;
 use frostdem_thermohydro::scene::{ImplicitMethod, TimeParams};
 use std::fmt::Write as _;

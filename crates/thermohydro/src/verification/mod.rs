@@ -1,4 +1,20 @@
-//! Closed-form solutions the verification tests and `frostdem accuracy` compare against.
+//! Verification: closed-form solutions, comparison of runs and the records of an accuracy study.
+//!
+//! - here: erf/erfc and λ of the Neumann (Stefan) problem;
+//! - [`compare`]: interpolation onto record times, RMS/max norms, Richardson extrapolation and
+//!   the observed order p = ln(e₁/e₂)/ln(h₁/h₂);
+//! - [`neumann`]: the Neumann case a scene may represent and a run's front against it;
+//! - [`study`]: one [`RunRow`] per run of an accuracy study and the orders between them.
+//!
+//! `frostdem accuracy` (crates/cli) runs the study and writes its files; the numerics are here.
+
+pub mod compare;
+pub mod neumann;
+pub mod study;
+
+pub use compare::{Errors, SAME_HEIGHT_M, compare, interp, order, richardson, rms_max};
+pub use neumann::{ClosedFormError, NeumannCase, neumann_error};
+pub use study::{Role, RunRow, apply_tolerance, fill_orders, reference_dt, row_of};
 
 /// The error function erf x = 2/√π ∫₀ˣ e^{−t²} dt, from `libm` (a port of FreeBSD's msun:
 /// rational approximations, relative error ≈ 1 ulp over the whole line; the earlier Taylor

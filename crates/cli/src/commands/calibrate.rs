@@ -7,10 +7,12 @@
 //! `evaluations.csv` is rewritten atomically after every batch; the other files are written at
 //! the end.
 
+mod report;
+
 use crate::args::{CalibrateArgs, FitMethod};
-use crate::commands::obtain_packing;
-use crate::commands_run::{load_scene, packing_choice};
 use crate::progress::{Verbosity, log};
+use crate::setup::obtain_packing;
+use crate::setup::{load_scene, packing_choice};
 use anyhow::{Context, Result, bail};
 use frostdem_format::{PackingFile, write_atomic};
 use frostdem_report::plot::{Chart, Marker, PALETTE, Series, write_chart};
@@ -424,10 +426,9 @@ fn write_results(a: &CalibrateArgs, r: &Runner, fit: &Fit, v: Verbosity) -> Resu
             nominal.push((t.clone(), res))
         }
     }
-    let md =
-        crate::calibrate_report::markdown(a, r.file, fit, &fitted, se.as_ref(), &nominal, &best);
+    let md = report::markdown(a, r.file, fit, &fitted, se.as_ref(), &nominal, &best);
     write_atomic(&a.out.join("calibration.md"), md.as_bytes())?;
-    let json = crate::calibrate_report::json(a, fit, &fitted, se.as_ref());
+    let json = report::json(a, fit, &fitted, se.as_ref());
     write_atomic(
         &a.out.join("calibration.json"),
         serde_json::to_string_pretty(&json)?.as_bytes(),

@@ -16,10 +16,13 @@
 //! interrupted sweep resumes where it stopped, and a sweep extended by new values reuses the runs
 //! it shares with the old one.
 
-use crate::commands::{DEFAULT_SEED, PackingChoice, obtain_packing, params_from_generate_table};
+pub mod args;
+mod slurm;
+
 use crate::progress::{Verbosity, log};
-use crate::sweep_args::{SweepAction, SweepArgs};
+use crate::setup::{DEFAULT_SEED, PackingChoice, obtain_packing, params_from_generate_table};
 use anyhow::{Context, Result, anyhow, bail};
+use args::{SweepAction, SweepArgs};
 use frostdem_format::PackingFile;
 use frostdem_report::plot::{Chart, Series, write_chart};
 use frostdem_thermohydro::{Override, PackingSource, RunResult, Scene, Simulation, output};
@@ -797,7 +800,7 @@ pub fn run(a: SweepArgs, v: Verbosity) -> Result<()> {
         return Ok(());
     }
     if a.slurm {
-        return crate::slurm::submit(&sweep, &out, &a, v);
+        return slurm::submit(&sweep, &out, &a, v);
     }
     let mut pending = Vec::new();
     let mut skipped = 0usize;

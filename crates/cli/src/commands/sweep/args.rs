@@ -1,4 +1,4 @@
-//! Arguments of `frostdem sweep` (raw; `crate::sweep` turns them into a plan).
+//! Arguments of `frostdem sweep` (raw; `super` turns them into a plan).
 
 use crate::args::CacheArgs;
 use clap::{Args, Subcommand};

@@ -1,0 +1,352 @@
+//! What the commands share: the packing a scene or `--packing` asks for, the scene with the
+//! command line's overrides, a run with its progress bar, a run's directory with its figures and
+//! the paper's plate geometry. A leaf of the binary: it imports only the argument types,
+//! `progress`, the figure writers and the libraries; every command imports it, and no command
+//! imports another command's entry point.
+
+use crate::args::{CacheArgs, SchemeArg};
+use crate::progress::{Progress, Verbosity, log};
+use anyhow::{Context, Result};
+use frostdem_format::PackingFile;
+use frostdem_packing::{Cache, CacheOutcome, GenPhase, GenProgress, PackingParams};
+use frostdem_thermohydro::{PackingSource, RunResult, Scene, Simulation, output};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// The default seed of the paper's packing.
+pub const DEFAULT_SEED: u64 = 1;
+
+/// Where a packing comes from once arguments and scene are resolved.
+pub enum PackingChoice {
+    /// A packing file given by path.
+    File(PathBuf),
+    /// Generator parameters (through the cache unless `--no-cache`).
+    Generate(Box<PackingParams>, u64),
+}
+
+/// Fetches or generates a packing, with a progress bar for the deposition stages.
+pub fn obtain_packing(
+    choice: &PackingChoice,
+    cache: &CacheArgs,
+    v: Verbosity,
+) -> Result<(PackingFile, PathBuf)> {
+    match choice {
+        PackingChoice::File(path) => {
+            let p = frostdem_format::read_packing(path)?;
+            Ok((p, path.clone()))
+        }
+        PackingChoice::Generate(params, seed) => {
+            let mut bar = Progress::new(v, "deposition", params.stages as u64, "stages");
+            let mut last_phase = None;
+            let mut on_progress = |g: &GenProgress| {
+                let msg = format!(
+                    "{:?}, {} particles, {} moving, t = {:.2} s, KE = {:.2e} J",
+                    g.phase, g.particles, g.moving_particles, g.sim_time_s, g.kinetic_energy_j
+                );
+                let done = match g.phase {
+                    GenPhase::Deposit => g.stage.saturating_sub(1) as u64,
+                    _ => g.stages as u64,
+                };
+                bar.update(done, g.stages as u64, &msg);
+                if v == Verbosity::Verbose && last_phase != Some((g.phase, g.stage)) {
+                    last_phase = Some((g.phase, g.stage));
+                    eprintln!("pack: {msg}");
+                }
+            };
+            let started = Instant::now();
+            let result = if cache.no_cache {
+                let p = frostdem_packing::generate(params, *seed, &mut on_progress)?;
+                (p, None, CacheOutcome::Miss)
+            } else {
+                let dir = match &cache.cache_dir {
+                    Some(d) => d.clone(),
+                    None => Cache::default_dir().context("no cache directory: set XDG_CACHE_HOME or HOME, or pass --cache-dir or --no-cache")?,
+                };
+                let (p, path, outcome) =
+                    Cache::new(dir).get_or_generate(params, *seed, &mut on_progress)?;
+                (p, Some(path), outcome)
+            };
+            bar.finish();
+            let (packing, path, outcome) = result;
+            match &outcome {
+                CacheOutcome::Hit => log(
+                    v,
+                    format!(
+                        "packing: cache hit ({:.2} s)",
+                        started.elapsed().as_secs_f64()
+                    ),
+                ),
+                CacheOutcome::Miss => log(
+                    v,
+                    format!(
+                        "packing: generated in {:.1} s",
+                        started.elapsed().as_secs_f64()
+                    ),
+                ),
+                CacheOutcome::Regenerated { reason } => log(
+                    v,
+                    format!(
+                        "packing: cached file refused ({reason}); regenerated in {:.1} s",
+                        started.elapsed().as_secs_f64()
+                    ),
+                ),
+            }
+            let path = path.unwrap_or_else(|| PathBuf::from("(not cached)"));
+            Ok((packing, path))
+        }
+    }
+}
+
+/// Splits a `[packing.generate]` table into generator parameters and the optional `seed` key
+/// (the seed is not a generator parameter: it is part of the cache key beside them).
+pub fn params_from_generate_table(
+    generate: &toml::Table,
+    source: &Path,
+) -> Result<(PackingParams, Option<u64>)> {
+    let mut table = generate.clone();
+    let seed = match table.remove("seed") {
+        None => None,
+        Some(s) => Some(
+            s.as_integer()
+                .filter(|s| *s >= 0)
+                .map(|s| s as u64)
+                .with_context(|| {
+                    format!(
+                        "{}: field `packing.generate.seed`: must be a non-negative integer",
+                        source.display()
+                    )
+                })?,
+        ),
+    };
+    Ok((PackingParams::from_toml_table(&table, source)?, seed))
+}
+
+/// The packing a scene asks for, unless `--packing` overrides it.
+pub fn packing_choice(
+    scene: &Scene,
+    scene_path: &Path,
+    override_path: Option<&PathBuf>,
+) -> Result<PackingChoice> {
+    if let Some(p) = override_path {
+        return Ok(PackingChoice::File(p.clone()));
+    }
+
+    Ok(match &scene.packing {
+        PackingSource::Path(p) => PackingChoice::File(p.clone()),
+        PackingSource::Generate(table) => {
+            let (params, seed) = params_from_generate_table(table, scene_path)?;
+            PackingChoice::Generate(Box::new(params), seed.unwrap_or(DEFAULT_SEED))
+        }
+    })
+}
+
+/// Reads a scene file, applies the `--set` overrides to its TOML tree, validates it, and applies
+/// `--scheme`/`--dt`.
+pub fn load_scene(
+    path: &Path,
+    set: &crate::overrides::SetArgs,
+    scheme: Option<crate::args::SchemeArg>,
+    dt: Option<f64>,
+) -> Result<Scene> {
+    let mut scene = Scene::from_file_with_overrides(path, &set.parse()?)?;
+    apply_overrides(&mut scene, path, scheme, dt)?;
+    Ok(scene)
+}
+
+pub fn apply_overrides(
+    scene: &mut Scene,
+    path: &Path,
+    scheme: Option<crate::args::SchemeArg>,
+    dt: Option<f64>,
+) -> Result<()> {
+    if let Some(s) = scheme {
+        scene.time.scheme = scheme_of(s);
+        if let Some(m) = implicit_method_of(s) {
+            scene.time.implicit_method = m;
+        }
+    }
+    if let Some(dt) = dt {
+        scene.time.dt_s = dt;
+    }
+    // The overrides are range-checked like the file's own values; the message names `--dt` via the field.
+    scene
+        .validate_at(path)
+        .context("after applying --scheme/--dt")?;
+    Ok(())
+}
+
+/// Runs one simulation with a progress bar in simulated minutes.
+pub fn run_with_progress(sim: &mut Simulation, label: &str, v: Verbosity) -> Result<RunResult> {
+    run_with_progress_in(None, sim, label, v)
+}
+
+/// [`run_with_progress`] with the bar in a group of bars shown together.
+pub fn run_with_progress_in(
+    multi: Option<&indicatif::MultiProgress>,
+    sim: &mut Simulation,
+    label: &str,
+    v: Verbosity,
+) -> Result<RunResult> {
+    let end_min = (sim.scene.time.duration_s() / 60.0).ceil() as u64;
+    let mut bar = Progress::new_in(multi, v, label, end_min, "min");
+    let started = Instant::now();
+    let result = sim.run(&mut |p| {
+        if v == Verbosity::Verbose {
+            bar.println(format!("{label}: {}", record_line(p)));
+        }
+        let msg = format!(
+            "steps {} (+{} sub, {} retries)",
+            p.steps, p.substeps, p.retries
+        );
+        bar.update(
+            (p.time_s / 60.0) as u64,
+            (p.end_s / 60.0).ceil() as u64,
+            &msg,
+        );
+    });
+    let result = match result {
+        Ok(r) => r,
+        Err(e) => {
+            bar.finish();
+            return Err(e.into());
+        }
+    };
+    // The summary goes above the group's other bars, before this bar leaves the group.
+    // The adaptive scheme has no fixed step: its range of steps instead.
+    let step = if result.scheme == frostdem_thermohydro::Scheme::Adaptive.name() {
+        format!(
+            "steps {:.3}–{:.0} s",
+            result.stats.min_step_s, result.stats.max_step_s
+        )
+    } else {
+        format!("dt {} s", result.dt_s)
+    };
+    bar.println(format!(
+        "{label}: {} scheme, {step}, {} steps ({} integrator steps), {:.2} s wall ({:.2} s total), energy residual {:.1e}, water residual {:.1e}",
+        result.scheme,
+        result.stats.steps,
+        result.stats.substeps,
+        result.wall_time_s,
+        started.elapsed().as_secs_f64(),
+        result.energy_residual_rel,
+        result.water_residual_rel
+    ));
+    bar.finish();
+    Ok(result)
+}
+
+/// One `-v` line per output record: time, front, balance residuals, extremes and the
+/// integrator's counters.
+fn record_line(p: &frostdem_thermohydro::Progress) -> String {
+    let front = if p.front_height_m.is_finite() {
+        format!("{:.4} m", p.front_height_m)
+    } else {
+        "none".into()
+    };
+    let mut line = format!("t = {:.1} min, front {front}", p.time_s / 60.0);
+    if let Some(d) = &p.record {
+        line.push_str(&format!(
+            ", energy residual {:.2e}, water residual {:.2e}, T {:.3} … {:.3} °C, θ_i max {:.4}, steps {} (sub-steps {}, retries {}), Newton {}, CG {}",
+            d.energy_residual_rel,
+            d.water_residual_rel,
+            d.t_min_c,
+            d.t_max_c,
+            d.theta_i_max,
+            d.steps,
+            d.substeps,
+            d.retries,
+            d.newton_iterations,
+            d.cg_iterations
+        ));
+    }
+    line
+}
+
+/// Writes a run's directory (`output::write_run_with`) and, with `plots`, its figures into its
+/// `plots/`, drawn from the files just written (`crate::run_files`), all or nothing.
+pub fn write_run_and_figures(
+    dir: &Path,
+    scene: &Scene,
+    result: &RunResult,
+    sim: &Simulation,
+    plots: bool,
+) -> Result<()> {
+    let label = dir
+        .file_name()
+        .map_or_else(|| "run".to_string(), |n| n.to_string_lossy().into_owned());
+    output::write_run_with(dir, scene, result, sim, &mut |staging| {
+        if !plots {
+            return Ok(());
+        }
+        let figures = || -> Result<()> {
+            let curves = crate::run_files::read_run(staging, &label)?;
+            crate::figures::write_run_figures(&staging.join("plots"), &curves)
+        };
+        figures().map_err(|e| frostdem_thermohydro::SolverError::Io {
+            path: dir.join("plots"),
+            source: std::io::Error::other(format!("{e:#}")),
+        })
+    })?;
+    Ok(())
+}
+
+/// Maps the CLI scheme to the solver's.
+pub fn scheme_of(s: SchemeArg) -> frostdem_thermohydro::Scheme {
+    match s {
+        SchemeArg::Explicit => frostdem_thermohydro::Scheme::Explicit,
+        SchemeArg::Implicit => frostdem_thermohydro::Scheme::Implicit,
+        SchemeArg::Adaptive => frostdem_thermohydro::Scheme::Adaptive,
+        SchemeArg::Bdf2 => frostdem_thermohydro::Scheme::Implicit,
+    }
+}
+
+/// The implicit method a CLI scheme sets (`None`: the scene's stays).
+pub fn implicit_method_of(s: SchemeArg) -> Option<frostdem_thermohydro::scene::ImplicitMethod> {
+    use frostdem_thermohydro::scene::ImplicitMethod;
+    match s {
+        SchemeArg::Implicit => Some(ImplicitMethod::BackwardEuler),
+        SchemeArg::Bdf2 => Some(ImplicitMethod::Bdf2),
+        SchemeArg::Explicit | SchemeArg::Adaptive => None,
+    }
+}
+
+/// The paper's top face: z = 0.16 m [m] (MODEL.md §1: a 0.18 m column whose top plate is its
+/// highest 2 cm).
+pub const PAPER_TOP_FACE_M: f64 = 0.16;
+/// The paper's top plate thickness [m]: on a column of another height the top face is this far
+/// below the column's top.
+pub const PAPER_TOP_PLATE_M: f64 = 0.02;
+/// How close [m] a column's own top face (height − [`PAPER_TOP_PLATE_M`]) must be to
+/// [`PAPER_TOP_FACE_M`] for the paper's face to be kept: 2 mm, about one particle radius
+/// (1.5 mm), so that a regenerated paper column keeps the paper's plates.
+pub const PAPER_FACE_MATCH_M: f64 = 0.002;
+/// The paper's bottom face: z = 0.01 m [m] (the bottom plate is the lowest 1 cm).
+pub const PAPER_BOTTOM_FACE_M: f64 = 0.01;
+/// Columns at least this high [m] (half the paper's 0.18 m) get the paper's faces; shorter
+/// ones its proportions.
+pub const PAPER_HALF_COLUMN_M: f64 = 0.09;
+
+/// The top face `reproduce` puts on a column `height` [m] high: the paper's
+/// [`PAPER_TOP_FACE_M`] while the column's own (height − [`PAPER_TOP_PLATE_M`]) is within
+/// [`PAPER_FACE_MATCH_M`] of it, else the column's own.
+pub fn reproduce_top_face(height: f64) -> f64 {
+    let wanted = height - PAPER_TOP_PLATE_M;
+    if (PAPER_TOP_FACE_M - wanted).abs() > PAPER_FACE_MATCH_M {
+        wanted
+    } else {
+        PAPER_TOP_FACE_M
+    }
+}
+
+/// The sample's faces (bottom z, top z) [m] that `stats`, `pack` and `pack --vtk` assume for a
+/// column `height` [m] high: those `reproduce` runs (bottom face [`PAPER_BOTTOM_FACE_M`], top
+/// face [`reproduce_top_face`]) for a column of at least [`PAPER_HALF_COLUMN_M`], so that their
+/// sample counts agree; for shorter columns the paper's proportions (bottom 1/18, top plate 1/9
+/// of the height), which leave a sample in any column.
+pub fn paper_faces(height: f64) -> (f64, f64) {
+    if height >= PAPER_HALF_COLUMN_M {
+        (PAPER_BOTTOM_FACE_M, reproduce_top_face(height))
+    } else {
+        (height / 18.0, height - height / 9.0)
+    }
+}
