@@ -60,6 +60,15 @@ fn default_scene_is_a_valid_scene_and_check_accepts_it() {
     let o = env.run(&["scene", "--default"]);
     assert_eq!(code(&o), 0, "{}", stderr(&o));
     let text = stdout(&o);
+    // It parses back to the same scene (the paper's), as does any other cold end.
+    let back = frostdem_thermohydro::Scene::from_toml_str(&text, std::path::Path::new("d.toml"))
+        .expect("the default scene parses");
+    assert_eq!(back, frostdem_thermohydro::Scene::paper(-7.0));
+    let o5 = env.run(&["scene", "--default", "--cold-end", "-7.5"]);
+    let back =
+        frostdem_thermohydro::Scene::from_toml_str(&stdout(&o5), std::path::Path::new("d.toml"))
+            .expect("the default scene parses");
+    assert_eq!(back, frostdem_thermohydro::Scene::paper(-7.5));
     for key in [
         "[plates.top]",
         "temperature_c = -7",

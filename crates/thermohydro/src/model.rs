@@ -192,7 +192,7 @@ impl Material {
         let p = &scene.phase_change;
         let w = &scene.water;
         let rho_d = (1.0 - s.porosity) * s.solid_density;
-        let theta0 = scene.initial.water_content_pct / 100.0 * rho_d / s.water_density;
+        let theta0 = scene.theta0();
         let curve = match p.curve {
             CurveKind::AndersonTice => {
                 let t0 = match p.origin {

@@ -279,3 +279,106 @@ fn plates_and_sensors_outside_the_packing_are_refused() {
     s.output.fine_slice_m = 1e-300;
     assert_eq!(field(&s).0, "output.fine_slice_m");
 }
+
+/// Every table's declared keys, with the table's default as a TOML table.
+fn declared_tables() -> Vec<(&'static [keys::Key], toml::Table)> {
+    fn t(v: impl serde::Serialize) -> toml::Table {
+        toml::Table::try_from(v).unwrap()
+    }
+    vec![
+        (Initial::KEYS, t(Initial::default())),
+        (Processes::KEYS, t(Processes::default())),
+        (SoilParams::KEYS, t(SoilParams::default())),
+        (HeatParams::KEYS, t(HeatParams::default())),
+        (PhaseChangeParams::KEYS, t(PhaseChangeParams::default())),
+        (WaterParams::KEYS, t(WaterParams::default())),
+        (TimeParams::KEYS, t(TimeParams::default())),
+        (OutputParams::KEYS, t(OutputParams::default())),
+    ]
+}
+
+/// Each field of a table is one declared key (the serialised default holds exactly the declared
+/// names, unset options aside), and `to_documented_toml` writes each key.
+#[test]
+fn every_field_is_a_declared_key_and_is_rendered() {
+    let text = Scene::paper(-7.0).to_documented_toml();
+    for (keys, table) in declared_tables() {
+        for name in table.keys() {
+            assert!(
+                keys.iter().any(|k| k.name == name),
+                "{name} has no declaration"
+            );
+        }
+        for k in keys {
+            assert!(!k.doc.trim().is_empty(), "{} has no doc", k.field());
+            let written = text.lines().any(|l| {
+                l.trim_start_matches("# ")
+                    .starts_with(&format!("{} = ", k.name))
+            });
+            // duration_min is written instead of duration_h only when it alone is given
+            assert!(
+                written || k.name == "duration_min",
+                "{} missing from\n{text}",
+                k.field()
+            );
+        }
+    }
+}
+
+/// A value just outside each key's declared range is refused naming `table.key` and the range.
+#[test]
+fn every_declared_range_is_enforced_with_its_message() {
+    use keys::Range::*;
+    let mut checked = 0;
+    for (keys, defaults) in declared_tables() {
+        for k in keys {
+            let bad: Option<String> = match k.range {
+                Gt(lo) => Some(format!("{lo:?}")),
+                Ge(lo) => Some(format!("{:?}", lo - 1.0)),
+                PosMax(lo, _) | Open(lo, _) => Some(format!("{lo:?}")),
+                Closed(lo, hi) => Some(format!("{:?}", hi + 1.0 + hi.abs().max(lo.abs()))),
+                ClosedOpen(_, hi) => Some(format!("{hi:?}")),
+                Temperature => Some("200.0".into()),
+                NonNegativeOrInf => Some("-1.0".into()),
+                AtLeastOne => Some("0".into()),
+                AtMost(n) => Some((n + 1).to_string()),
+                Any | Finite | Rule(_) => None,
+            };
+            let Some(bad) = bad else { continue };
+            let is_list = defaults.get(k.name).is_some_and(|v| v.is_array());
+            let value = if is_list {
+                format!("[{bad}]")
+            } else {
+                bad.clone()
+            };
+            let field = if is_list {
+                format!("{}[0]", k.field())
+            } else {
+                k.field()
+            };
+            let e = parse(&format!("{MIN}[{}]\n{} = {value}\n", k.table, k.name)).unwrap_err();
+            assert_eq!(e.field(), Some(field.as_str()), "{}: {e}", k.field());
+            assert!(
+                e.to_string().contains(&k.range.describe()),
+                "{}: {e} should say {}",
+                k.field(),
+                k.range.describe()
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked > 50, "{checked} keys checked");
+}
+
+/// docs/scene-keys.md is generated from the declarations (regenerate with
+/// `cargo run -p frostdem-thermohydro --example scene_keys > docs/scene-keys.md`).
+#[test]
+fn key_reference_is_current() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/scene-keys.md");
+    let doc = std::fs::read_to_string(&path).unwrap_or_default();
+    assert!(
+        doc == render::keys_markdown(),
+        "{} is stale: regenerate it with `cargo run -p frostdem-thermohydro --example scene_keys > docs/scene-keys.md`",
+        path.display()
+    );
+}

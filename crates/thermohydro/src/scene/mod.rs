@@ -1,0 +1,297 @@
+//! The scene: everything a run needs besides the packing itself, read from TOML.
+//!
+//! Units at this edge: temperatures in °C, durations in minutes or hours, mass water content in
+//! percent, everything else SI. Inside the solver everything is SI ([`crate::model::Material`]
+//! converts once). Every table uses `deny_unknown_fields`; [`Scene::validate`] range-checks every
+//! value and names the field in its error (`scene.toml: field heat.conductivity: is -1; must be > 0`).
+//!
+//! The defaults of every parameter are the values of `MODEL.md` (the paper's Table 3 plus the
+//! readings fixed there); [`Scene::paper`] is the paper's experiment.
+//!
+//! Each key is declared once, in [`types`] (name, type, default, unit, range, doc; the macro is
+//! in [`keys`]); [`validate`] adds the rules that tie keys together, [`render`] writes the
+//! documented TOML and the key reference (docs/scene-keys.md) from the same declarations, and
+//! [`parse`] turns TOML errors into errors naming the field.
+
+pub mod keys;
+mod parse;
+pub mod render;
+pub mod types;
+pub mod validate;
+
+pub use types::*;
+
+use parse::{check_tables, toml_error};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// Where the packing comes from.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PackingSource {
+    /// `[packing] path = "..."`: a packing file (relative paths are resolved against the scene
+    /// file's directory when the scene is read from a file).
+    Path(PathBuf),
+    /// `[packing.generate]`: generator parameters, carried verbatim; the CLI resolves them through
+    /// the packing crate (an empty table = the generator's defaults, the paper's packing).
+    Generate(toml::Table),
+}
+
+/// A plate: fixed temperature, no water. Particles beyond `height_m` belong to it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Plate {
+    /// Bottom plate: particles with centre z < `height_m`; top plate: z > `height_m` [m].
+    pub height_m: f64,
+    /// Fixed temperature of the plate [°C].
+    pub temperature_c: f64,
+}
+
+/// The two plates. An omitted plate means an insulated, impermeable face (no plate particles).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Plates {
+    /// Warm bottom plate (paper: z < 0.01 m at +1 °C).
+    #[serde(default)]
+    pub bottom: Option<Plate>,
+    /// Cold top plate (paper: z > 0.16 m at −5/−7/−10 °C).
+    #[serde(default)]
+    pub top: Option<Plate>,
+}
+
+/// A whole scene.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    /// The packing.
+    pub packing: PackingSource,
+    /// Plates (fixed temperature, no water).
+    #[serde(default)]
+    pub plates: Plates,
+    /// Initial conditions.
+    #[serde(default)]
+    pub initial: Initial,
+    /// Which processes run.
+    #[serde(default)]
+    pub processes: Processes,
+    /// Soil constants.
+    #[serde(default)]
+    pub soil: SoilParams,
+    /// Heat conduction.
+    #[serde(default)]
+    pub heat: HeatParams,
+    /// Phase change.
+    #[serde(default)]
+    pub phase_change: PhaseChangeParams,
+    /// Water migration.
+    #[serde(default)]
+    pub water: WaterParams,
+    /// Time stepping.
+    #[serde(default)]
+    pub time: TimeParams,
+    /// Outputs.
+    #[serde(default)]
+    pub output: OutputParams,
+}
+
+/// An error reading or validating a scene. `Display` is one line naming the file and the field.
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    /// The file could not be read.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The file is not valid TOML.
+    #[error("{path}: not valid TOML: {message}")]
+    Syntax {
+        /// The file.
+        path: PathBuf,
+        /// The parser's message (with line and column).
+        message: String,
+    },
+    /// A field is unknown, of the wrong type, or out of range.
+    #[error("{path}: field {field}: {message}")]
+    Field {
+        /// The file.
+        path: PathBuf,
+        /// Dotted path of the field, e.g. `phase_change.k_ph`.
+        field: String,
+        /// What is wrong and what is allowed.
+        message: String,
+    },
+}
+
+impl SceneError {
+    /// The field the error is about, if any.
+    pub fn field(&self) -> Option<&str> {
+        match self {
+            SceneError::Field { field, .. } => Some(field),
+            _ => None,
+        }
+    }
+}
+
+fn ferr(path: &Path, field: &str, message: String) -> SceneError {
+    SceneError::Field {
+        path: path.to_path_buf(),
+        field: field.to_string(),
+        message,
+    }
+}
+
+/// The limits [`Scene::validate`] and [`Scene::validate_on_packing`] apply beyond each value's
+/// physical range: ceilings far above any soil (so that no product in the solver overflows) and
+/// bounds on the derived sizes of a run (so that nothing allocates absurdly or runs for ever).
+pub mod limits {
+    /// Most scene steps a run may take (duration / `time.dt_s`).
+    pub const MAX_STEPS: f64 = 1e8;
+    /// Most output records a run may make (duration / `output.interval_min` + 1).
+    pub const MAX_RECORDS: f64 = 1e6;
+    /// Most entries of `output.snapshot_min`.
+    pub const MAX_SNAPSHOTS: usize = 10_000;
+    /// Most entries of `output.sensor_heights_m`.
+    pub const MAX_SENSORS: usize = 10_000;
+    /// Most slices of a height profile (sample height / `output.slice_m` or `fine_slice_m`).
+    pub const MAX_SLICES: f64 = 1e6;
+    /// Largest memory [bytes] a run may need for snapshots and records (4 GiB).
+    pub const MAX_RUN_MEMORY_BYTES: f64 = 4.0 * 1024.0 * 1024.0 * 1024.0;
+    /// Longest run [h] (about 114 years).
+    pub const MAX_DURATION_H: f64 = 1e6;
+    /// Largest |height| or length in the scene [m].
+    pub const MAX_LENGTH_M: f64 = 1e3;
+    /// Largest initial mass water content [%].
+    pub const MAX_WATER_CONTENT_PCT: f64 = 1e3;
+    /// Largest density [kg/m³] (osmium: 22,590).
+    pub const MAX_DENSITY: f64 = 1e5;
+    /// Largest specific heat [J/(kg·K)] (hydrogen gas: 14,300; water 4184).
+    pub const MAX_SPECIFIC_HEAT: f64 = 1e5;
+    /// Largest latent heat [J/kg] (water: 334e3).
+    pub const MAX_LATENT_HEAT: f64 = 1e8;
+    /// Largest conductivity [W/(m·K)] (diamond: ≈ 2,200).
+    pub const MAX_CONDUCTIVITY: f64 = 1e4;
+    /// Largest effective modulus [Pa] (diamond: ≈ 1.2e12).
+    pub const MAX_MODULUS_PA: f64 = 1e13;
+    /// Largest gravitational acceleration [m/s²].
+    pub const MAX_GRAVITY: f64 = 1e3;
+    /// Largest Fredlund–Xing a [kPa].
+    pub const MAX_SUCTION_KPA: f64 = 1e9;
+    /// Largest saturated hydraulic conductivity [m/s] (clean gravel: ≈ 1e-2).
+    pub const MAX_HYDRAULIC_CONDUCTIVITY: f64 = 1.0;
+    /// Largest magnitude of a dimensionless curve parameter (α, β, n, m, F).
+    pub const MAX_CURVE_PARAMETER: f64 = 1e3;
+    /// Smallest saturated volumetric water content θ_s [-] (a pore space of 1e-6 still divides
+    /// without overflow in the suction curve's S = θ_l/θ_s).
+    pub const MIN_THETA_S: f64 = 1e-6;
+    /// Upper end (exclusive) of `time.safety` [-]: 1 itself is allowed (the sub-step at the
+    /// stability limit), the 1e-12 is the slack that lets the open interval hold it.
+    pub const SAFETY_CEILING: f64 = 1.0 + 1e-12;
+    /// Most consecutive halvings of one implicit step (2^-60 of a step is below any f64 time).
+    pub const MAX_RETRIES: u64 = 60;
+}
+
+impl Default for Scene {
+    fn default() -> Self {
+        Scene::paper(-7.0)
+    }
+}
+
+impl Scene {
+    /// The paper's scene (MODEL §1): generated default packing, bottom plate z < 0.01 m at +1 °C,
+    /// top plate z > 0.16 m at `cold_end_c` [°C], T0 = 10 °C, w0 = 20 %, 40 h, explicit at 2 s.
+    pub fn paper(cold_end_c: f64) -> Scene {
+        Scene {
+            packing: PackingSource::Generate(toml::Table::new()),
+            plates: Plates {
+                bottom: Some(Plate {
+                    height_m: 0.01,
+                    temperature_c: 1.0,
+                }),
+                top: Some(Plate {
+                    height_m: 0.16,
+                    temperature_c: cold_end_c,
+                }),
+            },
+            initial: Initial::default(),
+            processes: Processes::default(),
+            soil: SoilParams::default(),
+            heat: HeatParams::default(),
+            phase_change: PhaseChangeParams::default(),
+            water: WaterParams::default(),
+            time: TimeParams {
+                duration_h: Some(DEFAULT_DURATION_H),
+                ..TimeParams::default()
+            },
+            output: OutputParams::default(),
+        }
+    }
+
+    /// Parses and validates a scene from TOML text; `path` names the file in errors and is the
+    /// base of a relative packing path.
+    pub fn from_toml_str(text: &str, path: &Path) -> Result<Scene, SceneError> {
+        let mut scene: Scene = toml::from_str(text).map_err(|e| toml_error(path, text, e))?;
+        check_tables(text, path)?;
+        if let PackingSource::Path(p) = &mut scene.packing
+            && p.is_relative()
+            && let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty())
+        {
+            *p = dir.join(&*p);
+        }
+        scene.validate_at(path)?;
+        if scene.time.duration_h.is_none() && scene.time.duration_min.is_none() {
+            scene.time.duration_h = Some(DEFAULT_DURATION_H);
+        }
+        Ok(scene)
+    }
+
+    /// Reads, parses and validates a scene file.
+    pub fn from_file(path: &Path) -> Result<Scene, SceneError> {
+        let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Scene::from_toml_str(&text, path)
+    }
+
+    /// (liquidus, solidus) of the linear curve [°C] with defaults applied.
+    pub fn linear_curve_bounds(&self) -> (f64, f64) {
+        let tf = self.phase_change.freezing_temperature_c;
+        (
+            self.phase_change.liquidus_c.unwrap_or(tf),
+            self.phase_change.solidus_c.unwrap_or(tf - 1.0),
+        )
+    }
+
+    /// The initial volumetric water content θ0 = w0/100 · ρ_d/ρ_w [-] (all liquid), with the
+    /// dry density ρ_d = (1 − φ) ρ_s and w0 = `initial.water_content_pct` [%] (MODEL §3). The
+    /// one place the formula is written: [`validate`] checks it against the pore space and
+    /// [`crate::model::Material`] starts from it.
+    pub fn theta0(&self) -> f64 {
+        let s = &self.soil;
+        let rho_d = (1.0 - s.porosity) * s.solid_density;
+        self.initial.water_content_pct / 100.0 * rho_d / s.water_density
+    }
+}
+
+/// A number for an error message: plain for ordinary magnitudes, exponent form otherwise (so
+/// 1e300 prints as `1e300`, not as 301 digits).
+pub(crate) fn show(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() || (1e-4..1e15).contains(&x.abs()) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
+/// [`show`] with 4 decimals for ordinary magnitudes.
+fn show4(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() || (1e-4..1e15).contains(&x.abs()) {
+        format!("{x:.4}")
+    } else {
+        format!("{x:.4e}")
+    }
+}

@@ -1,0 +1,173 @@
+//! The documented TOML of a scene (`frostdem scene --default`, each run's `scene.toml`, the
+//! sweep's run ids) and the key reference (docs/scene-keys.md), both from the keys declared in
+//! [`super::types`].
+
+use super::keys::{Key, Table};
+use super::types::TimeParams;
+use super::{PackingSource, Scene};
+use std::fmt::Write as _;
+
+impl Scene {
+    /// The declared tables, in file order (all but `[packing]` and `[plates]`).
+    pub fn tables(&self) -> [&dyn Table; 8] {
+        [
+            &self.initial,
+            &self.processes,
+            &self.soil,
+            &self.heat,
+            &self.phase_change,
+            &self.water,
+            &self.time,
+            &self.output,
+        ]
+    }
+
+    /// Renders the fully resolved scene as TOML, every parameter commented with its unit and
+    /// meaning. Parsing the result gives back an equal scene.
+    pub fn to_documented_toml(&self) -> String {
+        let mut o = String::new();
+        let f = fmt_f64;
+        macro_rules! line {
+            ($key:expr, $val:expr, $doc:expr) => {
+                let _ = writeln!(o, "{:<28} # {}", format!("{} = {}", $key, $val), $doc);
+            };
+        }
+        o.push_str("# FrostDEM scene (fully resolved). Units: °C, minutes/hours, % at this edge; SI otherwise.\n\n");
+        match &self.packing {
+            PackingSource::Path(p) => {
+                o.push_str("[packing]\n");
+                line!(
+                    "path",
+                    toml_string(&p.to_string_lossy()),
+                    "packing file (JSON, frostdem-format)"
+                );
+            }
+            PackingSource::Generate(t) => {
+                o.push_str("# generator parameters, resolved by the packing crate (empty = its defaults)\n");
+                let mut generate = toml::Table::new();
+                generate.insert("generate".into(), toml::Value::Table(t.clone()));
+                let mut root = toml::Table::new();
+                root.insert("packing".into(), toml::Value::Table(generate));
+                let body = toml::to_string(&root).unwrap_or_default();
+                if body.contains("[packing.generate]") {
+                    o.push_str(&body);
+                } else {
+                    o.push_str("[packing.generate]\n");
+                }
+            }
+        }
+        o.push_str("\n# plates: fixed temperature, no water; an omitted plate = insulated, impermeable face\n");
+        o.push_str("[plates]\n");
+        if self.plates.bottom.is_none() && self.plates.top.is_none() {
+            o.push_str("# (no plates)\n");
+        }
+        if let Some(p) = &self.plates.bottom {
+            o.push_str("[plates.bottom]\n");
+            line!(
+                "height_m",
+                f(p.height_m),
+                "m; particles with centre z below this are the bottom plate"
+            );
+            line!("temperature_c", f(p.temperature_c), "°C; fixed");
+        }
+        if let Some(p) = &self.plates.top {
+            o.push_str("[plates.top]\n");
+            line!(
+                "height_m",
+                f(p.height_m),
+                "m; particles with centre z above this are the top plate"
+            );
+            line!("temperature_c", f(p.temperature_c), "°C; fixed");
+        }
+        for table in self.tables() {
+            let _ = write!(o, "\n[{}]\n", table.name());
+            table.render_keys(&mut o);
+        }
+        o
+    }
+}
+
+/// A number as TOML: `nan`, `inf`, `-inf`, or Rust's shortest round-trip form.
+pub(crate) fn fmt_f64(x: f64) -> String {
+    if x.is_nan() {
+        "nan".into()
+    } else if x.is_infinite() {
+        if x > 0.0 { "inf".into() } else { "-inf".into() }
+    } else {
+        format!("{x:?}")
+    }
+}
+
+/// A list of numbers as a TOML array.
+pub(crate) fn list(v: &[f64]) -> String {
+    let items: Vec<String> = v.iter().map(|&x| fmt_f64(x)).collect();
+    format!("[{}]", items.join(", "))
+}
+
+fn toml_string(s: &str) -> String {
+    toml::Value::String(s.to_string()).to_string()
+}
+
+/// The `[time]` duration line (declared on `duration_h`): `duration_min = m` when only the
+/// minutes are given, else `duration_h` = the duration in hours.
+pub(crate) fn duration_line(t: &TimeParams, key: &Key, o: &mut String) {
+    match (t.duration_h, t.duration_min) {
+        (None, Some(m)) => {
+            let minutes = TimeParams::KEYS
+                .iter()
+                .find(|k| k.name == "duration_min")
+                .expect("duration_min is declared");
+            minutes.line(o, Some(fmt_f64(m)));
+        }
+        _ => key.line(o, Some(fmt_f64(t.duration_s() / 3600.0))),
+    }
+}
+
+/// No line of its own (`duration_min` is written by [`duration_line`]).
+pub(crate) fn no_line(_: &TimeParams, _: &Key, _: &mut String) {}
+
+/// The key reference (docs/scene-keys.md): one table per scene table, one row per declared
+/// key with its unit, default (as `frostdem scene --default` writes it; `(unset)` for an
+/// optional key), allowed values and doc.
+pub fn keys_markdown() -> String {
+    let cell = |s: &str| {
+        s.split_whitespace()
+            .collect::<Vec<_>>()
+            .join(" ")
+            .replace('|', "\\|")
+    };
+    let mut o = String::from(
+        "# Scene keys\n\n<!-- Generated from crates/thermohydro/src/scene/types.rs: \
+         `cargo run -p frostdem-thermohydro --example scene_keys > docs/scene-keys.md`; \
+         crates/thermohydro/tests/scene.rs checks that it is current. -->\n\n\
+         Every key of a scene file as declared once in `crates/thermohydro/src/scene/types.rs`: \
+         the same declaration gives the parser's range checks, `frostdem scene --default` and this \
+         page. Temperatures in °C, durations in minutes or hours, water content in percent; SI \
+         otherwise. `[packing]` and `[plates]` are shown by `frostdem scene --default`; the rules \
+         that tie keys together are in `crates/thermohydro/src/scene/validate.rs`.\n",
+    );
+    // The defaults of the tables (Scene::default() is the paper's scene, whose duration is set).
+    let defaults = Scene {
+        time: TimeParams::default(),
+        ..Scene::default()
+    };
+    for table in defaults.tables() {
+        let _ = write!(
+            o,
+            "\n## [{}]\n\n| key | unit | default | allowed | meaning |\n|---|---|---|---|---|\n",
+            table.name()
+        );
+        for (k, v) in table.key_values() {
+            let _ = writeln!(
+                o,
+                "| `{}` | {} | {} | {} | {} |",
+                k.name,
+                cell(k.unit),
+                v.map_or_else(|| "(unset)".to_string(), |v| format!("`{}`", cell(&v))),
+                cell(&k.range.describe()),
+                cell(k.doc)
+            );
+        }
+    }
+    o
+}
