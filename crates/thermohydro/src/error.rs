@@ -10,10 +10,9 @@ pub enum SolverError {
     /// The scene is invalid.
     #[error(transparent)]
     Scene(#[from] SceneError),
-    /// The packing does not fit the scene (no sample particles, a contact without a force where
-    /// one is required, ...).
+    /// The packing does not fit the scene.
     #[error("packing: {0}")]
-    Packing(String),
+    Packing(#[from] PackingError),
     /// A sample particle has no contact at all.
     #[error(
         "packing: particle {particle} (centre {center:?} m) has no contact; it would be thermally isolated (set heat.allow_isolated = true to accept)"
@@ -117,5 +116,42 @@ pub enum SolverError {
         /// The I/O error.
         #[source]
         source: std::io::Error,
+    },
+}
+
+/// Why a packing does not fit its scene (checked while the network is built).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PackingError {
+    /// Every particle lies in a plate.
+    #[error(
+        "no sample particles: all {particles} particles lie in the plates (bottom z < {bottom_below_m:?}, top z > {top_above_m:?})"
+    )]
+    NoSample {
+        /// Particles in the packing.
+        particles: usize,
+        /// The bottom plate's height [m], if any.
+        bottom_below_m: Option<f64>,
+        /// The top plate's height [m], if any.
+        top_above_m: Option<f64>,
+    },
+    /// The faces leave no sample between them.
+    #[error("sample height is not positive (bottom face {bottom_m} m, top face {top_m} m)")]
+    EmptySample {
+        /// The sample's bottom face [m].
+        bottom_m: f64,
+        /// The sample's top face [m].
+        top_m: f64,
+    },
+    /// `heat.contact_radius = "force"` and a contact holds no normal force.
+    #[error(
+        "contacts[{contact}] ({i}, {j}) has no normal_force but heat.contact_radius = \"force\""
+    )]
+    ContactWithoutForce {
+        /// Index in the packing's contact list.
+        contact: usize,
+        /// Its first particle.
+        i: u32,
+        /// Its second particle.
+        j: u32,
     },
 }

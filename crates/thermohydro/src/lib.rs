@@ -42,7 +42,7 @@ pub mod verification;
 pub mod water;
 
 pub use diagnostics::Profile;
-pub use error::SolverError;
+pub use error::{PackingError, SolverError};
 pub use integrators::StepStats;
 pub use linalg::{CgError, CgInfo, CgParams};
 pub use scene::{PackingSource, Scene, SceneError, Scheme};

@@ -13,10 +13,15 @@
 //!   f = 1 (`hertz-paper`) or f = K/k_eff,Hertz (`hertz-calibrated`).
 //! - Water transport factor G_ij = h_ij/K [m].
 
-use crate::error::SolverError;
+use crate::error::{PackingError, SolverError};
 use crate::linalg::{CgInfo, CgParams, CgWork, LaplacianSystem, cg_in_place};
 use crate::scene::{ConductanceMode, ContactRadius, Scene};
 use frostdem_format::PackingFile;
+
+/// Top face of a box packing whose `column_height` is 0 or negative [m]: a face just above the
+/// floor, so that the sample-height check names the faces of an empty column (an error naming
+/// the plates) instead of the bulk volume becoming zero or negative.
+const MIN_COLUMN_HEIGHT_M: f64 = 1e-300;
 
 /// Parameters of the network build (plain struct; [`NetworkParams::from_scene`] fills it).
 #[derive(Clone, Debug, PartialEq)]
@@ -262,10 +267,12 @@ impl Network {
         }
         let n = particle.len();
         if n == 0 {
-            return Err(SolverError::Packing(format!(
-                "no sample particles: all {np} particles lie in the plates (bottom z < {:?}, top z > {:?})",
-                params.bottom_below_m, params.top_above_m
-            )));
+            return Err(PackingError::NoSample {
+                particles: np,
+                bottom_below_m: params.bottom_below_m,
+                top_above_m: params.top_above_m,
+            }
+            .into());
         }
         let center: Vec<[f64; 3]> = particle
             .iter()
@@ -286,15 +293,17 @@ impl Network {
             None => (
                 c.box_size[0] * c.box_size[1],
                 0.0,
-                c.column_height.max(1e-300),
+                c.column_height.max(MIN_COLUMN_HEIGHT_M),
             ),
         };
         let z_bottom = params.bottom_below_m.unwrap_or(z_lo0);
         let z_top = params.top_above_m.unwrap_or(z_hi0);
         if !(z_top > z_bottom) {
-            return Err(SolverError::Packing(format!(
-                "sample height is not positive (bottom face {z_bottom} m, top face {z_top} m)"
-            )));
+            return Err(PackingError::EmptySample {
+                bottom_m: z_bottom,
+                top_m: z_top,
+            }
+            .into());
         }
         let v_sample = area * (z_top - z_bottom);
         let r3: f64 = radius.iter().map(|r| r * r * r).sum();
@@ -318,10 +327,12 @@ impl Network {
                 packing.particles[ct.j as usize].radius,
             );
             let Some((a, forced, was_floored)) = contact_radius(params, a_r, b_r, ct) else {
-                return Err(SolverError::Packing(format!(
-                    "contacts[{k}] ({}, {}) has no normal_force but heat.contact_radius = \"force\"",
-                    ct.i, ct.j
-                )));
+                return Err(PackingError::ContactWithoutForce {
+                    contact: k,
+                    i: ct.i,
+                    j: ct.j,
+                }
+                .into());
             };
             from_force += usize::from(forced);
             floored += usize::from(was_floored);

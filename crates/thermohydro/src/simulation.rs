@@ -13,6 +13,17 @@ use crate::scene::Scene;
 use frostdem_format::PackingFile;
 use serde::Serialize;
 
+/// Two event times (records, snapshots, the end) closer than this are the same event [s]
+/// (absolute): the clock is a sum of steps and rounds in its last bits. 1e-9 s is far below
+/// any step or interval a scene allows to matter, and above the rounding of the clock for runs
+/// up to ≈ 1e6 s (beyond that [`SNAP_TO_TARGET_REL`] snaps the clock onto each target first).
+pub const SAME_TIME_S: f64 = 1e-9;
+
+/// After a step aimed at a target time (record, snapshot, end), the clock is set to the target
+/// when within this fraction of the run's length [-] (of 1 s for runs shorter than 1 s): the
+/// rounding of the step sums, relative, so that long runs hit their record times exactly.
+pub const SNAP_TO_TARGET_REL: f64 = 1e-9;
+
 /// Progress report passed to the run's callback after every output record.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Progress {
@@ -197,7 +208,7 @@ impl Simulation {
             .collect();
         snaps.push(end);
         snaps.sort_by(|a, b| a.total_cmp(b));
-        snaps.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
+        snaps.dedup_by(|a, b| (*a - *b).abs() < SAME_TIME_S);
         let h0 = self.state.enthalpy(&self.model);
         let m0 = self.state.water_mass(&self.model);
         let e_scale: f64 = (0..self.model.net.n)
@@ -221,7 +232,7 @@ impl Simulation {
         let t0 = self.state.time_s;
         loop {
             let t = self.state.time_s;
-            if t >= next_out - 1e-9 {
+            if t >= next_out - SAME_TIME_S {
                 self.record(&mut rec, h0, m0, e_scale)?;
                 k_out += 1;
                 next_out = t0 + k_out as f64 * interval;
@@ -235,11 +246,11 @@ impl Simulation {
                     front_height_m: rec.front.last().copied().unwrap_or(f64::NAN),
                 });
             }
-            while next_snap < snaps.len() && t >= snaps[next_snap] - 1e-9 {
+            while next_snap < snaps.len() && t >= snaps[next_snap] - SAME_TIME_S {
                 rec.snapshots.push(self.snapshot());
                 next_snap += 1;
             }
-            if t >= end - 1e-9 {
+            if t >= end - SAME_TIME_S {
                 break;
             }
             let mut target = next_out.min(end);
@@ -248,7 +259,7 @@ impl Simulation {
             }
             let h = dt.min(target - t);
             self.stepper.advance(&self.model, &mut self.state, h)?;
-            if (self.state.time_s - target).abs() < 1e-9 * end.max(1.0) {
+            if (self.state.time_s - target).abs() < SNAP_TO_TARGET_REL * end.max(1.0) {
                 self.state.time_s = target;
             }
         }
@@ -256,7 +267,7 @@ impl Simulation {
         if rec
             .times
             .last()
-            .is_none_or(|&t| (t - self.state.time_s).abs() > 1e-9)
+            .is_none_or(|&t| (t - self.state.time_s).abs() > SAME_TIME_S)
         {
             self.record(&mut rec, h0, m0, e_scale)?;
             let st = &self.stepper.stats;

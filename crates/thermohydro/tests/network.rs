@@ -216,3 +216,28 @@ fn conductivity_profile_is_local() {
     let k3 = conductivity_profile(&net, &net.h, &params.cg, &[1.0, 2.0]).unwrap();
     assert!(k3[0].is_nan());
 }
+
+/// A packing that does not fit the scene is a typed error: every particle in a plate, or a
+/// contact without force under `contact_radius = "force"`.
+#[test]
+fn packing_misfits_are_typed_errors() {
+    use frostdem_thermohydro::PackingError;
+    let r = 1.5e-3;
+    let packing = cubic_lattice(3, 3, 3, r);
+    let mut params = NetworkParams::from_scene(&heat_scene());
+    params.bottom_below_m = Some(1.0);
+    match Network::build(&packing, &params) {
+        Err(SolverError::Packing(PackingError::NoSample { particles, .. })) => {
+            assert_eq!(particles, 27)
+        }
+        other => panic!("expected NoSample, got {other:?}"),
+    }
+    let mut params = NetworkParams::from_scene(&heat_scene());
+    params.contact_radius = ContactRadius::Force;
+    match Network::build(&packing, &params) {
+        Err(SolverError::Packing(e @ PackingError::ContactWithoutForce { .. })) => {
+            assert!(e.to_string().contains("has no normal_force"), "{e}")
+        }
+        other => panic!("expected ContactWithoutForce, got {other:?}"),
+    }
+}

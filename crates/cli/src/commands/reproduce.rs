@@ -103,7 +103,7 @@ pub fn run(a: ReproduceArgs, v: Verbosity) -> Result<()> {
     for ((row, scene, sim), outcome) in sims.iter().zip(outcomes) {
         let result =
             outcome.with_context(|| format!("the paper's scene at {} °C", row.cold_end_c))?;
-        let dir = format!("cold-end-{}c", -row.cold_end_c as i64);
+        let dir = row.dir_name();
         crate::setup::write_run_and_figures(&a.out.join(&dir), scene, &result, sim, true)?;
         results.push((*row, result, dir));
     }
@@ -184,7 +184,7 @@ fn prepare(
         apply_overrides(&mut scene, Path::new("(the paper's scene)"), scheme, dt)?;
         let sim = Simulation::new(&scene, packing)
             .with_context(|| format!("the paper's scene at {} °C", row.cold_end_c))?;
-        let dir = a.out.join(format!("cold-end-{}c", -row.cold_end_c as i64));
+        let dir = a.out.join(row.dir_name());
         output::check_out_dir(&dir).context("--out")?;
         sims.push((*row, scene, sim));
     }

@@ -16,13 +16,8 @@ fn explicit_limits(model: &Model, s: &State, ws: &Workspace) -> ((f64, usize), (
             } else {
                 m.c_heat_only
             };
+            // Σ_j h_ij + Σ_b h_ib [W/K]: precomputed, or with the frozen-conductivity factors
             let sh = if model.kfr_ratio.is_some() {
-                f64::NAN
-            } else {
-                ws.sum_h[i]
-            };
-            let sh = if sh.is_nan() {
-                // frozen conductivity: Σ h·factor
                 let mut x = plate_diag(
                     &model.plates,
                     &net.hb_bottom,
@@ -36,7 +31,7 @@ fn explicit_limits(model: &Model, s: &State, ws: &Workspace) -> ((f64, usize), (
                 }
                 x
             } else {
-                sh
+                ws.sum_h[i]
             };
             if sh > 0.0 {
                 let lim = net.volume[i] * c / sh;
@@ -143,7 +138,7 @@ impl Stepper {
             self.explicit_substep(model, s, h, plate_w)?;
             nsub += 1;
             remaining -= h;
-            if remaining < 1e-12 * dt {
+            if remaining < STEP_END_REL_TOL * dt {
                 break;
             }
         }

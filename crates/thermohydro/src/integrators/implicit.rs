@@ -4,6 +4,56 @@
 
 use super::*;
 
+/// Why one implicit step failed (the step is then retried with dt/2; after
+/// `time.max_retries` halvings it ends the run as [`SolverError::NoConvergence`]).
+#[derive(Debug, thiserror::Error)]
+enum StepError {
+    /// A Newton correction's CG solve failed.
+    #[error("{what}: {source}")]
+    Cg {
+        /// "water" or "heat".
+        what: &'static str,
+        /// The CG failure.
+        source: crate::linalg::CgError,
+    },
+    /// An update left the liquid water content ≤ 0.
+    #[error("{stage} made θ_l = {theta_l} ≤ 0 at particle {particle}")]
+    NonPositiveWater {
+        /// "BDF2 extrapolation" or "water step".
+        stage: &'static str,
+        /// The liquid content reached [-].
+        theta_l: f64,
+        /// Packing index of the element.
+        particle: u32,
+    },
+    /// The water Newton iteration did not converge.
+    #[error("water Newton did not reach {tol:e} in {max_newton} iterations")]
+    WaterNewton {
+        /// `time.newton_tol` [-].
+        tol: f64,
+        /// `time.max_newton`.
+        max_newton: u32,
+    },
+    /// The heat Newton iteration did not converge.
+    #[error("heat Newton did not reach {tol:e} K in {max_newton} iterations")]
+    HeatNewton {
+        /// `time.newton_tol` [K].
+        tol: f64,
+        /// `time.max_newton`.
+        max_newton: u32,
+    },
+}
+
+/// Lowest liquid content a water Newton iterate may take [-]: keeps the suction head of the
+/// iterate finite (the Fredlund–Xing suction rises super-exponentially as θ_l → 0); far below
+/// any content the model reaches (θ0 ≈ 0.26 by default, the residual content of MODEL §6 ≫ 1e-4).
+pub const THETA_L_ITERATE_FLOOR: f64 = 1e-4;
+
+/// Floor of the head slope φ' = dφ/dθ_l [m] where the water Newton matrix divides by it
+/// (diagonal V_i/φ'_i and the update δθ = δφ/φ'): near saturation φ' → 0 and the row would be
+/// unbounded; 1e-3 m per unit content is far below the slope anywhere on the default curve.
+pub const DPHI_FLOOR_M: f64 = 1e-3;
+
 /// Solves a Newton correction (diag(`ws.diag`) + L(`ws.coef_csr`)) `ws.dx` = `ws.rhs` over the
 /// `ws.free` elements by preconditioned CG from `ws.dx` = 0; returns the CG iterations. The same
 /// symmetric positive definite structure serves the heat and the water Newton iterations.
@@ -12,8 +62,8 @@ fn solve_newton_correction(
     row_ptr: &[u32],
     col: &[u32],
     cgp: &CgParams,
-    what: &str,
-) -> Result<u64, String> {
+    what: &'static str,
+) -> Result<u64, StepError> {
     let sys = LaplacianSystem {
         diag: &ws.diag,
         coef: &ws.coef_csr,
@@ -22,8 +72,27 @@ fn solve_newton_correction(
         free: Some(&ws.free),
     };
     let info = cg_in_place(&sys, &ws.rhs, &mut ws.dx, cgp, &mut ws.cg)
-        .map_err(|e| format!("{what}: {e}"))?;
+        .map_err(|source| StepError::Cg { what, source })?;
     Ok(info.iterations as u64)
+}
+
+/// What the water and the heat solve of one implicit step share.
+#[derive(Clone, Copy)]
+struct StepSetup {
+    /// CG parameters of the Newton corrections.
+    cgp: CgParams,
+    /// `time.newton_tol` (K for heat, - for water).
+    tol: f64,
+    /// `time.max_newton`.
+    max_newton: u32,
+    /// BDF2's a2 (0 for backward Euler).
+    a2: f64,
+    /// Effective step of the implicit flux term h b [s].
+    hb: f64,
+    /// BDF2 (a2 ≠ 0) rather than backward Euler.
+    bdf: bool,
+    /// Predictor factor ω − a2 of the Newton start (0: start from the start state).
+    predict: f64,
 }
 
 impl Stepper {
@@ -37,7 +106,7 @@ impl Stepper {
         let mut remaining = dt;
         let mut h = dt;
         let mut halvings = 0u32;
-        while remaining > 1e-12 * dt {
+        while remaining > STEP_END_REL_TOL * dt {
             h = h.min(remaining);
             // Save the state for a retry (reusing the allocation).
             match &mut self.ws.save {
@@ -66,7 +135,7 @@ impl Stepper {
                         halvings = halvings.saturating_sub(1);
                     }
                 }
-                Err(msg) => {
+                Err(failure) => {
                     s.clone_from(self.ws.save.as_ref().expect("saved"));
                     self.stats.retries += 1;
                     halvings += 1;
@@ -75,7 +144,7 @@ impl Stepper {
                             time_s: s.time_s,
                             retries: halvings - 1,
                             dt_s: h,
-                            message: msg,
+                            message: failure.to_string(),
                         });
                     }
                     h *= 0.5;
@@ -86,8 +155,9 @@ impl Stepper {
         Ok(())
     }
 
-    /// One backward-Euler step of size h; Err(message) if Newton or CG fails (state then invalid).
-    fn implicit_step(&mut self, model: &Model, s: &mut State, h: f64) -> Result<(), String> {
+    /// One backward-Euler (or BDF2) step of size h: water migration, then heat with phase
+    /// change; Err if Newton or CG fails (the state is then invalid).
+    fn implicit_step(&mut self, model: &Model, s: &mut State, h: f64) -> Result<(), StepError> {
         let precond = match self.params.preconditioner {
             crate::scene::PreconditionerKind::Jacobi => crate::linalg::Preconditioner::Jacobi,
             crate::scene::PreconditionerKind::Sgs => {
@@ -131,119 +201,28 @@ impl Stepper {
                 s.w[i] += dw;
                 s.theta_l[i] += dw;
                 if !(s.theta_l[i] > 0.0) {
-                    return Err(format!(
-                        "BDF2 extrapolation made θ_l = {} ≤ 0 at particle {}",
-                        s.theta_l[i], net.particle[i]
-                    ));
+                    return Err(StepError::NonPositiveWater {
+                        stage: "BDF2 extrapolation",
+                        theta_l: s.theta_l[i],
+                        particle: net.particle[i],
+                    });
                 }
             }
         }
         ws.rate_e.iter_mut().for_each(|x| *x = 0.0);
-        // ---- water ----
+        let k = StepSetup {
+            cgp,
+            tol,
+            max_newton,
+            a2,
+            hb,
+            bdf,
+            predict,
+        };
         if model.water {
-            let nfull = water_prep(model, s, ws);
-            self.stats.max_pore_full = self.stats.max_pore_full.max(nfull);
-            ws.theta_it.copy_from_slice(&s.theta_l);
-            if predict != 0.0 {
-                // migration alone changes W, so W^n − W^{n−1} is the migration part of Δθ_l
-                let sv = ws.save.as_ref().expect("the step's start state is saved");
-                for i in 0..n {
-                    let hi = m.theta_s.max(s.theta_l[i]);
-                    let g = s.theta_l[i] + predict * (sv.w[i] - hist.w[i]);
-                    ws.theta_it[i] = g.clamp(1e-4, hi);
-                }
-            }
-            let mut converged = false;
-            for _ in 0..max_newton {
-                self.stats.newton_iterations += 1;
-                self.stats.newton_water += 1;
-                let th = std::mem::take(&mut ws.theta_it);
-                water_heads(model, &th, ws);
-                ws.theta_it = th;
-                // residual R_i = V_i (θ_i − θ_i^n) − h Σ C (φ_j − φ_i)
-                water_pass(model, &s.t, ws, false, false);
-                let mut rmax = 0.0f64;
-                for i in 0..n {
-                    let r = net.volume[i] * (ws.theta_it[i] - s.theta_l[i]) - hb * ws.rate_w[i];
-                    ws.resid[i] = r;
-                    let free = ws.active[i] && ws.csum[i] > 0.0;
-                    ws.free[i] = free;
-                    if free {
-                        // The residual cannot be computed more exactly than the round-off of
-                        // its flux terms, h Σ_j C_ij (φ_j − φ_i) with heads |φ| up to 1e8 m in a
-                        // dry soil: measure it against tol plus that floor (64 ε h Σ C |φ_i| / V_i;
-                        // the conservative update below keeps the water balance exact anyway).
-                        let floor = 64.0 * f64::EPSILON * hb * ws.csum[i] * ws.phi[i].abs();
-                        rmax = rmax.max((r.abs() - floor).max(0.0) / net.volume[i]);
-                    }
-                }
-                if rmax <= tol {
-                    converged = true;
-                    break;
-                }
-                for i in 0..n {
-                    ws.diag[i] = if ws.free[i] {
-                        net.volume[i] / ws.dphi[i].max(1e-3)
-                    } else {
-                        0.0
-                    };
-                    ws.rhs[i] = if ws.free[i] { -ws.resid[i] } else { 0.0 };
-                    ws.dx[i] = 0.0;
-                }
-                for p in 0..ws.cw.len() {
-                    ws.coef[p] = hb * ws.cw[p];
-                }
-                scatter_pairs(&ws.coef, &net.csr_pair, &mut ws.coef_csr);
-                let its = solve_newton_correction(ws, &net.row_ptr, &net.col, &cgp, "water")?;
-                self.stats.cg_iterations += its;
-                self.stats.cg_water += its;
-                self.stats.cg_solves += 1;
-                for i in 0..n {
-                    if ws.free[i] {
-                        // Damped: a Newton update may change θ_l by at most half of itself. The
-                        // suction of a dry soil rises super-exponentially as θ_l falls, so an
-                        // undamped linearised step overshoots by orders of magnitude there (it
-                        // failed at t = 0 for θ0 = 0.02 even at dt/2¹²); near θ0 ≈ 0.26 the cap
-                        // never binds.
-                        let d = ws.dx[i] / ws.dphi[i].max(1e-3);
-                        let cap = 0.5 * ws.theta_it[i];
-                        let d = d.clamp(-cap, cap);
-                        // Only θ_l ≤ θ_s bounds the iterate. The pore-full rule is applied as
-                        // it is in the explicit scheme, lagged: `water_prep` flags elements full at
-                        // the start of the step and their inflow conductances are zero. Clamping
-                        // the iterate to the free pore space as well contradicts that flag for an
-                        // element just short of full (its inflow stays open but its content cannot
-                        // rise), and Newton then stalls at a fixed residual (seen at T = T_s).
-                        let hi = m.theta_s.max(s.theta_l[i]);
-                        ws.theta_it[i] = (ws.theta_it[i] + d).clamp(1e-4, hi);
-                    }
-                }
-            }
-            if !converged {
-                return Err(format!(
-                    "water Newton did not reach {tol:e} in {max_newton} iterations"
-                ));
-            }
-            // Conservative update with the final heads (computed in the last iteration).
-            ws.rate_w.iter_mut().for_each(|x| *x = 0.0);
-            water_flux_rates(model, &s.t, ws, model.heat);
-            for i in 0..n {
-                let dw = hb * ws.rate_w[i] / net.volume[i];
-                s.w[i] += dw;
-                s.theta_l[i] += dw;
-                if !(s.theta_l[i] > 0.0) {
-                    return Err(format!(
-                        "water step made θ_l = {} ≤ 0 at particle {}",
-                        s.theta_l[i], net.particle[i]
-                    ));
-                }
-            }
-            if model.heat {
-                for i in 0..n {
-                    s.e[i] += hb * ws.rate_e[i] / net.volume[i];
-                }
-            }
+            self.implicit_water(model, s, &k)?;
         }
+        let ws = &mut self.ws;
         if model.has_water_state() {
             ws.theta_old.copy_from_slice(&s.theta_l);
         }
@@ -252,7 +231,159 @@ impl Stepper {
             self.stats.closure_iterations += close_all(model, s, ws, f);
             return Ok(());
         }
-        // ---- heat + phase change ----
+        self.implicit_heat(model, s, &k, f)
+    }
+
+    /// The water migration of an implicit step: Newton in the heads from the start state (or
+    /// the predictor), then the mass-conservative update at the final heads (which also adds
+    /// the advected heat to `s.e`).
+    fn implicit_water(
+        &mut self,
+        model: &Model,
+        s: &mut State,
+        k: &StepSetup,
+    ) -> Result<(), StepError> {
+        let StepSetup {
+            cgp,
+            tol,
+            max_newton,
+            hb,
+            predict,
+            ..
+        } = *k;
+        let net = &model.net;
+        let m = &model.mat;
+        let n = net.n;
+        let ws = &mut self.ws;
+        let hist = &self.hist;
+        let nfull = water_prep(model, s, ws);
+        self.stats.max_pore_full = self.stats.max_pore_full.max(nfull);
+        ws.theta_it.copy_from_slice(&s.theta_l);
+        if predict != 0.0 {
+            // migration alone changes W, so W^n − W^{n−1} is the migration part of Δθ_l
+            let sv = ws.save.as_ref().expect("the step's start state is saved");
+            for i in 0..n {
+                let hi = m.theta_s.max(s.theta_l[i]);
+                let g = s.theta_l[i] + predict * (sv.w[i] - hist.w[i]);
+                ws.theta_it[i] = g.clamp(THETA_L_ITERATE_FLOOR, hi);
+            }
+        }
+        let mut converged = false;
+        for _ in 0..max_newton {
+            self.stats.newton_iterations += 1;
+            self.stats.newton_water += 1;
+            let th = std::mem::take(&mut ws.theta_it);
+            water_heads(model, &th, ws);
+            ws.theta_it = th;
+            // residual R_i = V_i (θ_i − θ_i^n) − h Σ C (φ_j − φ_i)
+            water_pass(model, &s.t, ws, false, false);
+            let mut rmax = 0.0f64;
+            for i in 0..n {
+                let r = net.volume[i] * (ws.theta_it[i] - s.theta_l[i]) - hb * ws.rate_w[i];
+                ws.resid[i] = r;
+                let free = ws.active[i] && ws.csum[i] > 0.0;
+                ws.free[i] = free;
+                if free {
+                    // The residual cannot be computed more exactly than the round-off of
+                    // its flux terms, h Σ_j C_ij (φ_j − φ_i) with heads |φ| up to 1e8 m in a
+                    // dry soil: measure it against tol plus that floor (64 ε h Σ C |φ_i| / V_i;
+                    // the conservative update below keeps the water balance exact anyway).
+                    let floor = 64.0 * f64::EPSILON * hb * ws.csum[i] * ws.phi[i].abs();
+                    rmax = rmax.max((r.abs() - floor).max(0.0) / net.volume[i]);
+                }
+            }
+            if rmax <= tol {
+                converged = true;
+                break;
+            }
+            for i in 0..n {
+                ws.diag[i] = if ws.free[i] {
+                    net.volume[i] / ws.dphi[i].max(DPHI_FLOOR_M)
+                } else {
+                    0.0
+                };
+                ws.rhs[i] = if ws.free[i] { -ws.resid[i] } else { 0.0 };
+                ws.dx[i] = 0.0;
+            }
+            for p in 0..ws.cw.len() {
+                ws.coef[p] = hb * ws.cw[p];
+            }
+            scatter_pairs(&ws.coef, &net.csr_pair, &mut ws.coef_csr);
+            let its = solve_newton_correction(ws, &net.row_ptr, &net.col, &cgp, "water")?;
+            self.stats.cg_iterations += its;
+            self.stats.cg_water += its;
+            self.stats.cg_solves += 1;
+            for i in 0..n {
+                if ws.free[i] {
+                    // Damped: a Newton update may change θ_l by at most half of itself. The
+                    // suction of a dry soil rises super-exponentially as θ_l falls, so an
+                    // undamped linearised step overshoots by orders of magnitude there (it
+                    // failed at t = 0 for θ0 = 0.02 even at dt/2¹²); near θ0 ≈ 0.26 the cap
+                    // never binds.
+                    let d = ws.dx[i] / ws.dphi[i].max(DPHI_FLOOR_M);
+                    let cap = 0.5 * ws.theta_it[i];
+                    let d = d.clamp(-cap, cap);
+                    // Only θ_l ≤ θ_s bounds the iterate. The pore-full rule is applied as
+                    // it is in the explicit scheme, lagged: `water_prep` flags elements full at
+                    // the start of the step and their inflow conductances are zero. Clamping
+                    // the iterate to the free pore space as well contradicts that flag for an
+                    // element just short of full (its inflow stays open but its content cannot
+                    // rise), and Newton then stalls at a fixed residual (seen at T = T_s).
+                    let hi = m.theta_s.max(s.theta_l[i]);
+                    ws.theta_it[i] = (ws.theta_it[i] + d).clamp(THETA_L_ITERATE_FLOOR, hi);
+                }
+            }
+        }
+        if !converged {
+            return Err(StepError::WaterNewton { tol, max_newton });
+        }
+        // Conservative update with the final heads (computed in the last iteration).
+        ws.rate_w.iter_mut().for_each(|x| *x = 0.0);
+        water_flux_rates(model, &s.t, ws, model.heat);
+        for i in 0..n {
+            let dw = hb * ws.rate_w[i] / net.volume[i];
+            s.w[i] += dw;
+            s.theta_l[i] += dw;
+            if !(s.theta_l[i] > 0.0) {
+                return Err(StepError::NonPositiveWater {
+                    stage: "water step",
+                    theta_l: s.theta_l[i],
+                    particle: net.particle[i],
+                });
+            }
+        }
+        if model.heat {
+            for i in 0..n {
+                s.e[i] += hb * ws.rate_e[i] / net.volume[i];
+            }
+        }
+        Ok(())
+    }
+
+    /// Heat with phase change of an implicit step: Newton in the enthalpy with the closure at
+    /// every iterate, then the conservative update from the fluxes at the converged
+    /// temperatures; `f` is the phase-change relaxation factor of the step.
+    fn implicit_heat(
+        &mut self,
+        model: &Model,
+        s: &mut State,
+        k: &StepSetup,
+        f: f64,
+    ) -> Result<(), StepError> {
+        let StepSetup {
+            cgp,
+            tol,
+            max_newton,
+            a2,
+            hb,
+            bdf,
+            predict,
+        } = *k;
+        let net = &model.net;
+        let m = &model.mat;
+        let n = net.n;
+        let ws = &mut self.ws;
+        let hist = &self.hist;
         if bdf {
             // e* = a1 e^n − a2 e^{n−1} (+ advected heat, already added to s.e)
             let sv = ws.save.as_ref().expect("the step's start state is saved");
@@ -277,20 +408,27 @@ impl Stepper {
         for _ in 0..max_newton {
             self.stats.newton_iterations += 1;
             // flux rates at the current iterate
-            ws.rate_w.iter_mut().for_each(|x| *x = 0.0); // reuse as heat rate
+            ws.rate_heat.iter_mut().for_each(|x| *x = 0.0);
             let kfr = if kfr_on { Some(&ws.kfr[..]) } else { None };
-            add_conduction(&net.pair_i, &net.pair_j, &net.h, kfr, &s.t, &mut ws.rate_w);
+            add_conduction(
+                &net.pair_i,
+                &net.pair_j,
+                &net.h,
+                kfr,
+                &s.t,
+                &mut ws.rate_heat,
+            );
             add_plate_flows(
                 &model.plates,
                 &net.hb_bottom,
                 &net.hb_top,
                 model.kfr_ratio.map(|_| &ws.fk[..]),
                 &s.t,
-                &mut ws.rate_w,
+                &mut ws.rate_heat,
             );
             let mut rmax = 0.0f64;
             for i in 0..n {
-                let r = net.volume[i] * (s.e[i] - ws.e_star[i]) - hb * ws.rate_w[i];
+                let r = net.volume[i] * (s.e[i] - ws.e_star[i]) - hb * ws.rate_heat[i];
                 ws.resid[i] = r;
                 let c = if model.has_water_state() {
                     heat_capacity(m, s.w[i], s.theta_l[i])
@@ -340,11 +478,22 @@ impl Stepper {
             self.stats.closure_iterations += close_all(model, s, ws, f);
         }
         if !converged {
-            return Err(format!(
-                "heat Newton did not reach {tol:e} K in {max_newton} iterations"
-            ));
+            return Err(StepError::HeatNewton { tol, max_newton });
         }
-        // Conservative update from the fluxes at the converged temperatures (in ws.rate_w).
+        self.heat_conservative_update(model, s, k, f);
+        Ok(())
+    }
+
+    /// The conservative end of an implicit heat step: e^{n+1} = e* + h b Σ(fluxes at the
+    /// converged temperatures, in `ws.rate_heat`)/V, the plate heat with the scheme's own
+    /// quadrature, then the closure at the final enthalpy.
+    fn heat_conservative_update(&mut self, model: &Model, s: &mut State, k: &StepSetup, f: f64) {
+        let StepSetup { a2, hb, bdf, .. } = *k;
+        let net = &model.net;
+        let n = net.n;
+        let ws = &mut self.ws;
+        let hist = &self.hist;
+        // Conservative update from the fluxes at the converged temperatures (in ws.rate_heat).
         let (qb, qt) = crate::boundary::plate_flows(
             &model.plates,
             &net.hb_bottom,
@@ -361,9 +510,8 @@ impl Stepper {
         s.heat_in_bottom_j += a2 * db_b + hb * qb;
         s.heat_in_top_j += a2 * db_t + hb * qt;
         for i in 0..n {
-            s.e[i] = ws.e_star[i] + hb * ws.rate_w[i] / net.volume[i];
+            s.e[i] = ws.e_star[i] + hb * ws.rate_heat[i] / net.volume[i];
         }
         self.stats.closure_iterations += close_all(model, s, ws, f);
-        Ok(())
     }
 }

@@ -81,8 +81,12 @@ pub struct StepStats {
 /// Reusable work arrays (allocated once; nothing is allocated in the step loop).
 #[derive(Clone, Debug)]
 pub struct Workspace {
+    /// Heat flow into each element [W] (explicit scheme and the implicit water step's advected heat).
     rate_e: Vec<f64>,
+    /// Water flow into each element [m³/s].
     rate_w: Vec<f64>,
+    /// Implicit heat Newton: conductive and plate heat flow into each element [W].
+    rate_heat: Vec<f64>,
     active: Vec<bool>,
     half_imp: Vec<f64>,
     full: Vec<bool>,
@@ -130,6 +134,7 @@ impl Workspace {
         Workspace {
             rate_e: vec![0.0; n],
             rate_w: vec![0.0; n],
+            rate_heat: vec![0.0; n],
             active: vec![false; n],
             half_imp: vec![1.0; n],
             full: vec![false; n],
@@ -406,7 +411,7 @@ struct History {
 /// Variable-step BDF2 coefficients for step h after step h_prev (ω = h/h_prev):
 /// y^{n+1} = a1 y^n − a2 y^{n−1} + h b f^{n+1}, a1 = (1+ω)²/(1+2ω), a2 = ω²/(1+2ω),
 /// b = (1+ω)/(1+2ω). a1 − a2 = 1, so Σ V y is conserved when f is antisymmetric.
-pub(crate) fn bdf2_coefficients(h: f64, h_prev: f64) -> (f64, f64, f64) {
+pub fn bdf2_coefficients(h: f64, h_prev: f64) -> (f64, f64, f64) {
     let w = h / h_prev;
     let d = 1.0 + 2.0 * w;
     ((1.0 + w) * (1.0 + w) / d, w * w / d, (1.0 + w) / d)
@@ -414,6 +419,11 @@ pub(crate) fn bdf2_coefficients(h: f64, h_prev: f64) -> (f64, f64, f64) {
 
 /// Largest step ratio at which BDF2 is used (zero-stability needs ω < 1 + √2).
 pub const BDF2_MAX_RATIO: f64 = 2.4;
+
+/// A step is finished when the time left is below this fraction of it [-]: the remainder is
+/// then the rounding of the sum of its sub-steps (≈ 1e-16 relative per sub-step, at most
+/// `time.max_substeps` = 1e5 of them), not time still to integrate.
+pub const STEP_END_REL_TOL: f64 = 1e-12;
 
 impl Stepper {
     /// A stepper for a model.

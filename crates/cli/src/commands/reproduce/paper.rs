@@ -24,6 +24,22 @@ pub struct PaperRow {
     pub front_end_m: Option<f64>,
     /// Front of the steady linear temperature profile between the plates [m] (MODEL.md §1).
     pub front_linear_m: f64,
+    /// The test the paper's Fig. 7, Fig. 8 and §5.1 show (the −7 °C one).
+    pub figure_test: bool,
+}
+
+impl PaperRow {
+    /// The run directory of the test: `cold-end-7c` for −7 °C, `cold-end-7.5c` for −7.5 °C
+    /// (the cold end's magnitude as written by `{}`; a positive cold end keeps its sign).
+    pub fn dir_name(&self) -> String {
+        cold_end_dir(self.cold_end_c)
+    }
+}
+
+/// The run directory name for a cold end `cold_end_c` [°C] (see [`PaperRow::dir_name`]).
+pub fn cold_end_dir(cold_end_c: f64) -> String {
+    // + 0.0 turns −0 into 0
+    format!("cold-end-{}c", -cold_end_c + 0.0)
 }
 
 /// The paper's three tests.
@@ -34,6 +50,7 @@ pub const PAPER: [PaperRow; 3] = [
         max_water_height_m: 0.073,
         front_end_m: None,
         front_linear_m: 0.040,
+        figure_test: false,
     },
     PaperRow {
         cold_end_c: -7.0,
@@ -41,6 +58,7 @@ pub const PAPER: [PaperRow; 3] = [
         max_water_height_m: 0.054,
         front_end_m: Some(0.06),
         front_linear_m: 0.030,
+        figure_test: true,
     },
     PaperRow {
         cold_end_c: -10.0,
@@ -48,6 +66,7 @@ pub const PAPER: [PaperRow; 3] = [
         max_water_height_m: 0.036,
         front_end_m: None,
         front_linear_m: 0.022,
+        figure_test: false,
     },
 ];
 
@@ -103,7 +122,7 @@ pub fn write_plots(plots_dir: &Path, tests: &[Test]) -> anyhow::Result<Vec<Strin
     // Fig. 7: sensor temperatures against time at −7 °C (or the first test).
     let t7 = tests
         .iter()
-        .find(|t| t.paper.cold_end_c == -7.0)
+        .find(|t| t.paper.figure_test)
         .unwrap_or(&tests[0]);
     let mut chart = sensor_chart(
         &t7.curves,
@@ -112,7 +131,7 @@ pub fn write_plots(plots_dir: &Path, tests: &[Test]) -> anyhow::Result<Vec<Strin
             num(t7.paper.cold_end_c, 0)
         ),
     );
-    if t7.paper.cold_end_c == -7.0 {
+    if t7.paper.figure_test {
         chart.markers.push(Marker {
             x: PAPER_T_F_CROSSING_MIN,
             y: PAPER_T_F_C,
@@ -133,7 +152,11 @@ pub fn write_plots(plots_dir: &Path, tests: &[Test]) -> anyhow::Result<Vec<Strin
     let z0 = tests[0].curves.bottom_z_m;
     // Fig. 8: front against time for the three tests.
     let mut chart = front_chart(&curves, "Freezing front (paper Fig. 8)");
-    if let Some(f) = PAPER[1].front_end_m {
+    if let Some(f) = PAPER
+        .iter()
+        .find(|r| r.figure_test)
+        .and_then(|r| r.front_end_m)
+    {
         chart.markers.push(Marker {
             x: 2400.0,
             y: f + z0,
@@ -202,5 +225,26 @@ mod tests {
         let y = [1.0, 0.0, -1.0];
         assert!((first_crossing_min(&t, &y, -0.5).unwrap() - 1.5).abs() < 1e-12);
         assert!(first_crossing_min(&t, &y, -2.0).is_none());
+    }
+
+    #[test]
+    fn run_directories_name_the_cold_end_exactly() {
+        assert_eq!(cold_end_dir(-7.0), "cold-end-7c");
+        assert_eq!(cold_end_dir(-7.5), "cold-end-7.5c", "not truncated to 7");
+        assert_eq!(cold_end_dir(-10.0), "cold-end-10c");
+        assert_eq!(cold_end_dir(0.0), "cold-end-0c");
+        assert_eq!(cold_end_dir(2.0), "cold-end--2c");
+        let dirs: Vec<String> = PAPER.iter().map(PaperRow::dir_name).collect();
+        assert_eq!(dirs, ["cold-end-5c", "cold-end-7c", "cold-end-10c"]);
+    }
+
+    #[test]
+    fn one_paper_row_is_the_figure_test() {
+        let figure: Vec<f64> = PAPER
+            .iter()
+            .filter(|r| r.figure_test)
+            .map(|r| r.cold_end_c)
+            .collect();
+        assert_eq!(figure, [-7.0]);
     }
 }

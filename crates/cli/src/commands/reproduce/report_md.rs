@@ -231,7 +231,7 @@ fn front_table(md: &mut String, tests: &[Test], err: &TimeError) {
 
 /// §5.1 statements at −7 °C.
 fn section_5_1(md: &mut String, tests: &[Test], err: &TimeError) {
-    let Some(t) = tests.iter().find(|t| t.paper.cold_end_c == -7.0) else {
+    let Some(t) = tests.iter().find(|t| t.paper.figure_test) else {
         return;
     };
     let r = t.result;
