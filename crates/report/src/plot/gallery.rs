@@ -1,9 +1,12 @@
-//! Example charts of the kinds the paper needs (test only: rendered by the ignored
-//! `render_gallery` test, and checked for layout by `gallery_layout`).
+//! Example charts of the kinds the paper needs: drawn by
+//! `cargo run -p frostdem-report --release --example gallery` (into `target-report/charts/`) and
+//! checked for layout by the `gallery_layout` test.
 
 use super::*;
 
-pub(super) fn charts() -> Vec<(&'static str, Chart)> {
+/// The example charts with their file stems: sensor temperatures, fronts with a gap, profiles
+/// with the height vertical, log–log work–precision, reference points and lines.
+pub fn charts() -> Vec<(&'static str, Chart)> {
     let mut out = Vec::new();
 
     // Sensor temperatures against time.

@@ -376,8 +376,7 @@ use svg::*;
 use ticks::*;
 pub use ticks::{Ticks, linear_ticks, log_ticks, nice_step};
 
-#[cfg(test)]
-mod gallery;
+pub mod gallery;
 mod markup;
 use markup::{plain, rich};
 #[cfg(test)]

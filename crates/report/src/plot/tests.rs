@@ -280,17 +280,6 @@ fn write_chart_writes_both_files() {
     assert_eq!(u32::from_be_bytes(png[16..20].try_into().unwrap()), 1600);
 }
 
-/// Renders the figures of the paper's kinds to `target-report/charts` for looking at them
-/// (`cargo test -p frostdem-report --release -- --ignored render_gallery`).
-#[test]
-#[ignore]
-fn render_gallery() {
-    let out = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../target-report/charts");
-    for (name, chart) in super::gallery::charts() {
-        write_chart(&out.join(name), &chart).unwrap();
-    }
-}
-
 #[test]
 fn long_titles_shrink_to_fit() {
     let mut c = sample_chart();

@@ -398,29 +398,6 @@ fn profile_chart_renders() {
     assert!(crate::plot::render_svg(&c).contains("solid fraction"));
 }
 
-/// Prints the tables and writes the profile chart for looking at them
-/// (`cargo test -p frostdem-report --release -- --ignored show_tables --nocapture`).
-#[test]
-#[ignore]
-fn show_tables() {
-    let a_p = scatter(400);
-    let b_p = cubic_lattice(6, 6, 8, 0.003);
-    let opt = StatsOptions {
-        z_bottom_plate: 0.005,
-        top_plate_gap: 0.005,
-        slab_count: 8,
-        ..StatsOptions::default()
-    };
-    let mut a = packing_stats("scatter.json", &a_p, &opt).unwrap();
-    let b = packing_stats("lattice.json", &b_p, &opt).unwrap();
-    a.add_scalar("effective_conductivity", "W/(m K)", 0.61);
-    println!("{}", render_text(&[a.clone(), b.clone()]));
-    println!("{}", render_markdown(&[a.clone(), b.clone()]));
-    let out =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../target-report/charts/profile");
-    crate::plot::write_chart(&out, &profile_chart(&[a, b])).unwrap();
-}
-
 /// Vertical network profile of a 2 × 2 × 6 simple cubic lattice in slabs of two layers: 8
 /// particles per slab, mean coordination 3.5 in the end slabs (one layer with 3 contacts, one with
 /// 4) and 4 in the middle, every contact counted once, mean forces per slab, and the caller's
