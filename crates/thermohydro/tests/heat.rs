@@ -149,9 +149,10 @@ fn steady_conduction_is_linear_with_exact_flux() {
     );
 }
 
-/// Backward Euler is first order: errors at dt, dt/2, dt/4 against the exact mode decay halve.
-#[test]
-fn backward_euler_is_first_order() {
+/// The eigenmode convergence study: the insulated chain's lowest cosine mode, run for one decay
+/// time 1/λ with the implicit `method` at dt = 1/(λ·10), 1/(λ·20), 1/(λ·40); returns the max
+/// error against the exact decay exp(−λ t) at each step and the two successive error ratios.
+fn eigenmode_convergence(method: ImplicitMethod, tight: bool) -> (Vec<f64>, f64, f64) {
     let n = 10;
     let (packing, mut scene) = eigen_setup(n);
     let probe = Simulation::new(&scene, &packing).unwrap();
@@ -159,6 +160,11 @@ fn backward_euler_is_first_order() {
     let cap = probe.model.net.volume[0] * probe.model.mat.c_heat_only;
     let lam = 2.0 * h / cap * (1.0 - (std::f64::consts::PI / n as f64).cos());
     scene.time.scheme = Scheme::Implicit;
+    scene.time.implicit_method = method;
+    if tight {
+        scene.time.newton_tol = 1e-12;
+        scene.time.cg_tol = 1e-12;
+    }
     scene.time.duration_h = None;
     scene.time.duration_min = Some(1.0 / lam / 60.0);
     scene.output.interval_min = scene.time.duration_min.unwrap();
@@ -180,8 +186,14 @@ fn backward_euler_is_first_order() {
             .fold(0.0, f64::max);
         errs.push(e);
     }
-    let r1 = errs[0] / errs[1];
-    let r2 = errs[1] / errs[2];
+    let (r1, r2) = (errs[0] / errs[1], errs[1] / errs[2]);
+    (errs, r1, r2)
+}
+
+/// Backward Euler is first order: errors at dt, dt/2, dt/4 against the exact mode decay halve.
+#[test]
+fn backward_euler_is_first_order() {
+    let (errs, r1, r2) = eigenmode_convergence(ImplicitMethod::BackwardEuler, false);
     assert!(
         (1.8..2.2).contains(&r1) && (1.85..2.15).contains(&r2),
         "error ratios {r1} {r2} (errors {errs:?})"
@@ -278,39 +290,7 @@ fn preconditioners_agree_and_sgs_needs_fewer_iterations() {
 /// BDF2 is second order: errors at dt, dt/2, dt/4 against the exact mode decay fall by 4.
 #[test]
 fn bdf2_is_second_order() {
-    let n = 10;
-    let (packing, mut scene) = eigen_setup(n);
-    let probe = Simulation::new(&scene, &packing).unwrap();
-    let h = probe.model.net.h[0];
-    let cap = probe.model.net.volume[0] * probe.model.mat.c_heat_only;
-    let lam = 2.0 * h / cap * (1.0 - (std::f64::consts::PI / n as f64).cos());
-    scene.time.scheme = Scheme::Implicit;
-    scene.time.implicit_method = ImplicitMethod::Bdf2;
-    scene.time.newton_tol = 1e-12;
-    scene.time.cg_tol = 1e-12;
-    scene.time.duration_h = None;
-    scene.time.duration_min = Some(1.0 / lam / 60.0);
-    scene.output.interval_min = scene.time.duration_min.unwrap();
-    let r = packing.particles[0].radius;
-    let mode = move |z: f64| {
-        let i = ((z / r - 1.0) / 2.0).round();
-        (std::f64::consts::PI * (i + 0.5) / n as f64).cos()
-    };
-    let mut errs = vec![];
-    for div in [10.0, 20.0, 40.0] {
-        scene.time.dt_s = 1.0 / lam / div;
-        let mut sim = Simulation::new(&scene, &packing).unwrap();
-        sim.set_initial_temperatures(|x| 1.0 + mode(x[2]));
-        let res = run(&mut sim);
-        let tend = *res.times_s.last().unwrap();
-        let exact = (-lam * tend).exp();
-        let e = (0..n)
-            .map(|i| (sim.state.t[i] - 1.0 - exact * mode(sim.model.net.center[i][2])).abs())
-            .fold(0.0, f64::max);
-        errs.push(e);
-    }
-    let r1 = errs[0] / errs[1];
-    let r2 = errs[1] / errs[2];
+    let (errs, r1, r2) = eigenmode_convergence(ImplicitMethod::Bdf2, true);
     assert!(
         (3.4..4.6).contains(&r1) && (3.6..4.4).contains(&r2),
         "error ratios {r1} {r2} (errors {errs:?})"
