@@ -270,15 +270,20 @@ impl PackingFile {
         validate::validate(self, path)
     }
 
-    /// Number of contacts of each particle.
+    /// Number of contacts of each particle ([`coordination`]).
     pub fn coordination(&self) -> Vec<u32> {
-        let mut z = vec![0u32; self.particles.len()];
-        for c in &self.contacts {
-            z[c.i as usize] += 1;
-            z[c.j as usize] += 1;
-        }
-        z
+        coordination(self.particles.len(), &self.contacts)
     }
+}
+
+/// Number of contacts of each of `n` particles: z_k = #{contacts with i = k or j = k}.
+pub fn coordination(n: usize, contacts: &[Contact]) -> Vec<u32> {
+    let mut z = vec![0u32; n];
+    for c in contacts {
+        z[c.i as usize] += 1;
+        z[c.j as usize] += 1;
+    }
+    z
 }
 
 /// Reads and validates a packing file.

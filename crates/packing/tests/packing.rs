@@ -569,3 +569,25 @@ fn platen_compaction_loads_the_top() {
         PackingParams::from_toml_str("compaction = \"press\"", Path::new("s.toml")).unwrap_err();
     assert_eq!(err.field(), Some("compaction"), "{err}");
 }
+
+/// The summary's counts are those of the packing it describes (coordination counted once, by
+/// `PackingFile::coordination`).
+#[test]
+fn summary_counts_are_the_packings() {
+    let p = tiny();
+    let s = &p.summary;
+    let z = p.coordination();
+    assert_eq!(s["contacts"], p.contacts.len() as f64);
+    assert_eq!(s["particles_in_cylinder"], p.particles.len() as f64);
+    assert_eq!(
+        s["particles_without_contact"],
+        z.iter().filter(|&&k| k == 0).count() as f64
+    );
+    let mean = z.iter().map(|&k| k as f64).sum::<f64>() / z.len() as f64;
+    assert!((s["mean_coordination"] - mean).abs() < 1e-12 * mean);
+    assert_eq!(s["column_height_m"], p.container.column_height);
+    assert!(
+        s.get("platen_force_n").is_none(),
+        "no platen keys without a platen"
+    );
+}
