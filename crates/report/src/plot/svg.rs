@@ -334,9 +334,17 @@ fn svg_ref_lines(s: &mut String, notes: &mut String, chart: &Chart, l: &Layout) 
     let _ = writeln!(s, "</g>");
 }
 
+/// The dash attribute of a series' line (none for a solid line).
+fn dash_attr(st: &Resolved) -> &'static str {
+    if st.dashed {
+        " stroke-dasharray=\"8 5\""
+    } else {
+        ""
+    }
+}
+
 /// The series: lines (broken at points that cannot be drawn) and point markers.
 fn svg_series(s: &mut String, chart: &Chart, l: &Layout, styles: &[Resolved]) {
-    // Series.
     let _ = writeln!(s, "<g class=\"data\" clip-path=\"url(#plot-area)\">");
     for (k, (series, st)) in chart.series.iter().zip(styles).enumerate() {
         let c = st.color.hex();
@@ -357,11 +365,7 @@ fn svg_series(s: &mut String, chart: &Chart, l: &Layout, styles: &[Resolved]) {
                 );
                 pen_down = true;
             }
-            let dash = if st.dashed {
-                " stroke-dasharray=\"8 5\""
-            } else {
-                ""
-            };
+            let dash = dash_attr(st);
             let _ = writeln!(
                 s,
                 "<path class=\"series\" data-series=\"{k}\" d=\"{d}\" fill=\"none\" stroke=\"{c}\" stroke-width=\"2\" stroke-linejoin=\"round\" stroke-linecap=\"round\"{dash}/>"
@@ -456,11 +460,7 @@ fn svg_legend(s: &mut String, chart: &Chart, r: Rect, entries: &[usize], styles:
         let cy = r.y0 + LEGEND_PAD + LEGEND_ROW * row as f64 + 0.5 * (LEGEND_ROW - 4.0);
         let x0 = r.x0 + LEGEND_PAD;
         if st.line {
-            let dash = if st.dashed {
-                " stroke-dasharray=\"8 5\""
-            } else {
-                ""
-            };
+            let dash = dash_attr(st);
             let _ = write!(
                 s,
                 "<path d=\"M{} {}h{LEGEND_SAMPLE}\" stroke=\"{c}\" stroke-width=\"2\"{dash}/>",

@@ -243,14 +243,6 @@ impl Stepper {
         s: &mut State,
         k: &StepSetup,
     ) -> Result<(), StepError> {
-        let StepSetup {
-            cgp,
-            tol,
-            max_newton,
-            hb,
-            predict,
-            ..
-        } = *k;
         let net = &model.net;
         let m = &model.mat;
         let n = net.n;
@@ -259,17 +251,17 @@ impl Stepper {
         let nfull = water_prep(model, s, ws);
         self.stats.max_pore_full = self.stats.max_pore_full.max(nfull);
         ws.theta_it.copy_from_slice(&s.theta_l);
-        if predict != 0.0 {
+        if k.predict != 0.0 {
             // migration alone changes W, so W^n − W^{n−1} is the migration part of Δθ_l
             let sv = ws.save.as_ref().expect("the step's start state is saved");
             for i in 0..n {
                 let hi = m.theta_s.max(s.theta_l[i]);
-                let g = s.theta_l[i] + predict * (sv.w[i] - hist.w[i]);
+                let g = s.theta_l[i] + k.predict * (sv.w[i] - hist.w[i]);
                 ws.theta_it[i] = g.clamp(THETA_L_ITERATE_FLOOR, hi);
             }
         }
         let mut converged = false;
-        for _ in 0..max_newton {
+        for _ in 0..k.max_newton {
             self.stats.newton_iterations += 1;
             self.stats.newton_water += 1;
             let th = std::mem::take(&mut ws.theta_it);
@@ -279,7 +271,7 @@ impl Stepper {
             water_pass(model, &s.t, ws, false, false);
             let mut rmax = 0.0f64;
             for i in 0..n {
-                let r = net.volume[i] * (ws.theta_it[i] - s.theta_l[i]) - hb * ws.rate_w[i];
+                let r = net.volume[i] * (ws.theta_it[i] - s.theta_l[i]) - k.hb * ws.rate_w[i];
                 ws.resid[i] = r;
                 let free = ws.active[i] && ws.csum[i] > 0.0;
                 ws.free[i] = free;
@@ -288,11 +280,11 @@ impl Stepper {
                     // its flux terms, h Σ_j C_ij (φ_j − φ_i) with heads |φ| up to 1e8 m in a
                     // dry soil: measure it against tol plus that floor (64 ε h Σ C |φ_i| / V_i;
                     // the conservative update below keeps the water balance exact anyway).
-                    let floor = 64.0 * f64::EPSILON * hb * ws.csum[i] * ws.phi[i].abs();
+                    let floor = 64.0 * f64::EPSILON * k.hb * ws.csum[i] * ws.phi[i].abs();
                     rmax = rmax.max((r.abs() - floor).max(0.0) / net.volume[i]);
                 }
             }
-            if rmax <= tol {
+            if rmax <= k.tol {
                 converged = true;
                 break;
             }
@@ -306,10 +298,10 @@ impl Stepper {
                 ws.dx[i] = 0.0;
             }
             for p in 0..ws.cw.len() {
-                ws.coef[p] = hb * ws.cw[p];
+                ws.coef[p] = k.hb * ws.cw[p];
             }
             scatter_pairs(&ws.coef, &net.csr_pair, &mut ws.coef_csr);
-            let its = solve_newton_correction(ws, &net.row_ptr, &net.col, &cgp, "water")?;
+            let its = solve_newton_correction(ws, &net.row_ptr, &net.col, &k.cgp, "water")?;
             self.stats.cg_iterations += its;
             self.stats.cg_water += its;
             self.stats.cg_solves += 1;
@@ -335,13 +327,16 @@ impl Stepper {
             }
         }
         if !converged {
-            return Err(StepError::WaterNewton { tol, max_newton });
+            return Err(StepError::WaterNewton {
+                tol: k.tol,
+                max_newton: k.max_newton,
+            });
         }
         // Conservative update with the final heads (computed in the last iteration).
         ws.rate_w.iter_mut().for_each(|x| *x = 0.0);
         water_flux_rates(model, &s.t, ws, model.heat);
         for i in 0..n {
-            let dw = hb * ws.rate_w[i] / net.volume[i];
+            let dw = k.hb * ws.rate_w[i] / net.volume[i];
             s.w[i] += dw;
             s.theta_l[i] += dw;
             if !(s.theta_l[i] > 0.0) {
@@ -354,7 +349,7 @@ impl Stepper {
         }
         if model.heat {
             for i in 0..n {
-                s.e[i] += hb * ws.rate_e[i] / net.volume[i];
+                s.e[i] += k.hb * ws.rate_e[i] / net.volume[i];
             }
         }
         Ok(())
@@ -370,42 +365,33 @@ impl Stepper {
         k: &StepSetup,
         f: f64,
     ) -> Result<(), StepError> {
-        let StepSetup {
-            cgp,
-            tol,
-            max_newton,
-            a2,
-            hb,
-            bdf,
-            predict,
-        } = *k;
         let net = &model.net;
         let m = &model.mat;
         let n = net.n;
         let ws = &mut self.ws;
         let hist = &self.hist;
-        if bdf {
+        if k.bdf {
             // e* = a1 e^n − a2 e^{n−1} (+ advected heat, already added to s.e)
             let sv = ws.save.as_ref().expect("the step's start state is saved");
             for i in 0..n {
-                s.e[i] += a2 * (sv.e[i] - hist.e[i]);
+                s.e[i] += k.a2 * (sv.e[i] - hist.e[i]);
             }
         }
         ws.e_star.copy_from_slice(&s.e);
-        if predict != 0.0 {
+        if k.predict != 0.0 {
             let sv = ws.save.as_ref().expect("the step's start state is saved");
             for i in 0..n {
-                s.e[i] += predict * (sv.e[i] - hist.e[i]);
+                s.e[i] += k.predict * (sv.e[i] - hist.e[i]);
             }
         }
         self.stats.closure_iterations += close_all(model, s, ws, f);
         let kfr_on = model.kfr_ratio.is_some();
         for p in 0..net.h.len() {
-            ws.coef[p] = hb * net.h[p] * if kfr_on { ws.kfr[p] } else { 1.0 };
+            ws.coef[p] = k.hb * net.h[p] * if kfr_on { ws.kfr[p] } else { 1.0 };
         }
         scatter_pairs(&ws.coef, &net.csr_pair, &mut ws.coef_csr);
         let mut converged = false;
-        for _ in 0..max_newton {
+        for _ in 0..k.max_newton {
             self.stats.newton_iterations += 1;
             // flux rates at the current iterate
             ws.rate_heat.iter_mut().for_each(|x| *x = 0.0);
@@ -428,7 +414,7 @@ impl Stepper {
             );
             let mut rmax = 0.0f64;
             for i in 0..n {
-                let r = net.volume[i] * (s.e[i] - ws.e_star[i]) - hb * ws.rate_heat[i];
+                let r = net.volume[i] * (s.e[i] - ws.e_star[i]) - k.hb * ws.rate_heat[i];
                 ws.resid[i] = r;
                 let c = if model.has_water_state() {
                     heat_capacity(m, s.w[i], s.theta_l[i])
@@ -437,14 +423,14 @@ impl Stepper {
                 };
                 rmax = rmax.max(r.abs() / (net.volume[i] * c));
             }
-            if rmax <= tol {
+            if rmax <= k.tol {
                 converged = true;
                 break;
             }
             for i in 0..n {
                 let d = ws.dtde[i];
                 ws.free[i] = d > 0.0;
-                let pd = hb
+                let pd = k.hb
                     * plate_diag(
                         &model.plates,
                         &net.hb_bottom,
@@ -456,20 +442,22 @@ impl Stepper {
                 ws.rhs[i] = if d > 0.0 { -ws.resid[i] } else { 0.0 };
                 ws.dx[i] = 0.0;
             }
-            let its = solve_newton_correction(ws, &net.row_ptr, &net.col, &cgp, "heat")?;
+            let its = solve_newton_correction(ws, &net.row_ptr, &net.col, &k.cgp, "heat")?;
             self.stats.cg_iterations += its;
             self.stats.cg_solves += 1;
             // δe_i = (−R_i − Σ_k coef (δT_i − δT_j) − h h_ib δT_i)/V_i
             for i in 0..n {
                 let dti = ws.dx[i];
                 let mut a = -ws.resid[i]
-                    - hb * plate_diag(
-                        &model.plates,
-                        &net.hb_bottom,
-                        &net.hb_top,
-                        plate_fk(model, ws),
-                        i,
-                    ) * dti;
+                    - k.hb
+                        * plate_diag(
+                            &model.plates,
+                            &net.hb_bottom,
+                            &net.hb_top,
+                            plate_fk(model, ws),
+                            i,
+                        )
+                        * dti;
                 for k in net.row_ptr[i] as usize..net.row_ptr[i + 1] as usize {
                     a -= ws.coef_csr[k] * (dti - ws.dx[net.col[k] as usize]);
                 }
@@ -478,7 +466,10 @@ impl Stepper {
             self.stats.closure_iterations += close_all(model, s, ws, f);
         }
         if !converged {
-            return Err(StepError::HeatNewton { tol, max_newton });
+            return Err(StepError::HeatNewton {
+                tol: k.tol,
+                max_newton: k.max_newton,
+            });
         }
         self.heat_conservative_update(model, s, k, f);
         Ok(())
