@@ -210,7 +210,9 @@ fn write_outputs(out: &Path, scene: &Scene, rows: &[RunRow]) -> Result<()> {
         ImplicitMethod::BackwardEuler => "implicit (backward Euler)",
         ImplicitMethod::Bdf2 => "implicit (BDF2)",
     };
-    let charts: [(&str, &str, &str, fn(&Errors) -> f64); 2] = [
+    /// One work–precision chart: file stem, title, y label, the error it plots.
+    type ChartSpec = (&'static str, &'static str, &'static str, fn(&Errors) -> f64);
+    let charts: [ChartSpec; 2] = [
         (
             "work-precision",
             "Work–precision: sensor temperatures",
