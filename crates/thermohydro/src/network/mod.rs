@@ -18,10 +18,7 @@ use crate::linalg::{CgInfo, CgParams, CgWork, LaplacianSystem, cg_in_place};
 use crate::scene::{ConductanceMode, ContactRadius, Scene};
 use frostdem_format::PackingFile;
 
-/// Top face of a box packing whose `column_height` is 0 or negative [m]: a face just above the
-/// floor, so that the sample-height check names the faces of an empty column (an error naming
-/// the plates) instead of the bulk volume becoming zero or negative.
-const MIN_COLUMN_HEIGHT_M: f64 = 1e-300;
+mod build;
 
 /// Parameters of the network build (plain struct; [`NetworkParams::from_scene`] fills it).
 #[derive(Clone, Debug, PartialEq)]
@@ -250,21 +247,8 @@ impl Network {
     /// Builds the network. Fails if there is no sample element, if a sample particle has no
     /// contact (unless allowed), or if `hertz-calibrated` cannot run its virtual test.
     pub fn build(packing: &PackingFile, params: &NetworkParams) -> Result<Network, SolverError> {
+        let (role, particle) = build::roles(packing, params);
         let np = packing.particles.len();
-        let mut role = Vec::with_capacity(np);
-        let mut particle = Vec::new();
-        for (k, p) in packing.particles.iter().enumerate() {
-            let z = p.center[2];
-            let r = if params.bottom_below_m.is_some_and(|b| z < b) {
-                Role::Bottom
-            } else if params.top_above_m.is_some_and(|t| z > t) {
-                Role::Top
-            } else {
-                particle.push(k as u32);
-                Role::Sample((particle.len() - 1) as u32)
-            };
-            role.push(r);
-        }
         let n = particle.len();
         if n == 0 {
             return Err(PackingError::NoSample {
@@ -282,127 +266,16 @@ impl Network {
             .iter()
             .map(|&k| packing.particles[k as usize].radius)
             .collect();
-        // Bulk volume.
-        let c = &packing.container;
-        let (area, z_lo0, z_hi0) = match &c.cylinder {
-            Some(cyl) => (
-                std::f64::consts::PI * cyl.radius * cyl.radius,
-                cyl.z_min,
-                cyl.z_max,
-            ),
-            None => (
-                c.box_size[0] * c.box_size[1],
-                0.0,
-                c.column_height.max(MIN_COLUMN_HEIGHT_M),
-            ),
-        };
-        let z_bottom = params.bottom_below_m.unwrap_or(z_lo0);
-        let z_top = params.top_above_m.unwrap_or(z_hi0);
-        if !(z_top > z_bottom) {
-            return Err(PackingError::EmptySample {
-                bottom_m: z_bottom,
-                top_m: z_top,
-            }
-            .into());
-        }
-        let v_sample = area * (z_top - z_bottom);
-        let r3: f64 = radius.iter().map(|r| r * r * r).sum();
-        let volume: Vec<f64> = radius.iter().map(|r| v_sample * r * r * r / r3).collect();
-
-        // Contacts.
-        let mut pair_i = Vec::new();
-        let mut pair_j = Vec::new();
-        let mut h = Vec::new();
-        let mut hb_bottom = vec![0.0; n];
-        let mut hb_top = vec![0.0; n];
-        let mut degree = vec![0u32; n];
-        let (mut from_force, mut floored, mut plate_contacts) = (0, 0, 0);
-        for (k, ct) in packing.contacts.iter().enumerate() {
-            let (ri, rj) = (role[ct.i as usize], role[ct.j as usize]);
-            if !matches!(ri, Role::Sample(_)) && !matches!(rj, Role::Sample(_)) {
-                continue;
-            }
-            let (a_r, b_r) = (
-                packing.particles[ct.i as usize].radius,
-                packing.particles[ct.j as usize].radius,
-            );
-            let Some((a, forced, was_floored)) = contact_radius(params, a_r, b_r, ct) else {
-                return Err(PackingError::ContactWithoutForce {
-                    contact: k,
-                    i: ct.i,
-                    j: ct.j,
-                }
-                .into());
-            };
-            from_force += usize::from(forced);
-            floored += usize::from(was_floored);
-            let hc = params.solid_conductivity * a;
-            match (ri, rj) {
-                (Role::Sample(x), Role::Sample(y)) => {
-                    let (x, y) = if x < y { (x, y) } else { (y, x) };
-                    pair_i.push(x);
-                    pair_j.push(y);
-                    h.push(hc);
-                    degree[x as usize] += 1;
-                    degree[y as usize] += 1;
-                }
-                (Role::Sample(x), other) | (other, Role::Sample(x)) => {
-                    plate_contacts += 1;
-                    degree[x as usize] += 1;
-                    match other {
-                        Role::Bottom => hb_bottom[x as usize] += hc,
-                        _ => hb_top[x as usize] += hc,
-                    }
-                }
-                _ => unreachable!(),
-            }
-        }
-        if let (false, Some(i)) = (params.allow_isolated, degree.iter().position(|&d| d == 0)) {
+        let (area, z_bottom, z_top, volume) = build::bulk_volumes(packing, params, &radius)?;
+        let c = build::conductances(packing, params, &role, n)?;
+        if let (false, Some(i)) = (params.allow_isolated, c.degree.iter().position(|&d| d == 0)) {
             return Err(SolverError::IsolatedParticle {
                 particle: particle[i] as usize,
                 center: center[i],
             });
         }
-        // CSR (counting sort by row).
-        let mut row_ptr = vec![0u32; n + 1];
-        for p in 0..pair_i.len() {
-            row_ptr[pair_i[p] as usize + 1] += 1;
-            row_ptr[pair_j[p] as usize + 1] += 1;
-        }
-        for i in 0..n {
-            row_ptr[i + 1] += row_ptr[i];
-        }
-        let nnz = row_ptr[n] as usize;
-        let mut col = vec![0u32; nnz];
-        let mut csr_pair = vec![0u32; nnz];
-        let mut fill = row_ptr.clone();
-        for p in 0..pair_i.len() {
-            let (i, j) = (pair_i[p] as usize, pair_j[p] as usize);
-            col[fill[i] as usize] = j as u32;
-            csr_pair[fill[i] as usize] = p as u32;
-            fill[i] += 1;
-            col[fill[j] as usize] = i as u32;
-            csr_pair[fill[j] as usize] = p as u32;
-            fill[j] += 1;
-        }
-        // Columns of each row in increasing order (the Gauss–Seidel sweeps split rows there).
-        let mut entries: Vec<(u32, u32)> = Vec::new();
-        for i in 0..n {
-            let (a, b) = (row_ptr[i] as usize, row_ptr[i + 1] as usize);
-            entries.clear();
-            entries.extend(
-                col[a..b]
-                    .iter()
-                    .copied()
-                    .zip(csr_pair[a..b].iter().copied()),
-            );
-            entries.sort_unstable();
-            for (k, &(c, p)) in entries.iter().enumerate() {
-                col[a + k] = c;
-                csr_pair[a + k] = p;
-            }
-        }
-        let g = vec![0.0; h.len()];
+        let (row_ptr, col, csr_pair) = build::csr(n, &c.pair_i, &c.pair_j);
+        let g = vec![0.0; c.h.len()];
         let mut net = Network {
             n,
             role,
@@ -410,15 +283,15 @@ impl Network {
             center,
             radius,
             volume,
-            pair_i,
-            pair_j,
-            h,
+            pair_i: c.pair_i,
+            pair_j: c.pair_j,
+            h: c.h,
             g,
             row_ptr,
             col,
             csr_pair,
-            hb_bottom,
-            hb_top,
+            hb_bottom: c.hb_bottom,
+            hb_top: c.hb_top,
             area,
             z_bottom,
             z_top,
@@ -427,10 +300,18 @@ impl Network {
             k_eff_hertz: f64::NAN,
             factor: 1.0,
             k_eff_test: None,
-            from_force,
-            floored,
-            plate_contacts,
+            from_force: c.from_force,
+            floored: c.floored,
+            plate_contacts: c.plate_contacts,
         };
+        net.calibrate(params)?;
+        Ok(net)
+    }
+
+    /// The virtual conductivity test on the Hertz conductances, then with `hertz-calibrated` the
+    /// factor that makes k_eff = K applied to every conductance; G = h/K.
+    fn calibrate(&mut self, params: &NetworkParams) -> Result<(), SolverError> {
+        let net = self;
         let test = effective_conductivity(&net, &net.h, &params.cg);
         match (&test, params.mode) {
             (Ok(t), _) if t.k_eff > 0.0 && t.k_eff.is_finite() => {
@@ -460,7 +341,7 @@ impl Network {
             net.hb_top.iter_mut().for_each(|x| *x *= f);
         }
         net.g = net.h.iter().map(|x| x / params.conductivity).collect();
-        Ok(net)
+        Ok(())
     }
 
     /// Conductivity of the network as used [W/(m·K)]: k_eff,Hertz × factor.
