@@ -84,3 +84,44 @@ pub fn frozen_factor(ratio: f64, w: f64, theta_l: f64) -> f64 {
 pub fn harmonic(a: f64, b: f64) -> f64 {
     2.0 * a * b / (a + b)
 }
+
+/// Conduction into the rows `lo .. lo + rate.len()` of the contact graph, row by row (each pair
+/// is evaluated from both of its ends, with exactly opposite values, so the rows can be computed
+/// on different threads):
+///
+///   F_i = Σ_{k ∈ row i} h̃_k (T_col(k) − T_i) [W],   h̃_k = h_p · harmonic(f_i, f_col(k)),
+///
+/// p = `csr_pair[k]`, f the elements' frozen-conductivity factors `fk` (h̃_k = h_p without them);
+/// positive into i, written (not added) into `rate[i − lo]`, and h̃_k [W/K] into
+/// `cond[k − row_ptr[lo]]` (the heat conductances of the Newton matrix).
+#[allow(clippy::too_many_arguments)]
+pub fn conduction_rows(
+    row_ptr: &[u32],
+    col: &[u32],
+    csr_pair: &[u32],
+    h: &[f64],
+    fk: Option<&[f64]>,
+    t: &[f64],
+    lo: usize,
+    rate: &mut [f64],
+    mut cond: impl FnMut(usize, f64),
+) {
+    let k0 = row_ptr[lo] as usize;
+    for (r, out) in rate.iter_mut().enumerate() {
+        let i = lo + r;
+        let mut a = 0.0;
+        for k in row_ptr[i] as usize..row_ptr[i + 1] as usize {
+            let j = col[k] as usize;
+            let hp = h[csr_pair[k] as usize];
+            // the factor in pair order, so both ends get the same bits
+            let hk = match fk {
+                Some(f) if i < j => hp * harmonic(f[i], f[j]),
+                Some(f) => hp * harmonic(f[j], f[i]),
+                None => hp,
+            };
+            cond(k - k0, hk);
+            a += hk * (t[j] - t[i]);
+        }
+        *out = a;
+    }
+}

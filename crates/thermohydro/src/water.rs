@@ -65,3 +65,63 @@ pub fn activity(t: f64, t_seg: f64, width: f64) -> (f64, f64) {
         (x * x * (3.0 - 2.0 * x), 6.0 * x * (1.0 - x) / width)
     }
 }
+
+/// Migration into the rows `lo .. lo + rate_w.len()` of the contact graph, row by row (each
+/// pair is evaluated from both of its ends, with exactly opposite flows, so the rows can be
+/// computed on different threads):
+///
+///   Q_k = C_k (φ_j − φ_i) [m³/s],   C_k = K_s ĥ_i ĥ_j G_p [m²/s],   j = col(k), p = csr_pair(k),
+///
+/// with ĥ the elements' half-conductances `half` (activity times half-impedance; a pair with
+/// ĥ_i ĥ_j = 0 exchanges nothing) and C_k = 0 when the flow would enter a pore-full element
+/// (`full`; for equal heads the pair's orientation decides, the same from both ends). Writes
+/// rate_w[i − lo] = Σ_k Q_k (positive into i), adds the heat the water carries,
+/// ρ_w c_w T_up Q_k with T_up = T_j for a flow into i and T_i otherwise (`advect` = (ρ_w c_w
+/// [J/(m³ K)], T [°C])), to rate_e[i − lo] [W], and hands each entry's (C_k, Q_k) to `jac`
+/// (entry index k − row_ptr[lo]) for the Newton matrix.
+#[allow(clippy::too_many_arguments)]
+pub fn migration_rows(
+    row_ptr: &[u32],
+    col: &[u32],
+    csr_pair: &[u32],
+    k_s: f64,
+    g: &[f64],
+    half: &[f64],
+    phi: &[f64],
+    full: Option<&[bool]>,
+    advect: Option<(f64, &[f64])>,
+    lo: usize,
+    rate_w: &mut [f64],
+    rate_e: &mut [f64],
+    mut jac: impl FnMut(usize, f64, f64),
+) {
+    let k0 = row_ptr[lo] as usize;
+    for r in 0..rate_w.len() {
+        let i = lo + r;
+        let (mut qi, mut ei) = (0.0, 0.0);
+        for k in row_ptr[i] as usize..row_ptr[i + 1] as usize {
+            let j = col[k] as usize;
+            let hh = half[i] * half[j];
+            if hh <= 0.0 {
+                jac(k - k0, 0.0, 0.0);
+                continue;
+            }
+            let (phi_i, phi_j) = (phi[i], phi[j]);
+            let into_i = phi_j > phi_i || (phi_j == phi_i && i > j);
+            let blocked = full.is_some_and(|f| if into_i { f[i] } else { f[j] });
+            let c = if blocked {
+                0.0
+            } else {
+                k_s * hh * g[csr_pair[k] as usize]
+            };
+            let q = c * (phi_j - phi_i);
+            jac(k - k0, c, q);
+            qi += q;
+            if let Some((cl, t)) = advect {
+                ei += cl * if into_i { t[j] } else { t[i] } * q;
+            }
+        }
+        rate_w[r] = qi;
+        rate_e[r] += ei;
+    }
+}

@@ -16,10 +16,13 @@
 //! (1 − f) u, f = 1/(1 + γ k_ph), f = 0 for k_ph = ∞), so Newton runs on (e, W) only, with the
 //! analytic Jacobian of conduction, migration and the closure (the two-field block matrix of
 //! [`crate::linalg::block`], solved by FGMRES with block symmetric Gauss–Seidel).
-//! After Newton the primary variables are set from the fluxes at the final iterate,
-//! e = ê + γ F_e/V, W = Ŵ + γ F_W/V, and the plate heat is accumulated with the same quadrature
-//! (ΔB_{n+1} = a2 ΔB_n + γ Q_plates): energy and water balances close to round-off whatever the
-//! Newton tolerance.
+//! After Newton the balances are projected ([`project_balances`]): the residuals' sums
+//! R_e = Σ_i [V_i (e_i − ê_i) − γ F_e,i] and R_W = Σ_i [V_i (W_i − Ŵ_i) − γ F_W,i] are taken
+//! out of the iterate in proportion to the error weights, and the plate heat is accumulated with
+//! the same quadrature (ΔB_{n+1} = a2 ΔB_n + γ Q_plates): the energy and water balances close to
+//! round-off whatever the Newton tolerance, and no element is moved by more than its share of a
+//! sum (setting each element from its own fluxes, e = ê + γ F_e/V, would multiply the iteration
+//! error of the stiff modes by γλ ≈ 10²).
 //!
 //! Local error: the corrector minus a predictor (quadratic extrapolation through the last three
 //! levels for BDF2, linear for backward Euler), scaled by the method's error constant,
@@ -30,22 +33,23 @@
 //! two levels there ([`Adaptive::advance`]); only the run's end is landed on (the last steps
 //! before it stretched or split).
 //!
-//! Newton: the update test extrapolates the contraction rate (CVODE's test), and the RMS of
-//! the scaled residual must be small too ([`RESIDUAL_FRACTION`]); a sharp migration switch
-//! that flips back and forth is locked (`locked_activity`).
+//! Newton: the update test extrapolates the contraction rate and asks the remaining iteration
+//! error, times the error constant, to be a tenth of the tolerance (CVODE's test); a sharp
+//! migration switch that flips back and forth is locked (`locked_activity`).
 
 use super::{BDF2_MAX_RATIO, PAR_ELEMS, StepStats, bdf2_coefficients, par_enabled};
 use crate::boundary::{add_plate_flows, plate_diag};
 use crate::error::SolverError;
-use crate::heat::{enthalpy_density, frozen_factor, harmonic, heat_capacity};
+use crate::heat::{conduction_rows, enthalpy_density, frozen_factor, heat_capacity};
 use crate::linalg::amg::{Amg, AmgParams};
 use crate::linalg::block::{BlockOperator, BlockSystem, Graph};
 use crate::linalg::gmres::{GmresError, GmresParams, GmresWork, gmres_in_place};
+use crate::linalg::join2;
 use crate::model::Model;
 use crate::model::State;
 use crate::phase_change::{CoupledClosure, equilibrate_coupled};
 use crate::scene::{BlockPreconditionerKind, TimeParams};
-use crate::water::{activity, half_impedance, head};
+use crate::water::{activity, half_impedance, head, migration_rows};
 
 /// Parameters of the adaptive integrator (resolved from the scene's `[time]` table).
 #[derive(Clone, Debug, PartialEq)]
@@ -64,7 +68,8 @@ pub struct AdaptiveParams {
     pub dt_max: f64,
     /// Newton iterations per step before the step is retried at h/4.
     pub max_newton: u32,
-    /// Newton stops when its update is below this fraction of the error tolerance (WRMS) [-].
+    /// Newton stops when its estimated iteration error, times the method's error constant, is
+    /// below this fraction of the error tolerance (WRMS) [-]; default [`NEWTON_FRACTION`].
     pub newton_frac: f64,
     /// Consecutive failed attempts (Newton, linear solver, error test) before the run stops.
     pub max_failures: u32,
@@ -104,23 +109,16 @@ impl AdaptiveParams {
 /// Newton iterations of one adaptive step before it is retried with h/4 (a step that needs more
 /// is better taken smaller).
 pub const ADAPTIVE_MAX_NEWTON: u32 = 8;
-/// Newton converges when the WRMS norm of its update is below this fraction of the local error
-/// tolerance [-] (so the iteration error is small against the error the controller accepts).
+/// Newton converges when its estimated iteration error (WRMS, in units of the error weights),
+/// times the method's error constant c, is below this fraction of the local error tolerance
+/// [-]: the iteration error then adds at most a tenth to the local error estimate
+/// c ‖y − y_pred‖, as in CVODE (its `nlscoef`). On the paper's −7 °C scene (40 h) 0.1 without
+/// the factor 1/c (≈ 5.5 for BDF2) took 489 Newton iterations, with it 436, for the same
+/// answer (docs/solver.md).
 pub const NEWTON_FRACTION: f64 = 0.1;
-/// Newton also needs the RMS of the scaled residual (the change the conservative update still
-/// makes, in units of the error weights) below this [-]: the update norm measures the state's
-/// iteration error, the residual that error times the step's stiffness, which the conservative
-/// update turns into a state change. 0.3 (measured on the paper's −7 °C scene: 1.0 let the
-/// error test reject steps, 0.1 cost 9 % more Newton iterations for no change in the answer).
-pub const RESIDUAL_FRACTION: f64 = 0.3;
-/// And every element's scaled residual below this [-] (a single stiff, drying element must not
-/// leave Newton far from its solution). 10: on the paper's −7 °C scene with k_ph = ∞ (40 h)
-/// 100 took 911 steps with 141 Newton failures, 10 took 736 with 100.
-pub const RESIDUAL_MAX_FRACTION: f64 = 10.0;
-/// The residual test also passes when every element's scaled residual is below this [-]
-/// (whatever the RMS): with equilibrium phase change many elements of the mushy zone keep
-/// residuals of a few tenths that Newton no longer reduces.
-pub const RESIDUAL_ELEMENT_FRACTION: f64 = 1.0;
+/// Smallest error constant the Newton tolerance is divided by [-] (so the test never asks less
+/// than one error-weight unit of the iteration).
+pub const NEWTON_CERR_MIN: f64 = 0.1;
 /// Largest contraction rate the Newton convergence test extrapolates with [-].
 pub const NEWTON_RATE_MAX: f64 = 0.9;
 /// Flips of an element's sharp migration activity allowed in one attempted step before it is
@@ -135,7 +133,7 @@ pub const NEWTON_WATER_DAMPING: f64 = 0.5;
 /// scene (28,063 elements) a 2-thread run was slower than a 1-thread one (the blocks are too
 /// small for rayon's synchronisation at ≈ 10 loops per Newton iteration; also measured with the
 /// FGMRES operator and dot products in parallel: × 1.22 wall against serial, docs/benchmarks.md).
-pub const PARALLEL_ELEMENT_LOOPS: bool = false;
+pub const PARALLEL_ELEMENT_LOOPS: bool = true;
 /// Step-size factor after a failed Newton or linear solve.
 pub const FAILURE_SHRINK: f64 = 0.25;
 /// Bounds of the step-size factor after an error test.
@@ -210,11 +208,13 @@ struct Work {
     act: Vec<u8>,
     flips: Vec<u8>,
     fk: Vec<f64>,
-    cw: Vec<f64>,
-    kfr: Vec<f64>,
     rate_e: Vec<f64>,
     rate_w: Vec<f64>,
     rhs: Vec<f64>,
+    /// Connected component of each element in the contact network, and per component the
+    /// residual sums and weight sums of [`project_balances`].
+    comp: Vec<u32>,
+    comp_sums: Vec<[f64; 4]>,
     dx: Vec<f64>,
     wt: Vec<f64>,
     ww: Vec<f64>,
@@ -258,9 +258,9 @@ impl Adaptive {
     /// An integrator for a model, starting from `s`.
     pub fn new(model: &Model, params: AdaptiveParams) -> Self {
         let n = model.net.n;
-        let np = model.net.h.len();
         let nnz = model.net.col.len();
         let z = || vec![0.0; n];
+        let (comp, ncomp) = components(&model.net.row_ptr, &model.net.col);
         let ws = Work {
             e_hat: z(),
             w_hat: z(),
@@ -283,16 +283,16 @@ impl Adaptive {
             act: vec![ACT_UNSET; n],
             flips: vec![0; n],
             fk: vec![1.0; n],
-            cw: vec![0.0; np],
-            kfr: vec![1.0; np],
             rate_e: z(),
             rate_w: z(),
             rhs: vec![0.0; 2 * n],
+            comp,
+            comp_sums: vec![[0.0; 4]; ncomp],
             dx: vec![0.0; 2 * n],
             wt: z(),
             ww: z(),
             cap: z(),
-            sys: BlockSystem::new(n, nnz),
+            sys: BlockSystem::new(&model.net.row_ptr),
             amg: params
                 .amg
                 .then(|| Amg::new(&model.net.row_ptr, &model.net.col, AmgParams::default())),
@@ -674,6 +674,7 @@ impl Adaptive {
             row_ptr: &net.row_ptr,
             col: &net.col,
         };
+        let newton_tol = p.newton_frac / cerr.max(NEWTON_CERR_MIN);
         let mut conv = false;
         let mut norm = f64::INFINITY;
         let mut prev_norm = f64::INFINITY;
@@ -684,7 +685,6 @@ impl Adaptive {
             // scaled residual (what the conservative update would still change, in units of
             // the error weights) and the block system
             let mut rmax = 0.0f64;
-            let mut rss = 0.0f64;
             for i in 0..n {
                 let v = net.volume[i];
                 let c = ws.cap[i];
@@ -702,7 +702,6 @@ impl Adaptive {
                 ws.rhs[2 * i] = -re / (v * c * wt);
                 ws.rhs[2 * i + 1] = -rw / (v * ww);
                 rmax = rmax.max(ws.rhs[2 * i].abs()).max(ws.rhs[2 * i + 1].abs());
-                rss += ws.rhs[2 * i].powi(2) + ws.rhs[2 * i + 1].powi(2);
             }
             if !rmax.is_finite() {
                 return Err(StepFailure::Newton {
@@ -710,10 +709,7 @@ impl Adaptive {
                     norm: rmax,
                 });
             }
-            let rrms = (rss / (2 * n) as f64).sqrt();
-            let small = (rrms <= RESIDUAL_FRACTION && rmax <= RESIDUAL_MAX_FRACTION)
-                || rmax <= RESIDUAL_ELEMENT_FRACTION;
-            if conv && small {
+            if conv {
                 break;
             }
             if it >= p.max_newton {
@@ -756,24 +752,9 @@ impl Adaptive {
                     (lt * cl[1] + li * (1.0 - cl[3])) * ww,
                 ];
             }
-            // the plate diagonal is constant (set in `new`), the heat conductances too unless
-            // the frozen-conductivity factors move them
+            // the conductances and flows of the matrix came with the fluxes; the plate diagonal
+            // is constant (set in `new`) unless frozen-conductivity factors move it
             let kfr = model.kfr_ratio.is_some();
-            for r in 0..n {
-                for k in net.row_ptr[r] as usize..net.row_ptr[r + 1] as usize {
-                    let pp = net.csr_pair[k] as usize;
-                    if kfr {
-                        ws.sys.coef[k][0] = net.h[pp] * ws.kfr[pp];
-                    }
-                    let cw = ws.cw[pp];
-                    ws.sys.coef[k][1] = cw;
-                    ws.sys.coef[k][2] = if cw > 0.0 {
-                        cw * (ws.phi[net.col[k] as usize] - ws.phi[r])
-                    } else {
-                        0.0
-                    };
-                }
-            }
             if kfr {
                 for i in 0..n {
                     ws.sys.plate[i] =
@@ -821,19 +802,11 @@ impl Adaptive {
                     norm,
                 });
             }
-            conv = newton_converged(norm, prev_norm, p.newton_frac);
+            conv = newton_converged(norm, prev_norm, newton_tol);
             prev_norm = norm;
         }
-        // conservative update from the fluxes at the final iterate, then the closure
-        for i in 0..n {
-            let v = net.volume[i];
-            if model.heat {
-                ws.e_it[i] = ws.e_hat[i] + gamma * ws.rate_e[i] / v;
-            }
-            if model.water {
-                ws.w_it[i] = ws.w_hat[i] + gamma * ws.rate_w[i] / v;
-            }
-        }
+        // the balances projected at the final iterate's fluxes, then the closure
+        project_balances(model, ws, gamma);
         let (qb, qt) = ws.plate_q;
         let db = if bdf2 {
             (
@@ -903,6 +876,71 @@ impl Adaptive {
         };
         Ok(Attempt { err, order, db })
     }
+}
+
+/// Projects the iterate (e_it, W_it) onto the step's energy and water balances with the fluxes
+/// evaluated there, one connected component c of the contact network at a time. With the
+/// residual sums R_e,c = Σ_{i∈c} [V_i (e_i − ê_i) − γ F_e,i] [J] and
+/// R_W,c = Σ_{i∈c} [V_i (W_i − Ŵ_i) − γ F_W,i] [m³] (F in W and m³/s, positive into the
+/// element),
+///
+///   e_i ← e_i − R_e,c C_i w_T,i / Σ_{j∈c} V_j C_j w_T,j,   W_i ← W_i − R_W,c w_W,i / Σ_{j∈c} V_j w_W,j,
+///
+/// so every component's Σ V (e − ê) = γ Σ F_e (its plate heat: the internal fluxes cancel
+/// pairwise) and Σ V (W − Ŵ) = 0 hold to round-off, each element of a component moving by the
+/// same number of error-weight units (C_i w_T,i is element i's temperature weight in enthalpy
+/// units), and an element without contacts keeps its own balance. The sums are what Newton's
+/// iteration error leaves, a fraction of the tolerance. (Setting each element from its own
+/// fluxes, e_i = ê_i + γ F_e,i/V_i, moves it by its residual instead: Newton's iteration error
+/// times γλ ≈ 10² in the stiff conduction modes, which then needed a residual test and about
+/// twice the Newton iterations.)
+fn project_balances(model: &Model, ws: &mut Work, gamma: f64) {
+    let net = &model.net;
+    let sums = &mut ws.comp_sums;
+    sums.iter_mut().for_each(|s| *s = [0.0; 4]);
+    for i in 0..net.n {
+        let v = net.volume[i];
+        let s = &mut sums[ws.comp[i] as usize];
+        s[0] += v * (ws.e_it[i] - ws.e_hat[i]) - gamma * ws.rate_e[i];
+        s[1] += v * (ws.w_it[i] - ws.w_hat[i]) - gamma * ws.rate_w[i];
+        s[2] += v * ws.cap[i] * ws.wt[i];
+        s[3] += v * ws.ww[i];
+    }
+    for i in 0..net.n {
+        let s = sums[ws.comp[i] as usize];
+        if model.heat {
+            ws.e_it[i] -= s[0] * ws.cap[i] * ws.wt[i] / s[2];
+        }
+        if model.water {
+            ws.w_it[i] -= s[1] * ws.ww[i] / s[3];
+        }
+    }
+}
+
+/// The connected components of the CSR graph: the component of each element (numbered from 0
+/// in order of their first element) and their count.
+fn components(row_ptr: &[u32], col: &[u32]) -> (Vec<u32>, usize) {
+    let n = row_ptr.len() - 1;
+    let mut comp = vec![u32::MAX; n];
+    let mut count = 0u32;
+    let mut stack = Vec::new();
+    for start in 0..n {
+        if comp[start] != u32::MAX {
+            continue;
+        }
+        comp[start] = count;
+        stack.push(start);
+        while let Some(i) = stack.pop() {
+            for &j in &col[row_ptr[i] as usize..row_ptr[i + 1] as usize] {
+                if comp[j as usize] == u32::MAX {
+                    comp[j as usize] = count;
+                    stack.push(j as usize);
+                }
+            }
+        }
+        count += 1;
+    }
+    (comp, count as usize)
 }
 
 /// The closure of every element at the iterate (e_it, w_it): θ_l, T and the closure
@@ -1054,16 +1092,10 @@ fn fluxes(model: &Model, ws: &mut Work) {
     let net = &model.net;
     let m = &model.mat;
     let n = net.n;
-    ws.rate_e.iter_mut().for_each(|x| *x = 0.0);
-    ws.rate_w.iter_mut().for_each(|x| *x = 0.0);
     let has_w = model.has_water_state();
     if let Some(ratio) = model.kfr_ratio {
         for i in 0..n {
             ws.fk[i] = frozen_factor(ratio, ws.w_it[i], ws.th[i]);
-        }
-        for p in 0..net.h.len() {
-            let (i, j) = (net.pair_i[p] as usize, net.pair_j[p] as usize);
-            ws.kfr[p] = harmonic(ws.fk[i], ws.fk[j]);
         }
     }
     if model.water {
@@ -1130,39 +1162,59 @@ fn fluxes(model: &Model, ws: &mut Work) {
             );
         }
     }
-    let ks = m.k_sat;
-    let cl = m.c_liq;
+    // conduction and migration row by row, the two Gauss–Seidel domains' rows on two threads;
+    // the Newton matrix's conductances and flows come with them
     let heat = model.heat;
-    let kfr = model.kfr_ratio.is_some();
-    for p in 0..net.h.len() {
-        let (i, j) = (net.pair_i[p] as usize, net.pair_j[p] as usize);
-        let mut a = 0.0;
+    let mid = ws.sys.mid();
+    let kmid = net.row_ptr[mid] as usize;
+    let fk = model.kfr_ratio.map(|_| &ws.fk[..]);
+    let full = has_w.then_some(&ws.full[..]);
+    let (t, half, phi) = (&ws.t, &ws.half, &ws.phi);
+    let advect = heat.then_some((m.c_liq, &t[..]));
+    let rows = |lo: usize, re: &mut [f64], rw: &mut [f64], coef: &mut [[f64; 3]]| {
         if heat {
-            let hk = if kfr { net.h[p] * ws.kfr[p] } else { net.h[p] };
-            a = hk * (ws.t[j] - ws.t[i]);
+            conduction_rows(
+                &net.row_ptr,
+                &net.col,
+                &net.csr_pair,
+                &net.h,
+                fk,
+                t,
+                lo,
+                re,
+                |k, hk| coef[k][0] = hk,
+            );
+        } else {
+            re.fill(0.0);
         }
         if model.water {
-            let hh = ws.half[i] * ws.half[j];
-            if hh > 0.0 {
-                let (phi_i, phi_j) = (ws.phi[i], ws.phi[j]);
-                let into_i = phi_j > phi_i;
-                let blocked = has_w && if into_i { ws.full[i] } else { ws.full[j] };
-                let c = if blocked { 0.0 } else { ks * hh * net.g[p] };
-                ws.cw[p] = c;
-                let q = c * (phi_j - phi_i);
-                ws.rate_w[i] += q;
-                ws.rate_w[j] -= q;
-                if heat {
-                    a += cl * if into_i { ws.t[j] } else { ws.t[i] } * q;
-                }
-            } else {
-                ws.cw[p] = 0.0;
-            }
+            migration_rows(
+                &net.row_ptr,
+                &net.col,
+                &net.csr_pair,
+                m.k_sat,
+                &net.g,
+                half,
+                phi,
+                full,
+                advect,
+                lo,
+                rw,
+                re,
+                |k, c, q| {
+                    coef[k][1] = c;
+                    coef[k][2] = q;
+                },
+            );
+        } else {
+            rw.fill(0.0);
         }
-        ws.rate_e[i] += a;
-        ws.rate_e[j] -= a;
-    }
-    ws.plate_q = if heat {
+    };
+    let (re0, re1) = ws.rate_e.split_at_mut(mid);
+    let (rw0, rw1) = ws.rate_w.split_at_mut(mid);
+    let (c0, c1) = ws.sys.coef.split_at_mut(kmid);
+    join2(|| rows(0, re0, rw0, c0), || rows(mid, re1, rw1, c1));
+    ws.plate_q = if model.heat {
         add_plate_flows(
             &model.plates,
             &net.hb_bottom,

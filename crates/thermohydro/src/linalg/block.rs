@@ -21,10 +21,16 @@
 //! Preconditioner: symmetric Gauss–Seidel on the 2 × 2 blocks of the matrix without its Q ĥ
 //! terms (R_i has either sign and can make a diagonal block singular), M = (D + L) D⁻¹ (D + U),
 //! D_i = I + diag(s_i) M_i, M_i = (Σ_i,T Ã_i,T ; Σ_i,W Ã_i,W); rows sorted by column, so each
-//! sweep stops at the diagonal.
+//! sweep stops at the diagonal. The sweeps run on two contiguous domains of rows,
+//! [0, mid) and [mid, n), each ignoring its couplings to the other (block Jacobi between two
+//! Gauss–Seidel domains; on the paper packing, whose elements are numbered roughly by
+//! height, 1.1 % of the contacts cross the middle). The two domains, and the two halves of
+//! the operator's rows, run on two threads when rayon has them; the arithmetic is the same
+//! on one thread, so the result does not depend on the thread count.
 
 use super::amg::{Amg, Bsr2};
 use super::gmres::Operator;
+use super::join2;
 
 /// 2 × 2 matrix, row-major [a00, a01, a10, a11].
 pub type Mat2 = [f64; 4];
@@ -70,6 +76,8 @@ pub struct BlockSystem {
     dinv: Vec<Mat2>,
     z: Vec<[f64; 3]>,
     rsum: Vec<[f64; 3]>,
+    /// First row of the second domain (see the module doc).
+    mid: usize,
 }
 
 /// The CSR graph a [`BlockSystem`] acts on (rows sorted by column, no diagonal entries).
@@ -81,10 +89,23 @@ pub struct Graph<'a> {
     pub col: &'a [u32],
 }
 
+/// Smallest system split into two domains (below it one Gauss–Seidel domain, one thread).
+pub const SPLIT_MIN_ROWS: usize = 4096;
+
 impl BlockSystem {
-    /// A system for `n` elements and `nnz` CSR entries (all zero).
-    pub fn new(n: usize, nnz: usize) -> Self {
+    /// A system for the `n` rows of a CSR graph with row pointers `row_ptr` (all coefficients
+    /// zero); the domains split at the row that halves the entries (none below
+    /// [`SPLIT_MIN_ROWS`] rows).
+    pub fn new(row_ptr: &[u32]) -> Self {
+        let n = row_ptr.len() - 1;
+        let nnz = row_ptr[n] as usize;
+        let mid = if n >= SPLIT_MIN_ROWS {
+            row_ptr.partition_point(|&p| (p as usize) < nnz / 2).min(n)
+        } else {
+            n
+        };
         BlockSystem {
+            mid,
             coef: vec![[0.0; 3]; nnz],
             plate: vec![0.0; n],
             scale: vec![[0.0; 2]; n],
@@ -94,6 +115,11 @@ impl BlockSystem {
             z: vec![[0.0; 3]; n],
             rsum: vec![[0.0; 3]; n],
         }
+    }
+
+    /// First row of the second Gauss–Seidel domain (the rows split there; `n` if one domain).
+    pub fn mid(&self) -> usize {
+        self.mid
     }
 
     /// Computes the row sums and the inverse diagonal blocks; call after filling the fields and
@@ -173,24 +199,36 @@ impl Operator for BlockOperator<'_> {
     fn apply(&mut self, x: &[f64], y: &mut [f64]) {
         let s = &mut *self.sys;
         let g = &self.graph;
-        let n = s.plate.len();
-        for j in 0..n {
-            s.z[j] = mul32(&s.amap[j], [x[2 * j], x[2 * j + 1]]);
-        }
-        for i in 0..n {
-            let zi = s.z[i];
-            let rs = s.rsum[i];
-            let mut a = [rs[0] * zi[0], rs[1] * zi[1] - rs[2] * zi[2]];
-            for k in g.row_ptr[i] as usize..g.row_ptr[i + 1] as usize {
-                let zj = s.z[g.col[k] as usize];
-                let c = s.coef[k];
-                a[0] -= c[0] * zj[0];
-                a[1] -= c[1] * zj[1] + c[2] * zj[2];
+        let mid = s.mid;
+        let amap = &s.amap;
+        let (z0, z1) = s.z.split_at_mut(mid);
+        let local = |z: &mut [[f64; 3]], lo: usize| {
+            for (k, zk) in z.iter_mut().enumerate() {
+                let j = lo + k;
+                *zk = mul32(&amap[j], [x[2 * j], x[2 * j + 1]]);
             }
-            let sc = s.scale[i];
-            y[2 * i] = x[2 * i] + sc[0] * a[0];
-            y[2 * i + 1] = x[2 * i + 1] + sc[1] * a[1];
-        }
+        };
+        join2(|| local(z0, 0), || local(z1, mid));
+        let (z, rsum, coef, scale) = (&s.z, &s.rsum, &s.coef, &s.scale);
+        let rows = |y: &mut [f64], lo: usize| {
+            for r in 0..y.len() / 2 {
+                let i = lo + r;
+                let zi = z[i];
+                let rs = rsum[i];
+                let mut a = [rs[0] * zi[0], rs[1] * zi[1] - rs[2] * zi[2]];
+                for k in g.row_ptr[i] as usize..g.row_ptr[i + 1] as usize {
+                    let zj = z[g.col[k] as usize];
+                    let c = coef[k];
+                    a[0] -= c[0] * zj[0];
+                    a[1] -= c[1] * zj[1] + c[2] * zj[2];
+                }
+                let sc = scale[i];
+                y[2 * r] = x[2 * i] + sc[0] * a[0];
+                y[2 * r + 1] = x[2 * i + 1] + sc[1] * a[1];
+            }
+        };
+        let (y0, y1) = y.split_at_mut(2 * mid);
+        join2(|| rows(y0, 0), || rows(y1, mid));
     }
 
     fn precondition(&mut self, r: &[f64], out: &mut [f64]) {
@@ -200,42 +238,54 @@ impl Operator for BlockOperator<'_> {
         }
         let s = &mut *self.sys;
         let g = &self.graph;
-        let n = s.plate.len();
-        // forward: y_i = D_i⁻¹ (r_i + s_i ⊙ Σ_{j<i} c ⊙ z_j), z_i = Ã_i y_i
-        for i in 0..n {
-            let mut a = [0.0, 0.0];
-            for k in g.row_ptr[i] as usize..g.row_ptr[i + 1] as usize {
-                let j = g.col[k] as usize;
-                if j >= i {
-                    break;
+        let (n, mid) = (s.plate.len(), s.mid);
+        let (coef, dinv, amap, scale) = (&s.coef, &s.dinv, &s.amap, &s.scale);
+        // one Gauss–Seidel domain, rows [lo, hi): `out` and `z` hold its rows only
+        let sweep = |lo: usize, hi: usize, out: &mut [f64], z: &mut [[f64; 3]]| {
+            // forward: y_i = D_i⁻¹ (r_i + s_i ⊙ Σ_{lo≤j<i} c ⊙ z_j), z_i = Ã_i y_i
+            for i in lo..hi {
+                let mut a = [0.0, 0.0];
+                for k in g.row_ptr[i] as usize..g.row_ptr[i + 1] as usize {
+                    let j = g.col[k] as usize;
+                    if j >= i {
+                        break;
+                    }
+                    if j >= lo {
+                        add_coupling(&mut a, &coef[k], &z[j - lo]);
+                    }
                 }
-                add_coupling(&mut a, &s.coef[k], &s.z[j]);
+                let sc = scale[i];
+                let y = mul2(
+                    &dinv[i],
+                    [r[2 * i] + sc[0] * a[0], r[2 * i + 1] + sc[1] * a[1]],
+                );
+                out[2 * (i - lo)] = y[0];
+                out[2 * (i - lo) + 1] = y[1];
+                z[i - lo] = mul32(&amap[i], y);
             }
-            let sc = s.scale[i];
-            let y = mul2(
-                &s.dinv[i],
-                [r[2 * i] + sc[0] * a[0], r[2 * i + 1] + sc[1] * a[1]],
-            );
-            out[2 * i] = y[0];
-            out[2 * i + 1] = y[1];
-            s.z[i] = mul32(&s.amap[i], y);
-        }
-        // backward: x_i = y_i + D_i⁻¹ (s_i ⊙ Σ_{j>i} c ⊙ z_j), z_i = Ã_i x_i
-        for i in (0..n).rev() {
-            let mut a = [0.0, 0.0];
-            for k in (g.row_ptr[i] as usize..g.row_ptr[i + 1] as usize).rev() {
-                let j = g.col[k] as usize;
-                if j <= i {
-                    break;
+            // backward: x_i = y_i + D_i⁻¹ (s_i ⊙ Σ_{i<j<hi} c ⊙ z_j), z_i = Ã_i x_i
+            for i in (lo..hi).rev() {
+                let mut a = [0.0, 0.0];
+                for k in (g.row_ptr[i] as usize..g.row_ptr[i + 1] as usize).rev() {
+                    let j = g.col[k] as usize;
+                    if j <= i {
+                        break;
+                    }
+                    if j < hi {
+                        add_coupling(&mut a, &coef[k], &z[j - lo]);
+                    }
                 }
-                add_coupling(&mut a, &s.coef[k], &s.z[j]);
+                let sc = scale[i];
+                let d = mul2(&dinv[i], [sc[0] * a[0], sc[1] * a[1]]);
+                let (o0, o1) = (2 * (i - lo), 2 * (i - lo) + 1);
+                let x = [out[o0] + d[0], out[o1] + d[1]];
+                out[o0] = x[0];
+                out[o1] = x[1];
+                z[i - lo] = mul32(&amap[i], x);
             }
-            let sc = s.scale[i];
-            let d = mul2(&s.dinv[i], [sc[0] * a[0], sc[1] * a[1]]);
-            let x = [out[2 * i] + d[0], out[2 * i + 1] + d[1]];
-            out[2 * i] = x[0];
-            out[2 * i + 1] = x[1];
-            s.z[i] = mul32(&s.amap[i], x);
-        }
+        };
+        let (out0, out1) = out.split_at_mut(2 * mid);
+        let (z0, z1) = s.z.split_at_mut(mid);
+        join2(|| sweep(0, mid, out0, z0), || sweep(mid, n, out1, z1));
     }
 }

@@ -315,3 +315,15 @@ pub fn cg_in_place(
 pub mod amg;
 pub mod block;
 pub mod gmres;
+
+/// Runs `a` and `b`, on two threads when rayon has more than one (the same work either way, so
+/// results do not depend on the thread count).
+#[inline]
+pub(crate) fn join2<A: FnOnce() + Send, B: FnOnce() + Send>(a: A, b: B) {
+    if rayon::current_num_threads() > 1 {
+        rayon::join(a, b);
+    } else {
+        a();
+        b();
+    }
+}
