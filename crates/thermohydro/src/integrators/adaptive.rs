@@ -37,19 +37,16 @@
 //! error, times the error constant, to be a tenth of the tolerance (CVODE's test); a sharp
 //! migration switch that flips back and forth is locked (`locked_activity`).
 
-use super::{BDF2_MAX_RATIO, PAR_ELEMS, StepStats, bdf2_coefficients, par_enabled};
-use crate::boundary::{add_plate_flows, plate_diag};
+use super::{BDF2_MAX_RATIO, StepStats, bdf2_coefficients};
+use crate::boundary::plate_diag;
 use crate::error::SolverError;
-use crate::heat::{conduction_rows, enthalpy_density, frozen_factor, heat_capacity};
+use crate::heat::{enthalpy_density, heat_capacity};
 use crate::linalg::amg::{Amg, AmgParams};
-use crate::linalg::block::{BlockOperator, BlockSystem, Graph};
-use crate::linalg::gmres::{GmresError, GmresParams, GmresWork, gmres_in_place};
-use crate::linalg::join2;
+use crate::linalg::block::BlockSystem;
+use crate::linalg::gmres::{GmresError, GmresParams, GmresWork};
 use crate::model::Model;
 use crate::model::State;
-use crate::phase_change::{CoupledClosure, equilibrate_coupled};
 use crate::scene::{BlockPreconditionerKind, TimeParams};
-use crate::water::{activity, half_impedance, head, migration_rows};
 
 /// Parameters of the adaptive integrator (resolved from the scene's `[time]` table).
 #[derive(Clone, Debug, PartialEq)]
@@ -561,14 +558,10 @@ impl Adaptive {
         h: f64,
         stats: &mut StepStats,
     ) -> Result<Attempt, StepFailure> {
-        let net = &model.net;
         let m = &model.mat;
-        let n = net.n;
-        let has_w = model.has_water_state();
         if self.nprev == 0 && !self.ws.have_f0 {
             self.initial_rates(model, s, stats);
         }
-        let p = &self.params;
         let h1 = if self.nprev >= 1 {
             s.time_s - self.prev[0].t
         } else {
@@ -579,102 +572,17 @@ impl Adaptive {
         } else {
             0.0
         };
-        let bdf2 = self.nprev >= 2 && h / h1 <= BDF2_MAX_RATIO;
-        let (a2, b) = if bdf2 {
-            let (_, a2, b) = bdf2_coefficients(h, h1);
-            (a2, b)
-        } else {
-            (0.0, 1.0)
-        };
-        let gamma = h * b;
-        // predictor weights (Lagrange extrapolation to t_n + h) and the error constant
-        let (c0, c1, c2, cerr, order) = if bdf2 {
-            let l0 = (h + h1) * (h + h1 + h2) / (h1 * (h1 + h2));
-            let l1 = -h * (h + h1 + h2) / (h1 * h2);
-            let l2 = h * (h + h1) / ((h1 + h2) * h2);
-            let om = h / h1;
-            let kc = h * h * h * (1.0 + om) * (1.0 + om) / (6.0 * om * (1.0 + 2.0 * om));
-            let kp = h * (h + h1) * (h + h1 + h2) / 6.0;
-            (l0, l1, l2, kc / (kc + kp), 2)
-        } else if self.nprev >= 1 {
-            (1.0 + h / h1, -h / h1, 0.0, h / (2.0 * h + h1), 1)
-        } else {
-            // first step: forward-Euler predictor y_n + h f(y_n), error ≈ (y − y_pred)/2
-            (1.0, 0.0, 0.0, 0.5, 1)
-        };
-        let ws = &mut self.ws;
-        let (p0, p1) = (&self.prev[0], &self.prev[1]);
-        let ice_n = &self.ice;
-        let extrap = |y: f64, y1: f64, y2: f64| c0 * y + c1 * y1 + c2 * y2;
-        for i in 0..n {
-            let (e1, e2) = if self.nprev >= 1 {
-                (p0.e[i], if self.nprev >= 2 { p1.e[i] } else { 0.0 })
-            } else {
-                (0.0, 0.0)
-            };
-            ws.e_hat[i] = s.e[i] + if bdf2 { a2 * (s.e[i] - e1) } else { 0.0 };
-            ws.e_p[i] = if self.nprev == 0 {
-                s.e[i] + h * ws.f0_e[i]
-            } else {
-                extrap(s.e[i], e1, e2)
-            };
-            if has_w {
-                let (w1, w2, i1, i2) = if self.nprev >= 1 {
-                    let two = self.nprev >= 2;
-                    (
-                        p0.w[i],
-                        if two { p1.w[i] } else { 0.0 },
-                        p0.ice[i],
-                        if two { p1.ice[i] } else { 0.0 },
-                    )
-                } else {
-                    (0.0, 0.0, 0.0, 0.0)
-                };
-                ws.w_hat[i] = s.w[i] + if bdf2 { a2 * (s.w[i] - w1) } else { 0.0 };
-                ws.i_hat[i] = ice_n[i] + if bdf2 { a2 * (ice_n[i] - i1) } else { 0.0 };
-                ws.w_p[i] = if !model.water {
-                    s.w[i]
-                } else if self.nprev == 0 {
-                    s.w[i] + h * ws.f0_w[i]
-                } else {
-                    extrap(s.w[i], w1, w2)
-                };
-                ws.i_p[i] = if self.nprev == 0 {
-                    ice_n[i] + h * ws.f0_i[i]
-                } else {
-                    extrap(ice_n[i], i1, i2)
-                };
-                ws.th[i] = (ws.w_p[i] - ws.i_p[i]).clamp(0.0, ws.w_p[i].max(0.0));
-                ws.full[i] = s.theta_l[i] + m.ice(s.w[i], s.theta_l[i]) >= m.porosity;
-            }
-        }
-        ws.e_it.copy_from_slice(&ws.e_p);
-        ws.act.iter_mut().for_each(|a| *a = ACT_UNSET);
-        ws.flips.iter_mut().for_each(|f| *f = 0);
-        if has_w {
-            ws.w_it.copy_from_slice(&ws.w_p);
-            let nfull = ws.full.iter().filter(|&&f| f).count() as u64;
-            stats.max_pore_full = stats.max_pore_full.max(nfull);
-        }
+        let k = StepCoefficients::new(h, h1, h2, self.nprev);
+        self.predict(model, s, h, &k, stats);
         let f = if m.k_ph.is_infinite() {
             0.0
         } else {
-            1.0 / (1.0 + gamma * m.k_ph)
+            1.0 / (1.0 + k.gamma * m.k_ph)
         };
-        // error weights at the start of the step
-        for i in 0..n {
-            ws.wt[i] = p.atol_t + p.rtol * s.t[i].abs();
-            ws.ww[i] = if has_w {
-                p.atol_w + p.rtol * s.w[i].abs()
-            } else {
-                1.0
-            };
-        }
-        let graph = Graph {
-            row_ptr: &net.row_ptr,
-            col: &net.col,
-        };
-        let newton_tol = p.newton_frac / cerr.max(NEWTON_CERR_MIN);
+        let p = &self.params;
+        let ws = &mut self.ws;
+        ws.weights(model, s, p);
+        let newton_tol = p.newton_frac / k.cerr.max(NEWTON_CERR_MIN);
         let mut conv = false;
         let mut norm = f64::INFINITY;
         let mut prev_norm = f64::INFINITY;
@@ -682,27 +590,7 @@ impl Adaptive {
         loop {
             stats.closure_iterations += close(model, ws, f);
             fluxes(model, ws);
-            // scaled residual (what the conservative update would still change, in units of
-            // the error weights) and the block system
-            let mut rmax = 0.0f64;
-            for i in 0..n {
-                let v = net.volume[i];
-                let c = ws.cap[i];
-                let (wt, ww) = (ws.wt[i], ws.ww[i]);
-                let re = if model.heat {
-                    v * (ws.e_it[i] - ws.e_hat[i]) - gamma * ws.rate_e[i]
-                } else {
-                    0.0
-                };
-                let rw = if model.water {
-                    v * (ws.w_it[i] - ws.w_hat[i]) - gamma * ws.rate_w[i]
-                } else {
-                    0.0
-                };
-                ws.rhs[2 * i] = -re / (v * c * wt);
-                ws.rhs[2 * i + 1] = -rw / (v * ww);
-                rmax = rmax.max(ws.rhs[2 * i].abs()).max(ws.rhs[2 * i + 1].abs());
-            }
+            let rmax = ws.residual(model, k.gamma);
             if !rmax.is_finite() {
                 return Err(StepFailure::Newton {
                     iterations: it,
@@ -720,82 +608,10 @@ impl Adaptive {
             }
             it += 1;
             stats.newton_iterations += 1;
-            for i in 0..n {
-                let v = net.volume[i];
-                let c = ws.cap[i];
-                let (wt, ww) = (ws.wt[i], ws.ww[i]);
-                let cl = ws.cl[i];
-                ws.dx[2 * i] = 0.0;
-                ws.dx[2 * i + 1] = 0.0;
-                let (sh, sw) = (
-                    if model.heat {
-                        gamma / (v * c * wt)
-                    } else {
-                        0.0
-                    },
-                    if model.water { gamma / (v * ww) } else { 0.0 },
-                );
-                ws.sys.scale[i] = [sh, sw];
-                let dp = if model.water { ws.dphi[i] } else { 0.0 };
-                // δ ln ĥ = ∂lnĥ/∂T δT + ∂lnĥ/∂(W−θ) (δW − δθ)
-                let (lt, li) = if model.water {
-                    (ws.dlh_t[i], ws.dlh_i[i])
-                } else {
-                    (0.0, 0.0)
-                };
-                ws.sys.amap[i] = [
-                    cl[0] * c * wt,
-                    cl[1] * ww,
-                    dp * cl[2] * c * wt,
-                    dp * cl[3] * ww,
-                    (lt * cl[0] - li * cl[2]) * c * wt,
-                    (lt * cl[1] + li * (1.0 - cl[3])) * ww,
-                ];
-            }
-            // the conductances and flows of the matrix came with the fluxes; the plate diagonal
-            // is constant (set in `new`) unless frozen-conductivity factors move it
-            let kfr = model.kfr_ratio.is_some();
-            if kfr {
-                for i in 0..n {
-                    ws.sys.plate[i] =
-                        plate_diag(&model.plates, &net.hb_bottom, &net.hb_top, Some(&ws.fk), i);
-                }
-            }
-            ws.sys.factor(&graph);
-            if let Some(amg) = ws.amg.as_mut() {
-                ws.sys.to_bsr(&graph, &mut amg.levels[0]);
-                amg.update();
-            }
-            let info = {
-                let mut op = BlockOperator {
-                    sys: &mut ws.sys,
-                    graph,
-                    amg: ws.amg.as_mut(),
-                };
-                gmres_in_place(&mut op, &ws.rhs, &mut ws.dx, &p.gmres, &mut ws.gw)?
-            };
+            let info = ws.solve(model, k.gamma, &p.gmres)?;
             stats.cg_iterations += info.iterations as u64;
             stats.cg_solves += 1;
-            // update and its norm
-            let mut acc = 0.0;
-            for i in 0..n {
-                let de = ws.dx[2 * i] * ws.cap[i] * ws.wt[i];
-                let mut dw = ws.dx[2 * i + 1] * ws.ww[i];
-                if model.water {
-                    let cap = NEWTON_WATER_DAMPING * ws.th[i].max(0.0);
-                    dw = dw.clamp(-cap, cap);
-                } else {
-                    dw = 0.0;
-                }
-                let cl = ws.cl[i];
-                let dt = cl[0] * de + cl[1] * dw;
-                acc += (dt / ws.wt[i]).powi(2) + (dw / ws.ww[i]).powi(2);
-                ws.e_it[i] += de;
-                if has_w {
-                    ws.w_it[i] += dw;
-                }
-            }
-            norm = (acc / (2 * n) as f64).sqrt();
+            norm = ws.update(model);
             if !norm.is_finite() {
                 return Err(StepFailure::Newton {
                     iterations: it,
@@ -806,424 +622,175 @@ impl Adaptive {
             prev_norm = norm;
         }
         // the balances projected at the final iterate's fluxes, then the closure
-        project_balances(model, ws, gamma);
+        project_balances(model, ws, k.gamma);
         let (qb, qt) = ws.plate_q;
-        let db = if bdf2 {
-            (
-                a2 * self.db_last.0 + gamma * qb,
-                a2 * self.db_last.1 + gamma * qt,
-            )
-        } else {
-            (gamma * qb, gamma * qt)
-        };
+        let db = (
+            k.a2 * self.db_last.0 + k.gamma * qb,
+            k.a2 * self.db_last.1 + k.gamma * qt,
+        );
         stats.closure_iterations += close(model, ws, f);
+        ws.check_liquid(model)?;
+        if !model.heat && model.has_water_state() {
+            for i in 0..model.net.n {
+                ws.e_it[i] = enthalpy_density(m, ws.t[i], ws.w_it[i], ws.th[i]);
+            }
+        }
+        Ok(Attempt {
+            err: ws.local_error(model, k.cerr),
+            order: k.order,
+            db,
+        })
+    }
+
+    /// The step's history terms ŷ = y_n + a2 (y_n − y_{n−1}) and predictor y_pred (see
+    /// [`StepCoefficients`]; the first step's is y_n + h f(y_n)) into the work arrays, the
+    /// Newton iterate started there, the pore-full flags of the start of the step.
+    fn predict(
+        &mut self,
+        model: &Model,
+        s: &State,
+        h: f64,
+        k: &StepCoefficients,
+        stats: &mut StepStats,
+    ) {
+        let m = &model.mat;
+        let has_w = model.has_water_state();
+        let ws = &mut self.ws;
+        let (p0, p1) = (&self.prev[0], &self.prev[1]);
+        let ice_n = &self.ice;
+        let (nprev, a2) = (self.nprev, k.a2);
+        let extrap = |y: f64, y1: f64, y2: f64| k.c[0] * y + k.c[1] * y1 + k.c[2] * y2;
+        // the history levels of element i (0 where the history is shorter)
+        let level = |v: &[f64], w: &[f64], i: usize| {
+            (
+                if nprev >= 1 { v[i] } else { 0.0 },
+                if nprev >= 2 { w[i] } else { 0.0 },
+            )
+        };
+        for i in 0..model.net.n {
+            let (e1, e2) = level(&p0.e, &p1.e, i);
+            ws.e_hat[i] = s.e[i] + a2 * (s.e[i] - e1);
+            ws.e_p[i] = if nprev == 0 {
+                s.e[i] + h * ws.f0_e[i]
+            } else {
+                extrap(s.e[i], e1, e2)
+            };
+            if has_w {
+                let (w1, w2) = level(&p0.w, &p1.w, i);
+                let (i1, i2) = level(&p0.ice, &p1.ice, i);
+                ws.w_hat[i] = s.w[i] + a2 * (s.w[i] - w1);
+                ws.i_hat[i] = ice_n[i] + a2 * (ice_n[i] - i1);
+                ws.w_p[i] = if !model.water {
+                    s.w[i]
+                } else if nprev == 0 {
+                    s.w[i] + h * ws.f0_w[i]
+                } else {
+                    extrap(s.w[i], w1, w2)
+                };
+                ws.i_p[i] = if nprev == 0 {
+                    ice_n[i] + h * ws.f0_i[i]
+                } else {
+                    extrap(ice_n[i], i1, i2)
+                };
+                ws.th[i] = (ws.w_p[i] - ws.i_p[i]).clamp(0.0, ws.w_p[i].max(0.0));
+                ws.full[i] = s.theta_l[i] + m.ice(s.w[i], s.theta_l[i]) >= m.porosity;
+            }
+        }
+        ws.e_it.copy_from_slice(&ws.e_p);
+        ws.act.iter_mut().for_each(|a| *a = ACT_UNSET);
+        ws.flips.iter_mut().for_each(|f| *f = 0);
         if has_w {
-            for i in 0..n {
-                // θ_l = 0 is a legal frozen state of the step and linear curves, but a
-                // migrating element must keep some liquid (its suction is unbounded at 0)
-                let dry = model.water && !(ws.th[i] > 0.0) && ws.half[i] > 0.0;
-                if dry || !(ws.th[i] >= 0.0) || !(ws.w_it[i] >= 0.0) {
-                    return Err(StepFailure::NegativeLiquid {
-                        particle: net.particle[i] as usize,
-                        theta: ws.th[i],
-                    });
-                }
-            }
+            ws.w_it.copy_from_slice(&ws.w_p);
+            let nfull = ws.full.iter().filter(|&&f| f).count() as u64;
+            stats.max_pore_full = stats.max_pore_full.max(nfull);
         }
-        if !model.heat {
-            for i in 0..n {
-                ws.e_it[i] = if has_w {
-                    enthalpy_density(m, ws.t[i], ws.w_it[i], ws.th[i])
-                } else {
-                    ws.e_it[i]
-                };
+    }
+}
+
+/// The coefficients of one step of size h after steps h1 (the last) and h2 (the one before),
+/// with `nprev` history levels: BDF2 (a2 = ω²/(1+2ω), b = (1+ω)/(1+2ω), ω = h/h1, γ = b h)
+/// from the third step on while ω ≤ [`BDF2_MAX_RATIO`], else backward Euler (a2 = 0, γ = h);
+/// the predictor's Lagrange weights c (y_pred = c0 y_n + c1 y_{n−1} + c2 y_{n−2}: quadratic for
+/// BDF2, linear for backward Euler after the first step) and the error constant
+/// c_err = K_c/(K_c + K_p) that turns y − y_pred into the local error (K_c, K_p the corrector's
+/// and the predictor's leading error terms; 1/2 on the first step, whose predictor is forward
+/// Euler).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct StepCoefficients {
+    a2: f64,
+    gamma: f64,
+    c: [f64; 3],
+    cerr: f64,
+    order: u32,
+}
+
+impl StepCoefficients {
+    fn new(h: f64, h1: f64, h2: f64, nprev: usize) -> Self {
+        let bdf2 = nprev >= 2 && h / h1 <= BDF2_MAX_RATIO;
+        if bdf2 {
+            let (_, a2, b) = bdf2_coefficients(h, h1);
+            let l0 = (h + h1) * (h + h1 + h2) / (h1 * (h1 + h2));
+            let l1 = -h * (h + h1 + h2) / (h1 * h2);
+            let l2 = h * (h + h1) / ((h1 + h2) * h2);
+            let om = h / h1;
+            let kc = h * h * h * (1.0 + om) * (1.0 + om) / (6.0 * om * (1.0 + 2.0 * om));
+            let kp = h * (h + h1) * (h + h1 + h2) / 6.0;
+            StepCoefficients {
+                a2,
+                gamma: h * b,
+                c: [l0, l1, l2],
+                cerr: kc / (kc + kp),
+                order: 2,
             }
-        }
-        // local error estimate
-        let err = if cerr == 0.0 {
-            0.0
+        } else if nprev >= 1 {
+            StepCoefficients {
+                a2: 0.0,
+                gamma: h,
+                c: [1.0 + h / h1, -h / h1, 0.0],
+                cerr: h / (2.0 * h + h1),
+                order: 1,
+            }
         } else {
-            let mut acc = 0.0;
-            let mut cnt = 0usize;
-            let finite_k = model.phase && !m.k_ph.is_infinite();
-            for i in 0..n {
-                if model.heat {
-                    let tp = if has_w {
-                        let (w, ic) = (ws.w_p[i], ws.i_p[i]);
-                        let c = heat_capacity(m, w, w - ic);
-                        (ws.e_p[i] + m.latent * ic) / c
-                    } else {
-                        ws.e_p[i] / m.c_heat_only
-                    };
-                    acc += (cerr * (ws.t[i] - tp) / ws.wt[i]).powi(2);
-                    cnt += 1;
-                }
-                if model.water {
-                    acc += (cerr * (ws.w_it[i] - ws.w_p[i]) / ws.ww[i]).powi(2);
-                    cnt += 1;
-                }
-                if finite_k {
-                    let ic = ws.w_it[i] - ws.th[i];
-                    acc += (cerr * (ic - ws.i_p[i]) / ws.ww[i]).powi(2);
-                    cnt += 1;
-                }
-            }
-            if cnt > 0 {
-                (acc / cnt as f64).sqrt()
-            } else {
-                0.0
-            }
-        };
-        Ok(Attempt { err, order, db })
-    }
-}
-
-/// Projects the iterate (e_it, W_it) onto the step's energy and water balances with the fluxes
-/// evaluated there, one connected component c of the contact network at a time. With the
-/// residual sums R_e,c = Σ_{i∈c} [V_i (e_i − ê_i) − γ F_e,i] [J] and
-/// R_W,c = Σ_{i∈c} [V_i (W_i − Ŵ_i) − γ F_W,i] [m³] (F in W and m³/s, positive into the
-/// element),
-///
-///   e_i ← e_i − R_e,c C_i w_T,i / Σ_{j∈c} V_j C_j w_T,j,   W_i ← W_i − R_W,c w_W,i / Σ_{j∈c} V_j w_W,j,
-///
-/// so every component's Σ V (e − ê) = γ Σ F_e (its plate heat: the internal fluxes cancel
-/// pairwise) and Σ V (W − Ŵ) = 0 hold to round-off, each element of a component moving by the
-/// same number of error-weight units (C_i w_T,i is element i's temperature weight in enthalpy
-/// units), and an element without contacts keeps its own balance. The sums are what Newton's
-/// iteration error leaves, a fraction of the tolerance. (Setting each element from its own
-/// fluxes, e_i = ê_i + γ F_e,i/V_i, moves it by its residual instead: Newton's iteration error
-/// times γλ ≈ 10² in the stiff conduction modes, which then needed a residual test and about
-/// twice the Newton iterations.)
-fn project_balances(model: &Model, ws: &mut Work, gamma: f64) {
-    let net = &model.net;
-    let sums = &mut ws.comp_sums;
-    sums.iter_mut().for_each(|s| *s = [0.0; 4]);
-    for i in 0..net.n {
-        let v = net.volume[i];
-        let s = &mut sums[ws.comp[i] as usize];
-        s[0] += v * (ws.e_it[i] - ws.e_hat[i]) - gamma * ws.rate_e[i];
-        s[1] += v * (ws.w_it[i] - ws.w_hat[i]) - gamma * ws.rate_w[i];
-        s[2] += v * ws.cap[i] * ws.wt[i];
-        s[3] += v * ws.ww[i];
-    }
-    for i in 0..net.n {
-        let s = sums[ws.comp[i] as usize];
-        if model.heat {
-            ws.e_it[i] -= s[0] * ws.cap[i] * ws.wt[i] / s[2];
-        }
-        if model.water {
-            ws.w_it[i] -= s[1] * ws.ww[i] / s[3];
-        }
-    }
-}
-
-/// The connected components of the CSR graph: the component of each element (numbered from 0
-/// in order of their first element) and their count.
-fn components(row_ptr: &[u32], col: &[u32]) -> (Vec<u32>, usize) {
-    let n = row_ptr.len() - 1;
-    let mut comp = vec![u32::MAX; n];
-    let mut count = 0u32;
-    let mut stack = Vec::new();
-    for start in 0..n {
-        if comp[start] != u32::MAX {
-            continue;
-        }
-        comp[start] = count;
-        stack.push(start);
-        while let Some(i) = stack.pop() {
-            for &j in &col[row_ptr[i] as usize..row_ptr[i + 1] as usize] {
-                if comp[j as usize] == u32::MAX {
-                    comp[j as usize] = count;
-                    stack.push(j as usize);
-                }
+            StepCoefficients {
+                a2: 0.0,
+                gamma: h,
+                c: [1.0, 0.0, 0.0],
+                cerr: 0.5,
+                order: 1,
             }
         }
-        count += 1;
-    }
-    (comp, count as usize)
-}
-
-/// The closure of every element at the iterate (e_it, w_it): θ_l, T and the closure
-/// derivatives `cl` = (∂T/∂e, ∂T/∂W, ∂θ/∂e, ∂θ/∂W), and the sensible heat capacity `cap`.
-/// Returns the closure iterations.
-fn close(model: &Model, ws: &mut Work, f: f64) -> u64 {
-    let m = &model.mat;
-    let n = model.net.n;
-    let has_w = model.has_water_state();
-    let eps = m.onset_width;
-    let (e, w, ih, tf) = (&ws.e_it, &ws.w_it, &ws.i_hat, &ws.t_fixed);
-    let body = |start: usize,
-                th: &mut [f64],
-                t: &mut [f64],
-                cl: &mut [[f64; 4]],
-                cap: &mut [f64]|
-     -> u64 {
-        let mut its = 0u64;
-        for k in 0..th.len() {
-            let i = start + k;
-            let r: CoupledClosure = if !has_w {
-                let c = m.c_heat_only;
-                CoupledClosure {
-                    theta_l: 0.0,
-                    t: e[i] / c,
-                    dt_de: 1.0 / c,
-                    dt_dw: 0.0,
-                    dth_de: 0.0,
-                    dth_dw: 0.0,
-                    iterations: 0,
-                }
-            } else if !model.heat {
-                let wi = w[i];
-                let (old, dold) = old_of(wi, ih[i]);
-                let (th_, dth) = if model.phase {
-                    let (u, _, uw) = m.curve.unfrozen_smooth(tf[i], wi, eps);
-                    (
-                        (f * old + (1.0 - f) * u).clamp(0.0, wi),
-                        f * dold + (1.0 - f) * uw,
-                    )
-                } else {
-                    (wi, 1.0)
-                };
-                CoupledClosure {
-                    theta_l: th_,
-                    t: tf[i],
-                    dt_de: 0.0,
-                    dt_dw: 0.0,
-                    dth_de: 0.0,
-                    dth_dw: dth,
-                    iterations: 0,
-                }
-            } else if !model.phase {
-                let wi = w[i];
-                let c = heat_capacity(m, wi, wi);
-                let ti = e[i] / c;
-                CoupledClosure {
-                    theta_l: wi,
-                    t: ti,
-                    dt_de: 1.0 / c,
-                    dt_dw: -ti * m.c_liq / c,
-                    dth_de: 0.0,
-                    dth_dw: 1.0,
-                    iterations: 0,
-                }
-            } else {
-                let wi = w[i];
-                let (old, dold) = old_of(wi, ih[i]);
-                equilibrate_coupled(m, eps, e[i], wi, old, dold, f, th[k])
-            };
-            th[k] = r.theta_l;
-            t[k] = r.t;
-            cl[k] = [r.dt_de, r.dt_dw, r.dth_de, r.dth_dw];
-            cap[k] = if has_w {
-                heat_capacity(m, w[i], r.theta_l)
-            } else {
-                m.c_heat_only
-            };
-            its += r.iterations as u64;
-        }
-        its
-    };
-    if PARALLEL_ELEMENT_LOOPS && par_enabled(n) {
-        use rayon::prelude::*;
-        ws.th
-            .par_chunks_mut(PAR_ELEMS)
-            .zip(ws.t.par_chunks_mut(PAR_ELEMS))
-            .zip(ws.cl.par_chunks_mut(PAR_ELEMS))
-            .zip(ws.cap.par_chunks_mut(PAR_ELEMS))
-            .enumerate()
-            .map(|(b, (((th, t), cl), cap))| body(b * PAR_ELEMS, th, t, cl, cap))
-            .sum()
-    } else {
-        body(0, &mut ws.th, &mut ws.t, &mut ws.cl, &mut ws.cap)
     }
 }
 
-/// The Newton convergence test on the WRMS update norms of this and the previous iteration (in
-/// units of the error tolerance): from the second iteration on, with the contraction rate
-/// ρ = min(‖δ_m‖/‖δ_{m−1}‖, [`NEWTON_RATE_MAX`]), the remaining iteration error is estimated as
-/// ‖δ_m‖ ρ/(1 − ρ) (as in CVODE's BDF Newton test) and compared with `frac`; the first iteration
-/// needs ‖δ_1‖ ≤ `frac` itself.
-#[inline]
-fn newton_converged(norm: f64, prev: f64, frac: f64) -> bool {
-    if prev.is_finite() && prev > 0.0 {
-        let rho = (norm / prev).min(NEWTON_RATE_MAX);
-        norm * rho / (1.0 - rho) <= frac || norm <= 0.1 * frac
-    } else {
-        norm <= frac
-    }
-}
+mod elements;
+mod newton;
 
-/// Marks an element whose sharp activity has not been evaluated in the current attempt.
-const ACT_UNSET: u8 = 2;
+use elements::{ACT_UNSET, close, components, fluxes, project_balances};
+use newton::newton_converged;
 
-/// The sharp migration activity `a` (0 or 1) of one element at a Newton iterate, with
-/// switch locking: the first [`ACTIVITY_MAX_FLIPS`] flips of an attempt are taken, a further one
-/// is refused and the element keeps its last value for the rest of the attempt. An element in a
-/// sliding mode (active it cools below T_s, inactive it warms above) has no implicit solution on
-/// either side of the switch; locked, Newton converges to a state within the iteration's reach
-/// of T_s (a Filippov selection a ∈ {0, 1} at T ≈ T_s), and the error test judges the step.
-#[inline]
-fn locked_activity(a: f64, last: &mut u8, flips: &mut u8) -> f64 {
-    let now = u8::from(a > 0.0);
-    if *last == ACT_UNSET {
-        *last = now;
-    } else if now != *last {
-        if *flips < ACTIVITY_MAX_FLIPS {
-            *flips += 1;
-            *last = now;
-        } else {
-            return f64::from(*last);
-        }
-    }
-    a
-}
+#[cfg(test)]
+mod tests {
+    use super::StepCoefficients;
 
-/// θ_old = W − Î of the ice equation, kept in [0, W], and ∂θ_old/∂W.
-#[inline]
-fn old_of(w: f64, i_hat: f64) -> (f64, f64) {
-    let old = w - i_hat.max(0.0);
-    if old < 0.0 { (0.0, 0.0) } else { (old, 1.0) }
-}
-
-/// Fluxes at the iterate: heads, activity and impedance per element, then one pass over the
-/// pairs for the water conductances `cw`, water rates `rate_w` [m³/s], conduction and advected
-/// heat `rate_e` [W] (positive into the element), plus the plate flows.
-fn fluxes(model: &Model, ws: &mut Work) {
-    let net = &model.net;
-    let m = &model.mat;
-    let n = net.n;
-    let has_w = model.has_water_state();
-    if let Some(ratio) = model.kfr_ratio {
-        for i in 0..n {
-            ws.fk[i] = frozen_factor(ratio, ws.w_it[i], ws.th[i]);
-        }
+    /// The predictor reproduces a quadratic (BDF2) or a line (backward Euler) exactly, the
+    /// constant-step BDF2 error constant is (2/9)/(1 + 2/9) = 2/11, and a step-size jump beyond
+    /// BDF2's ratio bound falls back to backward Euler.
+    #[test]
+    fn step_coefficients_extrapolate_polynomials() {
+        let (h, h1, h2) = (3.0, 2.0, 1.5);
+        let y = |t: f64| 1.0 + 2.0 * t - 0.7 * t * t;
+        let k = StepCoefficients::new(h, h1, h2, 2);
+        assert_eq!(k.order, 2);
+        let pred = k.c[0] * y(0.0) + k.c[1] * y(-h1) + k.c[2] * y(-h1 - h2);
+        assert!((pred - y(h)).abs() < 1e-12, "{pred} vs {}", y(h));
+        let k = StepCoefficients::new(h, h1, 0.0, 1);
+        let line = |t: f64| 4.0 - 0.3 * t;
+        let pred = k.c[0] * line(0.0) + k.c[1] * line(-h1);
+        assert!((pred - line(h)).abs() < 1e-12);
+        assert_eq!((k.order, k.gamma, k.a2), (1, h, 0.0));
+        let k = StepCoefficients::new(1.0, 1.0, 1.0, 2);
+        assert!((k.cerr - 2.0 / 11.0).abs() < 1e-15, "{}", k.cerr);
+        let k = StepCoefficients::new(10.0, 1.0, 1.0, 2);
+        assert_eq!(k.order, 1);
     }
-    if model.water {
-        let (th, t, w, c) = (&ws.th, &ws.t, &ws.w_it, &net.center);
-        let dimp = 0.5 * m.imp_f * std::f64::consts::LN_10 * m.rho_w / m.rho_i;
-        let body = |start: usize,
-                    phi: &mut [f64],
-                    dphi: &mut [f64],
-                    half: &mut [f64],
-                    dlt: &mut [f64],
-                    dli: &mut [f64],
-                    act: &mut [u8],
-                    flips: &mut [u8]| {
-            for k in 0..phi.len() {
-                let i = start + k;
-                let (mut a, da) = activity(t[i], m.t_seg, m.seg_width);
-                if m.seg_width <= 0.0 {
-                    a = locked_activity(a, &mut act[k], &mut flips[k]);
-                }
-                if a > 0.0 {
-                    let ice = m.ice(w[i], th[i]);
-                    half[k] = if ice > 0.0 {
-                        a * half_impedance(m, ice)
-                    } else {
-                        a
-                    };
-                    dlt[k] = da / a;
-                    dli[k] = if ice > 0.0 { dimp } else { 0.0 };
-                    let (pv, dp) = head(m, th[i], c[i][2]);
-                    phi[k] = pv;
-                    dphi[k] = dp;
-                } else {
-                    half[k] = 0.0;
-                    dphi[k] = 0.0;
-                    dlt[k] = 0.0;
-                    dli[k] = 0.0;
-                }
-            }
-        };
-        if PARALLEL_ELEMENT_LOOPS && par_enabled(n) {
-            use rayon::prelude::*;
-            ws.phi
-                .par_chunks_mut(PAR_ELEMS)
-                .zip(ws.dphi.par_chunks_mut(PAR_ELEMS))
-                .zip(ws.half.par_chunks_mut(PAR_ELEMS))
-                .zip(ws.dlh_t.par_chunks_mut(PAR_ELEMS))
-                .zip(ws.dlh_i.par_chunks_mut(PAR_ELEMS))
-                .zip(ws.act.par_chunks_mut(PAR_ELEMS))
-                .zip(ws.flips.par_chunks_mut(PAR_ELEMS))
-                .enumerate()
-                .for_each(|(b, ((((((p, d), hh), lt), li), ac), fl))| {
-                    body(b * PAR_ELEMS, p, d, hh, lt, li, ac, fl)
-                });
-        } else {
-            body(
-                0,
-                &mut ws.phi,
-                &mut ws.dphi,
-                &mut ws.half,
-                &mut ws.dlh_t,
-                &mut ws.dlh_i,
-                &mut ws.act,
-                &mut ws.flips,
-            );
-        }
-    }
-    // conduction and migration row by row, the two Gauss–Seidel domains' rows on two threads;
-    // the Newton matrix's conductances and flows come with them
-    let heat = model.heat;
-    let mid = ws.sys.mid();
-    let kmid = net.row_ptr[mid] as usize;
-    let fk = model.kfr_ratio.map(|_| &ws.fk[..]);
-    let full = has_w.then_some(&ws.full[..]);
-    let (t, half, phi) = (&ws.t, &ws.half, &ws.phi);
-    let advect = heat.then_some((m.c_liq, &t[..]));
-    let rows = |lo: usize, re: &mut [f64], rw: &mut [f64], coef: &mut [[f64; 3]]| {
-        if heat {
-            conduction_rows(
-                &net.row_ptr,
-                &net.col,
-                &net.csr_pair,
-                &net.h,
-                fk,
-                t,
-                lo,
-                re,
-                |k, hk| coef[k][0] = hk,
-            );
-        } else {
-            re.fill(0.0);
-        }
-        if model.water {
-            migration_rows(
-                &net.row_ptr,
-                &net.col,
-                &net.csr_pair,
-                m.k_sat,
-                &net.g,
-                half,
-                phi,
-                full,
-                advect,
-                lo,
-                rw,
-                re,
-                |k, c, q| {
-                    coef[k][1] = c;
-                    coef[k][2] = q;
-                },
-            );
-        } else {
-            rw.fill(0.0);
-        }
-    };
-    let (re0, re1) = ws.rate_e.split_at_mut(mid);
-    let (rw0, rw1) = ws.rate_w.split_at_mut(mid);
-    let (c0, c1) = ws.sys.coef.split_at_mut(kmid);
-    join2(|| rows(0, re0, rw0, c0), || rows(mid, re1, rw1, c1));
-    ws.plate_q = if model.heat {
-        add_plate_flows(
-            &model.plates,
-            &net.hb_bottom,
-            &net.hb_top,
-            model.kfr_ratio.map(|_| &ws.fk[..]),
-            &ws.t,
-            &mut ws.rate_e,
-        )
-    } else {
-        (0.0, 0.0)
-    };
 }

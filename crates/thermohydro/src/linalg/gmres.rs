@@ -6,6 +6,8 @@
 //! rotations for the least-squares problem, restart after m directions. Converged when
 //! ‖b − A x‖₂ ≤ tol ‖b‖₂.
 
+use super::join2;
+
 /// An operator and its preconditioner, both applied in place on flat vectors.
 pub trait Operator {
     /// Number of unknowns.
@@ -102,9 +104,43 @@ impl GmresWork {
     }
 }
 
+/// Vectors at least this long have their dot products and updates split in two halves, run on
+/// two threads when rayon has them (the halves are summed in the same order on one thread, so
+/// the result does not depend on the thread count).
+pub const SPLIT_MIN_LEN: usize = 8192;
+
 #[inline]
-fn dot(a: &[f64], b: &[f64]) -> f64 {
+fn dot_serial(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// a · b (two halves for long vectors, see [`SPLIT_MIN_LEN`]).
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    if a.len() < SPLIT_MIN_LEN {
+        return dot_serial(a, b);
+    }
+    let h = a.len() / 2;
+    let (mut s0, mut s1) = (0.0, 0.0);
+    join2(
+        || s0 = dot_serial(&a[..h], &b[..h]),
+        || s1 = dot_serial(&a[h..], &b[h..]),
+    );
+    s0 + s1
+}
+
+/// y += α x (two halves for long vectors).
+fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
+    let body = |x: &[f64], y: &mut [f64]| {
+        for (yv, xv) in y.iter_mut().zip(x) {
+            *yv += alpha * xv;
+        }
+    };
+    if y.len() < SPLIT_MIN_LEN {
+        return body(x, y);
+    }
+    let h = y.len() / 2;
+    let (y0, y1) = y.split_at_mut(h);
+    join2(|| body(&x[..h], y0), || body(&x[h..], y1));
 }
 
 /// Solves A x = b by right-preconditioned restarted FGMRES, starting from and overwriting `x`.
@@ -168,10 +204,7 @@ pub fn gmres_in_place<A: Operator>(
             for i in 0..=k {
                 let hik = dot(&wk.w, &wk.v[i]);
                 wk.h[hix(i, k)] = hik;
-                let vi = &wk.v[i];
-                for (wv, vv) in wk.w.iter_mut().zip(vi) {
-                    *wv -= hik * vv;
-                }
+                axpy(-hik, &wk.v[i], &mut wk.w);
             }
             let hk1 = dot(&wk.w, &wk.w).sqrt();
             wk.h[hix(k + 1, k)] = hk1;
@@ -221,10 +254,7 @@ pub fn gmres_in_place<A: Operator>(
             wk.y[i] = if d != 0.0 { s / d } else { 0.0 };
         }
         for j in 0..k {
-            let yj = wk.y[j];
-            for (xv, zv) in x.iter_mut().zip(&wk.z[j]) {
-                *xv += yj * zv;
-            }
+            axpy(wk.y[j], &wk.z[j], x);
         }
         if res <= params.tol {
             // the recurrence's estimate; the true residual is checked at the loop head

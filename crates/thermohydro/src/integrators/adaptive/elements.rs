@@ -1,0 +1,347 @@
+//! Per-element and per-row work of one Newton iterate of the adaptive step: the phase-change
+//! closure of every element, the fluxes (heads, migration zones, conduction, migration and
+//! the heat it carries, plates) and the balance projection after Newton.
+
+use super::{ACTIVITY_MAX_FLIPS, PARALLEL_ELEMENT_LOOPS, Work};
+use crate::boundary::add_plate_flows;
+use crate::heat::{conduction_rows, frozen_factor, heat_capacity};
+use crate::integrators::{PAR_ELEMS, par_enabled};
+use crate::linalg::join2;
+use crate::model::Model;
+use crate::phase_change::{CoupledClosure, equilibrate_coupled};
+use crate::water::{activity, half_impedance, head, migration_rows};
+
+/// Projects the iterate (e_it, W_it) onto the step's energy and water balances with the fluxes
+/// evaluated there, one connected component c of the contact network at a time. With the
+/// residual sums R_e,c = Σ_{i∈c} [V_i (e_i − ê_i) − γ F_e,i] [J] and
+/// R_W,c = Σ_{i∈c} [V_i (W_i − Ŵ_i) − γ F_W,i] [m³] (F in W and m³/s, positive into the
+/// element),
+///
+///   e_i ← e_i − R_e,c C_i w_T,i / Σ_{j∈c} V_j C_j w_T,j,   W_i ← W_i − R_W,c w_W,i / Σ_{j∈c} V_j w_W,j,
+///
+/// so every component's Σ V (e − ê) = γ Σ F_e (its plate heat: the internal fluxes cancel
+/// pairwise) and Σ V (W − Ŵ) = 0 hold to round-off, each element of a component moving by the
+/// same number of error-weight units (C_i w_T,i is element i's temperature weight in enthalpy
+/// units), and an element without contacts keeps its own balance. The sums are what Newton's
+/// iteration error leaves, a fraction of the tolerance. (Setting each element from its own
+/// fluxes, e_i = ê_i + γ F_e,i/V_i, moves it by its residual instead: Newton's iteration error
+/// times γλ ≈ 10² in the stiff conduction modes, which then needed a residual test and about
+/// twice the Newton iterations.)
+pub(super) fn project_balances(model: &Model, ws: &mut Work, gamma: f64) {
+    let net = &model.net;
+    let sums = &mut ws.comp_sums;
+    sums.iter_mut().for_each(|s| *s = [0.0; 4]);
+    for i in 0..net.n {
+        let v = net.volume[i];
+        let s = &mut sums[ws.comp[i] as usize];
+        s[0] += v * (ws.e_it[i] - ws.e_hat[i]) - gamma * ws.rate_e[i];
+        s[1] += v * (ws.w_it[i] - ws.w_hat[i]) - gamma * ws.rate_w[i];
+        s[2] += v * ws.cap[i] * ws.wt[i];
+        s[3] += v * ws.ww[i];
+    }
+    for i in 0..net.n {
+        let s = sums[ws.comp[i] as usize];
+        if model.heat {
+            ws.e_it[i] -= s[0] * ws.cap[i] * ws.wt[i] / s[2];
+        }
+        if model.water {
+            ws.w_it[i] -= s[1] * ws.ww[i] / s[3];
+        }
+    }
+}
+
+/// The connected components of the CSR graph: the component of each element (numbered from 0
+/// in order of their first element) and their count.
+pub(super) fn components(row_ptr: &[u32], col: &[u32]) -> (Vec<u32>, usize) {
+    let n = row_ptr.len() - 1;
+    let mut comp = vec![u32::MAX; n];
+    let mut count = 0u32;
+    let mut stack = Vec::new();
+    for start in 0..n {
+        if comp[start] != u32::MAX {
+            continue;
+        }
+        comp[start] = count;
+        stack.push(start);
+        while let Some(i) = stack.pop() {
+            for &j in &col[row_ptr[i] as usize..row_ptr[i + 1] as usize] {
+                if comp[j as usize] == u32::MAX {
+                    comp[j as usize] = count;
+                    stack.push(j as usize);
+                }
+            }
+        }
+        count += 1;
+    }
+    (comp, count as usize)
+}
+
+/// The closure of every element at the iterate (e_it, w_it): θ_l, T and the closure
+/// derivatives `cl` = (∂T/∂e, ∂T/∂W, ∂θ/∂e, ∂θ/∂W), and the sensible heat capacity `cap`.
+/// Returns the closure iterations.
+pub(super) fn close(model: &Model, ws: &mut Work, f: f64) -> u64 {
+    let m = &model.mat;
+    let n = model.net.n;
+    let has_w = model.has_water_state();
+    let eps = m.onset_width;
+    let (e, w, ih, tf) = (&ws.e_it, &ws.w_it, &ws.i_hat, &ws.t_fixed);
+    let body = |start: usize,
+                th: &mut [f64],
+                t: &mut [f64],
+                cl: &mut [[f64; 4]],
+                cap: &mut [f64]|
+     -> u64 {
+        let mut its = 0u64;
+        for k in 0..th.len() {
+            let i = start + k;
+            let r: CoupledClosure = if !has_w {
+                let c = m.c_heat_only;
+                CoupledClosure {
+                    theta_l: 0.0,
+                    t: e[i] / c,
+                    dt_de: 1.0 / c,
+                    dt_dw: 0.0,
+                    dth_de: 0.0,
+                    dth_dw: 0.0,
+                    iterations: 0,
+                }
+            } else if !model.heat {
+                let wi = w[i];
+                let (old, dold) = old_of(wi, ih[i]);
+                let (th_, dth) = if model.phase {
+                    let (u, _, uw) = m.curve.unfrozen_smooth(tf[i], wi, eps);
+                    (
+                        (f * old + (1.0 - f) * u).clamp(0.0, wi),
+                        f * dold + (1.0 - f) * uw,
+                    )
+                } else {
+                    (wi, 1.0)
+                };
+                CoupledClosure {
+                    theta_l: th_,
+                    t: tf[i],
+                    dt_de: 0.0,
+                    dt_dw: 0.0,
+                    dth_de: 0.0,
+                    dth_dw: dth,
+                    iterations: 0,
+                }
+            } else if !model.phase {
+                let wi = w[i];
+                let c = heat_capacity(m, wi, wi);
+                let ti = e[i] / c;
+                CoupledClosure {
+                    theta_l: wi,
+                    t: ti,
+                    dt_de: 1.0 / c,
+                    dt_dw: -ti * m.c_liq / c,
+                    dth_de: 0.0,
+                    dth_dw: 1.0,
+                    iterations: 0,
+                }
+            } else {
+                let wi = w[i];
+                let (old, dold) = old_of(wi, ih[i]);
+                equilibrate_coupled(m, eps, e[i], wi, old, dold, f, th[k])
+            };
+            th[k] = r.theta_l;
+            t[k] = r.t;
+            cl[k] = [r.dt_de, r.dt_dw, r.dth_de, r.dth_dw];
+            cap[k] = if has_w {
+                heat_capacity(m, w[i], r.theta_l)
+            } else {
+                m.c_heat_only
+            };
+            its += r.iterations as u64;
+        }
+        its
+    };
+    if PARALLEL_ELEMENT_LOOPS && par_enabled(n) {
+        use rayon::prelude::*;
+        ws.th
+            .par_chunks_mut(PAR_ELEMS)
+            .zip(ws.t.par_chunks_mut(PAR_ELEMS))
+            .zip(ws.cl.par_chunks_mut(PAR_ELEMS))
+            .zip(ws.cap.par_chunks_mut(PAR_ELEMS))
+            .enumerate()
+            .map(|(b, (((th, t), cl), cap))| body(b * PAR_ELEMS, th, t, cl, cap))
+            .sum()
+    } else {
+        body(0, &mut ws.th, &mut ws.t, &mut ws.cl, &mut ws.cap)
+    }
+}
+
+/// Marks an element whose sharp activity has not been evaluated in the current attempt.
+pub(super) const ACT_UNSET: u8 = 2;
+
+/// The sharp migration activity `a` (0 or 1) of one element at a Newton iterate, with
+/// switch locking: the first [`ACTIVITY_MAX_FLIPS`] flips of an attempt are taken, a further one
+/// is refused and the element keeps its last value for the rest of the attempt. An element in a
+/// sliding mode (active it cools below T_s, inactive it warms above) has no implicit solution on
+/// either side of the switch; locked, Newton converges to a state within the iteration's reach
+/// of T_s (a Filippov selection a ∈ {0, 1} at T ≈ T_s), and the error test judges the step.
+#[inline]
+fn locked_activity(a: f64, last: &mut u8, flips: &mut u8) -> f64 {
+    let now = u8::from(a > 0.0);
+    if *last == ACT_UNSET {
+        *last = now;
+    } else if now != *last {
+        if *flips < ACTIVITY_MAX_FLIPS {
+            *flips += 1;
+            *last = now;
+        } else {
+            return f64::from(*last);
+        }
+    }
+    a
+}
+
+/// θ_old = W − Î of the ice equation, kept in [0, W], and ∂θ_old/∂W.
+#[inline]
+fn old_of(w: f64, i_hat: f64) -> (f64, f64) {
+    let old = w - i_hat.max(0.0);
+    if old < 0.0 { (0.0, 0.0) } else { (old, 1.0) }
+}
+
+/// Fluxes at the iterate: heads, activity and impedance per element, then one pass over the
+/// pairs for the water conductances `cw`, water rates `rate_w` [m³/s], conduction and advected
+/// heat `rate_e` [W] (positive into the element), plus the plate flows.
+pub(super) fn fluxes(model: &Model, ws: &mut Work) {
+    let net = &model.net;
+    let m = &model.mat;
+    let n = net.n;
+    let has_w = model.has_water_state();
+    if let Some(ratio) = model.kfr_ratio {
+        for i in 0..n {
+            ws.fk[i] = frozen_factor(ratio, ws.w_it[i], ws.th[i]);
+        }
+    }
+    if model.water {
+        let (th, t, w, c) = (&ws.th, &ws.t, &ws.w_it, &net.center);
+        let dimp = 0.5 * m.imp_f * std::f64::consts::LN_10 * m.rho_w / m.rho_i;
+        let body = |start: usize,
+                    phi: &mut [f64],
+                    dphi: &mut [f64],
+                    half: &mut [f64],
+                    dlt: &mut [f64],
+                    dli: &mut [f64],
+                    act: &mut [u8],
+                    flips: &mut [u8]| {
+            for k in 0..phi.len() {
+                let i = start + k;
+                let (mut a, da) = activity(t[i], m.t_seg, m.seg_width);
+                if m.seg_width <= 0.0 {
+                    a = locked_activity(a, &mut act[k], &mut flips[k]);
+                }
+                if a > 0.0 {
+                    let ice = m.ice(w[i], th[i]);
+                    half[k] = if ice > 0.0 {
+                        a * half_impedance(m, ice)
+                    } else {
+                        a
+                    };
+                    dlt[k] = da / a;
+                    dli[k] = if ice > 0.0 { dimp } else { 0.0 };
+                    let (pv, dp) = head(m, th[i], c[i][2]);
+                    phi[k] = pv;
+                    dphi[k] = dp;
+                } else {
+                    half[k] = 0.0;
+                    dphi[k] = 0.0;
+                    dlt[k] = 0.0;
+                    dli[k] = 0.0;
+                }
+            }
+        };
+        if PARALLEL_ELEMENT_LOOPS && par_enabled(n) {
+            use rayon::prelude::*;
+            ws.phi
+                .par_chunks_mut(PAR_ELEMS)
+                .zip(ws.dphi.par_chunks_mut(PAR_ELEMS))
+                .zip(ws.half.par_chunks_mut(PAR_ELEMS))
+                .zip(ws.dlh_t.par_chunks_mut(PAR_ELEMS))
+                .zip(ws.dlh_i.par_chunks_mut(PAR_ELEMS))
+                .zip(ws.act.par_chunks_mut(PAR_ELEMS))
+                .zip(ws.flips.par_chunks_mut(PAR_ELEMS))
+                .enumerate()
+                .for_each(|(b, ((((((p, d), hh), lt), li), ac), fl))| {
+                    body(b * PAR_ELEMS, p, d, hh, lt, li, ac, fl)
+                });
+        } else {
+            body(
+                0,
+                &mut ws.phi,
+                &mut ws.dphi,
+                &mut ws.half,
+                &mut ws.dlh_t,
+                &mut ws.dlh_i,
+                &mut ws.act,
+                &mut ws.flips,
+            );
+        }
+    }
+    // conduction and migration row by row, the two Gauss–Seidel domains' rows on two threads;
+    // the Newton matrix's conductances and flows come with them
+    let heat = model.heat;
+    let mid = ws.sys.mid();
+    let kmid = net.row_ptr[mid] as usize;
+    let fk = model.kfr_ratio.map(|_| &ws.fk[..]);
+    let full = has_w.then_some(&ws.full[..]);
+    let (t, half, phi) = (&ws.t, &ws.half, &ws.phi);
+    let advect = heat.then_some((m.c_liq, &t[..]));
+    let rows = |lo: usize, re: &mut [f64], rw: &mut [f64], coef: &mut [[f64; 3]]| {
+        if heat {
+            conduction_rows(
+                &net.row_ptr,
+                &net.col,
+                &net.csr_pair,
+                &net.h,
+                fk,
+                t,
+                lo,
+                re,
+                |k, hk| coef[k][0] = hk,
+            );
+        } else {
+            re.fill(0.0);
+        }
+        if model.water {
+            migration_rows(
+                &net.row_ptr,
+                &net.col,
+                &net.csr_pair,
+                m.k_sat,
+                &net.g,
+                half,
+                phi,
+                full,
+                advect,
+                lo,
+                rw,
+                re,
+                |k, c, q| {
+                    coef[k][1] = c;
+                    coef[k][2] = q;
+                },
+            );
+        } else {
+            rw.fill(0.0);
+        }
+    };
+    let (re0, re1) = ws.rate_e.split_at_mut(mid);
+    let (rw0, rw1) = ws.rate_w.split_at_mut(mid);
+    let (c0, c1) = ws.sys.coef.split_at_mut(kmid);
+    join2(|| rows(0, re0, rw0, c0), || rows(mid, re1, rw1, c1));
+    ws.plate_q = if model.heat {
+        add_plate_flows(
+            &model.plates,
+            &net.hb_bottom,
+            &net.hb_top,
+            model.kfr_ratio.map(|_| &ws.fk[..]),
+            &ws.t,
+            &mut ws.rate_e,
+        )
+    } else {
+        (0.0, 0.0)
+    };
+}
