@@ -168,8 +168,10 @@ fn verbose_freeze_prints_every_record() {
     assert!(lines[12].contains("t = 120.0 min"), "{}", lines[12]);
 }
 
+/// Ctrl-C during a run writes a checkpoint, exits 130 naming the resume command, and leaves
+/// the directory marked unfinished (readers refuse it); the checkpoint resumes.
 #[test]
-fn ctrl_c_stops_cleanly_with_exit_130_and_no_output() {
+fn ctrl_c_writes_a_checkpoint_and_exits_130() {
     let env = Env::new();
     env.packing("p.json");
     env.scene(
@@ -190,12 +192,39 @@ fn ctrl_c_stops_cleanly_with_exit_130_and_no_output() {
     }
     let o = child.wait_with_output().unwrap();
     assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
-    assert!(stderr(&o).contains("interrupted"), "{}", stderr(&o));
-    assert!(!env.path("run").exists());
+    let e = stderr(&o);
+    assert!(e.contains("interrupted"), "{e}");
+    assert!(
+        e.contains("checkpoint run/checkpoint.bin written")
+            && e.contains("frostdem freeze --resume run"),
+        "{e}"
+    );
+    assert!(env.path("run/checkpoint.bin").is_file());
+    assert!(env.path("run/INCOMPLETE").is_file());
+    assert!(!env.path("run/summary.json").exists());
+    // the partial series are readable CSV with the finished run's header
+    let sensors = std::fs::read_to_string(env.path("run/sensors.csv")).unwrap();
+    assert!(
+        sensors.starts_with("time_min,T_0.05m_c,T_0.01m_c\n"),
+        "{sensors}"
+    );
+    assert!(sensors.lines().count() >= 2, "{sensors}");
+    let o = env.run(&["plot", "run", "--out", "figs"]);
+    assert_eq!(code(&o), 2);
+    assert!(stderr(&o).contains("unfinished run"), "{}", stderr(&o));
+    // the checkpoint loads: resumed, it runs on (one step, then stops again)
+    let o = env.run(&["freeze", "--resume", "run", "--stop-after", "1"]);
+    assert_eq!(code(&o), 130, "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("resuming run from its checkpoint"),
+        "{}",
+        stderr(&o)
+    );
 }
 
-/// kill -9 during the write phase leaves no output directory (only a hidden staging directory
-/// beside it), and the next run into it completes and removes the staging directory.
+/// kill -9 during the write phase leaves the running run's directory (marked `INCOMPLETE`, no
+/// `summary.json`) or the complete one, never a mix, and the next run into it completes and
+/// removes the staging directory.
 #[test]
 fn kill_during_the_write_phase_leaves_no_half_written_run() {
     let env = Env::new();
@@ -220,9 +249,9 @@ fn kill_during_the_write_phase_leaves_no_half_written_run() {
     let started = std::time::Instant::now();
     let mut killed_while_writing = false;
     while started.elapsed().as_secs() < 60 {
-        // The write phase has begun once the staging directory (or the output directory
-        // itself, for a writer without staging) exists.
-        if env.path(&staging).exists() || env.path("run").exists() {
+        // The write phase has begun once the staging directory exists (the output directory
+        // exists from the start, holding the series so far and the INCOMPLETE marker).
+        if env.path(&staging).exists() {
             child.kill().unwrap(); // SIGKILL
             killed_while_writing = true;
             break;
@@ -237,9 +266,10 @@ fn kill_during_the_write_phase_leaves_no_half_written_run() {
         let complete = env.path("run/run.pvd").exists()
             && env.path("run/summary.json").exists()
             && std::fs::read_dir(env.path("run/snapshots")).map_or(0, |d| d.count()) == 121;
+        let marked = env.path("run/INCOMPLETE").is_file() && !env.path("run/summary.json").exists();
         assert!(
-            !env.path("run").exists() || complete,
-            "a run killed while writing leaves no output directory or a complete one"
+            complete || marked,
+            "a run killed while writing leaves a complete output directory or one marked unfinished"
         );
     } else {
         // The write phase was too quick to catch: then the directory must be complete.

@@ -160,8 +160,16 @@ pub struct PackArgs {
 #[derive(Debug, Args)]
 pub struct FreezeArgs {
     /// Scene file (TOML); see `frostdem scene --default`.
-    #[arg(long, value_name = "FILE")]
-    pub scene: PathBuf,
+    #[arg(long, value_name = "FILE", required_unless_present = "resume")]
+    pub scene: Option<PathBuf>,
+    /// Continue the unfinished run in DIR from its checkpoint (DIR/checkpoint.bin, with the
+    /// scene it saved, DIR/scene.toml); the outputs go into DIR.
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["scene", "packing", "out", "scheme", "dt", "set"])]
+    pub resume: Option<PathBuf>,
+    /// Stop after N output records as Ctrl-C would: write a checkpoint and exit with 130 (for
+    /// testing `--resume`).
+    #[arg(long, value_name = "N")]
+    pub stop_after: Option<u64>,
     /// Packing file to use instead of the scene's `[packing]` section.
     #[arg(long, value_name = "FILE")]
     pub packing: Option<PathBuf>,

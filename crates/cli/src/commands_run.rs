@@ -2,13 +2,16 @@
 //! helpers `reproduce`, in `crate::reproduce_run`, shares).
 
 use crate::args::{CheckArgs, FreezeArgs, SceneArgs};
+use crate::checkpointing::{self, Start};
 use crate::commands::{
     DEFAULT_SEED, PackingChoice, obtain_packing, params_from_generate_table, scheme_of,
 };
 use crate::progress::{Progress, Verbosity, log};
 pub use crate::reproduce_run::{paper_faces, reproduce};
 use anyhow::{Context, Result};
-use frostdem_thermohydro::{PackingSource, RunResult, Scene, Simulation, output};
+use frostdem_thermohydro::{
+    PackingSource, RunObserver, RunOutcome, RunResult, Scene, Simulation, output,
+};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -78,25 +81,92 @@ pub(crate) fn run_with_progress_in(
     label: &str,
     v: Verbosity,
 ) -> Result<RunResult> {
-    let end_min = (sim.scene.time.duration_s() / 60.0).ceil() as u64;
-    let mut bar = Progress::new_in(multi, v, label, end_min, "min");
-    let started = Instant::now();
-    let result = sim.run(&mut |p| {
-        if v == Verbosity::Verbose {
-            bar.println(format!("{label}: {}", record_line(p)));
+    match run_observed_with_progress(multi, sim, label, v, None, "")? {
+        RunOutcome::Finished(r) => Ok(*r),
+        RunOutcome::Stopped { .. } => unreachable!("only a checkpointing observer stops a run"),
+    }
+}
+
+/// The progress bar (and the `-v` record lines) as a run observer, passing records, steps and
+/// checkpoints on to `inner` (a checkpointing run's directory observer) if there is one.
+struct BarObserver<'a> {
+    bar: Progress,
+    label: String,
+    v: Verbosity,
+    inner: Option<&'a mut dyn RunObserver>,
+}
+
+impl RunObserver for BarObserver<'_> {
+    fn on_record(
+        &mut self,
+        series: &frostdem_thermohydro::Series<'_>,
+    ) -> Result<(), frostdem_thermohydro::SolverError> {
+        let p = series.progress;
+        if self.v == Verbosity::Verbose {
+            self.bar
+                .println(format!("{}: {}", self.label, record_line(p)));
         }
         let msg = format!(
             "steps {} (+{} sub, {} retries)",
             p.steps, p.substeps, p.retries
         );
-        bar.update(
+        self.bar.update(
             (p.time_s / 60.0) as u64,
             (p.end_s / 60.0).ceil() as u64,
             &msg,
         );
-    });
-    let result = match result {
-        Ok(r) => r,
+        match self.inner.as_mut() {
+            Some(o) => o.on_record(series),
+            None => Ok(()),
+        }
+    }
+
+    fn after_step(&mut self, time_s: f64) -> frostdem_thermohydro::Control {
+        match self.inner.as_mut() {
+            Some(o) => o.after_step(time_s),
+            None => frostdem_thermohydro::Control::Continue,
+        }
+    }
+
+    fn save_checkpoint(
+        &mut self,
+        image: &[u8],
+        time_s: f64,
+    ) -> Result<(), frostdem_thermohydro::SolverError> {
+        match self.inner.as_mut() {
+            Some(o) => o.save_checkpoint(image, time_s),
+            None => Ok(()),
+        }
+    }
+}
+
+/// Runs one simulation with a progress bar in simulated minutes and the observer `inner`
+/// (checkpoints tagged with `identity`); prints the summary line when it finishes.
+pub(crate) fn run_observed_with_progress(
+    multi: Option<&indicatif::MultiProgress>,
+    sim: &mut Simulation,
+    label: &str,
+    v: Verbosity,
+    inner: Option<&mut dyn RunObserver>,
+    identity: &str,
+) -> Result<RunOutcome> {
+    let end_min = (sim.scene.time.duration_s() / 60.0).ceil() as u64;
+    let bar = Progress::new_in(multi, v, label, end_min, "min");
+    let started = Instant::now();
+    let mut obs = BarObserver {
+        bar,
+        label: label.to_string(),
+        v,
+        inner,
+    };
+    let outcome = sim.run_observed(&mut obs, identity);
+    let bar = obs.bar;
+    let result = match outcome {
+        Ok(RunOutcome::Finished(r)) => r,
+        Ok(stopped) => {
+            bar.finish();
+            return Ok(stopped);
+        }
         Err(e) => {
             bar.finish();
             return Err(e.into());
@@ -123,7 +193,48 @@ pub(crate) fn run_with_progress_in(
         result.water_residual_rel
     ));
     bar.finish();
-    Ok(result)
+    Ok(RunOutcome::Finished(result))
+}
+
+/// Runs `sim` writing its series and checkpoints into `dir` (already begun with
+/// [`checkpointing::begin`]); a stop (Ctrl-C, `--stop-after`) becomes
+/// [`checkpointing::Interrupted`] saying how to resume (`how`).
+pub(crate) fn run_checkpointed(
+    dir: &Path,
+    sim: &mut Simulation,
+    identity: &str,
+    how: &str,
+    stop_after: Option<u64>,
+    label: &str,
+    v: Verbosity,
+) -> Result<RunResult> {
+    let _active = checkpointing::ActiveGuard::new();
+    let z0 = sim.model.net.z_bottom;
+    let scene = sim.scene.clone();
+    let mut obs = checkpointing::DirObserver::new(dir, &scene, z0, how, stop_after);
+    let outcome = run_observed_with_progress(None, sim, label, v, Some(&mut obs), identity)?;
+    let (n, bytes, secs) = obs.written;
+    if n > 0 {
+        log(
+            v,
+            format!(
+                "{label}: {n} checkpoint(s) written into {}, the last {:.2} MB in {:.3} s",
+                dir.display(),
+                bytes as f64 / 1e6,
+                secs
+            ),
+        );
+    }
+    match outcome {
+        RunOutcome::Finished(r) => Ok(*r),
+        RunOutcome::Stopped { time_s } => Err(checkpointing::Interrupted(format!(
+            "{label}: stopped at t = {} min; checkpoint {} written; resume with {how}",
+            time_s / 60.0,
+            dir.join(frostdem_thermohydro::checkpoint::FILE_NAME)
+                .display()
+        ))
+        .into()),
+    }
 }
 
 /// One `-v` line per output record: time, front, balance residuals, extremes and the
@@ -154,41 +265,106 @@ fn record_line(p: &frostdem_thermohydro::Progress) -> String {
 }
 
 /// What names the packing of a `freeze`, for its errors: `--packing` or the scene's field.
-fn packing_field(scene: &Scene, a: &FreezeArgs) -> String {
+fn packing_field(scene: &Scene, scene_path: &Path, a: &FreezeArgs) -> String {
     match (&a.packing, &scene.packing) {
         (Some(_), _) => "--packing".into(),
-        (None, PackingSource::Path(_)) => format!("{}: field packing.path", a.scene.display()),
+        (None, PackingSource::Path(_)) => format!("{}: field packing.path", scene_path.display()),
         (None, PackingSource::Generate(_)) => {
-            format!("{}: field packing.generate", a.scene.display())
+            format!("{}: field packing.generate", scene_path.display())
         }
     }
 }
 
+/// The command that resumes the run in `dir`.
+fn resume_command(dir: &Path) -> String {
+    format!("`frostdem freeze --resume {}`", dir.display())
+}
+
 /// `frostdem freeze`.
 pub fn freeze(a: FreezeArgs, v: Verbosity) -> Result<()> {
-    let mut scene = load_scene(&a.scene, &a.set, a.scheme, a.dt)?;
-    let choice = packing_choice(&scene, &a.scene, a.packing.as_ref())?;
+    if let Some(dir) = &a.resume {
+        return freeze_resume(dir, &a, v);
+    }
+    let scene_path = a
+        .scene
+        .clone()
+        .ok_or_else(|| anyhow::anyhow!("--scene: is required (or --resume DIR)"))?;
+    let mut scene = load_scene(&scene_path, &a.set, a.scheme, a.dt)?;
+    let choice = packing_choice(&scene, &scene_path, a.packing.as_ref())?;
     // `--out` is checked before anything runs.
     output::check_out_dir(&a.out).context("--out")?;
-    let (packing, packing_path) =
-        obtain_packing(&choice, &a.cache, v).with_context(|| packing_field(&scene, &a))?;
+    let (packing, packing_path) = obtain_packing(&choice, &a.cache, v)
+        .with_context(|| packing_field(&scene, &scene_path, &a))?;
     if let Some(p) = &a.packing {
         // The saved scene.toml names the packing the run used.
         scene.packing = PackingSource::Path(p.clone());
     }
     scene
-        .validate_on_packing(&a.scene, &packing)
+        .validate_on_packing(&scene_path, &packing)
         .with_context(|| format!("on packing {}", packing_path.display()))?;
     let mut sim = Simulation::new(&scene, &packing).with_context(|| {
         format!(
             "scene {} on packing {}",
-            a.scene.display(),
+            scene_path.display(),
             packing_path.display()
         )
     })?;
-    let result = run_with_progress(&mut sim, "freeze", v)?;
+    let saved = output::saved_scene(&scene);
+    let identity = checkpointing::identity(&saved, &packing_path)?;
+    let how = resume_command(&a.out);
+    checkpointing::begin(&a.out, &saved, Start::Fresh, &how)?;
+    let result = run_checkpointed(&a.out, &mut sim, &identity, &how, a.stop_after, "freeze", v)?;
     write_run_and_figures(&a.out, &scene, &result, &sim, !a.no_plots)?;
     log(v, format!("results in {}", a.out.display()));
+    println!("{}", serde_json::to_string_pretty(&headline(&result))?);
+    Ok(())
+}
+
+/// `frostdem freeze --resume DIR`: the run in DIR continued from its checkpoint, with the scene
+/// it saved (`DIR/scene.toml`) and the packing that names; its outputs go into DIR.
+fn freeze_resume(dir: &Path, a: &FreezeArgs, v: Verbosity) -> Result<()> {
+    let ck = dir.join(frostdem_thermohydro::checkpoint::FILE_NAME);
+    if !ck.is_file() {
+        if dir.join("summary.json").is_file() && !dir.join(output::INCOMPLETE_FILE).exists() {
+            anyhow::bail!(
+                "--resume {}: the run in it has finished (summary.json, no INCOMPLETE); nothing to resume",
+                dir.display()
+            );
+        }
+        anyhow::bail!(
+            "--resume {}: has no {} (a run writes one every output.checkpoint_min minutes of wall clock and on Ctrl-C)",
+            dir.display(),
+            frostdem_thermohydro::checkpoint::FILE_NAME
+        );
+    }
+    let scene_path = dir.join("scene.toml");
+    let scene = Scene::from_file(&scene_path)?;
+    let (packing, packing_path) = checkpointing::packing_of(&scene, &scene_path, &a.cache, v)?;
+    scene
+        .validate_on_packing(&scene_path, &packing)
+        .with_context(|| format!("on packing {}", packing_path.display()))?;
+    let mut sim = Simulation::new(&scene, &packing).with_context(|| {
+        format!(
+            "scene {} on packing {}",
+            scene_path.display(),
+            packing_path.display()
+        )
+    })?;
+    let identity = checkpointing::identity(&scene, &packing_path)?;
+    let t = sim.resume(&ck, &identity)?;
+    log(
+        v,
+        format!(
+            "freeze: resuming {} from its checkpoint at t = {} min",
+            dir.display(),
+            t / 60.0
+        ),
+    );
+    let how = resume_command(dir);
+    checkpointing::begin(dir, &scene, Start::Resumed, &how)?;
+    let result = run_checkpointed(dir, &mut sim, &identity, &how, a.stop_after, "freeze", v)?;
+    write_run_and_figures(dir, &scene, &result, &sim, !a.no_plots)?;
+    log(v, format!("results in {}", dir.display()));
     println!("{}", serde_json::to_string_pretty(&headline(&result))?);
     Ok(())
 }

@@ -9,6 +9,7 @@ mod accuracy;
 mod args;
 mod calibrate;
 mod calibrate_report;
+mod checkpointing;
 mod commands;
 mod commands_run;
 mod figures;
@@ -39,27 +40,15 @@ impl std::fmt::Display for ComparisonFailed {
 
 impl std::error::Error for ComparisonFailed {}
 
-/// Ctrl-C (SIGINT): a run writes its outputs only at the end, through a staging directory
-/// (`output::write_run`), so stopping at once leaves no half-written run; say so and exit 130.
-/// Only async-signal-safe calls (`write`, `_exit`).
-extern "C" fn on_interrupt(_: libc::c_int) {
-    const MSG: &[u8] = b"\nfrostdem: interrupted (Ctrl-C); stopped (a run writes its output directory only once it has finished)\n";
-    // SAFETY: write(2) and _exit(2) are async-signal-safe; MSG is a static buffer.
-    unsafe {
-        libc::write(2, MSG.as_ptr().cast(), MSG.len());
-        libc::_exit(130);
-    }
-}
-
 /// Broken pipes end quietly (`frostdem stats --json F | head -1`): the default SIGPIPE action
-/// (Rust ignores it, so `println!` would panic on EPIPE); Ctrl-C goes to [`on_interrupt`].
+/// (Rust ignores it, so `println!` would panic on EPIPE); Ctrl-C goes to [`checkpointing::on_interrupt`].
 fn install_signal_handlers() {
     // SAFETY: setting dispositions at start-up, before any other thread exists.
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
         libc::signal(
             libc::SIGINT,
-            on_interrupt as extern "C" fn(libc::c_int) as libc::sighandler_t,
+            checkpointing::on_interrupt as extern "C" fn(libc::c_int) as libc::sighandler_t,
         );
     }
 }
@@ -95,6 +84,10 @@ fn main() -> ExitCode {
     match commands::run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
+            if let Some(stop) = e.downcast_ref::<checkpointing::Interrupted>() {
+                eprintln!("frostdem: {stop}");
+                return ExitCode::from(130);
+            }
             if let Some(cmp) = e.downcast_ref::<ComparisonFailed>() {
                 eprintln!("comparison: {cmp}");
                 return ExitCode::from(1);

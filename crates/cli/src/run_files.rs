@@ -61,6 +61,23 @@ fn sensor_height(column: &str) -> Option<f64> {
 
 /// Reads the run in `dir`; `label` names it in overlays.
 pub fn read_run(dir: &Path, label: &str) -> Result<RunCurves> {
+    let marker = dir.join(frostdem_thermohydro::output::INCOMPLETE_FILE);
+    if marker.is_file() {
+        let checkpoint = dir.join(frostdem_thermohydro::checkpoint::FILE_NAME);
+        bail!(
+            "{}: is an unfinished run ({} is there): its sensors.csv, front.csv and diagnostics.csv hold the records so far; {}",
+            dir.display(),
+            marker.display(),
+            if checkpoint.is_file() {
+                format!(
+                    "`frostdem freeze --resume {}` continues it from its checkpoint",
+                    dir.display()
+                )
+            } else {
+                "it has no checkpoint to resume from".to_string()
+            }
+        );
+    }
     if !dir.join("summary.json").is_file() {
         bail!(
             "{}: is not a run directory (no summary.json; `frostdem freeze --out DIR` writes one)",

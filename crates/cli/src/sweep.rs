@@ -16,13 +16,16 @@
 //! interrupted sweep resumes where it stopped, and a sweep extended by new values reuses the runs
 //! it shares with the old one.
 
+use crate::checkpointing::{self, Start};
 use crate::commands::{DEFAULT_SEED, PackingChoice, obtain_packing, params_from_generate_table};
 use crate::progress::{Verbosity, log};
 use crate::sweep_args::{SweepAction, SweepArgs};
 use anyhow::{Context, Result, anyhow, bail};
 use frostdem_format::PackingFile;
 use frostdem_report::plot::{Chart, Series, write_chart};
-use frostdem_thermohydro::{Override, PackingSource, RunResult, Scene, Simulation, output};
+use frostdem_thermohydro::{
+    Override, PackingSource, RunOutcome, RunResult, Scene, Simulation, output,
+};
 use serde::Deserialize;
 use serde_json::{Value as Json, json};
 use std::collections::HashMap;
@@ -678,30 +681,88 @@ fn host() -> String {
 }
 
 /// Runs one planned run in `rd` on its packing (or records the error that prevented obtaining
-/// it) and writes its `run.json` (ok or failed). Returns whether it succeeded.
+/// it) and writes its `run.json` (ok or failed). An unfinished run with a checkpoint in `rd`
+/// (and no `run.json`) continues from it; one whose checkpoint cannot be resumed (another
+/// frostdem version, a damaged file) starts again, with a warning. The run writes its series and
+/// checkpoints into `rd` as it goes (`crate::checkpointing`). Returns whether it succeeded, or
+/// `None` if Ctrl-C (or `--stop-after`) stopped it after a checkpoint (no `run.json` then).
+#[allow(clippy::too_many_arguments)]
 fn execute(
     rd: &Path,
     index: usize,
     id: &str,
     params: Json,
     scene: &Scene,
-    packing: std::result::Result<&PackingFile, &str>,
-    threads: usize,
-) -> Result<bool> {
+    packing: std::result::Result<&(PackingFile, PathBuf), &str>,
+    a: &SweepArgs,
+    v: Verbosity,
+) -> Result<Option<bool>> {
     let started = Instant::now();
     let started_unix = unix_now();
-    let attempt = || -> Result<serde_json::Map<String, Json>> {
-        let packing = packing.map_err(|e| anyhow!("{e}"))?;
+    let mut stopped = None;
+    let mut attempt = || -> Result<serde_json::Map<String, Json>> {
+        let (packing, packing_path) = packing.map_err(|e| anyhow!("{e}"))?;
         let mut sim = Simulation::new(scene, packing)?;
+        let saved = output::saved_scene(scene);
+        let identity = checkpointing::identity(&saved, packing_path)?;
+        let how = "the same `frostdem sweep` command".to_string();
+        let ck = rd.join(frostdem_thermohydro::checkpoint::FILE_NAME);
+        let mut start = Start::Fresh;
+        if ck.is_file() && !rd.join("run.json").exists() {
+            match sim.resume(&ck, &identity) {
+                Ok(t) => {
+                    start = Start::Resumed;
+                    log(
+                        v,
+                        format!(
+                            "sweep: run {index} runs/{id} resumed from its checkpoint at t = {} min",
+                            t / 60.0
+                        ),
+                    );
+                }
+                Err(e) => {
+                    log(
+                        v,
+                        format!(
+                            "sweep: run {index} runs/{id}: cannot resume ({e}); running it again from the start"
+                        ),
+                    );
+                    sim = Simulation::new(scene, packing)?;
+                }
+            }
+        }
+        // a failed run's record goes when it is run again
+        let _ = std::fs::remove_file(rd.join("run.json"));
+        checkpointing::begin(rd, &saved, start, &how)?;
         let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads.max(1))
+            .num_threads(a.threads_per_run.max(1))
             .build()
             .context("cannot start the run's thread pool")?;
-        let result = pool.install(|| sim.run(&mut |_| {}))?;
-        output::write_run(rd, scene, &result, &sim)?;
+        let _active = checkpointing::ActiveGuard::new();
+        let z0 = sim.model.net.z_bottom;
+        let mut obs = checkpointing::DirObserver::new(rd, scene, z0, &how, a.stop_after);
+        let outcome = pool.install(|| sim.run_observed(&mut obs, &identity))?;
+        let result = match outcome {
+            RunOutcome::Finished(r) => r,
+            RunOutcome::Stopped { time_s } => {
+                stopped = Some(time_s);
+                return Err(anyhow!("stopped"));
+            }
+        };
+        crate::commands_run::write_run_and_figures(rd, scene, &result, &sim, !a.no_plots)?;
         Ok(outputs(scene, &result, started.elapsed().as_secs_f64()))
     };
     let outcome = attempt();
+    if let Some(t) = stopped {
+        log(
+            v,
+            format!(
+                "sweep: run {index} runs/{id} stopped at t = {} min with a checkpoint",
+                t / 60.0
+            ),
+        );
+        return Ok(None);
+    }
     let ok = outcome.is_ok();
     let (outputs, error) = match outcome {
         Ok(o) => (Json::Object(o), Json::Null),
@@ -726,7 +787,7 @@ fn execute(
     std::fs::create_dir_all(rd).with_context(|| format!("{}: cannot create", rd.display()))?;
     frostdem_format::write_atomic(&p, &bytes)
         .with_context(|| format!("{}: cannot write", p.display()))?;
-    Ok(ok)
+    Ok(Some(ok))
 }
 
 /// The packing choice of a resolved scene.
@@ -818,14 +879,13 @@ pub fn run(a: SweepArgs, v: Verbosity) -> Result<()> {
     // Packings: each distinct one obtained once, here, before the pool starts.
     // A packing that cannot be obtained (a seed whose deposition does not come to rest) fails
     // the runs on it, not the sweep.
-    let mut packings: HashMap<String, std::result::Result<PackingFile, String>> = HashMap::new();
+    let mut packings: HashMap<String, std::result::Result<(PackingFile, PathBuf), String>> =
+        HashMap::new();
     let mut keys = Vec::with_capacity(pending.len());
     for r in &pending {
         let (key, choice) = choice_of(&r.scene, &sweep.base)?;
         if !packings.contains_key(&key) {
-            let p = obtain_packing(&choice, &a.cache, v)
-                .map(|(p, _)| p)
-                .map_err(|e| format!("packing: {e:#}"));
+            let p = obtain_packing(&choice, &a.cache, v).map_err(|e| format!("packing: {e:#}"));
             packings.insert(key.clone(), p);
         }
         keys.push(key);
@@ -841,6 +901,7 @@ pub fn run(a: SweepArgs, v: Verbosity) -> Result<()> {
     let next = AtomicUsize::new(0);
     let done = AtomicUsize::new(0);
     let failed = AtomicUsize::new(0);
+    let stopped = AtomicUsize::new(0);
     let total = pending.len();
     let started = Instant::now();
     std::thread::scope(|scope| -> Result<()> {
@@ -848,21 +909,29 @@ pub fn run(a: SweepArgs, v: Verbosity) -> Result<()> {
             .map(|_| {
                 scope.spawn(|| -> Result<()> {
                     loop {
+                        if checkpointing::INTERRUPTED.load(Ordering::SeqCst) {
+                            return Ok(());
+                        }
                         let k = next.fetch_add(1, Ordering::SeqCst);
                         let Some(r) = pending.get(k) else {
                             return Ok(());
                         };
                         let rd = out.join("runs").join(&r.id);
                         let t0 = Instant::now();
-                        let ok = execute(
+                        let Some(ok) = execute(
                             &rd,
                             r.index,
                             &r.id,
                             params_json(&r.params),
                             &r.scene,
                             packings[&keys[k]].as_ref().map_err(String::as_str),
-                            a.threads_per_run,
-                        )?;
+                            &a,
+                            v,
+                        )?
+                        else {
+                            stopped.fetch_add(1, Ordering::SeqCst);
+                            continue;
+                        };
                         if !ok {
                             failed.fetch_add(1, Ordering::SeqCst);
                         }
@@ -887,6 +956,14 @@ pub fn run(a: SweepArgs, v: Verbosity) -> Result<()> {
         }
         Ok(())
     })?;
+    let stopped = stopped.load(Ordering::SeqCst);
+    if stopped > 0 || checkpointing::INTERRUPTED.load(Ordering::SeqCst) {
+        collect(&out, Verbosity::Quiet)?;
+        return Err(checkpointing::Interrupted(format!(
+            "sweep: stopped; {stopped} unfinished run(s) wrote a checkpoint into their directory; the same `frostdem sweep` command resumes them"
+        ))
+        .into());
+    }
     log(
         v,
         format!(
@@ -940,19 +1017,24 @@ fn task(out: &Path, index: usize, a: &SweepArgs, v: Verbosity) -> Result<()> {
     let scene_path = rd.join("scene.toml");
     let scene = Scene::from_file(&scene_path)?;
     let (_, choice) = choice_of(&scene, &scene_path)?;
-    let packing = obtain_packing(&choice, &a.cache, v)
-        .map(|(p, _)| p)
-        .map_err(|e| format!("packing: {e:#}"));
+    let packing = obtain_packing(&choice, &a.cache, v).map_err(|e| format!("packing: {e:#}"));
     let t0 = Instant::now();
-    let ok = execute(
+    let Some(ok) = execute(
         &rd,
         index,
         id,
         Json::Object(params.clone()),
         &scene,
         packing.as_ref().map_err(String::as_str),
-        a.threads_per_run,
-    )?;
+        a,
+        v,
+    )?
+    else {
+        return Err(checkpointing::Interrupted(format!(
+            "sweep: run {index} runs/{id} stopped with a checkpoint; the same task resumes it"
+        ))
+        .into());
+    };
     log(
         v,
         format!(

@@ -54,6 +54,15 @@ pub struct SweepArgs {
     /// task does: `--task $SLURM_ARRAY_TASK_ID`); skipped if already complete.
     #[arg(long, value_name = "INDEX")]
     pub task: Option<usize>,
+    /// Do not draw each run's figures (`runs/<id>/plots/`, as `freeze` draws them: about
+    /// 0.4 s per run, more than a run of the tiny fixture takes; `frostdem plot runs/<id>` draws
+    /// them later).
+    #[arg(long)]
+    pub no_plots: bool,
+    /// Stop every run after N output records as Ctrl-C would (a checkpoint in its directory,
+    /// no `run.json`; exit 130), so that the next `frostdem sweep` resumes it (for testing).
+    #[arg(long, value_name = "N")]
+    pub stop_after: Option<u64>,
     #[command(flatten)]
     pub cache: CacheArgs,
 }

@@ -118,4 +118,13 @@ pub enum SolverError {
         #[source]
         source: std::io::Error,
     },
+    /// A checkpoint file that cannot be resumed from (not one, another schema version,
+    /// truncated, damaged, or of another run).
+    #[error("{path}: {message}")]
+    Checkpoint {
+        /// The checkpoint file.
+        path: PathBuf,
+        /// What is wrong and what is allowed.
+        message: String,
+    },
 }

@@ -26,6 +26,7 @@
 
 pub mod boundary;
 pub mod calibration;
+pub mod checkpoint;
 pub mod diagnostics;
 pub mod error;
 pub mod heat;
@@ -47,4 +48,4 @@ pub use integrators::StepStats;
 pub use linalg::{CgError, CgInfo, CgParams};
 pub use scene::{PackingSource, Scene, SceneError, Scheme};
 pub use scene_overrides::Override;
-pub use simulation::{Progress, RunResult, Simulation};
+pub use simulation::{Control, Progress, RunObserver, RunOutcome, RunResult, Series, Simulation};

@@ -52,7 +52,7 @@ fn num(x: f64) -> String {
 
 /// The files and directories a run writes into its output directory (anything else there
 /// makes [`check_out_dir`] refuse the directory).
-pub const OUTPUT_NAMES: [&str; 11] = [
+pub const OUTPUT_NAMES: [&str; 13] = [
     "sensors.csv",
     "sensor_positions.csv",
     "front.csv",
@@ -64,7 +64,152 @@ pub const OUTPUT_NAMES: [&str; 11] = [
     "run.pvd",
     "snapshots",
     "plots",
+    crate::checkpoint::FILE_NAME,
+    INCOMPLETE_FILE,
 ];
+
+/// The marker file of a run that has not finished: its directory then holds `scene.toml`, the
+/// series so far (`sensors.csv`, `front.csv`, `diagnostics.csv`, flushed at every record by
+/// [`SeriesFiles`]) and, once one is written, `checkpoint.bin`. The finished run replaces the
+/// directory whole (so the marker goes), and readers refuse a directory that has it.
+pub const INCOMPLETE_FILE: &str = "INCOMPLETE";
+
+/// The scene as a run saves it (`scene.toml`): a relative packing path made absolute, so the
+/// file re-runs from any directory.
+pub fn saved_scene(scene: &Scene) -> Scene {
+    let mut saved = scene.clone();
+    if let PackingSource::Path(p) = &mut saved.packing
+        && p.is_relative()
+        && let Ok(abs) = std::path::absolute(&*p)
+    {
+        *p = abs;
+    }
+    saved
+}
+
+/// Empties `dir` (which must pass [`check_out_dir`], so it holds only FrostDEM outputs) of
+/// everything but hidden temporary files, or creates it: the start of a run that writes its
+/// series and checkpoints into it.
+pub fn clear_run_dir(dir: &Path) -> Result<(), SolverError> {
+    check_out_dir(dir)?;
+    if dir.is_dir() {
+        for entry in std::fs::read_dir(dir).map_err(io_err(dir))? {
+            let entry = entry.map_err(io_err(dir))?;
+            if entry.file_name().to_string_lossy().starts_with('.') {
+                continue;
+            }
+            let p = entry.path();
+            if entry.file_type().map_err(io_err(&p))?.is_dir() {
+                std::fs::remove_dir_all(&p).map_err(io_err(&p))?;
+            } else {
+                std::fs::remove_file(&p).map_err(io_err(&p))?;
+            }
+        }
+    }
+    std::fs::create_dir_all(dir).map_err(io_err(dir))
+}
+
+/// The series of a running run (`sensors.csv`, `front.csv`, `diagnostics.csv` in its
+/// directory, the same columns as the finished run's), appended and flushed at every record,
+/// so that an interrupted run leaves readable partial series (marked by [`INCOMPLETE_FILE`]).
+/// The first [`SeriesFiles::append`] (re)writes the files from the first record, so a resumed
+/// run's files hold exactly its records.
+#[derive(Debug)]
+pub struct SeriesFiles {
+    dir: PathBuf,
+    z0: f64,
+    sensor_heights_m: Vec<f64>,
+    written: usize,
+    files: Option<(std::fs::File, std::fs::File, csv::Writer<std::fs::File>)>,
+}
+
+impl SeriesFiles {
+    /// Series files in `dir` for a run on a sample whose bottom face is at `z0` [m].
+    pub fn new(dir: &Path, scene: &Scene, z0: f64) -> SeriesFiles {
+        SeriesFiles {
+            dir: dir.to_path_buf(),
+            z0,
+            sensor_heights_m: scene.output.sensor_heights_m.clone(),
+            written: 0,
+            files: None,
+        }
+    }
+
+    /// Appends the records of `series` not yet written and flushes the files.
+    pub fn append(&mut self, series: &crate::simulation::Series<'_>) -> Result<(), SolverError> {
+        use std::io::Write;
+        let dir = &self.dir;
+        if self.files.is_none() {
+            let open = |name: &str| {
+                let p = dir.join(name);
+                std::fs::File::create(&p).map_err(io_err(&p))
+            };
+            let mut s = open("sensors.csv")?;
+            let mut f = open("front.csv")?;
+            let d = open("diagnostics.csv")?;
+            let p = dir.join("sensors.csv");
+            sensors_header(&mut s, &self.sensor_heights_m).map_err(io_err(&p))?;
+            let p = dir.join("front.csv");
+            front_header(&mut f).map_err(io_err(&p))?;
+            self.files = Some((s, f, csv::Writer::from_writer(d)));
+            self.written = 0;
+        }
+        let (s, f, d) = self.files.as_mut().expect("opened");
+        let mut sb = Vec::new();
+        let mut fb = Vec::new();
+        for k in self.written..series.times_s.len() {
+            sensors_row(&mut sb, series.times_s[k], series.sensor_temps_c, k)
+                .expect("writes to memory");
+            front_row(
+                &mut fb,
+                series.times_s[k],
+                series.front_height_m[k],
+                self.z0,
+            )
+            .expect("writes to memory");
+            let p = dir.join("diagnostics.csv");
+            d.serialize(&series.diagnostics[k])
+                .map_err(|e| io_err(&p)(std::io::Error::other(e)))?;
+        }
+        let p = dir.join("sensors.csv");
+        s.write_all(&sb).map_err(io_err(&p))?;
+        let p = dir.join("front.csv");
+        f.write_all(&fb).map_err(io_err(&p))?;
+        let p = dir.join("diagnostics.csv");
+        d.flush().map_err(io_err(&p))?;
+        self.written = series.times_s.len();
+        Ok(())
+    }
+}
+
+fn sensors_header(w: &mut dyn std::io::Write, heights: &[f64]) -> std::io::Result<()> {
+    write!(w, "time_min")?;
+    for h in heights {
+        write!(w, ",T_{h}m_c")?;
+    }
+    writeln!(w)
+}
+
+fn sensors_row(
+    w: &mut dyn std::io::Write,
+    t_s: f64,
+    sensors: &[Vec<f64>],
+    k: usize,
+) -> std::io::Result<()> {
+    write!(w, "{}", t_s / 60.0)?;
+    for s in sensors {
+        write!(w, ",{}", num(s[k]))?;
+    }
+    writeln!(w)
+}
+
+fn front_header(w: &mut dyn std::io::Write) -> std::io::Result<()> {
+    writeln!(w, "time_min,front_height_m,front_z_m")
+}
+
+fn front_row(w: &mut dyn std::io::Write, t_s: f64, f: f64, z0: f64) -> std::io::Result<()> {
+    writeln!(w, "{},{},{}", t_s / 60.0, num(f), num(f + z0))
+}
 
 fn out_err(dir: &Path, message: String) -> SolverError {
     SolverError::Io {
@@ -201,13 +346,7 @@ pub fn write_run_with(
         std::fs::remove_dir_all(&staging).map_err(io_err(&staging))?;
     }
     std::fs::create_dir(&staging).map_err(io_err(&staging))?;
-    let mut saved = scene.clone();
-    if let PackingSource::Path(p) = &mut saved.packing
-        && p.is_relative()
-        && let Ok(abs) = std::path::absolute(&*p)
-    {
-        *p = abs;
-    }
+    let saved = saved_scene(scene);
     if let Err(e) = write_files(&staging, &saved, result, sim).and_then(|()| extra(&staging)) {
         let _ = std::fs::remove_dir_all(&staging);
         return Err(e);
@@ -295,17 +434,9 @@ fn write_csvs(
 ) -> Result<(), SolverError> {
     let p = dir.join("sensors.csv");
     write_atomic_with(&p, |w| {
-        write!(w, "time_min")?;
-        for h in &result.sensor_heights_m {
-            write!(w, ",T_{h}m_c")?;
-        }
-        writeln!(w)?;
+        sensors_header(w, &result.sensor_heights_m)?;
         for (k, t) in result.times_s.iter().enumerate() {
-            write!(w, "{}", t / 60.0)?;
-            for s in &result.sensor_temps_c {
-                write!(w, ",{}", num(s[k]))?;
-            }
-            writeln!(w)?;
+            sensors_row(w, *t, &result.sensor_temps_c, k)?;
         }
         Ok(())
     })
@@ -325,9 +456,9 @@ fn write_csvs(
     .map_err(io_err(&p))?;
     let p = dir.join("front.csv");
     write_atomic_with(&p, |w| {
-        writeln!(w, "time_min,front_height_m,front_z_m")?;
+        front_header(w)?;
         for (t, f) in result.times_s.iter().zip(&result.front_height_m) {
-            writeln!(w, "{},{},{}", t / 60.0, num(*f), num(f + z0))?;
+            front_row(w, *t, *f, z0)?;
         }
         Ok(())
     })

@@ -487,6 +487,11 @@ pub struct OutputParams {
     pub slice_m: f64,
     /// Fine slices for the water/temperature profiles and the front [m]; default 0.002.
     pub fine_slice_m: f64,
+    /// Wall-clock interval of checkpoints [min of wall time]; default 5. A run writes
+    /// `checkpoint.bin` into its output directory at the first step boundary after every this
+    /// many minutes of wall clock (so runs shorter than that write none), and on Ctrl-C;
+    /// `frostdem freeze --resume DIR` continues from it. 0 = no periodic checkpoints.
+    pub checkpoint_min: f64,
 }
 
 impl Default for OutputParams {
@@ -498,6 +503,7 @@ impl Default for OutputParams {
             sensor_slab_m: 0.005,
             slice_m: 0.01,
             fine_slice_m: 0.002,
+            checkpoint_min: 5.0,
         }
     }
 }
@@ -1187,6 +1193,7 @@ impl Scene {
         for (k, &x) in o.snapshot_min.iter().enumerate() {
             c.ge(&format!("output.snapshot_min[{k}]"), x, 0.0)?;
         }
+        c.ge("output.checkpoint_min", o.checkpoint_min, 0.0)?;
         if o.sensor_heights_m.len() > MAX_SENSORS {
             return Err(ferr(
                 path,
@@ -1709,6 +1716,11 @@ impl Scene {
             "fine_slice_m",
             f(out.fine_slice_m),
             "m; fine profile slices and front detection"
+        );
+        line!(
+            "checkpoint_min",
+            f(out.checkpoint_min),
+            "min of wall clock between checkpoints (0 = only on Ctrl-C)"
         );
         o
     }

@@ -2,6 +2,7 @@
 //! sensors, front, diagnostics and snapshots, and returns a [`RunResult`].
 
 use crate::boundary::{PlateValues, element_factors, plate_flows};
+use crate::checkpoint::{Codec, codec_struct};
 use crate::diagnostics::{
     DiagnosticsRow, Groups, Profile, extremes, front_height, profile, slab_mean,
 };
@@ -119,6 +120,8 @@ pub struct Simulation {
     /// Centre [m] and radius [m] of every packing particle (plates included), for VTK output.
     pub particle_geometry: Vec<([f64; 3], f64)>,
     groups: Groups,
+    /// The run loop's position loaded by [`Simulation::resume`] (taken by the next run).
+    resumed: Option<Box<LoopState>>,
 }
 
 impl Simulation {
@@ -167,6 +170,7 @@ impl Simulation {
             stepper,
             particle_geometry,
             groups,
+            resumed: None,
         })
     }
 
@@ -178,6 +182,31 @@ impl Simulation {
 
     /// Runs to the scene's duration. `progress` is called after every output record.
     pub fn run(&mut self, progress: &mut dyn FnMut(&Progress)) -> Result<RunResult, SolverError> {
+        struct Only<'a>(&'a mut dyn FnMut(&Progress));
+        impl RunObserver for Only<'_> {
+            fn on_record(&mut self, series: &Series<'_>) -> Result<(), SolverError> {
+                (self.0)(series.progress);
+                Ok(())
+            }
+        }
+        match self.run_observed(&mut Only(progress), "")? {
+            RunOutcome::Finished(r) => Ok(*r),
+            RunOutcome::Stopped { .. } => unreachable!("the observer never stops"),
+        }
+    }
+
+    /// Runs to the scene's duration (or, after [`Simulation::resume`], on from the checkpoint),
+    /// telling `obs` about every record and asking it after every step whether to write a
+    /// checkpoint (its file image, tagged with `identity`, goes to
+    /// [`RunObserver::save_checkpoint`]) or to stop (after a checkpoint). A run resumed from a
+    /// checkpoint of this run produces the same records, bit for bit, as one that never
+    /// stopped: the checkpoint holds the state, the run loop's position and series, and the
+    /// integrator's history (`crate::checkpoint`).
+    pub fn run_observed(
+        &mut self,
+        obs: &mut dyn RunObserver,
+        identity: &str,
+    ) -> Result<RunOutcome, SolverError> {
         let start = std::time::Instant::now();
         let end = self.scene.time.duration_s();
         // the adaptive scheme chooses its own steps: the loop only hands it the record times
@@ -187,6 +216,84 @@ impl Simulation {
             self.scene.time.dt_s
         };
         let interval = self.scene.output.interval_min * 60.0;
+        let snaps = self.snapshot_times(end);
+        let mut lp = match self.resumed.take() {
+            Some(lp) => *lp,
+            None => self.fresh_loop(),
+        };
+        loop {
+            let t = self.state.time_s;
+            if t >= lp.next_out - 1e-9 {
+                self.record(&mut lp.rec, lp.h0, lp.m0, lp.e_scale)?;
+                lp.k_out += 1;
+                lp.next_out = lp.t0 + lp.k_out as f64 * interval;
+                self.tell(obs, &lp.rec, end)?;
+            }
+            while lp.next_snap < snaps.len() && t >= snaps[lp.next_snap] - 1e-9 {
+                lp.rec.snapshots.push(self.snapshot());
+                lp.next_snap += 1;
+            }
+            if t >= end - 1e-9 {
+                break;
+            }
+            let mut target = lp.next_out.min(end);
+            if lp.next_snap < snaps.len() {
+                target = target.min(snaps[lp.next_snap]);
+            }
+            let h = dt.min(target - t);
+            self.stepper.advance(&self.model, &mut self.state, h)?;
+            if (self.state.time_s - target).abs() < 1e-9 * end.max(1.0) {
+                self.state.time_s = target;
+            }
+            let control = obs.after_step(self.state.time_s);
+            if control != Control::Continue {
+                let wall = lp.wall_s + start.elapsed().as_secs_f64();
+                let image = self.checkpoint_image(&lp, wall, identity);
+                obs.save_checkpoint(&image, self.state.time_s)?;
+                if control == Control::Stop {
+                    return Ok(RunOutcome::Stopped {
+                        time_s: self.state.time_s,
+                    });
+                }
+            }
+        }
+        // the end always gets a record
+        if lp
+            .rec
+            .times
+            .last()
+            .is_none_or(|&t| (t - self.state.time_s).abs() > 1e-9)
+        {
+            self.record(&mut lp.rec, lp.h0, lp.m0, lp.e_scale)?;
+            self.tell(obs, &lp.rec, end)?;
+        }
+        let wall = lp.wall_s + start.elapsed().as_secs_f64();
+        Ok(RunOutcome::Finished(Box::new(self.finish(lp.rec, wall))))
+    }
+
+    /// Tells the observer about the record just made.
+    fn tell(&self, obs: &mut dyn RunObserver, rec: &Recorder, end: f64) -> Result<(), SolverError> {
+        let st = &self.stepper.stats;
+        let progress = Progress {
+            time_s: self.state.time_s,
+            end_s: end,
+            steps: st.steps,
+            substeps: st.substeps,
+            retries: st.retries,
+            record: rec.diag.last().cloned(),
+            front_height_m: rec.front.last().copied().unwrap_or(f64::NAN),
+        };
+        obs.on_record(&Series {
+            progress: &progress,
+            times_s: &rec.times,
+            sensor_temps_c: &rec.sensors,
+            front_height_m: &rec.front,
+            diagnostics: &rec.diag,
+        })
+    }
+
+    /// Snapshot times [s]: the scene's up to the end, and the end.
+    fn snapshot_times(&self, end: f64) -> Vec<f64> {
         let mut snaps: Vec<f64> = self
             .scene
             .output
@@ -198,6 +305,11 @@ impl Simulation {
         snaps.push(end);
         snaps.sort_by(|a, b| a.total_cmp(b));
         snaps.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
+        snaps
+    }
+
+    /// The run loop's position at the start: reference enthalpy and water mass, energy scale.
+    fn fresh_loop(&self) -> LoopState {
         let h0 = self.state.enthalpy(&self.model);
         let m0 = self.state.water_mass(&self.model);
         let e_scale: f64 = (0..self.model.net.n)
@@ -214,64 +326,85 @@ impl Simulation {
                 c * self.model.net.volume[i]
             })
             .sum::<f64>();
-        let mut rec = Recorder::new(self.scene.output.sensor_heights_m.len());
-        let mut next_out = 0.0f64;
-        let mut next_snap = 0usize;
-        let mut k_out = 0u64;
-        let t0 = self.state.time_s;
-        loop {
-            let t = self.state.time_s;
-            if t >= next_out - 1e-9 {
-                self.record(&mut rec, h0, m0, e_scale)?;
-                k_out += 1;
-                next_out = t0 + k_out as f64 * interval;
-                progress(&Progress {
-                    time_s: t,
-                    end_s: end,
-                    steps: self.stepper.stats.steps,
-                    substeps: self.stepper.stats.substeps,
-                    retries: self.stepper.stats.retries,
-                    record: rec.diag.last().cloned(),
-                    front_height_m: rec.front.last().copied().unwrap_or(f64::NAN),
-                });
-            }
-            while next_snap < snaps.len() && t >= snaps[next_snap] - 1e-9 {
-                rec.snapshots.push(self.snapshot());
-                next_snap += 1;
-            }
-            if t >= end - 1e-9 {
-                break;
-            }
-            let mut target = next_out.min(end);
-            if next_snap < snaps.len() {
-                target = target.min(snaps[next_snap]);
-            }
-            let h = dt.min(target - t);
-            self.stepper.advance(&self.model, &mut self.state, h)?;
-            if (self.state.time_s - target).abs() < 1e-9 * end.max(1.0) {
-                self.state.time_s = target;
-            }
+        LoopState {
+            h0,
+            m0,
+            e_scale,
+            rec: Recorder::new(self.scene.output.sensor_heights_m.len()),
+            next_out: 0.0,
+            next_snap: 0,
+            k_out: 0,
+            t0: self.state.time_s,
+            wall_s: 0.0,
         }
-        // the end always gets a record
-        if rec
-            .times
-            .last()
-            .is_none_or(|&t| (t - self.state.time_s).abs() > 1e-9)
-        {
-            self.record(&mut rec, h0, m0, e_scale)?;
-            let st = &self.stepper.stats;
-            progress(&Progress {
-                time_s: self.state.time_s,
-                end_s: end,
-                steps: st.steps,
-                substeps: st.substeps,
-                retries: st.retries,
-                record: rec.diag.last().cloned(),
-                front_height_m: rec.front.last().copied().unwrap_or(f64::NAN),
-            });
+    }
+
+    /// The checkpoint file image of the run at this step: identity, a description of the
+    /// model, the state, the stepper, the run loop.
+    fn checkpoint_image(&self, lp: &LoopState, wall_s: f64, identity: &str) -> Vec<u8> {
+        let mut e = crate::checkpoint::payload(identity);
+        self.model.net.n.put(&mut e);
+        self.scene.time.scheme.name().to_string().put(&mut e);
+        self.state.put(&mut e);
+        self.stepper.put_checkpoint(&mut e);
+        let lp = LoopState {
+            wall_s,
+            ..lp.clone()
+        };
+        lp.put(&mut e);
+        crate::checkpoint::file_image(&e)
+    }
+
+    /// Loads the checkpoint file `path` (written by [`Simulation::run_observed`] for a run of
+    /// the same `identity`) into this simulation, built by [`Simulation::new`] from the same
+    /// scene and packing; the next [`Simulation::run_observed`] continues from it. Returns the
+    /// checkpoint's time [s]. A file that is not a checkpoint, of another schema version,
+    /// truncated, damaged, or of another run gives [`SolverError::Checkpoint`] naming it.
+    pub fn resume(&mut self, path: &std::path::Path, identity: &str) -> Result<f64, SolverError> {
+        let image = crate::checkpoint::read_image(path)?;
+        let payload = crate::checkpoint::check_image(path, &image)?;
+        let bad = |message: String| SolverError::Checkpoint {
+            path: path.to_path_buf(),
+            message,
+        };
+        let found = crate::checkpoint::identity_of(path, payload)?;
+        if found != identity {
+            return Err(bad(format!(
+                "was written by another run (run identity {found}; this scene and packing give {identity}): resume it with the scene.toml and packing it was written with, or start the run again"
+            )));
         }
-        let wall = start.elapsed().as_secs_f64();
-        Ok(self.finish(rec, wall))
+        let mut d = crate::checkpoint::decoder(path, payload)?;
+        let mut load = || -> Result<LoopState, String> {
+            let n = usize::get(&mut d)?;
+            if n != self.model.net.n {
+                return Err(format!(
+                    "holds {n} elements; this scene's network has {}",
+                    self.model.net.n
+                ));
+            }
+            let scheme = String::get(&mut d)?;
+            if scheme != self.scene.time.scheme.name() {
+                return Err(format!(
+                    "was written by the {scheme} scheme; this scene's is {}",
+                    self.scene.time.scheme.name()
+                ));
+            }
+            let state = State::get(&mut d)?;
+            let w = if self.state.w.is_empty() { 0 } else { n };
+            if state.e.len() != n || state.t.len() != n || state.w.len() != w {
+                return Err(format!("its state does not fit {n} elements"));
+            }
+            self.state = state;
+            self.stepper.get_checkpoint(&mut d)?;
+            let lp = LoopState::get(&mut d)?;
+            if !crate::checkpoint::finished(&d) {
+                return Err("has bytes after its last field".into());
+            }
+            Ok(lp)
+        };
+        let lp = load().map_err(|m| bad(format!("cannot be resumed: {m}")))?;
+        self.resumed = Some(Box::new(lp));
+        Ok(self.state.time_s)
     }
 
     fn snapshot(&self) -> Snapshot {
@@ -418,6 +551,100 @@ impl Simulation {
     }
 }
 
+/// What the run loop does after a step, as its [`RunObserver`] asks.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Control {
+    /// Go on.
+    Continue,
+    /// Write a checkpoint and go on.
+    Checkpoint,
+    /// Write a checkpoint and return [`RunOutcome::Stopped`].
+    Stop,
+}
+
+/// The records of a run so far, handed to [`RunObserver::on_record`] after every record.
+#[derive(Clone, Copy, Debug)]
+pub struct Series<'a> {
+    /// The progress of the record just made.
+    pub progress: &'a Progress,
+    /// Record times [s].
+    pub times_s: &'a [f64],
+    /// Sensor temperatures [°C], `[sensor][record]`.
+    pub sensor_temps_c: &'a [Vec<f64>],
+    /// Freezing-front height per record [m] (NaN = no front).
+    pub front_height_m: &'a [f64],
+    /// Diagnostics per record.
+    pub diagnostics: &'a [DiagnosticsRow],
+}
+
+/// Watches a run ([`Simulation::run_observed`]): its records, checkpoints and stop.
+pub trait RunObserver {
+    /// After every record (the series up to it). An error stops the run.
+    fn on_record(&mut self, _series: &Series<'_>) -> Result<(), SolverError> {
+        Ok(())
+    }
+    /// After every step (at simulated time `time_s` [s]): go on, write a checkpoint, or write
+    /// one and stop.
+    fn after_step(&mut self, _time_s: f64) -> Control {
+        Control::Continue
+    }
+    /// Stores a checkpoint's whole file image (write it atomically). An error stops the run.
+    fn save_checkpoint(&mut self, _image: &[u8], _time_s: f64) -> Result<(), SolverError> {
+        Ok(())
+    }
+}
+
+/// How [`Simulation::run_observed`] ended.
+#[derive(Debug)]
+pub enum RunOutcome {
+    /// The run reached its duration.
+    Finished(Box<RunResult>),
+    /// The observer stopped it after writing a checkpoint at `time_s` [s].
+    Stopped {
+        /// Simulated time of the checkpoint [s].
+        time_s: f64,
+    },
+}
+
+/// The run loop's position: what [`Simulation::run_observed`] keeps between steps besides the
+/// state and the stepper (saved in checkpoints).
+#[derive(Clone, Debug)]
+struct LoopState {
+    h0: f64,
+    m0: f64,
+    e_scale: f64,
+    rec: Recorder,
+    next_out: f64,
+    next_snap: usize,
+    k_out: u64,
+    t0: f64,
+    /// Wall time of the stepping loop before this segment [s].
+    wall_s: f64,
+}
+
+codec_struct!(LoopState {
+    h0,
+    m0,
+    e_scale,
+    rec,
+    next_out,
+    next_snap,
+    k_out,
+    t0,
+    wall_s,
+});
+
+codec_struct!(Recorder {
+    times,
+    sensors,
+    front,
+    qb,
+    qt,
+    diag,
+    snapshots,
+});
+
+#[derive(Clone, Debug)]
 struct Recorder {
     times: Vec<f64>,
     sensors: Vec<Vec<f64>>,

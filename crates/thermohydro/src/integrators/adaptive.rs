@@ -1175,3 +1175,4 @@ fn fluxes(model: &Model, ws: &mut Work) {
         (0.0, 0.0)
     };
 }
+mod checkpoint;

@@ -29,6 +29,7 @@
 //!   extrapolation of the previous step (e and, for the water, the migration change of W).
 
 pub mod adaptive;
+mod checkpoint;
 mod explicit;
 mod implicit;
 

@@ -1,0 +1,228 @@
+//! Runs that write their series and checkpoints into their output directory as they go
+//! (`freeze`, `freeze --resume`, `sweep`), and Ctrl-C.
+//!
+//! While a run runs, its directory holds `INCOMPLETE` (what the run is and how to resume it),
+//! `scene.toml`, the series so far (`sensors.csv`, `front.csv`, `diagnostics.csv`, flushed at
+//! every record) and `checkpoint.bin` (written atomically at the first step after every
+//! `output.checkpoint_min` minutes of wall clock, and on Ctrl-C). The finished run's outputs
+//! then replace the directory whole (`output::write_run_with`), so the marker goes with it.
+//!
+//! Ctrl-C during such a run sets a flag ([`on_interrupt`]); the run writes a checkpoint at the
+//! end of the step it is in and the command exits with 130 saying how to resume. A second
+//! Ctrl-C, or one outside such a run, stops at once.
+
+use anyhow::{Context, Result};
+use frostdem_format::PackingFile;
+use frostdem_thermohydro::checkpoint::FILE_NAME;
+use frostdem_thermohydro::output::{INCOMPLETE_FILE, SeriesFiles};
+use frostdem_thermohydro::{
+    Control, PackingSource, RunObserver, Scene, Series, SolverError, output,
+};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::time::Instant;
+
+/// Set by the first Ctrl-C while a checkpointing run is active.
+pub static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+/// Checkpointing runs in progress (they watch [`INTERRUPTED`]).
+pub static ACTIVE_RUNS: AtomicUsize = AtomicUsize::new(0);
+
+/// Ctrl-C (SIGINT). During a checkpointing run (the first time): set [`INTERRUPTED`], so that
+/// the run writes a checkpoint and the command exits with 130. Otherwise (nothing resumable
+/// runs, or a second Ctrl-C): stop at once with 130; a run's outputs are written through a
+/// staging directory (`output::write_run`), so no half-written run is left. Only
+/// async-signal-safe calls (atomics, `write`, `_exit`).
+pub extern "C" fn on_interrupt(_: libc::c_int) {
+    const SOFT: &[u8] = b"\nfrostdem: interrupted (Ctrl-C): writing a checkpoint at the end of the current step (Ctrl-C again stops at once, without one)\n";
+    const HARD: &[u8] = b"\nfrostdem: interrupted (Ctrl-C); stopped at once (a run writes its finished outputs only once it has finished; an unfinished one keeps its last checkpoint)\n";
+    if ACTIVE_RUNS.load(Ordering::SeqCst) > 0 && !INTERRUPTED.swap(true, Ordering::SeqCst) {
+        // SAFETY: write(2) is async-signal-safe; SOFT is a static buffer.
+        unsafe {
+            libc::write(2, SOFT.as_ptr().cast(), SOFT.len());
+        }
+        return;
+    }
+    // SAFETY: write(2) and _exit(2) are async-signal-safe; HARD is a static buffer.
+    unsafe {
+        libc::write(2, HARD.as_ptr().cast(), HARD.len());
+        libc::_exit(130);
+    }
+}
+
+/// A command stopped by Ctrl-C (or `--stop-after`) after writing checkpoints: exit code 130.
+#[derive(Debug)]
+pub struct Interrupted(pub String);
+
+impl std::fmt::Display for Interrupted {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for Interrupted {}
+
+/// The identity of a run, stored in its checkpoint and checked on resume: the SHA-256 of the
+/// resolved scene's documented TOML with the packing source replaced by the SHA-256 of the
+/// packing file's bytes (so a scene moved elsewhere, or a packing file copied, still matches;
+/// another scene value or another packing does not).
+pub fn identity(scene: &Scene, packing_path: &Path) -> Result<String> {
+    let bytes = std::fs::read(packing_path)
+        .with_context(|| format!("{}: cannot read the packing file", packing_path.display()))?;
+    let mut hashed = scene.clone();
+    hashed.packing = PackingSource::Path(PathBuf::from(format!(
+        "sha256:{}",
+        frostdem_format::sha256_hex(&bytes)
+    )));
+    Ok(frostdem_format::sha256_hex(
+        hashed.to_documented_toml().as_bytes(),
+    ))
+}
+
+/// How a checkpointing run starts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Start {
+    /// From the scene's initial state: the directory is emptied first.
+    Fresh,
+    /// From the directory's checkpoint (already loaded into the simulation).
+    Resumed,
+}
+
+/// Makes `dir` the directory of a running run: emptied (a fresh start) or kept (a resumed
+/// one), with `scene.toml` (the saved scene) and the `INCOMPLETE` marker.
+pub fn begin(dir: &Path, saved: &Scene, start: Start, how: &str) -> Result<()> {
+    if start == Start::Fresh {
+        output::clear_run_dir(dir).context("--out")?;
+    } else {
+        std::fs::create_dir_all(dir).with_context(|| format!("{}", dir.display()))?;
+    }
+    let p = dir.join("scene.toml");
+    frostdem_format::write_atomic(&p, saved.to_documented_toml().as_bytes())
+        .with_context(|| format!("{}: cannot write", p.display()))?;
+    write_marker(dir, how, None).map_err(anyhow::Error::from)
+}
+
+/// Writes the `INCOMPLETE` marker of `dir` (with the checkpoint's time [s], if any).
+fn write_marker(dir: &Path, how: &str, checkpoint_s: Option<f64>) -> Result<(), SolverError> {
+    let ck = match checkpoint_s {
+        Some(t) => format!(
+            "{FILE_NAME} holds the run's whole state at t = {} min; {how} continues the run from it.",
+            t / 60.0
+        ),
+        None => format!(
+            "No checkpoint yet (one is written every output.checkpoint_min minutes of wall clock and on Ctrl-C); {how} starts the run again."
+        ),
+    };
+    let text = format!(
+        "This run has NOT finished: this directory holds its series so far, not its results.\n\
+         sensors.csv, front.csv and diagnostics.csv hold the records made so far (flushed at every record).\n\
+         {ck}\n\
+         When the run finishes, its complete outputs (summary.json, profiles, ParaView files, plots) replace this directory whole.\n"
+    );
+    let p = dir.join(INCOMPLETE_FILE);
+    frostdem_format::write_atomic(&p, text.as_bytes()).map_err(|source| SolverError::Io {
+        path: p.clone(),
+        source,
+    })
+}
+
+/// The observer of a run writing into its directory: series at every record, checkpoints
+/// every `output.checkpoint_min` of wall clock, on Ctrl-C and after `stop_after` records.
+pub struct DirObserver {
+    dir: PathBuf,
+    how: String,
+    every_s: Option<f64>,
+    last: Instant,
+    stop_after: Option<u64>,
+    records: u64,
+    series: SeriesFiles,
+    /// Checkpoints written, and the last one's size [bytes] and write time [s].
+    pub written: (u64, usize, f64),
+    /// Whether the run was stopped (Ctrl-C or `stop_after`).
+    pub stopped: bool,
+}
+
+impl DirObserver {
+    /// An observer for the run in `dir` of `scene` on a sample whose bottom face is at `z0`;
+    /// `how` is the command that resumes it (for the marker).
+    pub fn new(
+        dir: &Path,
+        scene: &Scene,
+        z0: f64,
+        how: &str,
+        stop_after: Option<u64>,
+    ) -> DirObserver {
+        let m = scene.output.checkpoint_min;
+        DirObserver {
+            dir: dir.to_path_buf(),
+            how: how.to_string(),
+            every_s: (m > 0.0).then_some(m * 60.0),
+            last: Instant::now(),
+            stop_after,
+            records: 0,
+            series: SeriesFiles::new(dir, scene, z0),
+            written: (0, 0, 0.0),
+            stopped: false,
+        }
+    }
+}
+
+impl RunObserver for DirObserver {
+    fn on_record(&mut self, series: &Series<'_>) -> Result<(), SolverError> {
+        self.records = series.times_s.len() as u64;
+        self.series.append(series)
+    }
+
+    fn after_step(&mut self, _time_s: f64) -> Control {
+        if INTERRUPTED.load(Ordering::SeqCst) || self.stop_after.is_some_and(|n| self.records >= n)
+        {
+            self.stopped = true;
+            return Control::Stop;
+        }
+        match self.every_s {
+            Some(s) if self.last.elapsed().as_secs_f64() >= s => Control::Checkpoint,
+            _ => Control::Continue,
+        }
+    }
+
+    fn save_checkpoint(&mut self, image: &[u8], time_s: f64) -> Result<(), SolverError> {
+        let t0 = Instant::now();
+        let p = self.dir.join(FILE_NAME);
+        frostdem_format::write_atomic(&p, image).map_err(|source| SolverError::Io {
+            path: p.clone(),
+            source,
+        })?;
+        write_marker(&self.dir, &self.how, Some(time_s))?;
+        self.written = (self.written.0 + 1, image.len(), t0.elapsed().as_secs_f64());
+        self.last = Instant::now();
+        Ok(())
+    }
+}
+
+/// Counts a checkpointing run as active while it lives (Ctrl-C then asks for a checkpoint).
+pub struct ActiveGuard;
+
+impl ActiveGuard {
+    /// Marks one more run active.
+    pub fn new() -> ActiveGuard {
+        ACTIVE_RUNS.fetch_add(1, Ordering::SeqCst);
+        ActiveGuard
+    }
+}
+
+impl Drop for ActiveGuard {
+    fn drop(&mut self) {
+        ACTIVE_RUNS.fetch_sub(1, Ordering::SeqCst);
+    }
+}
+
+/// The packing a saved scene names, for a resumed run: its file (or the cached generated one).
+pub fn packing_of(
+    scene: &Scene,
+    scene_path: &Path,
+    cache: &crate::args::CacheArgs,
+    v: crate::progress::Verbosity,
+) -> Result<(PackingFile, PathBuf)> {
+    let choice = crate::commands_run::packing_choice(scene, scene_path, None)?;
+    crate::commands::obtain_packing(&choice, cache, v)
+        .with_context(|| format!("{}: field packing", scene_path.display()))
+}

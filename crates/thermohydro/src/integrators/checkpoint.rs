@@ -1,0 +1,48 @@
+//! The time stepper's part of a checkpoint ([`crate::checkpoint`]): its counters, the fixed-step
+//! schemes' previous step (BDF2's second level and the Newton predictor) and the adaptive
+//! integrator's state (`adaptive/checkpoint.rs`). The work arrays are not saved: every step
+//! fills them before it reads them.
+
+use super::{History, StepStats, Stepper};
+use crate::checkpoint::{Codec, Dec, Enc, codec_struct};
+
+codec_struct!(History {
+    valid,
+    e,
+    w,
+    h,
+    db_bottom,
+    db_top,
+});
+
+impl Stepper {
+    /// Appends the stepper's state to a checkpoint payload.
+    pub(crate) fn put_checkpoint(&self, e: &mut Enc) {
+        let Stepper {
+            scheme: _,
+            params: _,
+            stats,
+            ws: _,
+            hist,
+            adaptive,
+        } = self;
+        stats.put(e);
+        hist.put(e);
+        adaptive.is_some().put(e);
+        if let Some(a) = adaptive {
+            a.put_checkpoint(e);
+        }
+    }
+
+    /// Restores the stepper's state from a checkpoint payload (the stepper must have been built
+    /// for the same model and time parameters).
+    pub(crate) fn get_checkpoint(&mut self, d: &mut Dec) -> Result<(), String> {
+        self.stats = StepStats::get(d)?;
+        self.hist = History::get(d)?;
+        match (self.adaptive.as_mut(), bool::get(d)?) {
+            (Some(a), true) => a.get_checkpoint(d),
+            (None, false) => Ok(()),
+            _ => Err("it was written by another time-integration scheme".into()),
+        }
+    }
+}

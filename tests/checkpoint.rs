@@ -1,0 +1,315 @@
+//! Checkpoints and resume (`output.checkpoint_min`, `freeze --resume`, `--stop-after`, sweeps
+//! resuming unfinished runs), driving the real binary on the tiny packing fixture.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+mod support;
+use support::{Env, code, repo, stderr};
+
+/// The tiny scene (tiny-column fixture, 120 min, records every 4 min), by absolute path.
+fn tiny_scene() -> String {
+    repo()
+        .join("fixtures/scenes/accuracy-tiny.toml")
+        .canonicalize()
+        .unwrap()
+        .display()
+        .to_string()
+}
+
+/// Every file under `dir` (relative path → bytes); `summary.json` without its wall times (the
+/// only values a resumed run may change).
+fn tree(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
+    fn walk(base: &Path, d: &Path, out: &mut BTreeMap<PathBuf, Vec<u8>>) {
+        for e in std::fs::read_dir(d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                walk(base, &p, out);
+            } else {
+                let rel = p.strip_prefix(base).unwrap().to_path_buf();
+                let mut bytes = std::fs::read(&p).unwrap();
+                if rel == Path::new("summary.json") {
+                    let mut v: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
+                    v.as_object_mut().unwrap().remove("wall_time_s");
+                    bytes = serde_json::to_vec(&v).unwrap();
+                }
+                out.insert(rel, bytes);
+            }
+        }
+    }
+    let mut out = BTreeMap::new();
+    walk(dir, dir, &mut out);
+    out
+}
+
+/// `freeze` of the tiny scene with `scheme` (and snapshots before, at and after the stops) into
+/// `out`, with extra arguments.
+fn freeze(env: &Env, scheme: &str, out: &str, extra: &[&str]) -> std::process::Output {
+    let scene = tiny_scene();
+    let mut args = vec![
+        "freeze",
+        "--scene",
+        &scene,
+        "--scheme",
+        scheme,
+        "--set",
+        "output.snapshot_min=[0.0, 20.0, 50.0]",
+        "--out",
+        out,
+    ];
+    args.extend_from_slice(extra);
+    env.run(&args)
+}
+
+/// Stopped after 7 records, resumed, stopped again after 15, resumed to the end: every output
+/// (CSVs, profiles, VTK snapshots before and after the stops, plots, summary but its wall
+/// time) is bit-identical to the uninterrupted run's, for the explicit scheme, the implicit
+/// BDF2 scheme and the adaptive integrator (whose history, step size and `ahead` state the
+/// checkpoint carries); the stopped run's series are the first records of the full ones.
+#[test]
+fn a_stopped_and_resumed_run_is_bit_identical_to_an_uninterrupted_one() {
+    for scheme in ["explicit", "bdf2", "adaptive"] {
+        let env = Env::new();
+        let o = freeze(&env, scheme, "a/run", &[]);
+        assert_eq!(code(&o), 0, "{scheme}: {}", stderr(&o));
+        let o = freeze(&env, scheme, "b/run", &["--stop-after", "7"]);
+        assert_eq!(code(&o), 130, "{scheme}: {}", stderr(&o));
+        assert!(
+            stderr(&o).contains("resume with `frostdem freeze --resume b/run`"),
+            "{scheme}: {}",
+            stderr(&o)
+        );
+        // the interrupted directory: marked, its series flushed up to the stop
+        let b = env.path("b/run");
+        assert!(b.join("INCOMPLETE").is_file() && b.join("checkpoint.bin").is_file());
+        assert!(!b.join("summary.json").exists() && !b.join("run.pvd").exists());
+        for csv in ["sensors.csv", "front.csv", "diagnostics.csv"] {
+            let part = std::fs::read_to_string(b.join(csv)).unwrap();
+            let full = std::fs::read_to_string(env.path("a/run").join(csv)).unwrap();
+            assert_eq!(
+                part.lines().count(),
+                8,
+                "{scheme} {csv}: header + 7 records"
+            );
+            assert!(full.starts_with(&part), "{scheme} {csv}: not a prefix");
+        }
+        let o = env.run(&["freeze", "--resume", "b/run", "--stop-after", "15"]);
+        assert_eq!(code(&o), 130, "{scheme}: {}", stderr(&o));
+        let o = env.run(&["freeze", "--resume", "b/run"]);
+        assert_eq!(code(&o), 0, "{scheme}: {}", stderr(&o));
+        assert!(!b.join("INCOMPLETE").exists() && !b.join("checkpoint.bin").exists());
+        let (ta, tb) = (tree(&env.path("a/run")), tree(&b));
+        assert_eq!(
+            ta.keys().collect::<Vec<_>>(),
+            tb.keys().collect::<Vec<_>>(),
+            "{scheme}: the same files"
+        );
+        assert!(ta.len() > 12, "{scheme}: {:?}", ta.keys());
+        for (name, bytes) in &ta {
+            assert!(
+                *bytes == tb[name],
+                "{scheme}: {} differs after resuming",
+                name.display()
+            );
+        }
+    }
+}
+
+/// Checkpoints at every step (`output.checkpoint_min` tiny) do not change the run, and the
+/// finished directory keeps neither the checkpoint nor the marker.
+#[test]
+fn periodic_checkpoints_leave_the_results_unchanged() {
+    let env = Env::new();
+    let o = freeze(&env, "adaptive", "a", &["--set", "output.checkpoint_min=0"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let o = freeze(
+        &env,
+        "adaptive",
+        "b",
+        &["--set", "output.checkpoint_min=1e-9"],
+    );
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("checkpoint(s) written into b"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!env.path("b/checkpoint.bin").exists() && !env.path("b/INCOMPLETE").exists());
+    let (ta, tb) = (tree(&env.path("a")), tree(&env.path("b")));
+    for (name, bytes) in &ta {
+        if name != Path::new("scene.toml") {
+            assert!(*bytes == tb[name], "{} differs", name.display());
+        }
+    }
+    // checkpoint_min is validated like every scene value
+    let o = freeze(
+        &env,
+        "adaptive",
+        "c",
+        &["--set", "output.checkpoint_min=-1"],
+    );
+    assert_eq!(code(&o), 2);
+    assert!(
+        stderr(&o).contains("output.checkpoint_min") && stderr(&o).contains("≥ 0"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!env.path("c").exists());
+}
+
+/// A truncated, damaged, wrong-version or foreign checkpoint, or none, gives exit 2 and a
+/// message naming the file and what is wrong; the directory stays resumable as it was.
+#[test]
+fn bad_checkpoints_exit_2_naming_the_file() {
+    let env = Env::new();
+    let o = freeze(&env, "adaptive", "run", &["--stop-after", "3"]);
+    assert_eq!(code(&o), 130, "{}", stderr(&o));
+    let ck = env.path("run/checkpoint.bin");
+    let good = std::fs::read(&ck).unwrap();
+    // another run (another cold end) to take a foreign checkpoint from
+    let o = freeze(
+        &env,
+        "adaptive",
+        "other",
+        &[
+            "--stop-after",
+            "3",
+            "--set",
+            "plates.top.temperature_c=-9.0",
+        ],
+    );
+    assert_eq!(code(&o), 130, "{}", stderr(&o));
+    let foreign = std::fs::read(env.path("other/checkpoint.bin")).unwrap();
+    let mut version = good.clone();
+    version[16] = 99;
+    let mut flipped = good.clone();
+    flipped[100] ^= 0x10;
+    let cases: [(&str, Vec<u8>, &str); 5] = [
+        ("truncated", good[..good.len() / 2].to_vec(), "is truncated"),
+        ("version", version, "checkpoint schema version 99"),
+        ("damaged", flipped, "checksum does not match"),
+        ("not one", b"[time]\n".to_vec(), "not a FrostDEM checkpoint"),
+        ("foreign", foreign, "was written by another run"),
+    ];
+    for (name, bytes, needle) in cases {
+        std::fs::write(&ck, &bytes).unwrap();
+        let o = env.run(&["freeze", "--resume", "run"]);
+        assert_eq!(code(&o), 2, "{name}: {}", stderr(&o));
+        let e = stderr(&o);
+        assert!(
+            e.contains("run/checkpoint.bin") && e.contains(needle),
+            "{name}: {e}"
+        );
+        assert!(env.path("run/INCOMPLETE").is_file(), "{name}");
+        assert!(!env.path("run/summary.json").exists(), "{name}");
+    }
+    std::fs::write(&ck, &good).unwrap();
+    let o = env.run(&["freeze", "--resume", "run"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    // a finished run, and a directory without a checkpoint
+    let o = env.run(&["freeze", "--resume", "run"]);
+    assert_eq!(code(&o), 2);
+    assert!(stderr(&o).contains("nothing to resume"), "{}", stderr(&o));
+    let o = env.run(&["freeze", "--resume", "nowhere"]);
+    assert_eq!(code(&o), 2);
+    assert!(
+        stderr(&o).contains("nowhere") && stderr(&o).contains("has no checkpoint.bin"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+/// A sweep whose runs were stopped part-way (each with a checkpoint, no run.json) resumes
+/// every one from its checkpoint and ends with the results of a sweep that never stopped;
+/// each run directory has the run's figures, as `freeze` draws them.
+#[test]
+fn a_sweep_resumes_stopped_runs_from_their_checkpoints() {
+    let env = Env::new();
+    let base = repo()
+        .join("fixtures/scenes/sweep-tiny.toml")
+        .canonicalize()
+        .unwrap();
+    let file = env.write(
+        "sw.toml",
+        &format!(
+            "scene = {:?}\nplot = [\"front_end_m\"]\n[set]\ntime.duration_min = 40.0\n\
+             [[param]]\nkey = \"plates.top.temperature_c\"\nlinear = {{ from = -10.0, to = -5.0, count = 3 }}\n",
+            base.display()
+        ),
+    );
+    let file = file.to_str().unwrap();
+    let o = env.run(&["sweep", file, "--out", "a", "--jobs", "2"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let o = env.run(&[
+        "sweep",
+        file,
+        "--out",
+        "b",
+        "--jobs",
+        "2",
+        "--stop-after",
+        "4",
+    ]);
+    assert_eq!(code(&o), 130, "{}", stderr(&o));
+    assert!(stderr(&o).contains("3 unfinished run(s)"), "{}", stderr(&o));
+    let runs: Vec<PathBuf> = std::fs::read_dir(env.path("b/runs"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert_eq!(runs.len(), 3);
+    for r in &runs {
+        assert!(r.join("checkpoint.bin").is_file(), "{}", r.display());
+        assert!(!r.join("run.json").exists(), "{}", r.display());
+    }
+    let o = env.run(&["sweep", file, "--out", "b", "--jobs", "2"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    assert_eq!(
+        stderr(&o)
+            .matches("resumed from its checkpoint at t = ")
+            .count(),
+        3,
+        "{}",
+        stderr(&o)
+    );
+    for r in &runs {
+        let id = r.file_name().unwrap();
+        let a = env.path("a/runs").join(id);
+        for f in [
+            "sensors.csv",
+            "front.csv",
+            "diagnostics.csv",
+            "water_profile.csv",
+            "plots/sensors.svg",
+        ] {
+            assert!(
+                std::fs::read(a.join(f)).unwrap() == std::fs::read(r.join(f)).unwrap(),
+                "{}: {f} differs",
+                r.display()
+            );
+        }
+        assert!(!r.join("checkpoint.bin").exists() && r.join("plots/front.png").is_file());
+    }
+    // results.csv: equal but for the wall times
+    let strip = |d: &str| -> Vec<String> {
+        let mut rd = csv::Reader::from_path(env.path(d).join("results.csv")).unwrap();
+        let h: Vec<String> = rd.headers().unwrap().iter().map(str::to_string).collect();
+        rd.records()
+            .map(|r| {
+                r.unwrap()
+                    .iter()
+                    .zip(&h)
+                    .filter(|(_, h)| !h.contains("wall_time"))
+                    .map(|(c, _)| c.to_string())
+                    .collect::<Vec<_>>()
+                    .join(",")
+            })
+            .collect()
+    };
+    assert_eq!(strip("a"), strip("b"));
+    // --no-plots: no per-run figures
+    let o = env.run(&["sweep", file, "--out", "c", "--no-plots"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    for e in std::fs::read_dir(env.path("c/runs")).unwrap() {
+        assert!(!e.unwrap().path().join("plots").exists());
+    }
+}
