@@ -313,3 +313,87 @@ fn a_sweep_resumes_stopped_runs_from_their_checkpoints() {
         assert!(!e.unwrap().path().join("plots").exists());
     }
 }
+
+/// Ctrl-C (a real SIGINT) during a sweep: every run in progress writes its checkpoint, the
+/// sweep exits 130 saying how to resume, and the next invocation resumes the runs from there.
+#[test]
+fn ctrl_c_during_a_sweep_checkpoints_the_running_runs() {
+    use std::process::Stdio;
+    let env = Env::new();
+    let base = repo()
+        .join("fixtures/scenes/sweep-tiny.toml")
+        .canonicalize()
+        .unwrap();
+    // two long explicit runs (far longer than the test waits)
+    let file = env.write(
+        "long.toml",
+        &format!(
+            "scene = {:?}\nplot = [\"front_end_m\"]\n[set]\ntime.scheme = \"explicit\"\ntime.dt_s = 0.5\n\
+             time.duration_min = 24000.0\noutput.snapshot_min = []\n\
+             [[param]]\nkey = \"plates.top.temperature_c\"\nvalues = [-10.0, -5.0]\n",
+            base.display()
+        ),
+    );
+    let file = file.to_str().unwrap();
+    let child = env
+        .command(&["sweep", file, "--out", "s", "--jobs", "2", "--no-plots"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // wait until both runs have made records
+    let started = std::time::Instant::now();
+    let running = || -> usize {
+        std::fs::read_dir(env.path("s/runs")).map_or(0, |d| {
+            d.filter(|e| {
+                let p = e.as_ref().unwrap().path().join("sensors.csv");
+                std::fs::read_to_string(p).is_ok_and(|t| t.lines().count() >= 2)
+            })
+            .count()
+        })
+    };
+    let mut child = child;
+    while running() < 2 {
+        if let Some(status) = child.try_wait().unwrap() {
+            let mut e = String::new();
+            std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut e).unwrap();
+            panic!("the sweep ended ({status}) before it could be interrupted: {e}");
+        }
+        assert!(started.elapsed().as_secs() < 60, "the runs did not start");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    // SAFETY: signalling our own child process.
+    unsafe {
+        libc::kill(child.id() as libc::pid_t, libc::SIGINT);
+    }
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(code(&o), 130, "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("2 unfinished run(s) wrote a checkpoint"),
+        "{}",
+        stderr(&o)
+    );
+    for e in std::fs::read_dir(env.path("s/runs")).unwrap() {
+        let r = e.unwrap().path();
+        assert!(r.join("checkpoint.bin").is_file() && r.join("INCOMPLETE").is_file());
+        assert!(!r.join("run.json").exists());
+    }
+    // resumed (and stopped again after its first step)
+    let o = env.run(&[
+        "sweep",
+        file,
+        "--out",
+        "s",
+        "--jobs",
+        "2",
+        "--stop-after",
+        "1",
+    ]);
+    assert_eq!(code(&o), 130, "{}", stderr(&o));
+    assert_eq!(
+        stderr(&o).matches("resumed from its checkpoint").count(),
+        2,
+        "{}",
+        stderr(&o)
+    );
+}

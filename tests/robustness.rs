@@ -185,7 +185,14 @@ fn ctrl_c_writes_a_checkpoint_and_exits_130() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    std::thread::sleep(std::time::Duration::from_millis(1500));
+    // once the run has made a record (it is then running, and takes hours)
+    let started = std::time::Instant::now();
+    while !std::fs::read_to_string(env.path("run/sensors.csv"))
+        .is_ok_and(|t| t.lines().count() >= 2)
+    {
+        assert!(started.elapsed().as_secs() < 60, "the run made no record");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
     // SAFETY: signalling our own child process.
     unsafe {
         libc::kill(child.id() as libc::pid_t, libc::SIGINT);

@@ -312,6 +312,18 @@ pub fn freeze(a: FreezeArgs, v: Verbosity) -> Result<()> {
     let saved = output::saved_scene(&scene);
     let identity = checkpointing::identity(&saved, &packing_path)?;
     let how = resume_command(&a.out);
+    if a.out
+        .join(frostdem_thermohydro::checkpoint::FILE_NAME)
+        .is_file()
+    {
+        log(
+            v,
+            format!(
+                "freeze: {} held an unfinished run with a checkpoint; starting a new run there (`--resume` continues one instead)",
+                a.out.display()
+            ),
+        );
+    }
     checkpointing::begin(&a.out, &saved, Start::Fresh, &how)?;
     let result = run_checkpointed(&a.out, &mut sim, &identity, &how, a.stop_after, "freeze", v)?;
     write_run_and_figures(&a.out, &scene, &result, &sim, !a.no_plots)?;

@@ -40,11 +40,16 @@ Writes (into --out, all or nothing):
   plots/                   sensors, front, water-profile, temperature-profile (.svg, .png);
                            not with --no-plots
 Heights: height_m is above the sample's bottom face, z_m is absolute (packing, ParaView).
+While it runs, --out holds INCOMPLETE (the marker), scene.toml, sensors.csv, front.csv and
+diagnostics.csv (flushed at every record) and checkpoint.bin (every output.checkpoint_min
+minutes of wall clock, default 5, and on Ctrl-C, which then exits with 130); the finished run
+replaces the directory whole. `--resume DIR` continues an unfinished run from its checkpoint.
 
 Examples:
   frostdem scene --default > my.toml && frostdem freeze --scene my.toml --out run
   frostdem freeze --scene my.toml --packing packing.json --scheme bdf2 --dt 300
-  frostdem freeze --scene my.toml --set plates.top.temperature_c=-10 --no-plots";
+  frostdem freeze --scene my.toml --set plates.top.temperature_c=-10 --no-plots
+  frostdem freeze --resume run";
 
 /// `frostdem plot`.
 pub const PLOT: &str = "\
@@ -107,7 +112,9 @@ Examples:
 /// `frostdem sweep`.
 pub const SWEEP: &str = "\
 Writes (into --out): sweep.json (the run list), runs/<hash>/ (one run directory each, as
-`freeze` writes without plots), results.csv, plots/.
+`freeze` writes, with its plots/ unless --no-plots, and run.json last), results.csv, plots/.
+An unfinished run keeps its series, INCOMPLETE and checkpoint.bin (every
+output.checkpoint_min of wall clock and on Ctrl-C); the same command resumes it from there.
 
 Examples:
   frostdem sweep fixtures/sweep-tiny.toml --jobs 2

@@ -25,6 +25,10 @@
 //!
 //! The directory is written all or nothing ([`write_run`]: a hidden staging directory beside
 //! it, renamed into place at the end), so a reader that finds it finds every file of one run.
+//! While a run runs (`frostdem freeze`, `sweep`), its directory holds [`INCOMPLETE_FILE`], the
+//! saved `scene.toml`, the series so far ([`SeriesFiles`]: `sensors.csv`, `front.csv`,
+//! `diagnostics.csv`, flushed at every record) and the checkpoint (`checkpoint.bin`,
+//! [`crate::checkpoint`]); the finished run's directory replaces it whole.
 
 mod vtk;
 pub use vtk::{VtkArray, VtkCells, snapshot_name, write_packing_vtk, write_vtk, write_vtp_binary};
