@@ -397,3 +397,19 @@ fn ctrl_c_during_a_sweep_checkpoints_the_running_runs() {
         stderr(&o)
     );
 }
+
+/// A run that fails before its first checkpoint (here: explicit, strict, a step above the
+/// stability limit) leaves no output directory, as any other error.
+#[test]
+fn a_run_failing_before_any_checkpoint_leaves_no_output() {
+    let env = Env::new();
+    let o = freeze(
+        &env,
+        "explicit",
+        "run",
+        &["--dt", "240", "--set", "time.strict=true"],
+    );
+    assert_eq!(code(&o), 2, "{}", stderr(&o));
+    assert!(stderr(&o).contains("stability limit"), "{}", stderr(&o));
+    assert!(!env.path("run").exists());
+}

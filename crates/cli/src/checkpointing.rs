@@ -125,6 +125,17 @@ fn write_marker(dir: &Path, how: &str, checkpoint_s: Option<f64>) -> Result<(), 
     })
 }
 
+/// Rewrites the `INCOMPLETE` marker of `dir` for a run that failed (a solver error): its
+/// series up to the failure stay for diagnosis; running it again starts from t = 0.
+pub fn mark_failed(dir: &Path, error: &anyhow::Error) {
+    let text = format!(
+        "This run FAILED and has NOT finished: this directory holds its series up to the failure, not its results.\n\
+         sensors.csv, front.csv and diagnostics.csv hold the records made before it.\n\
+         error: {error:#}\n"
+    );
+    let _ = frostdem_format::write_atomic(&dir.join(INCOMPLETE_FILE), text.as_bytes());
+}
+
 /// The observer of a run writing into its directory: series at every record, checkpoints
 /// every `output.checkpoint_min` of wall clock, on Ctrl-C and after `stop_after` records.
 pub struct DirObserver {

@@ -198,9 +198,13 @@ pub(crate) fn run_observed_with_progress(
 
 /// Runs `sim` writing its series and checkpoints into `dir` (already begun with
 /// [`checkpointing::begin`]); a stop (Ctrl-C, `--stop-after`) becomes
-/// [`checkpointing::Interrupted`] saying how to resume (`how`).
+/// [`checkpointing::Interrupted`] saying how to resume (`how`). A run that fails (a solver
+/// error) before any checkpoint of a fresh start removes `dir` (no partial output); one with a
+/// checkpoint (a long run, or a resumed one) keeps its series for diagnosis, marked failed.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn run_checkpointed(
     dir: &Path,
+    resumed: bool,
     sim: &mut Simulation,
     identity: &str,
     how: &str,
@@ -212,7 +216,18 @@ pub(crate) fn run_checkpointed(
     let z0 = sim.model.net.z_bottom;
     let scene = sim.scene.clone();
     let mut obs = checkpointing::DirObserver::new(dir, &scene, z0, how, stop_after);
-    let outcome = run_observed_with_progress(None, sim, label, v, Some(&mut obs), identity)?;
+    let outcome = match run_observed_with_progress(None, sim, label, v, Some(&mut obs), identity) {
+        Ok(o) => o,
+        Err(e) => {
+            if obs.written.0 == 0 && !resumed {
+                // nothing to resume from: no partial output, as for any other error
+                let _ = std::fs::remove_dir_all(dir);
+            } else {
+                checkpointing::mark_failed(dir, &e);
+            }
+            return Err(e);
+        }
+    };
     let (n, bytes, secs) = obs.written;
     if n > 0 {
         log(
@@ -325,7 +340,16 @@ pub fn freeze(a: FreezeArgs, v: Verbosity) -> Result<()> {
         );
     }
     checkpointing::begin(&a.out, &saved, Start::Fresh, &how)?;
-    let result = run_checkpointed(&a.out, &mut sim, &identity, &how, a.stop_after, "freeze", v)?;
+    let result = run_checkpointed(
+        &a.out,
+        false,
+        &mut sim,
+        &identity,
+        &how,
+        a.stop_after,
+        "freeze",
+        v,
+    )?;
     write_run_and_figures(&a.out, &scene, &result, &sim, !a.no_plots)?;
     log(v, format!("results in {}", a.out.display()));
     println!("{}", serde_json::to_string_pretty(&headline(&result))?);
@@ -374,7 +398,16 @@ fn freeze_resume(dir: &Path, a: &FreezeArgs, v: Verbosity) -> Result<()> {
     );
     let how = resume_command(dir);
     checkpointing::begin(dir, &scene, Start::Resumed, &how)?;
-    let result = run_checkpointed(dir, &mut sim, &identity, &how, a.stop_after, "freeze", v)?;
+    let result = run_checkpointed(
+        dir,
+        true,
+        &mut sim,
+        &identity,
+        &how,
+        a.stop_after,
+        "freeze",
+        v,
+    )?;
     write_run_and_figures(dir, &scene, &result, &sim, !a.no_plots)?;
     log(v, format!("results in {}", dir.display()));
     println!("{}", serde_json::to_string_pretty(&headline(&result))?);

@@ -741,7 +741,14 @@ fn execute(
         let _active = checkpointing::ActiveGuard::new();
         let z0 = sim.model.net.z_bottom;
         let mut obs = checkpointing::DirObserver::new(rd, scene, z0, &how, a.stop_after);
-        let outcome = pool.install(|| sim.run_observed(&mut obs, &identity))?;
+        let outcome = match pool.install(|| sim.run_observed(&mut obs, &identity)) {
+            Ok(o) => o,
+            Err(e) => {
+                let e = anyhow::Error::from(e);
+                checkpointing::mark_failed(rd, &e);
+                return Err(e);
+            }
+        };
         let result = match outcome {
             RunOutcome::Finished(r) => r,
             RunOutcome::Stopped { time_s } => {
