@@ -83,6 +83,13 @@ fn a_stopped_and_resumed_run_is_bit_identical_to_an_uninterrupted_one() {
         let b = env.path("b/run");
         assert!(b.join("INCOMPLETE").is_file() && b.join("checkpoint.bin").is_file());
         assert!(!b.join("summary.json").exists() && !b.join("run.pvd").exists());
+        let marker = std::fs::read_to_string(b.join("INCOMPLETE")).unwrap();
+        assert!(
+            marker.contains("has NOT finished")
+                && marker.contains("checkpoint.bin holds the run's whole state at t = ")
+                && marker.contains("`frostdem freeze --resume b/run`"),
+            "{marker}"
+        );
         for csv in ["sensors.csv", "front.csv", "diagnostics.csv"] {
             let part = std::fs::read_to_string(b.join(csv)).unwrap();
             let full = std::fs::read_to_string(env.path("a/run").join(csv)).unwrap();
@@ -95,6 +102,16 @@ fn a_stopped_and_resumed_run_is_bit_identical_to_an_uninterrupted_one() {
         }
         let o = env.run(&["freeze", "--resume", "b/run", "--stop-after", "15"]);
         assert_eq!(code(&o), 130, "{scheme}: {}", stderr(&o));
+        let marker = std::fs::read_to_string(b.join("INCOMPLETE")).unwrap();
+        assert!(marker.contains("whole state at t = "), "{scheme}: {marker}");
+        assert_eq!(
+            std::fs::read_to_string(b.join("sensors.csv"))
+                .unwrap()
+                .lines()
+                .count(),
+            16,
+            "{scheme}: header + 15 records after the second stop"
+        );
         let o = env.run(&["freeze", "--resume", "b/run"]);
         assert_eq!(code(&o), 0, "{scheme}: {}", stderr(&o));
         assert!(!b.join("INCOMPLETE").exists() && !b.join("checkpoint.bin").exists());

@@ -88,8 +88,15 @@ pub enum Start {
 }
 
 /// Makes `dir` the directory of a running run: emptied (a fresh start) or kept (a resumed
-/// one), with `scene.toml` (the saved scene) and the `INCOMPLETE` marker.
-pub fn begin(dir: &Path, saved: &Scene, start: Start, how: &str) -> Result<()> {
+/// one, whose checkpoint is at `checkpoint_s` [s]), with `scene.toml` (the saved scene) and the
+/// `INCOMPLETE` marker.
+pub fn begin(
+    dir: &Path,
+    saved: &Scene,
+    start: Start,
+    checkpoint_s: Option<f64>,
+    how: &str,
+) -> Result<()> {
     if start == Start::Fresh {
         output::clear_run_dir(dir).context("--out")?;
     } else {
@@ -98,7 +105,7 @@ pub fn begin(dir: &Path, saved: &Scene, start: Start, how: &str) -> Result<()> {
     let p = dir.join("scene.toml");
     frostdem_format::write_atomic(&p, saved.to_documented_toml().as_bytes())
         .with_context(|| format!("{}: cannot write", p.display()))?;
-    write_marker(dir, how, None).map_err(anyhow::Error::from)
+    write_marker(dir, how, checkpoint_s).map_err(anyhow::Error::from)
 }
 
 /// Writes the `INCOMPLETE` marker of `dir` (with the checkpoint's time [s], if any).

@@ -339,7 +339,7 @@ pub fn freeze(a: FreezeArgs, v: Verbosity) -> Result<()> {
             ),
         );
     }
-    checkpointing::begin(&a.out, &saved, Start::Fresh, &how)?;
+    checkpointing::begin(&a.out, &saved, Start::Fresh, None, &how)?;
     let result = run_checkpointed(
         &a.out,
         false,
@@ -397,7 +397,7 @@ fn freeze_resume(dir: &Path, a: &FreezeArgs, v: Verbosity) -> Result<()> {
         ),
     );
     let how = resume_command(dir);
-    checkpointing::begin(dir, &scene, Start::Resumed, &how)?;
+    checkpointing::begin(dir, &scene, Start::Resumed, Some(t), &how)?;
     let result = run_checkpointed(
         dir,
         true,

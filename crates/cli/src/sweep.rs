@@ -708,10 +708,12 @@ fn execute(
         let how = "the same `frostdem sweep` command".to_string();
         let ck = rd.join(frostdem_thermohydro::checkpoint::FILE_NAME);
         let mut start = Start::Fresh;
+        let mut resumed_at = None;
         if ck.is_file() && !rd.join("run.json").exists() {
             match sim.resume(&ck, &identity) {
                 Ok(t) => {
                     start = Start::Resumed;
+                    resumed_at = Some(t);
                     log(
                         v,
                         format!(
@@ -733,7 +735,7 @@ fn execute(
         }
         // a failed run's record goes when it is run again
         let _ = std::fs::remove_file(rd.join("run.json"));
-        checkpointing::begin(rd, &saved, start, &how)?;
+        checkpointing::begin(rd, &saved, start, resumed_at, &how)?;
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(a.threads_per_run.max(1))
             .build()

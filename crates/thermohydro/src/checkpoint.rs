@@ -379,7 +379,7 @@ pub fn check_image<'a>(path: &Path, bytes: &'a [u8]) -> Result<&'a [u8], SolverE
     Ok(p)
 }
 
-/// Reads and checks the checkpoint file `path`; returns its bytes (see [`check_image`]).
+/// Reads the checkpoint file `path` (check it with [`check_image`]).
 pub fn read_image(path: &Path) -> Result<Vec<u8>, SolverError> {
     std::fs::read(path).map_err(|source| SolverError::Io {
         path: path.to_path_buf(),

@@ -247,8 +247,10 @@ impl Simulation {
             }
             let control = obs.after_step(self.state.time_s);
             if control != Control::Continue {
-                let wall = lp.wall_s + start.elapsed().as_secs_f64();
-                let image = self.checkpoint_image(&lp, wall, identity);
+                let before = lp.wall_s;
+                lp.wall_s += start.elapsed().as_secs_f64();
+                let image = self.checkpoint_image(&lp, identity);
+                lp.wall_s = before;
                 obs.save_checkpoint(&image, self.state.time_s)?;
                 if control == Control::Stop {
                     return Ok(RunOutcome::Stopped {
@@ -340,17 +342,13 @@ impl Simulation {
     }
 
     /// The checkpoint file image of the run at this step: identity, a description of the
-    /// model, the state, the stepper, the run loop.
-    fn checkpoint_image(&self, lp: &LoopState, wall_s: f64, identity: &str) -> Vec<u8> {
+    /// model, the state, the stepper, the run loop (its `wall_s` the wall time so far).
+    fn checkpoint_image(&self, lp: &LoopState, identity: &str) -> Vec<u8> {
         let mut e = crate::checkpoint::payload(identity);
         self.model.net.n.put(&mut e);
         self.scene.time.scheme.name().to_string().put(&mut e);
         self.state.put(&mut e);
         self.stepper.put_checkpoint(&mut e);
-        let lp = LoopState {
-            wall_s,
-            ..lp.clone()
-        };
         lp.put(&mut e);
         crate::checkpoint::file_image(&e)
     }
