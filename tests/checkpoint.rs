@@ -430,3 +430,77 @@ fn a_run_failing_before_any_checkpoint_leaves_no_output() {
     assert!(stderr(&o).contains("stability limit"), "{}", stderr(&o));
     assert!(!env.path("run").exists());
 }
+
+/// SIGKILL during a sweep (no chance to write anything more): the runs resume from their last
+/// periodic checkpoint (here one per step, `output.checkpoint_min` tiny), which the atomic write
+/// leaves whole whenever the kill lands.
+#[test]
+fn a_killed_sweep_resumes_from_the_last_periodic_checkpoint() {
+    use std::process::Stdio;
+    let env = Env::new();
+    let base = repo()
+        .join("fixtures/scenes/sweep-tiny.toml")
+        .canonicalize()
+        .unwrap();
+    let file = env.write(
+        "long.toml",
+        &format!(
+            "scene = {:?}\nplot = [\"front_end_m\"]\n[set]\ntime.scheme = \"explicit\"\ntime.dt_s = 0.5\n\
+             time.duration_min = 24000.0\noutput.snapshot_min = []\noutput.checkpoint_min = 1e-9\n\
+             [[param]]\nkey = \"plates.top.temperature_c\"\nvalues = [-10.0, -5.0]\n",
+            base.display()
+        ),
+    );
+    let file = file.to_str().unwrap();
+    let mut child = env
+        .command(&["sweep", file, "--out", "s", "--jobs", "2", "--no-plots"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let started = std::time::Instant::now();
+    let checkpoints = || -> usize {
+        std::fs::read_dir(env.path("s/runs")).map_or(0, |d| {
+            d.filter(|e| e.as_ref().unwrap().path().join("checkpoint.bin").is_file())
+                .count()
+        })
+    };
+    while checkpoints() < 2 {
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the sweep ended before it was killed"
+        );
+        assert!(started.elapsed().as_secs() < 60, "no checkpoints");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(200));
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    let o = env.run(&[
+        "sweep",
+        file,
+        "--out",
+        "s",
+        "--jobs",
+        "2",
+        "--stop-after",
+        "1",
+    ]);
+    assert_eq!(code(&o), 130, "{}", stderr(&o));
+    assert_eq!(
+        stderr(&o).matches("resumed from its checkpoint").count(),
+        2,
+        "{}",
+        stderr(&o)
+    );
+    // the killed writer's temporary files are gone from the resumed runs' directories
+    for e in std::fs::read_dir(env.path("s/runs")).unwrap() {
+        let r = e.unwrap().path();
+        let tmp: Vec<String> = std::fs::read_dir(&r)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .filter(|n| n.ends_with(".tmp"))
+            .collect();
+        assert!(tmp.is_empty(), "{}: {tmp:?}", r.display());
+    }
+}

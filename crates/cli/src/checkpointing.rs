@@ -101,11 +101,33 @@ pub fn begin(
         output::clear_run_dir(dir).context("--out")?;
     } else {
         std::fs::create_dir_all(dir).with_context(|| format!("{}", dir.display()))?;
+        remove_stale_temp_files(dir);
     }
     let p = dir.join("scene.toml");
     frostdem_format::write_atomic(&p, saved.to_documented_toml().as_bytes())
         .with_context(|| format!("{}: cannot write", p.display()))?;
     write_marker(dir, how, checkpoint_s).map_err(anyhow::Error::from)
+}
+
+/// Removes the temporary files (`.NAME.PID.NANOS.tmp`, `frostdem_format::write_atomic`) that a
+/// killed writer left in `dir`, those whose process no longer runs.
+fn remove_stale_temp_files(dir: &Path) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let n = entry.file_name().to_string_lossy().into_owned();
+        let Some(rest) = n.strip_prefix('.').and_then(|r| r.strip_suffix(".tmp")) else {
+            continue;
+        };
+        let parts: Vec<&str> = rest.rsplitn(3, '.').collect();
+        if let [_, pid, _] = parts[..]
+            && pid.bytes().all(|b| b.is_ascii_digit())
+            && !Path::new("/proc").join(pid).exists()
+        {
+            let _ = std::fs::remove_file(entry.path());
+        }
+    }
 }
 
 /// Writes the `INCOMPLETE` marker of `dir` (with the checkpoint's time [s], if any).
