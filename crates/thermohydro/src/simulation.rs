@@ -73,7 +73,7 @@ pub struct RunResult {
     pub energy_residual_j: f64,
     /// Final relative water residual |M − M0|/M0 (0 without water state).
     pub water_residual_rel: f64,
-    /// Wall time of the stepping loop [s].
+    /// Wall time of the stepping loop [s] (a resumed run: the sum over its segments).
     pub wall_time_s: f64,
     /// Step statistics.
     pub stats: StepStats,
