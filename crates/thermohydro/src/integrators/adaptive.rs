@@ -762,6 +762,7 @@ impl StepCoefficients {
     }
 }
 
+mod checkpoint;
 mod elements;
 mod newton;
 
