@@ -365,9 +365,9 @@ pub struct TimeParams {
     /// Adaptive: smallest step [s]; a state that needs smaller steps stops with an error;
     /// default 1e-6.
     pub dt_min_s: f64,
-    /// Adaptive: largest step [s]; default 1800 (on the paper's −7 °C scene, 3600 let the
-    /// late, nearly steady steps reach sizes where Newton failed 17 times in 40 h, 1800 three
-    /// times, with 14 % fewer Newton iterations in all).
+    /// Adaptive: largest step [s]; default 3600 (on the paper's −7 °C scene over 40 h, 3600
+    /// against 1800: 201 against 225 steps and 11 % fewer FGMRES iterations for the same
+    /// answer; 7200 saved nothing more; docs/solver.md "Adaptive").
     pub dt_max_s: f64,
     /// Adaptive: relative residual tolerance of the FGMRES solve of each Newton correction [-];
     /// default 1e-2 (an inexact Newton correction: 1e-2 against 1e-3 took 21 % less time on the
@@ -441,7 +441,7 @@ impl Default for TimeParams {
             atol_water: 1e-4,
             dt_initial_s: 1.0,
             dt_min_s: 1e-6,
-            dt_max_s: 1800.0,
+            dt_max_s: 3600.0,
             linear_tol: 1e-2,
             duration_h: None,
             duration_min: None,
