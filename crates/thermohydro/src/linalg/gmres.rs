@@ -6,8 +6,6 @@
 //! rotations for the least-squares problem, restart after m directions. Converged when
 //! ‖b − A x‖₂ ≤ tol ‖b‖₂.
 
-use super::join2;
-
 /// An operator and its preconditioner, both applied in place on flat vectors.
 pub trait Operator {
     /// Number of unknowns.
@@ -104,43 +102,9 @@ impl GmresWork {
     }
 }
 
-/// Vectors at least this long have their dot products and updates split in two halves, run on
-/// two threads when rayon has them (the halves are summed in the same order on one thread, so
-/// the result does not depend on the thread count).
-pub const SPLIT_MIN_LEN: usize = 8192;
-
 #[inline]
-fn dot_serial(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
-}
-
-/// a · b (two halves for long vectors, see [`SPLIT_MIN_LEN`]).
 fn dot(a: &[f64], b: &[f64]) -> f64 {
-    if a.len() < SPLIT_MIN_LEN {
-        return dot_serial(a, b);
-    }
-    let h = a.len() / 2;
-    let (mut s0, mut s1) = (0.0, 0.0);
-    join2(
-        || s0 = dot_serial(&a[..h], &b[..h]),
-        || s1 = dot_serial(&a[h..], &b[h..]),
-    );
-    s0 + s1
-}
-
-/// y += α x (two halves for long vectors).
-fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
-    let body = |x: &[f64], y: &mut [f64]| {
-        for (yv, xv) in y.iter_mut().zip(x) {
-            *yv += alpha * xv;
-        }
-    };
-    if y.len() < SPLIT_MIN_LEN {
-        return body(x, y);
-    }
-    let h = y.len() / 2;
-    let (y0, y1) = y.split_at_mut(h);
-    join2(|| body(&x[..h], y0), || body(&x[h..], y1));
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
 /// Solves A x = b by right-preconditioned restarted FGMRES, starting from and overwriting `x`.
@@ -204,7 +168,10 @@ pub fn gmres_in_place<A: Operator>(
             for i in 0..=k {
                 let hik = dot(&wk.w, &wk.v[i]);
                 wk.h[hix(i, k)] = hik;
-                axpy(-hik, &wk.v[i], &mut wk.w);
+                let vi = &wk.v[i];
+                for (wv, vv) in wk.w.iter_mut().zip(vi) {
+                    *wv -= hik * vv;
+                }
             }
             let hk1 = dot(&wk.w, &wk.w).sqrt();
             wk.h[hix(k + 1, k)] = hk1;
@@ -254,7 +221,10 @@ pub fn gmres_in_place<A: Operator>(
             wk.y[i] = if d != 0.0 { s / d } else { 0.0 };
         }
         for j in 0..k {
-            axpy(wk.y[j], &wk.z[j], x);
+            let yj = wk.y[j];
+            for (xv, zv) in x.iter_mut().zip(&wk.z[j]) {
+                *xv += yj * zv;
+            }
         }
         if res <= params.tol {
             // the recurrence's estimate; the true residual is checked at the loop head
