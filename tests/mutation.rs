@@ -10,110 +10,12 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+#[path = "support/mutate.rs"]
+mod mutate;
+use mutate::{Rng, mutate, numbers};
+
 fn fixtures() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../fixtures")
-}
-
-/// xorshift64*: a small deterministic generator.
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        self.0.wrapping_mul(0x2545_F491_4F6C_DD1D)
-    }
-    fn below(&mut self, n: usize) -> usize {
-        (self.next() % n.max(1) as u64) as usize
-    }
-}
-
-const EXTREMES: [&str; 16] = [
-    "0",
-    "-0",
-    "1e308",
-    "-1e308",
-    "1e-300",
-    "-1e-300",
-    "nan",
-    "inf",
-    "-inf",
-    "4294967296",
-    "-1",
-    "1e20",
-    "[]",
-    "[1.0, 2.0]",
-    "\"x\"",
-    "18446744073709551616",
-];
-
-/// Byte ranges of the numbers in `text`.
-fn numbers(text: &[u8]) -> Vec<(usize, usize)> {
-    let mut v = Vec::new();
-    let mut i = 0;
-    while i < text.len() {
-        let c = text[i];
-        let starts = c.is_ascii_digit()
-            || (c == b'-' && text.get(i + 1).is_some_and(|d| d.is_ascii_digit()));
-        let prev_ok = i == 0 || !(text[i - 1].is_ascii_alphanumeric() || text[i - 1] == b'_');
-        if starts && prev_ok {
-            let s = i;
-            i += 1;
-            while i < text.len() && (text[i].is_ascii_digit() || b".eE+-".contains(&text[i])) {
-                i += 1;
-            }
-            v.push((s, i));
-        } else {
-            i += 1;
-        }
-    }
-    v
-}
-
-fn mutate(rng: &mut Rng, orig: &[u8], nums: &[(usize, usize)]) -> Vec<u8> {
-    let mut b = orig.to_vec();
-    let rounds = 1 + rng.below(3);
-    for _ in 0..rounds {
-        match rng.below(6) {
-            0 => {
-                let k = rng.below(b.len());
-                b[k] ^= 1 << rng.below(8);
-            }
-            1 => {
-                let k = rng.below(b.len());
-                b.truncate(k);
-            }
-            2 => {
-                // delete a line (a TOML field) or a JSON element between commas
-                let sep = if b.contains(&b'\n') && rng.below(2) == 0 {
-                    b'\n'
-                } else {
-                    b','
-                };
-                let k = rng.below(b.len());
-                let s = b[..k].iter().rposition(|&c| c == sep).map_or(0, |p| p + 1);
-                let e = b[k..]
-                    .iter()
-                    .position(|&c| c == sep)
-                    .map_or(b.len(), |p| k + p + 1);
-                b.drain(s..e);
-            }
-            _ => {
-                // an extreme number in place of a number of the original (positions shift only
-                // after an earlier edit; then this is just another splice)
-                if let Some(&(s, e)) = nums.get(rng.below(nums.len()))
-                    && e <= b.len()
-                {
-                    let x = EXTREMES[rng.below(EXTREMES.len())];
-                    b.splice(s..e, x.bytes());
-                }
-            }
-        }
-        if b.is_empty() {
-            break;
-        }
-    }
-    b
 }
 
 fn quiet<T>(f: impl FnOnce() -> T) -> std::thread::Result<T> {

@@ -180,6 +180,38 @@ pub(crate) fn validate(p: &PackingFile, path: &Path) -> Result<(), FormatError> 
             ),
         ));
     }
+    // The cylinder the particles were cut to (by centre) holds every centre, and its top is the
+    // column's (the generator and the importer write z_max = column_height).
+    if let Some(cyl) = &c.cylinder {
+        let (lo, hi) = p
+            .particles
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), q| {
+                (lo.min(q.center[2]), hi.max(q.center[2]))
+            });
+        if cyl.z_min > lo + GEOMETRY_TOLERANCE {
+            return Err(field_err(
+                path,
+                "container.cylinder.z_min",
+                format!(
+                    "is {:e}; must be ≤ the lowest particle centre, z = {lo:e} m (the particles were cut to the cylinder by centre)",
+                    cyl.z_min
+                ),
+            ));
+        }
+        if !(cyl.z_max >= hi - GEOMETRY_TOLERANCE && cyl.z_max <= c.column_height + slack) {
+            return Err(field_err(
+                path,
+                "container.cylinder.z_max",
+                format!(
+                    "is {:e}; must be within [{hi:e}, {:e}] m: from the highest particle centre to one particle diameter above container.column_height = {:e} m",
+                    cyl.z_max,
+                    c.column_height + slack,
+                    c.column_height
+                ),
+            ));
+        }
+    }
     for (k, v) in &p.summary {
         finite(path, &format!("summary.{k}"), *v)?;
     }

@@ -84,3 +84,22 @@ fn params_hash_is_checked_on_read() {
     let e = PackingFile::from_json_slice(bad.as_bytes(), Path::new("p.json")).unwrap_err();
     assert_eq!(e.field(), Some("generator.params_hash"), "{e}");
 }
+
+/// Fuzz campaign finding (issue 11): the tiny fixture with `container.cylinder.z_max =
+/// 4294967296` was accepted (and `frostdem stats` then aborted allocating its profile); the
+/// cylinder must now hold the particle centres and end within one diameter of the column top.
+#[test]
+fn a_cylinder_far_above_the_column_is_refused() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/tiny-column.json");
+    let mut p = frostdem_format::read_packing(&path).unwrap();
+    let cyl = p.container.cylinder.clone().unwrap();
+    p.container.cylinder.as_mut().unwrap().z_max = 4294967296.0;
+    let e = field_of(&p);
+    assert!(e.starts_with("container.cylinder.z_max"), "{e}");
+    assert!(e.contains("column_height"), "{e}");
+    // A cylinder bottom above the lowest centre is refused too; the file's own values pass.
+    p.container.cylinder = Some(cyl);
+    p.validate(Path::new("p.json")).unwrap();
+    p.container.cylinder.as_mut().unwrap().z_min = 0.01;
+    assert!(field_of(&p).starts_with("container.cylinder.z_min"));
+}

@@ -98,6 +98,11 @@ impl Default for StatsOptions {
     }
 }
 
+/// The most slabs a height profile may have (10⁵: 1 µm slabs over a 0.1 m column); a packing or
+/// an option that would need more is refused with [`StatsError::TooManySlabs`] instead of
+/// allocating without bound.
+pub const MAX_PROFILE_SLABS: usize = 100_000;
+
 /// An error computing statistics.
 #[derive(Debug, thiserror::Error)]
 pub enum StatsError {
@@ -120,6 +125,24 @@ pub enum StatsError {
         z_min: f64,
         /// Top of the height range \[m\].
         z_max: f64,
+    },
+    /// A profile would need more than [`MAX_PROFILE_SLABS`] slabs (a height range far larger
+    /// than the slab thickness: a wrong unit or an implausible container).
+    #[error(
+        "the {profile} profile over z = [{z_min:e}, {z_max:e}] m in slabs of {thickness:e} m would need {count:e} slabs (at most {max}); check container.column_height and container.cylinder.z_min/z_max",
+        max = MAX_PROFILE_SLABS
+    )]
+    TooManySlabs {
+        /// Which profile (`solid fraction`, `network`).
+        profile: &'static str,
+        /// Bottom of the height range \[m\].
+        z_min: f64,
+        /// Top of the height range \[m\].
+        z_max: f64,
+        /// Slab thickness \[m\].
+        thickness: f64,
+        /// Slabs the range would need.
+        count: f64,
     },
     /// An option is out of range.
     #[error("option `{option}`: {message}")]
@@ -1056,13 +1079,28 @@ pub fn packing_stats(
     let thickness = opt
         .slab_thickness
         .unwrap_or((z_max - z_min) / opt.slab_count as f64);
-    let profile = solid_fraction_profile(packing, area, z_min, z_max, thickness);
     if !(opt.network_slab_thickness > 0.0 && opt.network_slab_thickness.is_finite()) {
         return Err(StatsError::InvalidOption {
             option: "network_slab_thickness",
             message: format!("must be > 0 m, got {}", opt.network_slab_thickness),
         });
     }
+    for (profile, t) in [
+        ("solid fraction", thickness),
+        ("network", opt.network_slab_thickness),
+    ] {
+        let count = (z_max - z_min) / t;
+        if !(count <= MAX_PROFILE_SLABS as f64) {
+            return Err(StatsError::TooManySlabs {
+                profile,
+                z_min,
+                z_max,
+                thickness: t,
+                count,
+            });
+        }
+    }
+    let profile = solid_fraction_profile(packing, area, z_min, z_max, thickness);
     let network_profile = network_profile(
         packing,
         z_min,

@@ -139,6 +139,19 @@ pub fn equilibrate_coupled(
     guess: f64,
 ) -> CoupledClosure {
     let dc = m.c_liq - m.c_ice_eq;
+    if w.is_nan() || theta_old.is_nan() {
+        // A NaN state is the caller's to report (finite-state checks, Newton failure); the
+        // clamps below would panic on it.
+        return CoupledClosure {
+            theta_l: f64::NAN,
+            t: f64::NAN,
+            dt_de: f64::NAN,
+            dt_dw: f64::NAN,
+            dth_de: f64::NAN,
+            dth_dw: f64::NAN,
+            iterations: 0,
+        };
+    }
     if w <= 0.0 {
         let c = m.c_dry;
         return CoupledClosure {

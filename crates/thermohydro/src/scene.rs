@@ -147,7 +147,9 @@ pub struct SoilParams {
     pub water_specific_heat: f64,
     /// Specific heat of ice c_ice [J/(kg·K)]; default 2100.
     pub ice_specific_heat: f64,
-    /// Gravitational acceleration g [m/s²]; default 9.81.
+    /// Gravitational acceleration g [m/s²]; default 9.81; allowed
+    /// [`limits::MIN_GRAVITY`, `limits::MAX_GRAVITY`] = [1e-3, 1e3] (the water solves divide the
+    /// suction by ρ_w g: g = 0 gives infinite heads).
     pub gravity: f64,
 }
 
@@ -675,6 +677,9 @@ pub mod limits {
     pub const MAX_MODULUS_PA: f64 = 1e13;
     /// Largest gravitational acceleration [m/s²].
     pub const MAX_GRAVITY: f64 = 1e3;
+    /// Smallest gravitational acceleration [m/s²]: the pressure head is ψ/(ρ_w g), infinite at
+    /// g = 0 (a NaN state, or a panic in the adaptive closure, before this bound).
+    pub const MIN_GRAVITY: f64 = 1e-3;
     /// Largest Fredlund–Xing a [kPa].
     pub const MAX_SUCTION_KPA: f64 = 1e9;
     /// Largest saturated hydraulic conductivity [m/s] (clean gravel: ≈ 1e-2).
@@ -957,7 +962,7 @@ impl Scene {
         ] {
             c.pos_max(field, x, 0.0, MAX_SPECIFIC_HEAT)?;
         }
-        c.range("soil.gravity", s.gravity, 0.0, MAX_GRAVITY)?;
+        c.range("soil.gravity", s.gravity, MIN_GRAVITY, MAX_GRAVITY)?;
         let theta0 = self.initial.water_content_pct / 100.0 * (1.0 - s.porosity) * s.solid_density
             / s.water_density;
         if theta0 > s.porosity {

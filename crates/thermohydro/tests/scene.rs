@@ -279,3 +279,16 @@ fn plates_and_sensors_outside_the_packing_are_refused() {
     s.output.fine_slice_m = 1e-300;
     assert_eq!(field(&s).0, "output.fine_slice_m");
 }
+
+/// Fuzz campaign finding (issue 11): `soil.gravity = 0` (or `-0`) was accepted; the head
+/// ψ/(ρ_w g) is then infinite: the implicit scheme failed with "θ_l = NaN" naming no field
+/// and the adaptive one panicked (exit 101). g is now refused below 1e-3 m/s², naming the field.
+#[test]
+fn zero_gravity_is_refused_naming_the_field() {
+    for g in ["0", "-0.0", "1e-300", "1e-4"] {
+        let m = refused(&format!("[soil]\ngravity = {g}\n"), "soil.gravity");
+        assert!(m.contains("0.001"), "{m}");
+    }
+    parse(&format!("{MIN}[soil]\ngravity = 1e-3\n")).unwrap();
+    parse(&format!("{MIN}[soil]\ngravity = 9.81\n")).unwrap();
+}

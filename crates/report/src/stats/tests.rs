@@ -489,3 +489,32 @@ fn network_profile_of_a_lattice() {
     };
     assert!(packing_stats("lat", &p, &bad).is_err());
 }
+
+/// Fuzz campaign finding (issue 11): a container 4.3e9 m high (`cylinder.z_max = 4294967296`
+/// in the tiny fixture) made `frostdem stats` allocate 20 TB for the network profile and abort.
+/// The profile's slab count is now bounded and the call fails with an error naming the range.
+#[test]
+fn an_absurd_height_range_is_an_error_not_an_allocation() {
+    let mut p = chain(10, 1e-3);
+    p.container.cylinder = Some(frostdem_format::Cylinder {
+        axis: [1e-3, 1e-3],
+        radius: 1e-3,
+        z_min: 0.0,
+        z_max: 4294967296.0,
+    });
+    let opt = StatsOptions {
+        z_bottom_plate: 0.002,
+        z_top_plate: Some(0.018),
+        ..StatsOptions::default()
+    };
+    match packing_stats("p", &p, &opt) {
+        Err(e @ StatsError::TooManySlabs { .. }) => {
+            let m = e.to_string();
+            assert!(m.contains("4.294967296e9") && m.contains("100000"), "{m}");
+        }
+        other => panic!("expected TooManySlabs, got {other:?}"),
+    }
+    // A 10⁵-slab range (1 km in the 1 cm network slabs) is still accepted.
+    p.container.cylinder.as_mut().unwrap().z_max = 999.0;
+    packing_stats("p", &p, &opt).unwrap();
+}

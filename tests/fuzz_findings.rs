@@ -1,0 +1,63 @@
+//! Defects the fuzz campaign found (`crates/cli/examples/fuzz_campaign.rs`, docs/stability.md),
+//! each through the real binary on the tiny fixtures: exit 2 with the field named, never a
+//! panic (101) or an abort (a signal).
+
+mod support;
+use support::{Env, code, repo, stderr};
+
+/// The tiny scene (accuracy-tiny.toml) in the test directory, its packing copied beside it.
+fn tiny(env: &Env) {
+    std::fs::copy(repo().join("fixtures/tiny-column.json"), env.path("p.json")).unwrap();
+    let scene = std::fs::read_to_string(repo().join("fixtures/scenes/accuracy-tiny.toml"))
+        .unwrap()
+        .replace("../tiny-column.json", "p.json");
+    env.write("s.toml", &scene);
+}
+
+/// `soil.gravity = 0` passed `check`; `freeze` then failed with "θ_l = NaN" naming no field
+/// (implicit) or panicked in the phase-change closure (adaptive, exit 101).
+#[test]
+fn zero_gravity_is_refused_by_check_and_freeze() {
+    let env = Env::new();
+    tiny(&env);
+    let o = env.run(&["check", "s.toml", "--set", "soil.gravity=0"]);
+    assert_eq!(code(&o), 2, "{}", stderr(&o));
+    assert!(stderr(&o).contains("soil.gravity"), "{}", stderr(&o));
+    for scheme in ["implicit", "adaptive"] {
+        let o = env.run(&[
+            "freeze",
+            "--scene",
+            "s.toml",
+            "--out",
+            "run",
+            "--no-plots",
+            "--set",
+            "soil.gravity=-0.0",
+            "--set",
+            &format!("time.scheme=\"{scheme}\""),
+            "--set",
+            "time.duration_min=5",
+        ]);
+        assert_eq!(code(&o), 2, "{scheme}: {}", stderr(&o));
+        assert!(stderr(&o).contains("soil.gravity"), "{}", stderr(&o));
+        assert!(!env.path("run").exists(), "no output directory");
+    }
+}
+
+/// The tiny packing with `container.cylinder.z_max = 4294967296` was accepted; `stats` then
+/// aborted allocating 20 TB for its network profile (SIGABRT).
+#[test]
+fn a_cylinder_far_above_the_column_is_refused_by_stats() {
+    let env = Env::new();
+    let text = std::fs::read_to_string(repo().join("fixtures/tiny-column.json")).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["container"]["cylinder"]["z_max"] = serde_json::json!(4294967296.0);
+    env.write("m.json", &v.to_string());
+    let o = env.run(&["stats", "m.json"]);
+    assert_eq!(code(&o), 2, "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("m.json") && stderr(&o).contains("container.cylinder.z_max"),
+        "{}",
+        stderr(&o)
+    );
+}
