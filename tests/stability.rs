@@ -542,6 +542,64 @@ fn nearly_saturated_theta0_0_50() {
     }
 }
 
+/// w0 = 38.5 % (θ0 = 0.5073 = 0.991 θ_s), the issue-11 edge: the fixed-step implicit scheme
+/// failed at t = 3548 s ("water Newton did not reach 1e-8 in 40 iterations" after 12 halvings):
+/// an unfrozen element 8e-9 below θ_s kept its inflow open while its iterate was held at θ_s.
+/// The water Newton now closes the inflow of an element that reaches θ_s (an active set), and a
+/// BDF2 step whose extrapolated start would overfill an element is backward Euler (it ended
+/// 1.5e-5 above θ_s): both finish within the checker's bounds (θ_l ≤ θ_s + 1e-12).
+///
+/// Known limitation, measured here and in docs/stability.md: the explicit scheme (lagged
+/// pore-full rule: one sub-step's inflow can overfill) and the adaptive scheme (its own water
+/// treatment, not changed here) end up to 7.8e-7 and 4.0e-4 above θ_s; this asserts that they
+/// finish with both balances and ice, and bounds their overshoot at 1e-6 and 1e-3.
+#[test]
+fn nearly_saturated_w0_38_5_every_scheme() {
+    let p = tiny();
+    for bdf2 in [false, true] {
+        let mut s = base(Scheme::Implicit);
+        s.initial.water_content_pct = 38.5;
+        if bdf2 {
+            s.time.implicit_method = frostdem_thermohydro::scene::ImplicitMethod::Bdf2;
+        }
+        let label = if bdf2 {
+            "w0 = 38.5 % (BDF2)"
+        } else {
+            "w0 = 38.5 %"
+        };
+        let (sim, _, rep) = run_case(label, &s, &p, &[]);
+        assert!((sim.model.mat.theta0 / sim.model.mat.theta_s - 0.991).abs() < 1e-3);
+        assert!(rep.theta_i_max > 0.0, "{label}: ice forms");
+    }
+    for (sc, bound) in [(Scheme::Explicit, 1e-6), (Scheme::Adaptive, 1e-3)] {
+        let mut s = base(sc);
+        s.initial.water_content_pct = 38.5;
+        let mut sim = Simulation::new(&s, &p).unwrap();
+        let res = sim.run(&mut |_| {}).unwrap();
+        let theta_s = sim.model.mat.theta_s;
+        let over = res
+            .diagnostics
+            .iter()
+            .map(|d| d.theta_l_max - theta_s)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let ice = res
+            .diagnostics
+            .iter()
+            .map(|d| d.theta_i_max)
+            .fold(0.0, f64::max);
+        println!(
+            "SATURATION | w0 = 38.5 % | {} | largest θ_l − θ_s = {over:.2e} | max θ_i = {ice:.3}",
+            sc.name()
+        );
+        assert!(over < bound, "{}: θ_l − θ_s = {over:e}", sc.name());
+        assert!(ice > 0.0);
+        for d in &res.diagnostics {
+            assert!(d.theta_l_min > 0.0);
+            assert!(d.water_residual_rel < TOL_WATER && d.energy_residual_rel < TOL_ENERGY);
+        }
+    }
+}
+
 /// θ0 = 0.02 (w0 = 1.52 %), nearly dry: suction ≈ 2e12 Pa, dφ/dθ huge. The explicit water limit
 /// is ≈ 3e-12 s: strict explicit refuses naming it (sub-stepping explicit would need ≈ 1e12
 /// sub-steps per 2 s step: `time.max_substeps` (default 1e5) stops it with an error naming the

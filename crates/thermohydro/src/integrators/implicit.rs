@@ -110,7 +110,15 @@ impl Stepper {
         let hist = &self.hist;
         let (a2, b) = if use_bdf2 && hist.valid && h / hist.h <= BDF2_MAX_RATIO {
             let (_, a2, b) = bdf2_coefficients(h, hist.h);
-            (a2, b)
+            // The extrapolated start W* = W^n + a2 (W^n − W^{n−1}) must not put an element
+            // above saturation (the water Newton holds its iterate ≤ θ_s, so the step could only
+            // end there, 1.5e-5 above θ_s at w0 = 38.5 %): such a step is backward Euler.
+            let overfills = model.water
+                && (0..n).any(|i| {
+                    s.theta_l[i] <= m.theta_s
+                        && s.theta_l[i] + a2 * (s.w[i] - hist.w[i]) > m.theta_s
+                });
+            if overfills { (0.0, 1.0) } else { (a2, b) }
         } else {
             (0.0, 1.0)
         };
@@ -176,6 +184,27 @@ impl Stepper {
                         let floor = 64.0 * f64::EPSILON * hb * ws.csum[i] * ws.phi[i].abs();
                         rmax = rmax.max((r.abs() - floor).max(0.0) / net.volume[i]);
                     }
+                }
+                // θ_l ≤ θ_s as a constraint (an active set, only ever growing within the
+                // step): an element whose iterate is held at θ_s while its inflow still exceeds
+                // what it can store becomes pore-full now, as the lagged rule of `water_prep`
+                // would flag it at the next step, and its inflow closes. Without this, Newton
+                // stalls at a fixed residual: an unfrozen element 8e-9 below θ_s at the start of
+                // a step (w0 = 38.5 %, θ0 = 0.991 θ_s) failed every halving. It binds only where
+                // the run could not converge before, so converging runs are unchanged.
+                let mut closed = false;
+                for i in 0..n {
+                    if ws.free[i]
+                        && !ws.full[i]
+                        && ws.theta_it[i] >= m.theta_s
+                        && ws.resid[i] < -tol * net.volume[i]
+                    {
+                        ws.full[i] = true;
+                        closed = true;
+                    }
+                }
+                if closed {
+                    continue;
                 }
                 if rmax <= tol {
                     converged = true;
