@@ -165,8 +165,8 @@ impl Stepper {
         let ws = &mut self.ws;
         let net = &model.net;
         if model.heat {
-            s.heat_in_bottom_j += h * plate_w.0;
-            s.heat_in_top_j += h * plate_w.1;
+            // compensated: the running sums grow without bound at a steady state (plate_heat.rs)
+            ws.plate_heat.add(s, [h * plate_w.0, h * plate_w.1]);
             for i in 0..net.n {
                 s.e[i] += h * ws.rate_e[i] / net.volume[i];
             }

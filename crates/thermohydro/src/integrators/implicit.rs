@@ -387,8 +387,9 @@ impl Stepper {
         } else {
             (0.0, 0.0)
         };
-        s.heat_in_bottom_j += a2 * db_b + hb * qb;
-        s.heat_in_top_j += a2 * db_t + hb * qt;
+        // compensated: the running sums grow without bound at a steady state (plate_heat.rs)
+        ws.plate_heat
+            .add(s, [a2 * db_b + hb * qb, a2 * db_t + hb * qt]);
         for i in 0..n {
             s.e[i] = ws.e_star[i] + hb * ws.rate_w[i] / net.volume[i];
         }

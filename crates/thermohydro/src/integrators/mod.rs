@@ -31,6 +31,7 @@
 pub mod adaptive;
 mod explicit;
 mod implicit;
+mod plate_heat;
 
 use crate::boundary::{add_plate_flows, plate_diag};
 use crate::error::SolverError;
@@ -106,6 +107,7 @@ pub struct Workspace {
     dtde: Vec<f64>,
     cg: CgWork,
     save: Option<State>,
+    plate_heat: plate_heat::PlateHeat,
 }
 
 impl Workspace {
@@ -161,6 +163,7 @@ impl Workspace {
             dtde: vec![0.0; n],
             cg: CgWork::new(n),
             save: None,
+            plate_heat: plate_heat::PlateHeat::default(),
         }
     }
 }

@@ -1,0 +1,103 @@
+//! Compensated accumulation of the plate heats (`State::heat_in_bottom_j`, `heat_in_top_j`).
+//!
+//! At a steady state the two plates pass the same flow in opposite directions, so each running
+//! sum grows without bound (0.10 W × 1e5 h = 3.7e7 J on the tiny fixture) while their sum, which
+//! the energy balance compares with the change of the enthalpy, stays small (219 J there). Plain
+//! `+=` rounds each addition to half an ulp of the growing sum (3.7e-9 J at 3.7e7 J), and with a
+//! nearly constant increment those roundings are correlated: the 1e5-step run at 3600 s drifted
+//! by 1.3e-5 J, an energy residual of 6.0e-8 relative, though the scheme conserves energy to
+//! round-off in every step. Neumaier summation keeps the lost low-order part: the state then
+//! holds the correctly rounded running sum, whose error no longer grows with the step count.
+
+use crate::model::State;
+
+/// Running sums s + c of the (bottom, top) plate heats [J], c the compensation, and the values
+/// last written to the state (if the state was changed elsewhere, by another scheme or a
+/// restart, the sums restart from the state's values).
+#[derive(Clone, Debug, Default)]
+pub(crate) struct PlateHeat {
+    sum: [f64; 2],
+    comp: [f64; 2],
+    written: [f64; 2],
+}
+
+impl PlateHeat {
+    /// Adds `db` = (bottom, top) heat [J] into the sample to the state's running sums:
+    /// Neumaier's t = s + x, c += (s − t) + x if |s| ≥ |x| else (x − t) + s; s = t; the state
+    /// gets s + c (rounded once).
+    pub(crate) fn add(&mut self, s: &mut State, db: [f64; 2]) {
+        let cur = [s.heat_in_bottom_j, s.heat_in_top_j];
+        for k in 0..2 {
+            if cur[k].to_bits() != self.written[k].to_bits() {
+                self.sum[k] = cur[k];
+                self.comp[k] = 0.0;
+            }
+            let (a, x) = (self.sum[k], db[k]);
+            let t = a + x;
+            self.comp[k] += if a.abs() >= x.abs() {
+                (a - t) + x
+            } else {
+                (x - t) + a
+            };
+            self.sum[k] = t;
+            self.written[k] = t + self.comp[k];
+        }
+        s.heat_in_bottom_j = self.written[0];
+        s.heat_in_top_j = self.written[1];
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn state() -> State {
+        State {
+            time_s: 0.0,
+            e: vec![],
+            t: vec![],
+            w: vec![],
+            theta_l: vec![],
+            heat_in_bottom_j: 0.0,
+            heat_in_top_j: 0.0,
+        }
+    }
+
+    /// 1e5 steady-state steps of ±369.8 J (0.1027 W × 3600 s), the tiny fixture's: the sum of
+    /// the two running sums stays at its exact value (0 J plus the 219.0 J of a start offset)
+    /// to a few ulps of the sums, where plain addition drifts by orders of magnitude more.
+    #[test]
+    fn steady_opposite_flows_do_not_drift() {
+        let (qb, qt) = (0.10273353623520592 * 3600.0, -0.10273353623773236 * 3600.0);
+        let n = 100_000;
+        let mut s = state();
+        s.heat_in_top_j = -219.0;
+        let mut acc = PlateHeat::default();
+        let (mut pb, mut pt) = (0.0f64, -219.0f64);
+        for _ in 0..n {
+            acc.add(&mut s, [qb, qt]);
+            pb += qb;
+            pt += qt;
+        }
+        // The exact sums, in 128-bit-free form: n·q is exact to one rounding in f64.
+        let exact = (n as f64 * qb) + (n as f64 * qt) - 219.0;
+        let compensated = (s.heat_in_bottom_j + s.heat_in_top_j - exact).abs();
+        let plain = (pb + pt - exact).abs();
+        assert!(
+            compensated < 4.0 * 7.5e-9,
+            "compensated error {compensated:e} J"
+        );
+        assert!(plain > 100.0 * compensated.max(1e-12), "plain {plain:e} J");
+    }
+
+    /// A state changed elsewhere (another scheme, a restart) restarts the sums from it.
+    #[test]
+    fn a_state_written_elsewhere_is_taken_as_it_is() {
+        let mut s = state();
+        let mut acc = PlateHeat::default();
+        acc.add(&mut s, [1.0, -1.0]);
+        s.heat_in_bottom_j = 10.0;
+        acc.add(&mut s, [0.5, 0.0]);
+        assert_eq!((s.heat_in_bottom_j, s.heat_in_top_j), (10.5, -1.0));
+    }
+}
