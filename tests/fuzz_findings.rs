@@ -61,3 +61,60 @@ fn a_cylinder_far_above_the_column_is_refused_by_stats() {
         stderr(&o)
     );
 }
+
+/// The tiny packing with `container.cylinder.radius = 4294967296` was accepted; `stats` printed
+/// a void ratio of `inf` with exit 0.
+#[test]
+fn a_cylinder_wider_than_the_box_is_refused_by_stats() {
+    let env = Env::new();
+    let text = std::fs::read_to_string(repo().join("fixtures/tiny-column.json")).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["container"]["cylinder"]["radius"] = serde_json::json!(4294967296.0);
+    env.write("m.json", &v.to_string());
+    let o = env.run(&["stats", "m.json"]);
+    assert_eq!(code(&o), 2, "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("container.cylinder.radius"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+/// A run without heat conduction (`processes.heat = false`, accepted) wrote `NaN` for its
+/// energy residuals in diagnostics.csv with exit 0; a residual that does not apply is now an
+/// empty cell, and every other cell a finite number.
+#[test]
+fn a_run_without_heat_writes_no_nan() {
+    let env = Env::new();
+    tiny(&env);
+    let o = env.run(&[
+        "freeze",
+        "--scene",
+        "s.toml",
+        "--out",
+        "run",
+        "--no-plots",
+        "--set",
+        "processes.heat=false",
+        "--set",
+        "time.duration_min=5",
+    ]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let text = std::fs::read_to_string(env.path("run/diagnostics.csv")).unwrap();
+    let mut r = csv::Reader::from_reader(text.as_bytes());
+    let header: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
+    let mut rows = 0;
+    for rec in r.records() {
+        let rec = rec.unwrap();
+        rows += 1;
+        for (name, cell) in header.iter().zip(rec.iter()) {
+            if name.starts_with("energy_residual") {
+                assert_eq!(cell, "", "{name}: no energy equation, no value");
+            } else {
+                let x: f64 = cell.parse().unwrap_or_else(|_| panic!("{name}: {cell:?}"));
+                assert!(x.is_finite(), "{name} = {cell}");
+            }
+        }
+    }
+    assert!(rows >= 2, "{text}");
+}

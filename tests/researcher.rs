@@ -161,7 +161,7 @@ fn csv_heights_and_paraview_z_agree_for_a_sensor_at_a_known_particle() {
     assert_eq!(z0, 0.01, "the bottom face is the bottom plate's height");
     let positions = read_csv(&env.path("run/sensor_positions.csv"));
     let sensor = &positions[0];
-    assert_eq!(sensor["column"], "T_0.0215m_c");
+    assert_eq!(sensor["column"], "T_0.0215m_z0.0315m_c");
     let z = f(sensor, "z_m");
     assert!((z - (f(sensor, "height_m") + z0)).abs() < 1e-15);
     // The packing's layer 10 lies at that z, and ParaView's points are the packing's.
@@ -182,7 +182,19 @@ fn csv_heights_and_paraview_z_agree_for_a_sensor_at_a_known_particle() {
     let rows = read_csv(&env.path("run/sensors.csv"));
     let last = rows.last().unwrap();
     assert_eq!(f(last, "time_min"), 120.0);
-    let sensor_t = f(last, "T_0.0215m_c");
+    let sensor_t = f(last, "T_0.0215m_z0.0315m_c");
+    // The header names each sensor's absolute z, as sensor_positions.csv gives it.
+    for pos in &positions {
+        let name = pos["column"].clone();
+        assert!(last.contains_key(&name), "{name} is a sensors.csv column");
+        let z_in_name: f64 = name
+            .split_once("m_z")
+            .and_then(|(_, z)| z.strip_suffix("m_c"))
+            .unwrap()
+            .parse()
+            .unwrap();
+        assert!((z_in_name - f(pos, "z_m")).abs() < 1e-9, "{name} vs z_m");
+    }
     assert!(
         (sensor_t - mean).abs() < 1e-9,
         "the sensor reads the particles at its z: {sensor_t} vs {mean}"

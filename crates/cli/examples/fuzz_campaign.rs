@@ -437,8 +437,9 @@ fn has_non_finite(text: &str) -> bool {
         })
 }
 
-/// Non-finite values a finished run left in its output directory.
-fn run_output_non_finite(dir: &Path) -> Option<String> {
+/// Non-finite values a finished run left in its output directory (`heat`: the run has an
+/// energy equation, so its energy residuals must be numbers; without it they are empty/null).
+fn run_output_non_finite(dir: &Path, heat: bool) -> Option<String> {
     let entries = std::fs::read_dir(dir).ok()?;
     for e in entries.flatten() {
         let p = e.path();
@@ -455,13 +456,17 @@ fn run_output_non_finite(dir: &Path) -> Option<String> {
             // the balances and results of every run must be numbers.
             let text = std::fs::read_to_string(&p).unwrap_or_default();
             let v: serde_json::Value = serde_json::from_str(&text).unwrap_or_default();
-            for key in [
-                "energy_residual_rel",
-                "energy_residual_j",
-                "water_residual_rel",
-                "boundary_heat_j",
-                "max_water_content_pct",
-            ] {
+            let keys: &[&str] = if heat {
+                &[
+                    "energy_residual_rel",
+                    "energy_residual_j",
+                    "water_residual_rel",
+                    "boundary_heat_j",
+                ]
+            } else {
+                &["water_residual_rel"]
+            };
+            for &key in keys {
                 if !v
                     .get(key)
                     .and_then(serde_json::Value::as_f64)
@@ -840,7 +845,7 @@ fn freeze_one(
         match r.code {
             Some(0) => {
                 fr.accepted += 1;
-                if let Some(bad) = run_output_non_finite(&work.join("run")) {
+                if let Some(bad) = run_output_non_finite(&work.join("run"), scene.processes.heat) {
                     fr.nan_exit0.push(format!("{name}: {bad}"));
                     save(&o.out, "nan", &name, bytes, &format!("{note}\n{bad}"));
                 }

@@ -28,7 +28,7 @@ Examples:
 /// `frostdem freeze`.
 pub const FREEZE: &str = "\
 Writes (into --out, all or nothing):
-  sensors.csv              time_min, one column T_<height>m_c per sensor [°C]
+  sensors.csv              time_min, one column T_<height>m_z<z>m_c per sensor [°C]
   sensor_positions.csv     each sensor's height above the bottom face, absolute z_m, the faces
   front.csv                time_min, front_height_m, front_z_m
   water_profile.csv        slice_m, height_m, water_content_pct, z_m (final, 1 cm and 2 mm)

@@ -54,9 +54,19 @@ impl Table {
     }
 }
 
-/// The height [m] of a `sensors.csv` column `T_<h>m_c`.
+/// The height [m] above the bottom face of a `sensors.csv` column `T_<h>m_z<z>m_c`
+/// ([`frostdem_thermohydro::output::sensor_column`]; runs written before the z was added:
+/// `T_<h>m_c`).
 fn sensor_height(column: &str) -> Option<f64> {
-    column.strip_prefix("T_")?.strip_suffix("m_c")?.parse().ok()
+    let rest = column.strip_prefix("T_")?.strip_suffix("m_c")?;
+    let h = match rest.split_once("m_z") {
+        Some((h, z)) => {
+            z.parse::<f64>().ok()?;
+            h
+        }
+        None => rest,
+    };
+    h.parse().ok()
 }
 
 /// Reads the run in `dir`; `label` names it in overlays.
@@ -143,6 +153,10 @@ mod tests {
     #[test]
     fn sensor_columns_give_their_height() {
         assert_eq!(sensor_height("T_0.02m_c"), Some(0.02));
+        let name = frostdem_thermohydro::output::sensor_column(0.017, 0.005);
+        assert_eq!(name, "T_0.017m_z0.022m_c");
+        assert_eq!(sensor_height(&name), Some(0.017));
+        assert_eq!(sensor_height("T_0.017m_zxm_c"), None);
         assert_eq!(sensor_height("time_min"), None);
     }
 }

@@ -121,11 +121,16 @@ pub(crate) fn validate(p: &PackingFile, path: &Path) -> Result<(), FormatError> 
         ] {
             finite(path, &format!("container.cylinder.{name}"), x)?;
         }
-        if cyl.radius <= 0.0 {
+        // The cylinder fits the box (the generator and the importer refuse a wider one).
+        let half_box = 0.5 * c.box_size[0].max(c.box_size[1]) + GEOMETRY_TOLERANCE;
+        if cyl.radius <= 0.0 || cyl.radius > half_box {
             return Err(field_err(
                 path,
                 "container.cylinder.radius",
-                format!("is {}; must be > 0", cyl.radius),
+                format!(
+                    "is {:e}; must be > 0 and ≤ half the box's width, {half_box:e} m",
+                    cyl.radius
+                ),
             ));
         }
         if cyl.z_max <= cyl.z_min {

@@ -103,3 +103,19 @@ fn a_cylinder_far_above_the_column_is_refused() {
     p.container.cylinder.as_mut().unwrap().z_min = 0.01;
     assert!(field_of(&p).starts_with("container.cylinder.z_min"));
 }
+
+/// Fuzz campaign finding (issue 11): the tiny fixture with `container.cylinder.radius =
+/// 4294967296` was accepted, and `frostdem stats` printed a void ratio of `inf` with exit 0
+/// (solid fraction ≈ 0 in a 4e9 m cylinder). The cylinder must fit the box.
+#[test]
+fn a_cylinder_wider_than_the_box_is_refused() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/tiny-column.json");
+    let mut p = frostdem_format::read_packing(&path).unwrap();
+    p.container.cylinder.as_mut().unwrap().radius = 4294967296.0;
+    let e = field_of(&p);
+    assert!(e.starts_with("container.cylinder.radius"), "{e}");
+    assert!(e.contains("box"), "{e}");
+    // The fixture's own 7.5 mm in its 15 mm box passes.
+    p.container.cylinder.as_mut().unwrap().radius = 0.0075;
+    p.validate(Path::new("p.json")).unwrap();
+}

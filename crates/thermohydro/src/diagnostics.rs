@@ -19,14 +19,28 @@ pub struct Profile {
     pub values: Vec<f64>,
 }
 
+/// A value, or nothing (an empty CSV cell, JSON null) where it is not finite, so that no
+/// `NaN` token reaches a file (a quantity that does not apply, as the energy residual of a run
+/// without heat conduction; a NaN state stops the run before it is recorded).
+fn finite_or_empty<S: serde::Serializer>(x: &f64, s: S) -> Result<S::Ok, S::Error> {
+    if x.is_finite() {
+        s.serialize_f64(*x)
+    } else {
+        s.serialize_none()
+    }
+}
+
 /// One diagnostics record.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct DiagnosticsRow {
     /// Time [min].
     pub time_min: f64,
-    /// Energy balance residual ΔH − ∫ plate heat flow dt [J].
+    /// Energy balance residual ΔH − ∫ plate heat flow dt [J]; NaN without heat conduction
+    /// (`processes.heat = false`: no energy equation), written as an empty CSV cell.
+    #[serde(serialize_with = "finite_or_empty")]
     pub energy_residual_j: f64,
-    /// Same, relative to max(|∫ plate heat|, Σ V C_v(0) · 1 K).
+    /// Same, relative to max(|∫ plate heat|, Σ V C_v(0) · 1 K); NaN (empty cell) as above.
+    #[serde(serialize_with = "finite_or_empty")]
     pub energy_residual_rel: f64,
     /// Water mass change M(t) − M(0) [kg].
     pub water_residual_kg: f64,

@@ -8,8 +8,8 @@
 //! (`run.pvd`, `TimeValue` of each `.vtp`) in seconds, as ParaView expects; both say so.
 //!
 //! Files in the output directory:
-//! - `sensors.csv`: `time_min` + one column `T_<height>m_c` per sensor (°C, slab means; the
-//!   height above the bottom face);
+//! - `sensors.csv`: `time_min` + one column `T_<height>m_z<z>m_c` per sensor (°C, slab means;
+//!   `<height>` above the bottom face, `<z>` the absolute z, both in m: [`sensor_column`]);
 //! - `sensor_positions.csv`: `column,height_m,z_m,slab_m,sample_bottom_z_m,sample_top_z_m`,
 //!   one row per sensor column of `sensors.csv`;
 //! - `front.csv`: `time_min,front_height_m,front_z_m` (empty value = no front);
@@ -284,6 +284,15 @@ fn write_files(
     write_vtk(dir, result, sim)
 }
 
+/// The `sensors.csv` column (and `sensor_positions.csv` `column`) of the sensor at `height_m`
+/// above the bottom face `z0` [m]: `T_<height>m_z<z>m_c`, e.g. `T_0.017m_z0.022m_c` (°C), with
+/// z = height + z0 rounded to 1 nm so that the name carries no float noise. One comment-free
+/// header line, so pandas (`read_csv`) and ParaView's CSV reader load the file as it is.
+pub fn sensor_column(height_m: f64, z0: f64) -> String {
+    let z = ((height_m + z0) * 1e9).round() / 1e9;
+    format!("T_{height_m}m_z{z}m_c")
+}
+
 /// The CSV files of a run (sensors, sensor positions, front, profiles); `z0`, `z1` are the
 /// sample's bottom and top faces [m, absolute z].
 fn write_csvs(
@@ -297,7 +306,7 @@ fn write_csvs(
     write_atomic_with(&p, |w| {
         write!(w, "time_min")?;
         for h in &result.sensor_heights_m {
-            write!(w, ",T_{h}m_c")?;
+            write!(w, ",{}", sensor_column(*h, z0))?;
         }
         writeln!(w)?;
         for (k, t) in result.times_s.iter().enumerate() {
@@ -318,7 +327,12 @@ fn write_csvs(
         )?;
         for h in &result.sensor_heights_m {
             let slab = scene.output.sensor_slab_m;
-            writeln!(w, "T_{h}m_c,{h},{},{slab},{z0},{z1}", h + z0)?;
+            writeln!(
+                w,
+                "{},{h},{},{slab},{z0},{z1}",
+                sensor_column(*h, z0),
+                h + z0
+            )?;
         }
         Ok(())
     })

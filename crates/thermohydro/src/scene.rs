@@ -680,6 +680,9 @@ pub mod limits {
     /// Smallest gravitational acceleration [m/s²]: the pressure head is ψ/(ρ_w g), infinite at
     /// g = 0 (a NaN state, or a panic in the adaptive closure, before this bound).
     pub const MIN_GRAVITY: f64 = 1e-3;
+    /// Smallest initial liquid content θ0 [-] with water migration on: the water Newton's
+    /// lower bound on θ_l (the Fredlund–Xing suction overflows as θ → 0).
+    pub const MIN_THETA0_MIGRATION: f64 = 1e-4;
     /// Largest Fredlund–Xing a [kPa].
     pub const MAX_SUCTION_KPA: f64 = 1e9;
     /// Largest saturated hydraulic conductivity [m/s] (clean gravel: ≈ 1e-2).
@@ -985,6 +988,19 @@ impl Scene {
                     "is {}; must be > 0 when processes.phase_change or processes.water_migration is on \
                      (the freezing curve and the suction curve need liquid water); 0 is allowed for heat conduction only",
                     show(self.initial.water_content_pct)
+                ),
+            ));
+        }
+        if self.processes.water_migration && theta0 > 0.0 && theta0 < MIN_THETA0_MIGRATION {
+            return Err(ferr(
+                path,
+                "initial.water_content_pct",
+                format!(
+                    "is {} (θ0 = {}); must give θ0 ≥ {} when processes.water_migration is on                      (the water solves hold θ_l ≥ {}: the suction of a drier soil overflows)",
+                    show(self.initial.water_content_pct),
+                    show(theta0),
+                    show(MIN_THETA0_MIGRATION),
+                    show(MIN_THETA0_MIGRATION)
                 ),
             ));
         }

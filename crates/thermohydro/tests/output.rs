@@ -47,7 +47,11 @@ fn write_run_produces_all_files_consistent_with_the_result() {
     let sensors = read("sensors.csv");
     let lines: Vec<&str> = sensors.lines().collect();
     assert_eq!(lines.len(), 6);
-    assert_eq!(lines[0], "time_min,T_0.04m_c,T_0.02m_c,T_0.05m_c");
+    // Each column names the sensor's height above the bottom face (z = 4 mm) and its absolute z.
+    assert_eq!(
+        lines[0],
+        "time_min,T_0.04m_z0.044m_c,T_0.02m_z0.024m_c,T_0.05m_z0.054m_c"
+    );
     let last: Vec<&str> = lines[5].split(',').collect();
     assert_eq!(last[0], "60");
     assert!((last[1].parse::<f64>().unwrap() - res.sensor_temps_c[0][4]).abs() < 1e-12);

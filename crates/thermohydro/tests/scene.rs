@@ -292,3 +292,21 @@ fn zero_gravity_is_refused_naming_the_field() {
     parse(&format!("{MIN}[soil]\ngravity = 1e-3\n")).unwrap();
     parse(&format!("{MIN}[soil]\ngravity = 9.81\n")).unwrap();
 }
+
+/// Fuzz campaign finding (issue 11): `initial.water_content_pct = 1e-300` passed `check` and
+/// `freeze` failed with "θ_l = NaN" naming no field; with water migration on, θ0 must now be
+/// at least the water solves' floor 1e-4.
+#[test]
+fn a_water_content_below_the_solver_floor_is_refused() {
+    let m = refused(
+        "[initial]\nwater_content_pct = 1e-300\n",
+        "initial.water_content_pct",
+    );
+    assert!(m.contains("0.0001") && m.contains("water_migration"), "{m}");
+    // 0.01 % (θ0 = 1.3e-4) is above the floor; without migration any θ0 > 0 is allowed.
+    parse(&format!("{MIN}[initial]\nwater_content_pct = 0.01\n")).unwrap();
+    parse(&format!(
+        "{MIN}[initial]\nwater_content_pct = 1e-300\n[processes]\nwater_migration = false\n"
+    ))
+    .unwrap();
+}
