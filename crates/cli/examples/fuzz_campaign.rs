@@ -248,6 +248,21 @@ fn generic(field: &str) -> String {
     out
 }
 
+/// A rejection kind with its field cut to the table: ``scene field `time.dt_s` `` →
+/// ``scene field `time.*` ``.
+fn group(kind: &str) -> String {
+    match kind.split_once('`') {
+        Some((head, rest)) => {
+            let field = rest.split('`').next().unwrap_or("");
+            let cut = field
+                .find(['.', '['])
+                .map_or(field.to_string(), |k| format!("{}.*", &field[..k]));
+            format!("{head}`{cut}`")
+        }
+        None => kind.to_string(),
+    }
+}
+
 fn scene_error_kind(e: &SceneError) -> String {
     match e {
         SceneError::Io { .. } => "scene: I/O".into(),
@@ -742,14 +757,38 @@ fn main() {
                 t.nan_exit0.len()
             );
         }
-        println!("\nRejected, by kind (in-process):\n");
+        println!(
+            "\nRejected, by kind and table (in-process; every field in {}/rejections-{}.md):\n",
+            o.out.display(),
+            if title.starts_with("scenes") {
+                "scenes"
+            } else {
+                "packings"
+            }
+        );
         println!("| kind | count |\n|---|---|");
-        let mut kinds: Vec<_> = t.rejected.iter().collect();
+        let mut groups: BTreeMap<String, usize> = BTreeMap::new();
+        for (kind, n) in &t.rejected {
+            *groups.entry(group(kind)).or_default() += n;
+        }
+        let mut kinds: Vec<_> = groups.iter().collect();
         kinds.sort_by(|a, b| b.1.cmp(a.1).then(a.0.cmp(b.0)));
         for (kind, n) in kinds {
             println!("| {kind} | {n} |");
         }
         println!();
+        let mut kinds: Vec<_> = t.rejected.iter().collect();
+        kinds.sort_by(|a, b| b.1.cmp(a.1).then(a.0.cmp(b.0)));
+        let mut full = String::from("| kind | count |\n|---|---|\n");
+        for (kind, n) in kinds {
+            full.push_str(&format!("| {kind} | {n} |\n"));
+        }
+        let name = if title.starts_with("scenes") {
+            "scenes"
+        } else {
+            "packings"
+        };
+        std::fs::write(o.out.join(format!("rejections-{name}.md")), full).unwrap();
         for p in t
             .panics
             .iter()
