@@ -103,20 +103,18 @@ fn replay(raw: &str, mut check: impl FnMut(&Screen)) -> Screen {
                 s.line();
                 check(&s);
             }
-            '\x1b' => {
-                if chars.peek() == Some(&'[') {
+            '\x1b' if chars.peek() == Some(&'[') => {
+                chars.next();
+                let mut p = String::new();
+                while let Some(&d) = chars.peek() {
                     chars.next();
-                    let mut p = String::new();
-                    while let Some(&d) = chars.peek() {
-                        chars.next();
-                        if d.is_ascii_alphabetic() {
-                            s.csi(&p, d);
-                            break;
-                        }
-                        p.push(d);
+                    if d.is_ascii_alphabetic() {
+                        s.csi(&p, d);
+                        break;
                     }
-                    check(&s);
+                    p.push(d);
                 }
+                check(&s);
             }
             c if !c.is_control() => s.put(c),
             _ => {}

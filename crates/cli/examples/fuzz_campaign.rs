@@ -626,7 +626,7 @@ fn main() {
                 Some(true)
             }
         };
-        if k % o.binary_every == 0 {
+        if k.is_multiple_of(o.binary_every) {
             let r = run_binary(&o.bin, &work, &["check", "s.toml"], timeout);
             sc.binary_runs += 1;
             *sc.binary_exit.entry(exit_name(&r)).or_default() += 1;
@@ -647,14 +647,14 @@ fn main() {
         }
         if let Ok(Ok(scene)) = &verdict {
             accepted_seen += 1;
-            if fr.inputs < o.freeze && (accepted_seen % stride == 0 || k >= o.scenes) {
+            if fr.inputs < o.freeze && (accepted_seen.is_multiple_of(stride) || k >= o.scenes) {
                 let (d, w) = freeze_one(&o, &work, k, scene, &bytes, &mut fr, &mut freeze_hangs);
                 freeze_wall = freeze_wall.max(w);
                 let _ = d;
             }
         }
         k += 1;
-        if k % 10_000 == 0 {
+        if k.is_multiple_of(10_000) {
             eprintln!(
                 "scenes: {k} ({:.0} s), {} accepted, {} panics, {} freeze runs",
                 started.elapsed().as_secs_f64(),
@@ -691,7 +691,7 @@ fn main() {
                 Some(true)
             }
         };
-        if k % o.binary_every == 0 {
+        if k.is_multiple_of(o.binary_every) {
             std::fs::write(&pack_path, &bytes).unwrap();
             let r = run_binary(&o.bin, &work, &["stats", "m.json"], timeout);
             pk.binary_runs += 1;
@@ -714,7 +714,7 @@ fn main() {
                 save(&o.out, "nan", &name, &bytes, &r.stdout);
             }
         }
-        if (k + 1) % 10_000 == 0 {
+        if (k + 1).is_multiple_of(10_000) {
             eprintln!(
                 "packings: {} ({:.0} s), {} accepted, {} panics",
                 k + 1,
@@ -860,7 +860,7 @@ fn freeze_one(
     let mut args: Vec<String> = ["freeze", "--scene", "f.toml", "--out", "run"]
         .map(String::from)
         .to_vec();
-    if fr.inputs % 10 != 0 {
+    if !fr.inputs.is_multiple_of(10) {
         args.push("--no-plots".into());
     }
     if cap < duration {

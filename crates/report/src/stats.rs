@@ -1090,7 +1090,7 @@ pub fn packing_stats(
         ("network", opt.network_slab_thickness),
     ] {
         let count = (z_max - z_min) / t;
-        if !(count <= MAX_PROFILE_SLABS as f64) {
+        if count.is_nan() || count > MAX_PROFILE_SLABS as f64 {
             return Err(StatsError::TooManySlabs {
                 profile,
                 z_min,
