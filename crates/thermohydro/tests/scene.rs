@@ -279,3 +279,34 @@ fn plates_and_sensors_outside_the_packing_are_refused() {
     s.output.fine_slice_m = 1e-300;
     assert_eq!(field(&s).0, "output.fine_slice_m");
 }
+
+/// Fuzz campaign finding (issue 11): `soil.gravity = 0` (or `-0`) was accepted; the head
+/// ψ/(ρ_w g) is then infinite: the implicit scheme failed with "θ_l = NaN" naming no field
+/// and the adaptive one panicked (exit 101). g is now refused below 1e-3 m/s², naming the field.
+#[test]
+fn zero_gravity_is_refused_naming_the_field() {
+    for g in ["0", "-0.0", "1e-300", "1e-4"] {
+        let m = refused(&format!("[soil]\ngravity = {g}\n"), "soil.gravity");
+        assert!(m.contains("0.001"), "{m}");
+    }
+    parse(&format!("{MIN}[soil]\ngravity = 1e-3\n")).unwrap();
+    parse(&format!("{MIN}[soil]\ngravity = 9.81\n")).unwrap();
+}
+
+/// Fuzz campaign finding (issue 11): `initial.water_content_pct = 1e-300` passed `check` and
+/// `freeze` failed with "θ_l = NaN" naming no field; with water migration on, θ0 must now be
+/// at least the water solves' floor 1e-4.
+#[test]
+fn a_water_content_below_the_solver_floor_is_refused() {
+    let m = refused(
+        "[initial]\nwater_content_pct = 1e-300\n",
+        "initial.water_content_pct",
+    );
+    assert!(m.contains("0.0001") && m.contains("water_migration"), "{m}");
+    // 0.01 % (θ0 = 1.3e-4) is above the floor; without migration any θ0 > 0 is allowed.
+    parse(&format!("{MIN}[initial]\nwater_content_pct = 0.01\n")).unwrap();
+    parse(&format!(
+        "{MIN}[initial]\nwater_content_pct = 1e-300\n[processes]\nwater_migration = false\n"
+    ))
+    .unwrap();
+}

@@ -32,6 +32,7 @@ pub mod adaptive;
 mod checkpoint;
 mod explicit;
 mod implicit;
+mod plate_heat;
 
 use crate::boundary::{add_plate_flows, plate_diag};
 use crate::error::SolverError;
@@ -107,6 +108,7 @@ pub struct Workspace {
     dtde: Vec<f64>,
     cg: CgWork,
     save: Option<State>,
+    plate_heat: plate_heat::PlateHeat,
 }
 
 impl Workspace {
@@ -162,6 +164,7 @@ impl Workspace {
             dtde: vec![0.0; n],
             cg: CgWork::new(n),
             save: None,
+            plate_heat: plate_heat::PlateHeat::default(),
         }
     }
 }
