@@ -212,6 +212,16 @@ impl<A: Codec, B: Codec> Codec for (A, B) {
     }
 }
 
+impl Codec for [f64; 2] {
+    fn put(&self, e: &mut Enc) {
+        self[0].put(e);
+        self[1].put(e);
+    }
+    fn get(d: &mut Dec) -> Result<Self, String> {
+        Ok([f64::get(d)?, f64::get(d)?])
+    }
+}
+
 impl<T: Codec> Codec for Box<T> {
     fn put(&self, e: &mut Enc) {
         (**self).put(e);

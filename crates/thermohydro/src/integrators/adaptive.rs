@@ -37,6 +37,7 @@
 //! error, times the error constant, to be a tenth of the tolerance (CVODE's test); a sharp
 //! migration switch that flips back and forth is locked (`locked_activity`).
 
+use super::plate_heat::PlateHeat;
 use super::{BDF2_MAX_RATIO, StepStats, bdf2_coefficients};
 use crate::boundary::plate_diag;
 use crate::error::SolverError;
@@ -248,6 +249,7 @@ pub struct Adaptive {
     /// The integrator's own state when its last step went past the caller's output time
     /// (the caller then holds an interpolated state at that time).
     ahead: Option<State>,
+    plate_heat: PlateHeat,
     ws: Work,
 }
 
@@ -332,6 +334,7 @@ impl Adaptive {
             db_last: (0.0, 0.0),
             ice: z(),
             ahead: None,
+            plate_heat: PlateHeat::default(),
             ws,
         }
     }
@@ -472,8 +475,8 @@ impl Adaptive {
                 self.ice[i] = ws.w_it[i] - ws.th[i];
             }
         }
-        s.heat_in_bottom_j += a.db.0;
-        s.heat_in_top_j += a.db.1;
+        // compensated: the running sums grow without bound at a steady state (plate_heat.rs)
+        self.plate_heat.add(s, [a.db.0, a.db.1]);
         self.db_last = a.db;
         s.time_s += h;
     }

@@ -1,7 +1,8 @@
 //! The time stepper's part of a checkpoint ([`crate::checkpoint`]): its counters, the fixed-step
 //! schemes' previous step (BDF2's second level and the Newton predictor) and the adaptive
-//! integrator's state (`adaptive/checkpoint.rs`). The work arrays are not saved: every step
-//! fills them before it reads them.
+//! integrator's state (`adaptive/checkpoint.rs`), and the compensation of the plate-heat sums
+//! (`plate_heat.rs`). The other work arrays are not saved: every step fills them before it reads
+//! them.
 
 use super::{History, StepStats, Stepper};
 use crate::checkpoint::{Codec, Dec, Enc, codec_struct};
@@ -22,12 +23,13 @@ impl Stepper {
             scheme: _,
             params: _,
             stats,
-            ws: _,
+            ws,
             hist,
             adaptive,
         } = self;
         stats.put(e);
         hist.put(e);
+        ws.plate_heat.put(e);
         adaptive.is_some().put(e);
         if let Some(a) = adaptive {
             a.put_checkpoint(e);
@@ -39,6 +41,7 @@ impl Stepper {
     pub(crate) fn get_checkpoint(&mut self, d: &mut Dec) -> Result<(), String> {
         self.stats = StepStats::get(d)?;
         self.hist = History::get(d)?;
+        self.ws.plate_heat = super::plate_heat::PlateHeat::get(d)?;
         match (self.adaptive.as_mut(), bool::get(d)?) {
             (Some(a), true) => a.get_checkpoint(d),
             (None, false) => Ok(()),

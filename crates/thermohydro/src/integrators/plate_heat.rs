@@ -9,6 +9,7 @@
 //! round-off in every step. Neumaier summation keeps the lost low-order part: the state then
 //! holds the correctly rounded running sum, whose error no longer grows with the step count.
 
+use crate::checkpoint::codec_struct;
 use crate::model::State;
 
 /// Running sums s + c of the (bottom, top) plate heats [J], c the compensation, and the values
@@ -20,6 +21,9 @@ pub(crate) struct PlateHeat {
     comp: [f64; 2],
     written: [f64; 2],
 }
+
+// a checkpoint keeps the compensation, so a resumed run adds exactly as an uninterrupted one
+codec_struct!(PlateHeat { sum, comp, written });
 
 impl PlateHeat {
     /// Adds `db` = (bottom, top) heat [J] into the sample to the state's running sums:

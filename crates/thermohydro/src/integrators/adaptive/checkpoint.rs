@@ -5,7 +5,7 @@
 //! first step's rates). A child module, so that it reads the private fields directly; the
 //! parameters come from the scene and are not saved.
 
-use super::{Adaptive, Level};
+use super::{Adaptive, Level, PlateHeat};
 use crate::checkpoint::{Codec, Dec, Enc, codec_struct};
 
 codec_struct!(Level { t, e, w, ice, heat });
@@ -24,6 +24,7 @@ impl Adaptive {
             db_last,
             ice,
             ahead,
+            plate_heat,
             ws,
         } = self;
         prev[0].put(e);
@@ -35,6 +36,7 @@ impl Adaptive {
         db_last.put(e);
         ice.put(e);
         ahead.put(e);
+        plate_heat.put(e);
         ws.t_fixed.put(e);
         ws.have_f0.put(e);
         if ws.have_f0 {
@@ -55,6 +57,7 @@ impl Adaptive {
         let n = self.ice.len();
         self.ice = Vec::get(d)?;
         self.ahead = Option::get(d)?;
+        self.plate_heat = PlateHeat::get(d)?;
         self.ws.t_fixed = Vec::get(d)?;
         self.ws.have_f0 = bool::get(d)?;
         if self.ws.have_f0 {
