@@ -212,7 +212,7 @@ fn ctrl_c_writes_a_checkpoint_and_exits_130() {
     // the partial series are readable CSV with the finished run's header
     let sensors = std::fs::read_to_string(env.path("run/sensors.csv")).unwrap();
     assert!(
-        sensors.starts_with("time_min,T_0.05m_c,T_0.01m_c\n"),
+        sensors.starts_with("time_min,T_0.05m_z0.06m_c,T_0.01m_z0.02m_c\n"),
         "{sensors}"
     );
     assert!(sensors.lines().count() >= 2, "{sensors}");

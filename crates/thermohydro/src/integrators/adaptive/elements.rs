@@ -203,6 +203,76 @@ fn old_of(w: f64, i_hat: f64) -> (f64, f64) {
     if old < 0.0 { (0.0, 0.0) } else { (old, 1.0) }
 }
 
+/// Per element at the iterate: the migration activity a(T) (sharp switches locked, see
+/// `locked_activity`), the half-conductance ĥ = a · 10^(F θ_ice/2) and its log-derivatives
+/// ∂ ln ĥ/∂T and ∂ ln ĥ/∂(W − θ_l), and, where it migrates, the total head φ and dφ/dθ_l
+/// (`water::head`); zeros where it does not.
+fn zones_and_heads(model: &Model, ws: &mut Work) {
+    let (net, m, n) = (&model.net, &model.mat, model.net.n);
+    let (th, t, w, c) = (&ws.th, &ws.t, &ws.w_it, &net.center);
+    let dimp = 0.5 * m.imp_f * std::f64::consts::LN_10 * m.rho_w / m.rho_i;
+    let body = |start: usize,
+                phi: &mut [f64],
+                dphi: &mut [f64],
+                half: &mut [f64],
+                dlt: &mut [f64],
+                dli: &mut [f64],
+                act: &mut [u8],
+                flips: &mut [u8]| {
+        for k in 0..phi.len() {
+            let i = start + k;
+            let (mut a, da) = activity(t[i], m.t_seg, m.seg_width);
+            if m.seg_width <= 0.0 {
+                a = locked_activity(a, &mut act[k], &mut flips[k]);
+            }
+            if a > 0.0 {
+                let ice = m.ice(w[i], th[i]);
+                half[k] = if ice > 0.0 {
+                    a * half_impedance(m, ice)
+                } else {
+                    a
+                };
+                dlt[k] = da / a;
+                dli[k] = if ice > 0.0 { dimp } else { 0.0 };
+                let (pv, dp) = head(m, th[i], c[i][2]);
+                phi[k] = pv;
+                dphi[k] = dp;
+            } else {
+                half[k] = 0.0;
+                dphi[k] = 0.0;
+                dlt[k] = 0.0;
+                dli[k] = 0.0;
+            }
+        }
+    };
+    if PARALLEL_ELEMENT_LOOPS && par_enabled(n) {
+        use rayon::prelude::*;
+        ws.phi
+            .par_chunks_mut(PAR_ELEMS)
+            .zip(ws.dphi.par_chunks_mut(PAR_ELEMS))
+            .zip(ws.half.par_chunks_mut(PAR_ELEMS))
+            .zip(ws.dlh_t.par_chunks_mut(PAR_ELEMS))
+            .zip(ws.dlh_i.par_chunks_mut(PAR_ELEMS))
+            .zip(ws.act.par_chunks_mut(PAR_ELEMS))
+            .zip(ws.flips.par_chunks_mut(PAR_ELEMS))
+            .enumerate()
+            .for_each(|(b, ((((((p, d), hh), lt), li), ac), fl))| {
+                body(b * PAR_ELEMS, p, d, hh, lt, li, ac, fl)
+            });
+    } else {
+        body(
+            0,
+            &mut ws.phi,
+            &mut ws.dphi,
+            &mut ws.half,
+            &mut ws.dlh_t,
+            &mut ws.dlh_i,
+            &mut ws.act,
+            &mut ws.flips,
+        );
+    }
+}
+
 /// Fluxes at the iterate: heads, activity and impedance per element, then one pass over the
 /// pairs for the water conductances `cw`, water rates `rate_w` [m³/s], conduction and advected
 /// heat `rate_e` [W] (positive into the element), plus the plate flows.
@@ -217,68 +287,7 @@ pub(super) fn fluxes(model: &Model, ws: &mut Work) {
         }
     }
     if model.water {
-        let (th, t, w, c) = (&ws.th, &ws.t, &ws.w_it, &net.center);
-        let dimp = 0.5 * m.imp_f * std::f64::consts::LN_10 * m.rho_w / m.rho_i;
-        let body = |start: usize,
-                    phi: &mut [f64],
-                    dphi: &mut [f64],
-                    half: &mut [f64],
-                    dlt: &mut [f64],
-                    dli: &mut [f64],
-                    act: &mut [u8],
-                    flips: &mut [u8]| {
-            for k in 0..phi.len() {
-                let i = start + k;
-                let (mut a, da) = activity(t[i], m.t_seg, m.seg_width);
-                if m.seg_width <= 0.0 {
-                    a = locked_activity(a, &mut act[k], &mut flips[k]);
-                }
-                if a > 0.0 {
-                    let ice = m.ice(w[i], th[i]);
-                    half[k] = if ice > 0.0 {
-                        a * half_impedance(m, ice)
-                    } else {
-                        a
-                    };
-                    dlt[k] = da / a;
-                    dli[k] = if ice > 0.0 { dimp } else { 0.0 };
-                    let (pv, dp) = head(m, th[i], c[i][2]);
-                    phi[k] = pv;
-                    dphi[k] = dp;
-                } else {
-                    half[k] = 0.0;
-                    dphi[k] = 0.0;
-                    dlt[k] = 0.0;
-                    dli[k] = 0.0;
-                }
-            }
-        };
-        if PARALLEL_ELEMENT_LOOPS && par_enabled(n) {
-            use rayon::prelude::*;
-            ws.phi
-                .par_chunks_mut(PAR_ELEMS)
-                .zip(ws.dphi.par_chunks_mut(PAR_ELEMS))
-                .zip(ws.half.par_chunks_mut(PAR_ELEMS))
-                .zip(ws.dlh_t.par_chunks_mut(PAR_ELEMS))
-                .zip(ws.dlh_i.par_chunks_mut(PAR_ELEMS))
-                .zip(ws.act.par_chunks_mut(PAR_ELEMS))
-                .zip(ws.flips.par_chunks_mut(PAR_ELEMS))
-                .enumerate()
-                .for_each(|(b, ((((((p, d), hh), lt), li), ac), fl))| {
-                    body(b * PAR_ELEMS, p, d, hh, lt, li, ac, fl)
-                });
-        } else {
-            body(
-                0,
-                &mut ws.phi,
-                &mut ws.dphi,
-                &mut ws.half,
-                &mut ws.dlh_t,
-                &mut ws.dlh_i,
-                &mut ws.act,
-                &mut ws.flips,
-            );
-        }
+        zones_and_heads(model, ws);
     }
     // conduction and migration row by row, the two Gauss–Seidel domains' rows on two threads;
     // the Newton matrix's conductances and flows come with them
