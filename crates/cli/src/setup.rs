@@ -5,11 +5,14 @@
 //! imports another command's entry point.
 
 use crate::args::{CacheArgs, SchemeArg};
+use crate::checkpointing;
 use crate::progress::{Progress, Verbosity, log};
 use anyhow::{Context, Result};
 use frostdem_format::PackingFile;
 use frostdem_packing::{Cache, CacheOutcome, GenPhase, GenProgress, PackingParams};
-use frostdem_thermohydro::{PackingSource, RunResult, Scene, Simulation, output};
+use frostdem_thermohydro::{
+    PackingSource, RunObserver, RunOutcome, RunResult, Scene, Simulation, output,
+};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -187,25 +190,92 @@ pub fn run_with_progress_in(
     label: &str,
     v: Verbosity,
 ) -> Result<RunResult> {
-    let end_min = (sim.scene.time.duration_s() / 60.0).ceil() as u64;
-    let mut bar = Progress::new_in(multi, v, label, end_min, "min");
-    let started = Instant::now();
-    let result = sim.run(&mut |p| {
-        if v == Verbosity::Verbose {
-            bar.println(format!("{label}: {}", record_line(p)));
+    match run_observed_with_progress(multi, sim, label, v, None, "")? {
+        RunOutcome::Finished(r) => Ok(*r),
+        RunOutcome::Stopped { .. } => unreachable!("only a checkpointing observer stops a run"),
+    }
+}
+
+/// The progress bar (and the `-v` record lines) as a run observer, passing records, steps and
+/// checkpoints on to `inner` (a checkpointing run's directory observer) if there is one.
+struct BarObserver<'a> {
+    bar: Progress,
+    label: String,
+    v: Verbosity,
+    inner: Option<&'a mut dyn RunObserver>,
+}
+
+impl RunObserver for BarObserver<'_> {
+    fn on_record(
+        &mut self,
+        series: &frostdem_thermohydro::Series<'_>,
+    ) -> Result<(), frostdem_thermohydro::SolverError> {
+        let p = series.progress;
+        if self.v == Verbosity::Verbose {
+            self.bar
+                .println(format!("{}: {}", self.label, record_line(p)));
         }
         let msg = format!(
             "steps {} (+{} sub, {} retries)",
             p.steps, p.substeps, p.retries
         );
-        bar.update(
+        self.bar.update(
             (p.time_s / 60.0) as u64,
             (p.end_s / 60.0).ceil() as u64,
             &msg,
         );
-    });
-    let result = match result {
-        Ok(r) => r,
+        match self.inner.as_mut() {
+            Some(o) => o.on_record(series),
+            None => Ok(()),
+        }
+    }
+
+    fn after_step(&mut self, time_s: f64) -> frostdem_thermohydro::Control {
+        match self.inner.as_mut() {
+            Some(o) => o.after_step(time_s),
+            None => frostdem_thermohydro::Control::Continue,
+        }
+    }
+
+    fn save_checkpoint(
+        &mut self,
+        image: &[u8],
+        time_s: f64,
+    ) -> Result<(), frostdem_thermohydro::SolverError> {
+        match self.inner.as_mut() {
+            Some(o) => o.save_checkpoint(image, time_s),
+            None => Ok(()),
+        }
+    }
+}
+
+/// Runs one simulation with a progress bar in simulated minutes and the observer `inner`
+/// (checkpoints tagged with `identity`); prints the summary line when it finishes.
+pub fn run_observed_with_progress(
+    multi: Option<&indicatif::MultiProgress>,
+    sim: &mut Simulation,
+    label: &str,
+    v: Verbosity,
+    inner: Option<&mut dyn RunObserver>,
+    identity: &str,
+) -> Result<RunOutcome> {
+    let end_min = (sim.scene.time.duration_s() / 60.0).ceil() as u64;
+    let bar = Progress::new_in(multi, v, label, end_min, "min");
+    let started = Instant::now();
+    let mut obs = BarObserver {
+        bar,
+        label: label.to_string(),
+        v,
+        inner,
+    };
+    let outcome = sim.run_observed(&mut obs, identity);
+    let bar = obs.bar;
+    let result = match outcome {
+        Ok(RunOutcome::Finished(r)) => r,
+        Ok(stopped) => {
+            bar.finish();
+            return Ok(stopped);
+        }
         Err(e) => {
             bar.finish();
             return Err(e.into());
@@ -232,7 +302,63 @@ pub fn run_with_progress_in(
         result.water_residual_rel
     ));
     bar.finish();
-    Ok(result)
+    Ok(RunOutcome::Finished(result))
+}
+
+/// Runs `sim` writing its series and checkpoints into `dir` (already begun with
+/// [`checkpointing::begin`]); a stop (Ctrl-C, `--stop-after`) becomes
+/// [`checkpointing::Interrupted`] saying how to resume (`how`). A run that fails (a solver
+/// error) before any checkpoint of a fresh start removes `dir` (no partial output); one with a
+/// checkpoint (a long run, or a resumed one) keeps its series for diagnosis, marked failed.
+#[allow(clippy::too_many_arguments)]
+pub fn run_checkpointed(
+    dir: &Path,
+    resumed: bool,
+    sim: &mut Simulation,
+    identity: &str,
+    how: &str,
+    stop_after: Option<u64>,
+    label: &str,
+    v: Verbosity,
+) -> Result<RunResult> {
+    let _active = checkpointing::ActiveGuard::new();
+    let z0 = sim.model.net.z_bottom;
+    let scene = sim.scene.clone();
+    let mut obs = checkpointing::DirObserver::new(dir, &scene, z0, how, stop_after);
+    let outcome = match run_observed_with_progress(None, sim, label, v, Some(&mut obs), identity) {
+        Ok(o) => o,
+        Err(e) => {
+            if obs.written.0 == 0 && !resumed {
+                // nothing to resume from: no partial output, as for any other error
+                let _ = std::fs::remove_dir_all(dir);
+            } else {
+                checkpointing::mark_failed(dir, &e);
+            }
+            return Err(e);
+        }
+    };
+    let (n, bytes, secs) = obs.written;
+    if n > 0 {
+        log(
+            v,
+            format!(
+                "{label}: {n} checkpoint(s) written into {}, the last {:.2} MB in {:.3} s",
+                dir.display(),
+                bytes as f64 / 1e6,
+                secs
+            ),
+        );
+    }
+    match outcome {
+        RunOutcome::Finished(r) => Ok(*r),
+        RunOutcome::Stopped { time_s } => Err(checkpointing::Interrupted(format!(
+            "{label}: stopped at t = {} min; checkpoint {} written; resume with {how}",
+            time_s / 60.0,
+            dir.join(frostdem_thermohydro::checkpoint::FILE_NAME)
+                .display()
+        ))
+        .into()),
+    }
 }
 
 /// One `-v` line per output record: time, front, balance residuals, extremes and the

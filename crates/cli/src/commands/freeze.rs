@@ -1,49 +1,146 @@
 //! `frostdem freeze`: one freezing run from a scene file.
 
 use crate::args::FreezeArgs;
+use crate::checkpointing::{self, Start};
 use crate::progress::{Verbosity, log};
 use crate::setup::{
-    load_scene, obtain_packing, packing_choice, run_with_progress, write_run_and_figures,
+    load_scene, obtain_packing, packing_choice, run_checkpointed, write_run_and_figures,
 };
 use anyhow::{Context, Result};
 use frostdem_thermohydro::{PackingSource, RunResult, Scene, Simulation, output};
+use std::path::Path;
 
 /// What names the packing of a `freeze`, for its errors: `--packing` or the scene's field.
-fn packing_field(scene: &Scene, a: &FreezeArgs) -> String {
+fn packing_field(scene: &Scene, scene_path: &Path, a: &FreezeArgs) -> String {
     match (&a.packing, &scene.packing) {
         (Some(_), _) => "--packing".into(),
-        (None, PackingSource::Path(_)) => format!("{}: field packing.path", a.scene.display()),
+        (None, PackingSource::Path(_)) => format!("{}: field packing.path", scene_path.display()),
         (None, PackingSource::Generate(_)) => {
-            format!("{}: field packing.generate", a.scene.display())
+            format!("{}: field packing.generate", scene_path.display())
         }
     }
 }
 
+/// The command that resumes the run in `dir`.
+fn resume_command(dir: &Path) -> String {
+    format!("`frostdem freeze --resume {}`", dir.display())
+}
+
 /// `frostdem freeze`.
 pub fn run(a: FreezeArgs, v: Verbosity) -> Result<()> {
-    let mut scene = load_scene(&a.scene, &a.set, a.scheme, a.dt)?;
-    let choice = packing_choice(&scene, &a.scene, a.packing.as_ref())?;
+    if let Some(dir) = &a.resume {
+        return freeze_resume(dir, &a, v);
+    }
+    let scene_path = a
+        .scene
+        .clone()
+        .ok_or_else(|| anyhow::anyhow!("--scene: is required (or --resume DIR)"))?;
+    let mut scene = load_scene(&scene_path, &a.set, a.scheme, a.dt)?;
+    let choice = packing_choice(&scene, &scene_path, a.packing.as_ref())?;
     // `--out` is checked before anything runs.
     output::check_out_dir(&a.out).context("--out")?;
-    let (packing, packing_path) =
-        obtain_packing(&choice, &a.cache, v).with_context(|| packing_field(&scene, &a))?;
+    let (packing, packing_path) = obtain_packing(&choice, &a.cache, v)
+        .with_context(|| packing_field(&scene, &scene_path, &a))?;
     if let Some(p) = &a.packing {
         // The saved scene.toml names the packing the run used.
         scene.packing = PackingSource::Path(p.clone());
     }
     scene
-        .validate_on_packing(&a.scene, &packing)
+        .validate_on_packing(&scene_path, &packing)
         .with_context(|| format!("on packing {}", packing_path.display()))?;
     let mut sim = Simulation::new(&scene, &packing).with_context(|| {
         format!(
             "scene {} on packing {}",
-            a.scene.display(),
+            scene_path.display(),
             packing_path.display()
         )
     })?;
-    let result = run_with_progress(&mut sim, "freeze", v)?;
+    let saved = output::saved_scene(&scene);
+    let identity = checkpointing::identity(&saved, &packing_path)?;
+    let how = resume_command(&a.out);
+    if a.out
+        .join(frostdem_thermohydro::checkpoint::FILE_NAME)
+        .is_file()
+    {
+        log(
+            v,
+            format!(
+                "freeze: {} held an unfinished run with a checkpoint; starting a new run there (`--resume` continues one instead)",
+                a.out.display()
+            ),
+        );
+    }
+    checkpointing::begin(&a.out, &saved, Start::Fresh, None, &how)?;
+    let result = run_checkpointed(
+        &a.out,
+        false,
+        &mut sim,
+        &identity,
+        &how,
+        a.stop_after,
+        "freeze",
+        v,
+    )?;
     write_run_and_figures(&a.out, &scene, &result, &sim, !a.no_plots)?;
     log(v, format!("results in {}", a.out.display()));
+    println!("{}", serde_json::to_string_pretty(&headline(&result))?);
+    Ok(())
+}
+
+/// `frostdem freeze --resume DIR`: the run in DIR continued from its checkpoint, with the scene
+/// it saved (`DIR/scene.toml`) and the packing that names; its outputs go into DIR.
+fn freeze_resume(dir: &Path, a: &FreezeArgs, v: Verbosity) -> Result<()> {
+    let ck = dir.join(frostdem_thermohydro::checkpoint::FILE_NAME);
+    if !ck.is_file() {
+        if dir.join("summary.json").is_file() && !dir.join(output::INCOMPLETE_FILE).exists() {
+            anyhow::bail!(
+                "--resume {}: the run in it has finished (summary.json, no INCOMPLETE); nothing to resume",
+                dir.display()
+            );
+        }
+        anyhow::bail!(
+            "--resume {}: has no {} (a run writes one every output.checkpoint_min minutes of wall clock and on Ctrl-C)",
+            dir.display(),
+            frostdem_thermohydro::checkpoint::FILE_NAME
+        );
+    }
+    let scene_path = dir.join("scene.toml");
+    let scene = Scene::from_file(&scene_path)?;
+    let (packing, packing_path) = checkpointing::packing_of(&scene, &scene_path, &a.cache, v)?;
+    scene
+        .validate_on_packing(&scene_path, &packing)
+        .with_context(|| format!("on packing {}", packing_path.display()))?;
+    let mut sim = Simulation::new(&scene, &packing).with_context(|| {
+        format!(
+            "scene {} on packing {}",
+            scene_path.display(),
+            packing_path.display()
+        )
+    })?;
+    let identity = checkpointing::identity(&scene, &packing_path)?;
+    let t = sim.resume(&ck, &identity)?;
+    log(
+        v,
+        format!(
+            "freeze: resuming {} from its checkpoint at t = {} min",
+            dir.display(),
+            t / 60.0
+        ),
+    );
+    let how = resume_command(dir);
+    checkpointing::begin(dir, &scene, Start::Resumed, Some(t), &how)?;
+    let result = run_checkpointed(
+        dir,
+        true,
+        &mut sim,
+        &identity,
+        &how,
+        a.stop_after,
+        "freeze",
+        v,
+    )?;
+    write_run_and_figures(dir, &scene, &result, &sim, !a.no_plots)?;
+    log(v, format!("results in {}", dir.display()));
     println!("{}", serde_json::to_string_pretty(&headline(&result))?);
     Ok(())
 }

@@ -16,10 +16,13 @@
 //! (1 − f) u, f = 1/(1 + γ k_ph), f = 0 for k_ph = ∞), so Newton runs on (e, W) only, with the
 //! analytic Jacobian of conduction, migration and the closure (the two-field block matrix of
 //! [`crate::linalg::block`], solved by FGMRES with block symmetric Gauss–Seidel).
-//! After Newton the primary variables are set from the fluxes at the final iterate,
-//! e = ê + γ F_e/V, W = Ŵ + γ F_W/V, and the plate heat is accumulated with the same quadrature
-//! (ΔB_{n+1} = a2 ΔB_n + γ Q_plates): energy and water balances close to round-off whatever the
-//! Newton tolerance.
+//! After Newton the balances are projected ([`project_balances`]): the residuals' sums
+//! R_e = Σ_i [V_i (e_i − ê_i) − γ F_e,i] and R_W = Σ_i [V_i (W_i − Ŵ_i) − γ F_W,i] are taken
+//! out of the iterate in proportion to the error weights, and the plate heat is accumulated with
+//! the same quadrature (ΔB_{n+1} = a2 ΔB_n + γ Q_plates): the energy and water balances close to
+//! round-off whatever the Newton tolerance, and no element is moved by more than its share of a
+//! sum (setting each element from its own fluxes, e = ê + γ F_e/V, would multiply the iteration
+//! error of the stiff modes by γλ ≈ 10²).
 //!
 //! Local error: the corrector minus a predictor (quadratic extrapolation through the last three
 //! levels for BDF2, linear for backward Euler), scaled by the method's error constant,
@@ -30,22 +33,21 @@
 //! two levels there ([`Adaptive::advance`]); only the run's end is landed on (the last steps
 //! before it stretched or split).
 //!
-//! Newton: the update test extrapolates the contraction rate (CVODE's test), and the RMS of
-//! the scaled residual must be small too ([`RESIDUAL_FRACTION`]); a sharp migration switch
-//! that flips back and forth is locked (`locked_activity`).
+//! Newton: the update test extrapolates the contraction rate and asks the remaining iteration
+//! error, times the error constant, to be a tenth of the tolerance (CVODE's test); a sharp
+//! migration switch that flips back and forth is locked (`locked_activity`).
 
-use super::{BDF2_MAX_RATIO, PAR_ELEMS, StepStats, bdf2_coefficients, par_enabled};
-use crate::boundary::{add_plate_flows, plate_diag};
+use super::plate_heat::PlateHeat;
+use super::{BDF2_MAX_RATIO, StepStats, bdf2_coefficients};
+use crate::boundary::plate_diag;
 use crate::error::SolverError;
-use crate::heat::{enthalpy_density, frozen_factor, harmonic, heat_capacity};
+use crate::heat::{enthalpy_density, heat_capacity};
 use crate::linalg::amg::{Amg, AmgParams};
-use crate::linalg::block::{BlockOperator, BlockSystem, Graph};
-use crate::linalg::gmres::{GmresError, GmresParams, GmresWork, gmres_in_place};
+use crate::linalg::block::BlockSystem;
+use crate::linalg::gmres::{GmresError, GmresParams, GmresWork};
 use crate::model::Model;
 use crate::model::State;
-use crate::phase_change::{CoupledClosure, equilibrate_coupled};
 use crate::scene::{BlockPreconditionerKind, TimeParams};
-use crate::water::{activity, half_impedance, head};
 
 /// Parameters of the adaptive integrator (resolved from the scene's `[time]` table).
 #[derive(Clone, Debug, PartialEq)]
@@ -64,7 +66,8 @@ pub struct AdaptiveParams {
     pub dt_max: f64,
     /// Newton iterations per step before the step is retried at h/4.
     pub max_newton: u32,
-    /// Newton stops when its update is below this fraction of the error tolerance (WRMS) [-].
+    /// Newton stops when its estimated iteration error, times the method's error constant, is
+    /// below this fraction of the error tolerance (WRMS) [-]; default [`NEWTON_FRACTION`].
     pub newton_frac: f64,
     /// Consecutive failed attempts (Newton, linear solver, error test) before the run stops.
     pub max_failures: u32,
@@ -104,23 +107,16 @@ impl AdaptiveParams {
 /// Newton iterations of one adaptive step before it is retried with h/4 (a step that needs more
 /// is better taken smaller).
 pub const ADAPTIVE_MAX_NEWTON: u32 = 8;
-/// Newton converges when the WRMS norm of its update is below this fraction of the local error
-/// tolerance [-] (so the iteration error is small against the error the controller accepts).
+/// Newton converges when its estimated iteration error (WRMS, in units of the error weights),
+/// times the method's error constant c, is below this fraction of the local error tolerance
+/// [-]: the iteration error then adds at most a tenth to the local error estimate
+/// c ‖y − y_pred‖, as in CVODE (its `nlscoef`). On the paper's −7 °C scene (40 h) 0.1 without
+/// the factor 1/c (≈ 5.5 for BDF2) took 489 Newton iterations, with it 436, for the same
+/// answer (docs/solver.md).
 pub const NEWTON_FRACTION: f64 = 0.1;
-/// Newton also needs the RMS of the scaled residual (the change the conservative update still
-/// makes, in units of the error weights) below this [-]: the update norm measures the state's
-/// iteration error, the residual that error times the step's stiffness, which the conservative
-/// update turns into a state change. 0.3 (measured on the paper's −7 °C scene: 1.0 let the
-/// error test reject steps, 0.1 cost 9 % more Newton iterations for no change in the answer).
-pub const RESIDUAL_FRACTION: f64 = 0.3;
-/// And every element's scaled residual below this [-] (a single stiff, drying element must not
-/// leave Newton far from its solution). 10: on the paper's −7 °C scene with k_ph = ∞ (40 h)
-/// 100 took 911 steps with 141 Newton failures, 10 took 736 with 100.
-pub const RESIDUAL_MAX_FRACTION: f64 = 10.0;
-/// The residual test also passes when every element's scaled residual is below this [-]
-/// (whatever the RMS): with equilibrium phase change many elements of the mushy zone keep
-/// residuals of a few tenths that Newton no longer reduces.
-pub const RESIDUAL_ELEMENT_FRACTION: f64 = 1.0;
+/// Smallest error constant the Newton tolerance is divided by [-] (so the test never asks less
+/// than one error-weight unit of the iteration).
+pub const NEWTON_CERR_MIN: f64 = 0.1;
 /// Largest contraction rate the Newton convergence test extrapolates with [-].
 pub const NEWTON_RATE_MAX: f64 = 0.9;
 /// Flips of an element's sharp migration activity allowed in one attempted step before it is
@@ -135,7 +131,7 @@ pub const NEWTON_WATER_DAMPING: f64 = 0.5;
 /// scene (28,063 elements) a 2-thread run was slower than a 1-thread one (the blocks are too
 /// small for rayon's synchronisation at ≈ 10 loops per Newton iteration; also measured with the
 /// FGMRES operator and dot products in parallel: × 1.22 wall against serial, docs/benchmarks.md).
-pub const PARALLEL_ELEMENT_LOOPS: bool = false;
+pub const PARALLEL_ELEMENT_LOOPS: bool = true;
 /// Step-size factor after a failed Newton or linear solve.
 pub const FAILURE_SHRINK: f64 = 0.25;
 /// Bounds of the step-size factor after an error test.
@@ -210,11 +206,13 @@ struct Work {
     act: Vec<u8>,
     flips: Vec<u8>,
     fk: Vec<f64>,
-    cw: Vec<f64>,
-    kfr: Vec<f64>,
     rate_e: Vec<f64>,
     rate_w: Vec<f64>,
     rhs: Vec<f64>,
+    /// Connected component of each element in the contact network, and per component the
+    /// residual sums and weight sums of [`project_balances`].
+    comp: Vec<u32>,
+    comp_sums: Vec<[f64; 4]>,
     dx: Vec<f64>,
     wt: Vec<f64>,
     ww: Vec<f64>,
@@ -251,6 +249,7 @@ pub struct Adaptive {
     /// The integrator's own state when its last step went past the caller's output time
     /// (the caller then holds an interpolated state at that time).
     ahead: Option<State>,
+    plate_heat: PlateHeat,
     ws: Work,
 }
 
@@ -258,9 +257,9 @@ impl Adaptive {
     /// An integrator for a model, starting from `s`.
     pub fn new(model: &Model, params: AdaptiveParams) -> Self {
         let n = model.net.n;
-        let np = model.net.h.len();
         let nnz = model.net.col.len();
         let z = || vec![0.0; n];
+        let (comp, ncomp) = components(&model.net.row_ptr, &model.net.col);
         let ws = Work {
             e_hat: z(),
             w_hat: z(),
@@ -283,16 +282,16 @@ impl Adaptive {
             act: vec![ACT_UNSET; n],
             flips: vec![0; n],
             fk: vec![1.0; n],
-            cw: vec![0.0; np],
-            kfr: vec![1.0; np],
             rate_e: z(),
             rate_w: z(),
             rhs: vec![0.0; 2 * n],
+            comp,
+            comp_sums: vec![[0.0; 4]; ncomp],
             dx: vec![0.0; 2 * n],
             wt: z(),
             ww: z(),
             cap: z(),
-            sys: BlockSystem::new(n, nnz),
+            sys: BlockSystem::new(&model.net.row_ptr),
             amg: params
                 .amg
                 .then(|| Amg::new(&model.net.row_ptr, &model.net.col, AmgParams::default())),
@@ -335,6 +334,7 @@ impl Adaptive {
             db_last: (0.0, 0.0),
             ice: z(),
             ahead: None,
+            plate_heat: PlateHeat::default(),
             ws,
         }
     }
@@ -475,8 +475,8 @@ impl Adaptive {
                 self.ice[i] = ws.w_it[i] - ws.th[i];
             }
         }
-        s.heat_in_bottom_j += a.db.0;
-        s.heat_in_top_j += a.db.1;
+        // compensated: the running sums grow without bound at a steady state (plate_heat.rs)
+        self.plate_heat.add(s, [a.db.0, a.db.1]);
         self.db_last = a.db;
         s.time_s += h;
     }
@@ -561,14 +561,10 @@ impl Adaptive {
         h: f64,
         stats: &mut StepStats,
     ) -> Result<Attempt, StepFailure> {
-        let net = &model.net;
         let m = &model.mat;
-        let n = net.n;
-        let has_w = model.has_water_state();
         if self.nprev == 0 && !self.ws.have_f0 {
             self.initial_rates(model, s, stats);
         }
-        let p = &self.params;
         let h1 = if self.nprev >= 1 {
             s.time_s - self.prev[0].t
         } else {
@@ -579,101 +575,17 @@ impl Adaptive {
         } else {
             0.0
         };
-        let bdf2 = self.nprev >= 2 && h / h1 <= BDF2_MAX_RATIO;
-        let (a2, b) = if bdf2 {
-            let (_, a2, b) = bdf2_coefficients(h, h1);
-            (a2, b)
-        } else {
-            (0.0, 1.0)
-        };
-        let gamma = h * b;
-        // predictor weights (Lagrange extrapolation to t_n + h) and the error constant
-        let (c0, c1, c2, cerr, order) = if bdf2 {
-            let l0 = (h + h1) * (h + h1 + h2) / (h1 * (h1 + h2));
-            let l1 = -h * (h + h1 + h2) / (h1 * h2);
-            let l2 = h * (h + h1) / ((h1 + h2) * h2);
-            let om = h / h1;
-            let kc = h * h * h * (1.0 + om) * (1.0 + om) / (6.0 * om * (1.0 + 2.0 * om));
-            let kp = h * (h + h1) * (h + h1 + h2) / 6.0;
-            (l0, l1, l2, kc / (kc + kp), 2)
-        } else if self.nprev >= 1 {
-            (1.0 + h / h1, -h / h1, 0.0, h / (2.0 * h + h1), 1)
-        } else {
-            // first step: forward-Euler predictor y_n + h f(y_n), error ≈ (y − y_pred)/2
-            (1.0, 0.0, 0.0, 0.5, 1)
-        };
-        let ws = &mut self.ws;
-        let (p0, p1) = (&self.prev[0], &self.prev[1]);
-        let ice_n = &self.ice;
-        let extrap = |y: f64, y1: f64, y2: f64| c0 * y + c1 * y1 + c2 * y2;
-        for i in 0..n {
-            let (e1, e2) = if self.nprev >= 1 {
-                (p0.e[i], if self.nprev >= 2 { p1.e[i] } else { 0.0 })
-            } else {
-                (0.0, 0.0)
-            };
-            ws.e_hat[i] = s.e[i] + if bdf2 { a2 * (s.e[i] - e1) } else { 0.0 };
-            ws.e_p[i] = if self.nprev == 0 {
-                s.e[i] + h * ws.f0_e[i]
-            } else {
-                extrap(s.e[i], e1, e2)
-            };
-            if has_w {
-                let (w1, w2, i1, i2) = if self.nprev >= 1 {
-                    let two = self.nprev >= 2;
-                    (
-                        p0.w[i],
-                        if two { p1.w[i] } else { 0.0 },
-                        p0.ice[i],
-                        if two { p1.ice[i] } else { 0.0 },
-                    )
-                } else {
-                    (0.0, 0.0, 0.0, 0.0)
-                };
-                ws.w_hat[i] = s.w[i] + if bdf2 { a2 * (s.w[i] - w1) } else { 0.0 };
-                ws.i_hat[i] = ice_n[i] + if bdf2 { a2 * (ice_n[i] - i1) } else { 0.0 };
-                ws.w_p[i] = if !model.water {
-                    s.w[i]
-                } else if self.nprev == 0 {
-                    s.w[i] + h * ws.f0_w[i]
-                } else {
-                    extrap(s.w[i], w1, w2)
-                };
-                ws.i_p[i] = if self.nprev == 0 {
-                    ice_n[i] + h * ws.f0_i[i]
-                } else {
-                    extrap(ice_n[i], i1, i2)
-                };
-                ws.th[i] = (ws.w_p[i] - ws.i_p[i]).clamp(0.0, ws.w_p[i].max(0.0));
-                ws.full[i] = s.theta_l[i] + m.ice(s.w[i], s.theta_l[i]) >= m.porosity;
-            }
-        }
-        ws.e_it.copy_from_slice(&ws.e_p);
-        ws.act.iter_mut().for_each(|a| *a = ACT_UNSET);
-        ws.flips.iter_mut().for_each(|f| *f = 0);
-        if has_w {
-            ws.w_it.copy_from_slice(&ws.w_p);
-            let nfull = ws.full.iter().filter(|&&f| f).count() as u64;
-            stats.max_pore_full = stats.max_pore_full.max(nfull);
-        }
+        let k = StepCoefficients::new(h, h1, h2, self.nprev);
+        self.predict(model, s, h, &k, stats);
         let f = if m.k_ph.is_infinite() {
             0.0
         } else {
-            1.0 / (1.0 + gamma * m.k_ph)
+            1.0 / (1.0 + k.gamma * m.k_ph)
         };
-        // error weights at the start of the step
-        for i in 0..n {
-            ws.wt[i] = p.atol_t + p.rtol * s.t[i].abs();
-            ws.ww[i] = if has_w {
-                p.atol_w + p.rtol * s.w[i].abs()
-            } else {
-                1.0
-            };
-        }
-        let graph = Graph {
-            row_ptr: &net.row_ptr,
-            col: &net.col,
-        };
+        let p = &self.params;
+        let ws = &mut self.ws;
+        ws.weights(model, s, p);
+        let newton_tol = p.newton_frac / k.cerr.max(NEWTON_CERR_MIN);
         let mut conv = false;
         let mut norm = f64::INFINITY;
         let mut prev_norm = f64::INFINITY;
@@ -681,39 +593,14 @@ impl Adaptive {
         loop {
             stats.closure_iterations += close(model, ws, f);
             fluxes(model, ws);
-            // scaled residual (what the conservative update would still change, in units of
-            // the error weights) and the block system
-            let mut rmax = 0.0f64;
-            let mut rss = 0.0f64;
-            for i in 0..n {
-                let v = net.volume[i];
-                let c = ws.cap[i];
-                let (wt, ww) = (ws.wt[i], ws.ww[i]);
-                let re = if model.heat {
-                    v * (ws.e_it[i] - ws.e_hat[i]) - gamma * ws.rate_e[i]
-                } else {
-                    0.0
-                };
-                let rw = if model.water {
-                    v * (ws.w_it[i] - ws.w_hat[i]) - gamma * ws.rate_w[i]
-                } else {
-                    0.0
-                };
-                ws.rhs[2 * i] = -re / (v * c * wt);
-                ws.rhs[2 * i + 1] = -rw / (v * ww);
-                rmax = rmax.max(ws.rhs[2 * i].abs()).max(ws.rhs[2 * i + 1].abs());
-                rss += ws.rhs[2 * i].powi(2) + ws.rhs[2 * i + 1].powi(2);
-            }
+            let rmax = ws.residual(model, k.gamma);
             if !rmax.is_finite() {
                 return Err(StepFailure::Newton {
                     iterations: it,
                     norm: rmax,
                 });
             }
-            let rrms = (rss / (2 * n) as f64).sqrt();
-            let small = (rrms <= RESIDUAL_FRACTION && rmax <= RESIDUAL_MAX_FRACTION)
-                || rmax <= RESIDUAL_ELEMENT_FRACTION;
-            if conv && small {
+            if conv {
                 break;
             }
             if it >= p.max_newton {
@@ -724,454 +611,46 @@ impl Adaptive {
             }
             it += 1;
             stats.newton_iterations += 1;
-            for i in 0..n {
-                let v = net.volume[i];
-                let c = ws.cap[i];
-                let (wt, ww) = (ws.wt[i], ws.ww[i]);
-                let cl = ws.cl[i];
-                ws.dx[2 * i] = 0.0;
-                ws.dx[2 * i + 1] = 0.0;
-                let (sh, sw) = (
-                    if model.heat {
-                        gamma / (v * c * wt)
-                    } else {
-                        0.0
-                    },
-                    if model.water { gamma / (v * ww) } else { 0.0 },
-                );
-                ws.sys.scale[i] = [sh, sw];
-                let dp = if model.water { ws.dphi[i] } else { 0.0 };
-                // δ ln ĥ = ∂lnĥ/∂T δT + ∂lnĥ/∂(W−θ) (δW − δθ)
-                let (lt, li) = if model.water {
-                    (ws.dlh_t[i], ws.dlh_i[i])
-                } else {
-                    (0.0, 0.0)
-                };
-                ws.sys.amap[i] = [
-                    cl[0] * c * wt,
-                    cl[1] * ww,
-                    dp * cl[2] * c * wt,
-                    dp * cl[3] * ww,
-                    (lt * cl[0] - li * cl[2]) * c * wt,
-                    (lt * cl[1] + li * (1.0 - cl[3])) * ww,
-                ];
-            }
-            // the plate diagonal is constant (set in `new`), the heat conductances too unless
-            // the frozen-conductivity factors move them
-            let kfr = model.kfr_ratio.is_some();
-            for r in 0..n {
-                for k in net.row_ptr[r] as usize..net.row_ptr[r + 1] as usize {
-                    let pp = net.csr_pair[k] as usize;
-                    if kfr {
-                        ws.sys.coef[k][0] = net.h[pp] * ws.kfr[pp];
-                    }
-                    let cw = ws.cw[pp];
-                    ws.sys.coef[k][1] = cw;
-                    ws.sys.coef[k][2] = if cw > 0.0 {
-                        cw * (ws.phi[net.col[k] as usize] - ws.phi[r])
-                    } else {
-                        0.0
-                    };
-                }
-            }
-            if kfr {
-                for i in 0..n {
-                    ws.sys.plate[i] =
-                        plate_diag(&model.plates, &net.hb_bottom, &net.hb_top, Some(&ws.fk), i);
-                }
-            }
-            ws.sys.factor(&graph);
-            if let Some(amg) = ws.amg.as_mut() {
-                ws.sys.to_bsr(&graph, &mut amg.levels[0]);
-                amg.update();
-            }
-            let info = {
-                let mut op = BlockOperator {
-                    sys: &mut ws.sys,
-                    graph,
-                    amg: ws.amg.as_mut(),
-                };
-                gmres_in_place(&mut op, &ws.rhs, &mut ws.dx, &p.gmres, &mut ws.gw)?
-            };
+            let info = ws.solve(model, k.gamma, &p.gmres)?;
             stats.cg_iterations += info.iterations as u64;
             stats.cg_solves += 1;
-            // update and its norm
-            let mut acc = 0.0;
-            for i in 0..n {
-                let de = ws.dx[2 * i] * ws.cap[i] * ws.wt[i];
-                let mut dw = ws.dx[2 * i + 1] * ws.ww[i];
-                if model.water {
-                    let cap = NEWTON_WATER_DAMPING * ws.th[i].max(0.0);
-                    dw = dw.clamp(-cap, cap);
-                } else {
-                    dw = 0.0;
-                }
-                let cl = ws.cl[i];
-                let dt = cl[0] * de + cl[1] * dw;
-                acc += (dt / ws.wt[i]).powi(2) + (dw / ws.ww[i]).powi(2);
-                ws.e_it[i] += de;
-                if has_w {
-                    ws.w_it[i] += dw;
-                }
-            }
-            norm = (acc / (2 * n) as f64).sqrt();
+            norm = ws.update(model);
             if !norm.is_finite() {
                 return Err(StepFailure::Newton {
                     iterations: it,
                     norm,
                 });
             }
-            conv = newton_converged(norm, prev_norm, p.newton_frac);
+            conv = newton_converged(norm, prev_norm, newton_tol);
             prev_norm = norm;
         }
-        // conservative update from the fluxes at the final iterate, then the closure
-        for i in 0..n {
-            let v = net.volume[i];
-            if model.heat {
-                ws.e_it[i] = ws.e_hat[i] + gamma * ws.rate_e[i] / v;
-            }
-            if model.water {
-                ws.w_it[i] = ws.w_hat[i] + gamma * ws.rate_w[i] / v;
-            }
-        }
+        // the balances projected at the final iterate's fluxes, then the closure
+        project_balances(model, ws, k.gamma);
         let (qb, qt) = ws.plate_q;
-        let db = if bdf2 {
-            (
-                a2 * self.db_last.0 + gamma * qb,
-                a2 * self.db_last.1 + gamma * qt,
-            )
-        } else {
-            (gamma * qb, gamma * qt)
-        };
+        let db = (
+            k.a2 * self.db_last.0 + k.gamma * qb,
+            k.a2 * self.db_last.1 + k.gamma * qt,
+        );
         stats.closure_iterations += close(model, ws, f);
-        if has_w {
-            for i in 0..n {
-                // θ_l = 0 is a legal frozen state of the step and linear curves, but a
-                // migrating element must keep some liquid (its suction is unbounded at 0)
-                let dry = model.water && !(ws.th[i] > 0.0) && ws.half[i] > 0.0;
-                if dry || !(ws.th[i] >= 0.0) || !(ws.w_it[i] >= 0.0) {
-                    return Err(StepFailure::NegativeLiquid {
-                        particle: net.particle[i] as usize,
-                        theta: ws.th[i],
-                    });
-                }
+        ws.check_liquid(model)?;
+        if !model.heat && model.has_water_state() {
+            for i in 0..model.net.n {
+                ws.e_it[i] = enthalpy_density(m, ws.t[i], ws.w_it[i], ws.th[i]);
             }
         }
-        if !model.heat {
-            for i in 0..n {
-                ws.e_it[i] = if has_w {
-                    enthalpy_density(m, ws.t[i], ws.w_it[i], ws.th[i])
-                } else {
-                    ws.e_it[i]
-                };
-            }
-        }
-        // local error estimate
-        let err = if cerr == 0.0 {
-            0.0
-        } else {
-            let mut acc = 0.0;
-            let mut cnt = 0usize;
-            let finite_k = model.phase && !m.k_ph.is_infinite();
-            for i in 0..n {
-                if model.heat {
-                    let tp = if has_w {
-                        let (w, ic) = (ws.w_p[i], ws.i_p[i]);
-                        let c = heat_capacity(m, w, w - ic);
-                        (ws.e_p[i] + m.latent * ic) / c
-                    } else {
-                        ws.e_p[i] / m.c_heat_only
-                    };
-                    acc += (cerr * (ws.t[i] - tp) / ws.wt[i]).powi(2);
-                    cnt += 1;
-                }
-                if model.water {
-                    acc += (cerr * (ws.w_it[i] - ws.w_p[i]) / ws.ww[i]).powi(2);
-                    cnt += 1;
-                }
-                if finite_k {
-                    let ic = ws.w_it[i] - ws.th[i];
-                    acc += (cerr * (ic - ws.i_p[i]) / ws.ww[i]).powi(2);
-                    cnt += 1;
-                }
-            }
-            if cnt > 0 {
-                (acc / cnt as f64).sqrt()
-            } else {
-                0.0
-            }
-        };
-        Ok(Attempt { err, order, db })
+        Ok(Attempt {
+            err: ws.local_error(model, k.cerr),
+            order: k.order,
+            db,
+        })
     }
 }
 
-/// The closure of every element at the iterate (e_it, w_it): θ_l, T and the closure
-/// derivatives `cl` = (∂T/∂e, ∂T/∂W, ∂θ/∂e, ∂θ/∂W), and the sensible heat capacity `cap`.
-/// Returns the closure iterations.
-fn close(model: &Model, ws: &mut Work, f: f64) -> u64 {
-    let m = &model.mat;
-    let n = model.net.n;
-    let has_w = model.has_water_state();
-    let eps = m.onset_width;
-    let (e, w, ih, tf) = (&ws.e_it, &ws.w_it, &ws.i_hat, &ws.t_fixed);
-    let body = |start: usize,
-                th: &mut [f64],
-                t: &mut [f64],
-                cl: &mut [[f64; 4]],
-                cap: &mut [f64]|
-     -> u64 {
-        let mut its = 0u64;
-        for k in 0..th.len() {
-            let i = start + k;
-            let r: CoupledClosure = if !has_w {
-                let c = m.c_heat_only;
-                CoupledClosure {
-                    theta_l: 0.0,
-                    t: e[i] / c,
-                    dt_de: 1.0 / c,
-                    dt_dw: 0.0,
-                    dth_de: 0.0,
-                    dth_dw: 0.0,
-                    iterations: 0,
-                }
-            } else if !model.heat {
-                let wi = w[i];
-                let (old, dold) = old_of(wi, ih[i]);
-                let (th_, dth) = if model.phase {
-                    let (u, _, uw) = m.curve.unfrozen_smooth(tf[i], wi, eps);
-                    (
-                        (f * old + (1.0 - f) * u).clamp(0.0, wi),
-                        f * dold + (1.0 - f) * uw,
-                    )
-                } else {
-                    (wi, 1.0)
-                };
-                CoupledClosure {
-                    theta_l: th_,
-                    t: tf[i],
-                    dt_de: 0.0,
-                    dt_dw: 0.0,
-                    dth_de: 0.0,
-                    dth_dw: dth,
-                    iterations: 0,
-                }
-            } else if !model.phase {
-                let wi = w[i];
-                let c = heat_capacity(m, wi, wi);
-                let ti = e[i] / c;
-                CoupledClosure {
-                    theta_l: wi,
-                    t: ti,
-                    dt_de: 1.0 / c,
-                    dt_dw: -ti * m.c_liq / c,
-                    dth_de: 0.0,
-                    dth_dw: 1.0,
-                    iterations: 0,
-                }
-            } else {
-                let wi = w[i];
-                let (old, dold) = old_of(wi, ih[i]);
-                equilibrate_coupled(m, eps, e[i], wi, old, dold, f, th[k])
-            };
-            th[k] = r.theta_l;
-            t[k] = r.t;
-            cl[k] = [r.dt_de, r.dt_dw, r.dth_de, r.dth_dw];
-            cap[k] = if has_w {
-                heat_capacity(m, w[i], r.theta_l)
-            } else {
-                m.c_heat_only
-            };
-            its += r.iterations as u64;
-        }
-        its
-    };
-    if PARALLEL_ELEMENT_LOOPS && par_enabled(n) {
-        use rayon::prelude::*;
-        ws.th
-            .par_chunks_mut(PAR_ELEMS)
-            .zip(ws.t.par_chunks_mut(PAR_ELEMS))
-            .zip(ws.cl.par_chunks_mut(PAR_ELEMS))
-            .zip(ws.cap.par_chunks_mut(PAR_ELEMS))
-            .enumerate()
-            .map(|(b, (((th, t), cl), cap))| body(b * PAR_ELEMS, th, t, cl, cap))
-            .sum()
-    } else {
-        body(0, &mut ws.th, &mut ws.t, &mut ws.cl, &mut ws.cap)
-    }
-}
+mod bdf;
+mod checkpoint;
+mod elements;
+mod newton;
 
-/// The Newton convergence test on the WRMS update norms of this and the previous iteration (in
-/// units of the error tolerance): from the second iteration on, with the contraction rate
-/// ρ = min(‖δ_m‖/‖δ_{m−1}‖, [`NEWTON_RATE_MAX`]), the remaining iteration error is estimated as
-/// ‖δ_m‖ ρ/(1 − ρ) (as in CVODE's BDF Newton test) and compared with `frac`; the first iteration
-/// needs ‖δ_1‖ ≤ `frac` itself.
-#[inline]
-fn newton_converged(norm: f64, prev: f64, frac: f64) -> bool {
-    if prev.is_finite() && prev > 0.0 {
-        let rho = (norm / prev).min(NEWTON_RATE_MAX);
-        norm * rho / (1.0 - rho) <= frac || norm <= 0.1 * frac
-    } else {
-        norm <= frac
-    }
-}
-
-/// Marks an element whose sharp activity has not been evaluated in the current attempt.
-const ACT_UNSET: u8 = 2;
-
-/// The sharp migration activity `a` (0 or 1) of one element at a Newton iterate, with
-/// switch locking: the first [`ACTIVITY_MAX_FLIPS`] flips of an attempt are taken, a further one
-/// is refused and the element keeps its last value for the rest of the attempt. An element in a
-/// sliding mode (active it cools below T_s, inactive it warms above) has no implicit solution on
-/// either side of the switch; locked, Newton converges to a state within the iteration's reach
-/// of T_s (a Filippov selection a ∈ {0, 1} at T ≈ T_s), and the error test judges the step.
-#[inline]
-fn locked_activity(a: f64, last: &mut u8, flips: &mut u8) -> f64 {
-    let now = u8::from(a > 0.0);
-    if *last == ACT_UNSET {
-        *last = now;
-    } else if now != *last {
-        if *flips < ACTIVITY_MAX_FLIPS {
-            *flips += 1;
-            *last = now;
-        } else {
-            return f64::from(*last);
-        }
-    }
-    a
-}
-
-/// θ_old = W − Î of the ice equation, kept in [0, W], and ∂θ_old/∂W.
-#[inline]
-fn old_of(w: f64, i_hat: f64) -> (f64, f64) {
-    let old = w - i_hat.max(0.0);
-    if old < 0.0 { (0.0, 0.0) } else { (old, 1.0) }
-}
-
-/// Fluxes at the iterate: heads, activity and impedance per element, then one pass over the
-/// pairs for the water conductances `cw`, water rates `rate_w` [m³/s], conduction and advected
-/// heat `rate_e` [W] (positive into the element), plus the plate flows.
-fn fluxes(model: &Model, ws: &mut Work) {
-    let net = &model.net;
-    let m = &model.mat;
-    let n = net.n;
-    ws.rate_e.iter_mut().for_each(|x| *x = 0.0);
-    ws.rate_w.iter_mut().for_each(|x| *x = 0.0);
-    let has_w = model.has_water_state();
-    if let Some(ratio) = model.kfr_ratio {
-        for i in 0..n {
-            ws.fk[i] = frozen_factor(ratio, ws.w_it[i], ws.th[i]);
-        }
-        for p in 0..net.h.len() {
-            let (i, j) = (net.pair_i[p] as usize, net.pair_j[p] as usize);
-            ws.kfr[p] = harmonic(ws.fk[i], ws.fk[j]);
-        }
-    }
-    if model.water {
-        let (th, t, w, c) = (&ws.th, &ws.t, &ws.w_it, &net.center);
-        let dimp = 0.5 * m.imp_f * std::f64::consts::LN_10 * m.rho_w / m.rho_i;
-        let body = |start: usize,
-                    phi: &mut [f64],
-                    dphi: &mut [f64],
-                    half: &mut [f64],
-                    dlt: &mut [f64],
-                    dli: &mut [f64],
-                    act: &mut [u8],
-                    flips: &mut [u8]| {
-            for k in 0..phi.len() {
-                let i = start + k;
-                let (mut a, da) = activity(t[i], m.t_seg, m.seg_width);
-                if m.seg_width <= 0.0 {
-                    a = locked_activity(a, &mut act[k], &mut flips[k]);
-                }
-                if a > 0.0 {
-                    let ice = m.ice(w[i], th[i]);
-                    half[k] = if ice > 0.0 {
-                        a * half_impedance(m, ice)
-                    } else {
-                        a
-                    };
-                    dlt[k] = da / a;
-                    dli[k] = if ice > 0.0 { dimp } else { 0.0 };
-                    let (pv, dp) = head(m, th[i], c[i][2]);
-                    phi[k] = pv;
-                    dphi[k] = dp;
-                } else {
-                    half[k] = 0.0;
-                    dphi[k] = 0.0;
-                    dlt[k] = 0.0;
-                    dli[k] = 0.0;
-                }
-            }
-        };
-        if PARALLEL_ELEMENT_LOOPS && par_enabled(n) {
-            use rayon::prelude::*;
-            ws.phi
-                .par_chunks_mut(PAR_ELEMS)
-                .zip(ws.dphi.par_chunks_mut(PAR_ELEMS))
-                .zip(ws.half.par_chunks_mut(PAR_ELEMS))
-                .zip(ws.dlh_t.par_chunks_mut(PAR_ELEMS))
-                .zip(ws.dlh_i.par_chunks_mut(PAR_ELEMS))
-                .zip(ws.act.par_chunks_mut(PAR_ELEMS))
-                .zip(ws.flips.par_chunks_mut(PAR_ELEMS))
-                .enumerate()
-                .for_each(|(b, ((((((p, d), hh), lt), li), ac), fl))| {
-                    body(b * PAR_ELEMS, p, d, hh, lt, li, ac, fl)
-                });
-        } else {
-            body(
-                0,
-                &mut ws.phi,
-                &mut ws.dphi,
-                &mut ws.half,
-                &mut ws.dlh_t,
-                &mut ws.dlh_i,
-                &mut ws.act,
-                &mut ws.flips,
-            );
-        }
-    }
-    let ks = m.k_sat;
-    let cl = m.c_liq;
-    let heat = model.heat;
-    let kfr = model.kfr_ratio.is_some();
-    for p in 0..net.h.len() {
-        let (i, j) = (net.pair_i[p] as usize, net.pair_j[p] as usize);
-        let mut a = 0.0;
-        if heat {
-            let hk = if kfr { net.h[p] * ws.kfr[p] } else { net.h[p] };
-            a = hk * (ws.t[j] - ws.t[i]);
-        }
-        if model.water {
-            let hh = ws.half[i] * ws.half[j];
-            if hh > 0.0 {
-                let (phi_i, phi_j) = (ws.phi[i], ws.phi[j]);
-                let into_i = phi_j > phi_i;
-                let blocked = has_w && if into_i { ws.full[i] } else { ws.full[j] };
-                let c = if blocked { 0.0 } else { ks * hh * net.g[p] };
-                ws.cw[p] = c;
-                let q = c * (phi_j - phi_i);
-                ws.rate_w[i] += q;
-                ws.rate_w[j] -= q;
-                if heat {
-                    a += cl * if into_i { ws.t[j] } else { ws.t[i] } * q;
-                }
-            } else {
-                ws.cw[p] = 0.0;
-            }
-        }
-        ws.rate_e[i] += a;
-        ws.rate_e[j] -= a;
-    }
-    ws.plate_q = if heat {
-        add_plate_flows(
-            &model.plates,
-            &net.hb_bottom,
-            &net.hb_top,
-            model.kfr_ratio.map(|_| &ws.fk[..]),
-            &ws.t,
-            &mut ws.rate_e,
-        )
-    } else {
-        (0.0, 0.0)
-    };
-}
+use bdf::StepCoefficients;
+use elements::{ACT_UNSET, close, components, fluxes, project_balances};
+use newton::newton_converged;

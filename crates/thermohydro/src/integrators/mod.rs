@@ -29,8 +29,10 @@
 //!   extrapolation of the previous step (e and, for the water, the migration change of W).
 
 pub mod adaptive;
+mod checkpoint;
 mod explicit;
 mod implicit;
+mod plate_heat;
 
 use crate::boundary::{add_plate_flows, plate_diag};
 use crate::error::SolverError;
@@ -110,6 +112,7 @@ pub struct Workspace {
     dtde: Vec<f64>,
     cg: CgWork,
     save: Option<State>,
+    plate_heat: plate_heat::PlateHeat,
 }
 
 impl Workspace {
@@ -166,6 +169,7 @@ impl Workspace {
             dtde: vec![0.0; n],
             cg: CgWork::new(n),
             save: None,
+            plate_heat: plate_heat::PlateHeat::default(),
         }
     }
 }

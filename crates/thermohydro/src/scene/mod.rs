@@ -178,6 +178,12 @@ pub mod limits {
     pub const MAX_MODULUS_PA: f64 = 1e13;
     /// Largest gravitational acceleration [m/s²].
     pub const MAX_GRAVITY: f64 = 1e3;
+    /// Smallest gravitational acceleration [m/s²]: the pressure head is ψ/(ρ_w g), infinite at
+    /// g = 0 (a NaN state, or a panic in the adaptive closure, before this bound).
+    pub const MIN_GRAVITY: f64 = 1e-3;
+    /// Smallest initial liquid content θ0 [-] with water migration on: the water Newton's
+    /// lower bound on θ_l (the Fredlund–Xing suction overflows as θ → 0).
+    pub const MIN_THETA0_MIGRATION: f64 = 1e-4;
     /// Largest Fredlund–Xing a [kPa].
     pub const MAX_SUCTION_KPA: f64 = 1e9;
     /// Largest saturated hydraulic conductivity [m/s] (clean gravel: ≈ 1e-2).

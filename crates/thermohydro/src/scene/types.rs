@@ -174,8 +174,9 @@ params! {
         /// Specific heat of ice c_ice.
         ice_specific_heat: f64 = 2100.0, unit "J/(kg·K)", range PosMax(0.0, MAX_SPECIFIC_HEAT),
             toml "c_ice";
-        /// Gravitational acceleration g.
-        gravity: f64 = 9.81, unit "m/s²", range Closed(0.0, MAX_GRAVITY), toml "g";
+        /// Gravitational acceleration g (at least `limits::MIN_GRAVITY`: the water solves divide
+        /// the suction by ρ_w g, so g = 0 gives infinite heads).
+        gravity: f64 = 9.81, unit "m/s²", range Closed(MIN_GRAVITY, MAX_GRAVITY), toml "g";
     }
 }
 
@@ -309,10 +310,10 @@ params! {
         dt_initial_s: f64 = 1.0, unit "s", range Gt(0.0), toml "adaptive: first step";
         /// Adaptive: smallest step; a state that needs smaller steps stops with an error.
         dt_min_s: f64 = 1e-6, unit "s", range Gt(0.0), toml "adaptive: smallest step";
-        /// Adaptive: largest step (on the paper's −7 °C scene, 3600 s let the late, nearly
-        /// steady steps reach sizes where Newton failed 17 times in 40 h, 1800 s three times,
-        /// with 14 % fewer Newton iterations in all).
-        dt_max_s: f64 = 1800.0, unit "s", range Gt(0.0), toml "adaptive: largest step";
+        /// Adaptive: largest step (on the paper's −7 °C scene over 40 h, 3600 s against 1800 s:
+        /// 201 against 225 steps and 11 % fewer FGMRES iterations for the same answer; 7200 s
+        /// saved nothing more; docs/solver.md "Adaptive").
+        dt_max_s: f64 = 3600.0, unit "s", range Gt(0.0), toml "adaptive: largest step";
         /// Adaptive: relative residual tolerance of the FGMRES solve of each Newton correction
         /// (an inexact Newton correction: 1e-2 against 1e-3 took 21 % less time on the paper
         /// scene and moved its water profile by 3e-3 %-points).
@@ -399,5 +400,11 @@ params! {
         /// Fine slices for the water/temperature profiles and the front.
         fine_slice_m: f64 = 0.002, unit "m", range PosMax(0.0, MAX_LENGTH_M),
             toml "fine profile slices and front detection";
+        /// Wall-clock interval of checkpoints (minutes of wall time). A run writes
+        /// `checkpoint.bin` into its output directory at the first step boundary after every this
+        /// many minutes of wall clock (so runs shorter than that write none), and on Ctrl-C;
+        /// `frostdem freeze --resume DIR` continues from it. 0 = no periodic checkpoints.
+        checkpoint_min: f64 = 5.0, unit "min", sep " ", range Ge(0.0),
+            toml "of wall clock between checkpoints (0 = only on Ctrl-C)";
     }
 }

@@ -93,7 +93,8 @@ impl Scene {
         Ok(())
     }
 
-    /// θ0 ([`Scene::theta0`]) within the pore space, and > 0 unless only heat runs.
+    /// θ0 ([`Scene::theta0`]) within the pore space, > 0 unless only heat runs, and at least
+    /// [`limits::MIN_THETA0_MIGRATION`] with water migration.
     fn check_theta0(&self, path: &Path) -> Result<(), SceneError> {
         let s = &self.soil;
         let theta0 = self.theta0();
@@ -117,6 +118,19 @@ impl Scene {
                     "is {}; must be > 0 when processes.phase_change or processes.water_migration is on \
                      (the freezing curve and the suction curve need liquid water); 0 is allowed for heat conduction only",
                     show(self.initial.water_content_pct)
+                ),
+            ));
+        }
+        if self.processes.water_migration && theta0 > 0.0 && theta0 < MIN_THETA0_MIGRATION {
+            return Err(ferr(
+                path,
+                "initial.water_content_pct",
+                format!(
+                    "is {} (θ0 = {}); must give θ0 ≥ {} when processes.water_migration is on                      (the water solves hold θ_l ≥ {}: the suction of a drier soil overflows)",
+                    show(self.initial.water_content_pct),
+                    show(theta0),
+                    show(MIN_THETA0_MIGRATION),
+                    show(MIN_THETA0_MIGRATION)
                 ),
             ));
         }
