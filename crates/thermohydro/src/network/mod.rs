@@ -312,7 +312,7 @@ impl Network {
     /// factor that makes k_eff = K applied to every conductance; G = h/K.
     fn calibrate(&mut self, params: &NetworkParams) -> Result<(), SolverError> {
         let net = self;
-        let test = effective_conductivity(&net, &net.h, &params.cg);
+        let test = effective_conductivity(net, &net.h, &params.cg);
         match (&test, params.mode) {
             (Ok(t), _) if t.k_eff > 0.0 && t.k_eff.is_finite() => {
                 net.k_eff_hertz = t.k_eff;
