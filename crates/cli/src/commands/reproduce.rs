@@ -78,6 +78,12 @@ fn adapt_plates(scene: &mut Scene, packing: &PackingFile, v: Verbosity, say: boo
 /// a run did 32.1 % in 1002 s, docs/benchmarks.md).
 pub const REPRODUCE_DT_S: f64 = 300.0;
 
+/// The water tolerance `time.atol_water` of the main job's adaptive runs [-] (the scene default
+/// is 1e-4): Table 4's maxima are single 1 cm slices, and at 1e-4 the −5 °C one is 0.125
+/// %-point below the explicit 2 s run's; at 5e-5 the three are within 0.084 / 0.018 / 0.012
+/// %-point for ≈ 20 % more steps (docs/accuracy.md §8). `--set time.atol_water=…` overrides it.
+pub const REPRODUCE_ATOL_WATER: f64 = 5e-5;
+
 /// One test prepared: the paper's row, its resolved scene and the simulation.
 type Prepared = (PaperRow, Scene, Simulation);
 
@@ -170,6 +176,7 @@ fn prepare(
         let mut scene = Scene::paper(row.cold_end_c);
         scene.packing = PackingSource::Path(packing_path.to_path_buf());
         adapt_plates(&mut scene, packing, v, k == 0);
+        scene.time.atol_water = REPRODUCE_ATOL_WATER;
         if let Some(m) = a.minutes {
             scene.time.duration_h = None;
             scene.time.duration_min = Some(m);

@@ -5,6 +5,7 @@
 //! Heights in the tables are above the sample's bottom face (the paper's frame) with the
 //! absolute z beside them; the figures use absolute z.
 
+use super::REPRODUCE_ATOL_WATER;
 use super::paper::{
     PAPER_T_F_C, PAPER_T_F_CROSSING_MIN, Test, change_between, first_crossing_min, fmt_diff,
     fmt_opt, last_front, max_change_after,
@@ -60,12 +61,33 @@ pub fn time_error(t: &TimeParams) -> TimeError {
                 && t.atol_temperature_k <= d.atol_temperature_k
                 && t.atol_water <= d.atol_water =>
         {
-            let le = if t.rtol < d.rtol { "≤ " } else { "" };
+            // the main job's water tolerance, or the scene default
+            let main_job = t.atol_water <= REPRODUCE_ATOL_WATER;
+            let w_ref = if main_job {
+                REPRODUCE_ATOL_WATER
+            } else {
+                d.atol_water
+            };
+            let tighter = t.rtol < d.rtol
+                || t.atol_temperature_k < d.atol_temperature_k
+                || t.atol_water < w_ref;
+            let le = if tighter { "≤ " } else { "" };
+            let (what, water) = if main_job {
+                (
+                    "the main job's tolerances (rtol 1e-4, atol 1e-3 K, time.atol_water 5e-5)",
+                    "±0.09",
+                )
+            } else {
+                (
+                    "the adaptive default (rtol 1e-4, atol 1e-3 K and 1e-4)",
+                    "±0.13",
+                )
+            };
             TimeError {
                 basis: format!(
-                    "the adaptive default (rtol 1e-4) against the explicit 2 s runs on the default packing (Table 4 at −5/−7/−10 °C, the −7 °C profiles and sensors; {DOC}, \"Time-step error of this run\"); tighter tolerances err less"
+                    "{what} against the explicit 2 s runs on the default packing (Table 4 at −5/−7/−10 °C, the −7 °C profiles and sensors; {DOC}, \"Time-step error of this run\"); tighter tolerances err less"
                 ),
-                water_pct: format!("{le}±0.11 %-point"),
+                water_pct: format!("{le}{water} %-point"),
                 height_m: format!("{le}0 (same 1 cm slice)"),
                 front_m: format!("{le}±0.0001 m"),
                 crossing_min: format!("{le}±1 min"),
