@@ -7,6 +7,7 @@ use crate::setup::{
     load_scene, obtain_packing, packing_choice, run_checkpointed, write_run_and_figures,
 };
 use anyhow::{Context, Result};
+use frostdem_format::PackingFile;
 use frostdem_thermohydro::{PackingSource, RunResult, Scene, Simulation, output};
 use std::path::Path;
 
@@ -45,16 +46,7 @@ pub fn run(a: FreezeArgs, v: Verbosity) -> Result<()> {
         // The saved scene.toml names the packing the run used.
         scene.packing = PackingSource::Path(p.clone());
     }
-    scene
-        .validate_on_packing(&scene_path, &packing)
-        .with_context(|| format!("on packing {}", packing_path.display()))?;
-    let mut sim = Simulation::new(&scene, &packing).with_context(|| {
-        format!(
-            "scene {} on packing {}",
-            scene_path.display(),
-            packing_path.display()
-        )
-    })?;
+    let mut sim = simulation_on(&scene, &scene_path, &packing, &packing_path)?;
     let saved = output::saved_scene(&scene);
     let identity = checkpointing::identity(&saved, &packing_path)?;
     let how = resume_command(&a.out);
@@ -107,16 +99,7 @@ fn freeze_resume(dir: &Path, a: &FreezeArgs, v: Verbosity) -> Result<()> {
     let scene_path = dir.join("scene.toml");
     let scene = Scene::from_file(&scene_path)?;
     let (packing, packing_path) = checkpointing::packing_of(&scene, &scene_path, &a.cache, v)?;
-    scene
-        .validate_on_packing(&scene_path, &packing)
-        .with_context(|| format!("on packing {}", packing_path.display()))?;
-    let mut sim = Simulation::new(&scene, &packing).with_context(|| {
-        format!(
-            "scene {} on packing {}",
-            scene_path.display(),
-            packing_path.display()
-        )
-    })?;
+    let mut sim = simulation_on(&scene, &scene_path, &packing, &packing_path)?;
     let identity = checkpointing::identity(&scene, &packing_path)?;
     let t = sim.resume(&ck, &identity)?;
     log(
@@ -156,5 +139,24 @@ fn headline(r: &RunResult) -> serde_json::Value {
         "water_residual_rel": r.water_residual_rel,
         "wall_time_s": r.wall_time_s,
         "steps": r.stats.steps,
+    })
+}
+
+/// The scene checked against its packing and its simulation built, errors naming both files.
+fn simulation_on(
+    scene: &Scene,
+    scene_path: &Path,
+    packing: &PackingFile,
+    packing_path: &Path,
+) -> Result<Simulation> {
+    scene
+        .validate_on_packing(scene_path, packing)
+        .with_context(|| format!("on packing {}", packing_path.display()))?;
+    Simulation::new(scene, packing).with_context(|| {
+        format!(
+            "scene {} on packing {}",
+            scene_path.display(),
+            packing_path.display()
+        )
     })
 }

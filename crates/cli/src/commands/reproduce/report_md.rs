@@ -339,7 +339,14 @@ mod tests {
     #[test]
     fn time_error_is_documented_only_for_measured_settings() {
         let mut t = TimeParams::default();
-        assert_eq!(time_error(&t).water_pct, "±0.11 %-point");
+        assert_eq!(time_error(&t).water_pct, "±0.13 %-point");
+        // the main job's water tolerance has its own measured estimate
+        t.atol_water = REPRODUCE_ATOL_WATER;
+        assert_eq!(time_error(&t).water_pct, "±0.09 %-point");
+        assert!(time_error(&t).basis.contains("main job"));
+        t.atol_water = 1e-5;
+        assert_eq!(time_error(&t).water_pct, "≤ ±0.09 %-point");
+        t.atol_water = TimeParams::default().atol_water;
         t.rtol = 1e-5;
         assert!(time_error(&t).water_pct.starts_with('≤'));
         t.rtol = 1e-3;
