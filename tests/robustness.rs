@@ -172,6 +172,16 @@ fn verbose_freeze_prints_every_record() {
 /// the directory marked unfinished (readers refuse it); the checkpoint resumes.
 #[test]
 fn ctrl_c_writes_a_checkpoint_and_exits_130() {
+    interrupt_writes_a_checkpoint(libc::SIGINT);
+}
+
+/// SIGTERM (Slurm's signal at a job's time limit) is handled as Ctrl-C is.
+#[test]
+fn sigterm_writes_a_checkpoint_and_exits_130() {
+    interrupt_writes_a_checkpoint(libc::SIGTERM);
+}
+
+fn interrupt_writes_a_checkpoint(signal: libc::c_int) {
     let env = Env::new();
     env.packing("p.json");
     env.scene(
@@ -195,7 +205,7 @@ fn ctrl_c_writes_a_checkpoint_and_exits_130() {
     }
     // SAFETY: signalling our own child process.
     unsafe {
-        libc::kill(child.id() as libc::pid_t, libc::SIGINT);
+        libc::kill(child.id() as libc::pid_t, signal);
     }
     let o = child.wait_with_output().unwrap();
     assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));

@@ -31,15 +31,17 @@ impl std::fmt::Display for ComparisonFailed {
 impl std::error::Error for ComparisonFailed {}
 
 /// Broken pipes end quietly (`frostdem stats --json F | head -1`): the default SIGPIPE action
-/// (Rust ignores it, so `println!` would panic on EPIPE); Ctrl-C goes to [`checkpointing::on_interrupt`].
+/// (Rust ignores it, so `println!` would panic on EPIPE); Ctrl-C (SIGINT) and SIGTERM (what Slurm
+/// sends at a job's time limit or on preemption, `KillWait` seconds before SIGKILL) go to
+/// [`checkpointing::on_interrupt`]: a run checkpoints and the command exits 130.
 fn install_signal_handlers() {
     // SAFETY: setting dispositions at start-up, before any other thread exists.
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
-        libc::signal(
-            libc::SIGINT,
-            checkpointing::on_interrupt as extern "C" fn(libc::c_int) as libc::sighandler_t,
-        );
+        let handler =
+            checkpointing::on_interrupt as extern "C" fn(libc::c_int) as libc::sighandler_t;
+        libc::signal(libc::SIGINT, handler);
+        libc::signal(libc::SIGTERM, handler);
     }
 }
 
