@@ -7,7 +7,7 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant, SystemTime};
 
 mod support;
-use support::{Env, code, stderr, stdout};
+use support::{Env, code, python_module_available, stderr, stdout, vtk_reader_available};
 
 /// A fixture file by its path under the repository's `fixtures/`.
 fn fixture(rel: &str) -> String {
@@ -316,6 +316,38 @@ fn a_sweep_killed_half_way_resumes_without_rerunning_finished_runs() {
     ] {
         assert!(out.join(format!("plots/{stem}.svg")).is_file(), "{stem}");
         assert!(out.join(format!("plots/{stem}.png")).is_file(), "{stem}");
+    }
+    // results.csv loads as is in pandas and in ParaView's CSV reader (VTK's
+    // vtkDelimitedTextReader): 20 rows, numeric outputs
+    let csv_path = out.join("results.csv");
+    let csv_arg = csv_path.to_str().unwrap();
+    let python = |script: &str| {
+        let o = std::process::Command::new("python3")
+            .args(["-c", script, csv_arg])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    };
+    if python_module_available("pandas") {
+        python(
+            "import sys, pandas as pd\n\
+             df = pd.read_csv(sys.argv[1])\n\
+             assert len(df) == 20, len(df)\n\
+             assert df['front_end_m'].dtype.kind == 'f', df.dtypes\n\
+             assert (df['status'] == 'ok').all()\n\
+             assert df['water.hydraulic_conductivity'].min() == 1e-10",
+        );
+    }
+    if vtk_reader_available() {
+        python(
+            "import sys, vtk\n\
+             r = vtk.vtkDelimitedTextReader()\n\
+             r.SetFileName(sys.argv[1]); r.SetHaveHeaders(True); r.SetDetectNumericColumns(True)\n\
+             r.Update(); t = r.GetOutput()\n\
+             assert t.GetNumberOfRows() == 20, t.GetNumberOfRows()\n\
+             c = t.GetColumnByName('front_end_m')\n\
+             assert c is not None and c.IsNumeric(), c",
+        );
     }
     // The directory names are content hashes of the resolved scenes: the same runs planned
     // elsewhere get the same names.

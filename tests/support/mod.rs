@@ -70,21 +70,28 @@ impl Env {
     }
 }
 
-/// Whether VTK's Python reader can run here (`python3 -c "import vtk"`). Where it cannot, the
-/// VTK-reader checks are skipped with a printed reason, unless `FROSTDEM_REQUIRE_VTK` is set (as
-/// `.ci/run` sets it, after installing the `vtk` wheel): then a missing reader fails the test.
+/// Whether VTK's Python reader can run here (`python3 -c "import vtk"`); see
+/// [`python_module_available`].
 pub fn vtk_reader_available() -> bool {
+    python_module_available("vtk")
+}
+
+/// Whether python3 can import `module` (the readers the output checks drive: `vtk`, ParaView's
+/// readers, and `pandas`). Where it cannot, the check is skipped with a printed reason, unless
+/// `FROSTDEM_REQUIRE_VTK` is set (as `.ci/run` sets it, after installing both wheels): then a
+/// missing module fails the test.
+pub fn python_module_available(module: &str) -> bool {
     let ok = std::process::Command::new("python3")
-        .args(["-c", "import vtk"])
+        .args(["-c", &format!("import {module}")])
         .output()
         .is_ok_and(|o| o.status.success());
     if !ok {
         assert!(
             std::env::var_os("FROSTDEM_REQUIRE_VTK").is_none(),
-            "FROSTDEM_REQUIRE_VTK is set but python3 cannot import vtk (python3 -m pip install vtk)"
+            "FROSTDEM_REQUIRE_VTK is set but python3 cannot import {module} (python3 -m pip install {module})"
         );
         eprintln!(
-            "skipped: the VTK reader check needs python3 with the vtk wheel (python3 -m pip install vtk)"
+            "skipped: this check needs python3 with the {module} wheel (python3 -m pip install {module})"
         );
     }
     ok
