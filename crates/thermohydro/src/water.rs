@@ -13,6 +13,12 @@
 
 use crate::model::Material;
 
+/// Liquid content [-] below which the suction is evaluated at this floor instead: the
+/// Fredlund–Xing inverse grows as exp((θ_s/θ)^(1/m)) and overflows to ∞ as θ → 0; the schemes
+/// keep a migrating element's θ_l above 1e-4 (the scene refuses a smaller initial content
+/// with water migration on), so the floor only guards iterates.
+pub const SUCTION_THETA_FLOOR: f64 = 1e-6;
+
 /// Suction s [Pa] and ds/dθ_l [Pa] at liquid content `theta` (Fredlund–Xing inverted).
 /// ds/dθ = (a/n)(E − e)^(1/n − 1) E · (−x/(m θ)), E = exp(x), x = (θ_s/θ)^(1/m).
 #[inline]
@@ -20,7 +26,7 @@ pub fn suction(m: &Material, theta: f64) -> (f64, f64) {
     if theta >= m.theta_s {
         return (0.0, 0.0);
     }
-    let th = theta.max(1e-6);
+    let th = theta.max(SUCTION_THETA_FLOOR);
     // powers as exp(y ln x): two ln + two exp instead of two pow + one exp (faster in libm)
     let x = ((m.theta_s / th).ln() / m.fx_m).exp();
     let ex = x.exp();

@@ -69,6 +69,17 @@ pub enum CgError {
         /// The tolerance asked for.
         tol: f64,
     },
+    /// A search direction had p · A p ≤ 0 or a non-finite value: the matrix is not symmetric
+    /// positive definite on the free rows (or the input held NaN/∞), so CG cannot go on.
+    #[error(
+        "CG broke down at iteration {iterations}: p·Ap = {curvature:e} (the matrix is not positive definite or a value is not finite)"
+    )]
+    Breakdown {
+        /// Iteration at which it broke down.
+        iterations: usize,
+        /// The offending p · A p.
+        curvature: f64,
+    },
 }
 
 /// A graph-Laplacian-plus-diagonal operator (see the module doc).
@@ -217,7 +228,8 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 
 /// Solves A x = b by preconditioned CG (`params.precond`), starting from and overwriting `x`.
 /// Fixed rows get x_i = 0. Returns iterations and the relative residual, or
-/// [`CgError::NoConvergence`]. A zero right-hand side returns x = 0 immediately.
+/// [`CgError::NoConvergence`] (the iteration limit) or [`CgError::Breakdown`] (p · A p ≤ 0 or
+/// not finite). A zero right-hand side returns x = 0 immediately.
 pub fn cg_in_place(
     sys: &LaplacianSystem,
     b: &[f64],
@@ -271,10 +283,9 @@ pub fn cg_in_place(
         sys.apply(&w.p, &mut w.q);
         let pq = dot(&w.p, &w.q);
         if pq <= 0.0 || !pq.is_finite() {
-            return Err(CgError::NoConvergence {
+            return Err(CgError::Breakdown {
                 iterations: it,
-                residual: res,
-                tol: params.tol,
+                curvature: pq,
             });
         }
         let alpha = rz / pq;
@@ -315,6 +326,49 @@ pub fn cg_in_place(
 pub mod amg;
 pub mod block;
 pub mod gmres;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two nodes, A = [[d + c, −c], [−c, d + c]]: CG solves the positive definite system and
+    /// reports a breakdown (not a non-convergence) for the negative definite one.
+    #[test]
+    fn cg_solves_spd_and_reports_a_breakdown_otherwise() {
+        let (row_ptr, col, coef) = ([0u32, 1, 2], [1u32, 0], [0.5, 0.5]);
+        let b = [1.0, 2.0];
+        for precond in [Preconditioner::Jacobi, Preconditioner::SymmetricGaussSeidel] {
+            let params = CgParams {
+                precond,
+                ..CgParams::default()
+            };
+            let diag = [1.0, 1.0];
+            let sys = LaplacianSystem {
+                diag: &diag,
+                coef: &coef,
+                row_ptr: &row_ptr,
+                col: &col,
+                free: None,
+            };
+            let mut x = [0.0; 2];
+            cg_in_place(&sys, &b, &mut x, &params, &mut CgWork::new(2)).unwrap();
+            // [[1.5, −0.5], [−0.5, 1.5]] x = [1, 2]  ⇒  x = [1.25, 1.75]
+            assert!(
+                (x[0] - 1.25).abs() < 1e-9 && (x[1] - 1.75).abs() < 1e-9,
+                "{x:?}"
+            );
+            let diag = [-2.0, -2.0];
+            let sys = LaplacianSystem { diag: &diag, ..sys };
+            let mut x = [0.0; 2];
+            let e = cg_in_place(&sys, &b, &mut x, &params, &mut CgWork::new(2)).unwrap_err();
+            assert!(
+                matches!(e, CgError::Breakdown { iterations: 1, curvature } if curvature < 0.0),
+                "{e}"
+            );
+            assert!(e.to_string().contains("not positive definite"), "{e}");
+        }
+    }
+}
 
 /// Runs `a` and `b`, on two threads when rayon has more than one (the same work either way, so
 /// results do not depend on the thread count).
