@@ -206,15 +206,7 @@ impl Stepper {
             // W* = a1 W^n − a2 W^{n−1} = W^n + a2 (W^n − W^{n−1}); the liquid carries the change.
             for i in 0..n {
                 let dw = a2 * (s.w[i] - hist.w[i]);
-                s.w[i] += dw;
-                s.theta_l[i] += dw;
-                if !(s.theta_l[i] > 0.0) {
-                    return Err(StepError::NonPositiveWater {
-                        stage: "BDF2 extrapolation",
-                        theta_l: s.theta_l[i],
-                        particle: net.particle[i],
-                    });
-                }
+                add_liquid(s, i, dw, "BDF2 extrapolation", net.particle[i])?;
             }
         }
         ws.rate_e.iter_mut().for_each(|x| *x = 0.0);
@@ -366,15 +358,7 @@ impl Stepper {
         water_flux_rates(model, &s.t, ws, model.heat);
         for i in 0..n {
             let dw = k.hb * ws.rate_w[i] / net.volume[i];
-            s.w[i] += dw;
-            s.theta_l[i] += dw;
-            if !(s.theta_l[i] > 0.0) {
-                return Err(StepError::NonPositiveWater {
-                    stage: "water step",
-                    theta_l: s.theta_l[i],
-                    particle: net.particle[i],
-                });
-            }
+            add_liquid(s, i, dw, "water step", net.particle[i])?;
         }
         if model.heat {
             for i in 0..n {
@@ -534,5 +518,27 @@ impl Stepper {
             s.e[i] = ws.e_star[i] + hb * ws.rate_heat[i] / net.volume[i];
         }
         self.stats.closure_iterations += close_all(model, s, ws, f);
+    }
+}
+
+/// W_i += δW and θ_l,i += δW (the liquid carries a change of water); a θ_l that is then not
+/// positive is a [`StepError::NonPositiveWater`] at `stage`.
+fn add_liquid(
+    s: &mut State,
+    i: usize,
+    dw: f64,
+    stage: &'static str,
+    particle: u32,
+) -> Result<(), StepError> {
+    s.w[i] += dw;
+    s.theta_l[i] += dw;
+    if s.theta_l[i] > 0.0 {
+        Ok(())
+    } else {
+        Err(StepError::NonPositiveWater {
+            stage,
+            theta_l: s.theta_l[i],
+            particle,
+        })
     }
 }
