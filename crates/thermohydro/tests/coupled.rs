@@ -18,21 +18,7 @@ fn neumann_two_phase_freezing_front() {
     let d = 2.0 * r;
     let nn = 160;
     let packing = chain(nn, r);
-    let mut scene = heat_scene();
-    scene.processes = Processes {
-        heat: true,
-        phase_change: true,
-        water_migration: false,
-    };
-    scene.heat.conductance = ConductanceMode::HertzCalibrated;
-    scene.phase_change.curve = CurveKind::Step;
-    scene.phase_change.freezing_temperature_c = 0.0;
-    scene.phase_change.k_ph = f64::INFINITY;
-    scene.initial.temperature_c = 4.0;
-    scene.plates.bottom = Some(Plate {
-        height_m: d,
-        temperature_c: -10.0,
-    });
+    let mut scene = stefan_chain_scene(d);
     let probe = Simulation::new(&scene, &packing).unwrap();
     let net = &probe.model.net;
     let m = &probe.model.mat;

@@ -7,7 +7,6 @@ mod common;
 use common::*;
 use frostdem_format::chain;
 use frostdem_thermohydro::Simulation;
-use frostdem_thermohydro::scene::*;
 use frostdem_thermohydro::verification::neumann_lambda_two_k;
 
 /// Chain of `nn` spheres of radius `r`, the first one a −10 °C plate; step curve at 0 °C,
@@ -25,22 +24,8 @@ fn check_spacing(r: f64, nn: usize) {
     let d = 2.0 * r;
     let (k, kfr) = (1.32, 2.4);
     let packing = chain(nn, r);
-    let mut scene = heat_scene();
-    scene.processes = Processes {
-        heat: true,
-        phase_change: true,
-        water_migration: false,
-    };
-    scene.heat.conductance = ConductanceMode::HertzCalibrated;
+    let mut scene = stefan_chain_scene(d);
     scene.heat.frozen_conductivity = Some(kfr);
-    scene.phase_change.curve = CurveKind::Step;
-    scene.phase_change.freezing_temperature_c = 0.0;
-    scene.phase_change.k_ph = f64::INFINITY;
-    scene.initial.temperature_c = 4.0;
-    scene.plates.bottom = Some(Plate {
-        height_m: d,
-        temperature_c: -10.0,
-    });
     let probe = Simulation::new(&scene, &packing).unwrap();
     let m = &probe.model.mat;
     let w = m.theta0;

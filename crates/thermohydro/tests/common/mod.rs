@@ -88,3 +88,25 @@ pub fn vtk_reader_available() -> bool {
     }
     ok
 }
+
+/// The one-phase-change Stefan problem on a chain of spacing `d` [m]: heat and equilibrium
+/// phase change (step curve, T_f = 0 °C, k_ph = ∞), no migration, Hertz-calibrated
+/// conductances, the sample at +4 °C and a bottom plate at −10 °C one spacing below.
+pub fn stefan_chain_scene(d: f64) -> Scene {
+    let mut scene = heat_scene();
+    scene.processes = Processes {
+        heat: true,
+        phase_change: true,
+        water_migration: false,
+    };
+    scene.heat.conductance = ConductanceMode::HertzCalibrated;
+    scene.phase_change.curve = CurveKind::Step;
+    scene.phase_change.freezing_temperature_c = 0.0;
+    scene.phase_change.k_ph = f64::INFINITY;
+    scene.initial.temperature_c = 4.0;
+    scene.plates.bottom = Some(Plate {
+        height_m: d,
+        temperature_c: -10.0,
+    });
+    scene
+}
