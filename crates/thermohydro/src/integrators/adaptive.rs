@@ -127,11 +127,6 @@ pub const GMRES_RESTART: usize = 40;
 /// Largest factor by which one Newton update may change W of an element, relative to its
 /// liquid content (keeps θ_l > 0 in a drying element).
 pub const NEWTON_WATER_DAMPING: f64 = 0.5;
-/// Whether the per-element loops (closure, heads) run in rayon blocks. Off: on the paper
-/// scene (28,063 elements) a 2-thread run was slower than a 1-thread one (the blocks are too
-/// small for rayon's synchronisation at ≈ 10 loops per Newton iteration; also measured with the
-/// FGMRES operator and dot products in parallel: × 1.22 wall against serial, docs/benchmarks.md).
-pub const PARALLEL_ELEMENT_LOOPS: bool = true;
 /// Step-size factor after a failed Newton or linear solve.
 pub const FAILURE_SHRINK: f64 = 0.25;
 /// Bounds of the step-size factor after an error test.

@@ -2,7 +2,7 @@
 //! closure of every element, the fluxes (heads, migration zones, conduction, migration and
 //! the heat it carries, plates) and the balance projection after Newton.
 
-use super::{ACTIVITY_MAX_FLIPS, PARALLEL_ELEMENT_LOOPS, Work};
+use super::{ACTIVITY_MAX_FLIPS, Work};
 use crate::boundary::add_plate_flows;
 use crate::heat::{conduction_rows, frozen_factor, heat_capacity};
 use crate::integrators::{PAR_ELEMS, par_enabled};
@@ -156,7 +156,9 @@ pub(super) fn close(model: &Model, ws: &mut Work, f: f64) -> u64 {
         }
         its
     };
-    if PARALLEL_ELEMENT_LOOPS && par_enabled(n) {
+    // in rayon blocks of PAR_ELEMS when there are two threads (× 0.80 wall with the rest of the
+    // step's two-thread work, docs/benchmarks.md); the same arithmetic either way
+    if par_enabled(n) {
         use rayon::prelude::*;
         ws.th
             .par_chunks_mut(PAR_ELEMS)
@@ -245,7 +247,9 @@ fn zones_and_heads(model: &Model, ws: &mut Work) {
             }
         }
     };
-    if PARALLEL_ELEMENT_LOOPS && par_enabled(n) {
+    // in rayon blocks of PAR_ELEMS when there are two threads (× 0.80 wall with the rest of the
+    // step's two-thread work, docs/benchmarks.md); the same arithmetic either way
+    if par_enabled(n) {
         use rayon::prelude::*;
         ws.phi
             .par_chunks_mut(PAR_ELEMS)
