@@ -396,23 +396,7 @@ fn ctrl_c_during_a_sweep_checkpoints_the_running_runs() {
         assert!(!r.join("run.json").exists());
     }
     // resumed (and stopped again after its first step)
-    let o = env.run(&[
-        "sweep",
-        file,
-        "--out",
-        "s",
-        "--jobs",
-        "2",
-        "--stop-after",
-        "1",
-    ]);
-    assert_eq!(code(&o), 130, "{}", stderr(&o));
-    assert_eq!(
-        stderr(&o).matches("resumed from its checkpoint").count(),
-        2,
-        "{}",
-        stderr(&o)
-    );
+    resume_two_runs_for_one_step(&env, file);
 }
 
 /// A run that fails before its first checkpoint (here: explicit, strict, a step above the
@@ -476,6 +460,22 @@ fn a_killed_sweep_resumes_from_the_last_periodic_checkpoint() {
     std::thread::sleep(std::time::Duration::from_millis(200));
     child.kill().unwrap(); // SIGKILL
     child.wait().unwrap();
+    resume_two_runs_for_one_step(&env, file);
+    // the killed writer's temporary files are gone from the resumed runs' directories
+    for e in std::fs::read_dir(env.path("s/runs")).unwrap() {
+        let r = e.unwrap().path();
+        let tmp: Vec<String> = std::fs::read_dir(&r)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .filter(|n| n.ends_with(".tmp"))
+            .collect();
+        assert!(tmp.is_empty(), "{}: {tmp:?}", r.display());
+    }
+}
+
+/// Runs the sweep `file` into `s` again for one step per run (two at a time): it stops with
+/// 130 and says that both unfinished runs resumed from their checkpoints.
+fn resume_two_runs_for_one_step(env: &Env, file: &str) {
     let o = env.run(&[
         "sweep",
         file,
@@ -493,14 +493,4 @@ fn a_killed_sweep_resumes_from_the_last_periodic_checkpoint() {
         "{}",
         stderr(&o)
     );
-    // the killed writer's temporary files are gone from the resumed runs' directories
-    for e in std::fs::read_dir(env.path("s/runs")).unwrap() {
-        let r = e.unwrap().path();
-        let tmp: Vec<String> = std::fs::read_dir(&r)
-            .unwrap()
-            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-            .filter(|n| n.ends_with(".tmp"))
-            .collect();
-        assert!(tmp.is_empty(), "{}: {tmp:?}", r.display());
-    }
 }
