@@ -476,3 +476,26 @@ pub fn paper_faces(height: f64) -> (f64, f64) {
         (height / 18.0, height - height / 9.0)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The paper's scene asks for the paper's packing: its `[packing.generate]` table
+    /// (thermohydro's `paper_packing_table`) resolves to `PackingParams::paper()` (the packing
+    /// crate's), the packing `frostdem pack` makes without a scene. An empty table is the
+    /// gravity recipe (`PackingParams::default()`).
+    #[test]
+    fn the_paper_scene_asks_for_the_paper_packing() {
+        let scene = Scene::paper(-7.0);
+        let PackingSource::Generate(table) = &scene.packing else {
+            panic!("the paper's scene generates its packing");
+        };
+        let (params, seed) = params_from_generate_table(table, Path::new("paper")).unwrap();
+        assert_eq!(params, PackingParams::paper());
+        assert_eq!(seed, None);
+        let (base, _) = params_from_generate_table(&toml::Table::new(), Path::new("e")).unwrap();
+        assert_eq!(base, PackingParams::default());
+        assert_ne!(base.compaction, PackingParams::paper().compaction);
+    }
+}

@@ -1,6 +1,8 @@
-//! Generates the default packing (paper §4.4) and prints its wall time and peak memory.
+//! Generates the paper's packing (paper §4.4, [`PackingParams::paper`]) and prints its wall
+//! time, CPU time and peak memory.
 //!
-//! `cargo bench -p frostdem-packing --bench generate` (add `--features parallel` for rayon).
+//! `cargo bench -p frostdem-packing --bench generate` (rapier's `parallel` feature is on by
+//! default; `--no-default-features` for the serial build).
 //! Environment: `FROSTDEM_SEED` (default 1), `FROSTDEM_PARAMS` (a TOML file of parameters
 //! instead of the defaults), `FROSTDEM_PACKING_OUT` (where to write the packing; default
 //! `target/default-packing.json` in the workspace).
@@ -37,7 +39,7 @@ fn main() {
                 .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
             PackingParams::from_toml_str(&text, &path).unwrap_or_else(|e| panic!("{e}"))
         }
-        None => PackingParams::default(),
+        None => PackingParams::paper(),
     };
     let out = std::env::var_os("FROSTDEM_PACKING_OUT")
         .map(PathBuf::from)

@@ -1,5 +1,5 @@
 //! Times a cache hit on a generated packing: copies the packing file given as the first argument
-//! (made with `PackingParams::default()` and the seed given as second argument, default 1) into a
+//! (made with `PackingParams::paper()` and the seed given as second argument, default 1) into a
 //! temporary cache and asks the cache for it.
 //!
 //! `cargo run --release -p frostdem-packing --example cache_hit -- target/default-packing.json 1`
@@ -14,7 +14,7 @@ fn main() {
         std::process::exit(2);
     };
     let seed: u64 = args.next().and_then(|s| s.parse().ok()).unwrap_or(1);
-    let params = PackingParams::default();
+    let params = PackingParams::paper();
     let dir = std::env::temp_dir().join(format!("frostdem-cache-hit-{}", std::process::id()));
     let cache = Cache::new(&dir);
     let target = cache.path_for(&params, seed);

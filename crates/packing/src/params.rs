@@ -157,6 +157,30 @@ pub struct PackingParams {
     /// Default `50`.
     #[serde(skip_serializing_if = "is_default_platen_ramp")]
     pub platen_ramp_steps: u32,
+    /// Gravity during the platen compaction and the force measurement, as a multiple of
+    /// `standard_gravity_m_s2` (`compaction = "platen"` only); absent (`None`, the default)
+    /// keeps `gravity_factor`. `1.0` is the lab's: the column is deposited under the added
+    /// gravity, then compacted by the platen at 1 g, so the vertical stress is the platen's plus
+    /// a small self-weight (docs/packing.md, "Compaction by a platen"). Left out of the
+    /// parameters' JSON when absent.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub platen_gravity_factor: Option<f64>,
+    /// With a platen, the column is cut this far above `target_height_m` [m]
+    /// (`compaction = "platen"` only): pressed onto the freshly cut, rough top, the platen sinks
+    /// by about a particle radius more, so a cut at the target would leave the column that much
+    /// short. Default `0` (left out of the parameters' JSON); the paper's packing
+    /// ([`PackingParams::paper`]) uses 1.5 mm.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub platen_cut_allowance_m: f64,
+}
+
+/// The platen stress of [`PackingParams::paper`] [Pa]: 5 kPa, below the 12 kPa that the 4 g
+/// deposition puts on the floor, so rapier's compliant contacts overlap less than in the gravity
+/// recipe (at 10–15 kPa some overlaps exceed the smaller radius, which a packing file refuses).
+pub const PAPER_PLATEN_STRESS_PA: f64 = 5_000.0;
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }
 
 fn is_default_platen_stress(x: &f64) -> bool {
@@ -221,6 +245,8 @@ impl Default for PackingParams {
             platen_stress_pa: 25_000.0,
             platen_mass_kg: 0.1,
             platen_ramp_steps: 50,
+            platen_gravity_factor: None,
+            platen_cut_allowance_m: 0.0,
         }
     }
 }
@@ -234,6 +260,27 @@ fn bad(source: &Path, field: &str, message: String) -> PackingError {
 }
 
 impl PackingParams {
+    /// The paper's packing as FrostDEM makes it by default (`frostdem pack`, the paper's
+    /// scenes, `frostdem reproduce`): the defaults (five stages under 4 g in the 75 mm box,
+    /// 44,000 particles), then compacted by a platen with the gravity switched off (uniform-stress
+    /// compaction): `compaction = "platen"`, `platen_stress_pa = 5000`,
+    /// `platen_gravity_factor = 0`, `platen_cut_allowance_m = 0.0015`, and
+    /// `rest_damping_per_s = 30` (the released column rests in 800 steps instead of 1,100 at
+    /// 10/s; the same profiles). The vertical stress is
+    /// then 5 kPa at every height instead of 0 at the top → 12 kPa at the floor, so the contact
+    /// forces, contact radii and the local conductivity hardly vary with height
+    /// (docs/packing.md, "Compaction by a platen").
+    pub fn paper() -> PackingParams {
+        PackingParams {
+            compaction: Compaction::Platen,
+            platen_stress_pa: PAPER_PLATEN_STRESS_PA,
+            platen_gravity_factor: Some(0.0),
+            platen_cut_allowance_m: 0.0015,
+            rest_damping_per_s: 30.0,
+            ..PackingParams::default()
+        }
+    }
+
     /// The paper's reference packing scaled down to a column of `diameter_m` × `height_m` built
     /// from `particle_count` particles in a square box of side `diameter_m` (for tests and
     /// fixtures). Everything else is the default.
@@ -400,6 +447,10 @@ impl PackingParams {
         positive(src, "force_balance_tolerance", self.force_balance_tolerance)?;
         positive(src, "platen_stress_pa", self.platen_stress_pa)?;
         positive(src, "platen_mass_kg", self.platen_mass_kg)?;
+        if let Some(f) = self.platen_gravity_factor {
+            non_negative(src, "platen_gravity_factor", f)?;
+        }
+        non_negative(src, "platen_cut_allowance_m", self.platen_cut_allowance_m)?;
         Ok(())
     }
 

@@ -570,6 +570,74 @@ fn platen_compaction_loads_the_top() {
     assert_eq!(err.field(), Some("compaction"), "{err}");
 }
 
+/// The paper's recipe (`PackingParams::paper`: platen, gravity off during the compaction, cut
+/// allowance) on the tiny column: the floor carries exactly the platen's force (no weight), the
+/// stress is uniform (upper and lower thirds carry the same mean force within 20 %, against
+/// < 0.5 for the gravity recipe), the column still reaches its target height, and the new keys
+/// are range-checked and left out of the JSON at their defaults.
+#[test]
+fn uniform_stress_platen_compaction_of_the_paper_recipe() {
+    let paper = PackingParams::paper();
+    let params = PackingParams {
+        platen_stress_pa: 2000.0,
+        ..PackingParams {
+            compaction: paper.compaction,
+            platen_gravity_factor: paper.platen_gravity_factor,
+            platen_cut_allowance_m: paper.platen_cut_allowance_m,
+            rest_damping_per_s: paper.rest_damping_per_s,
+            ..tiny_params()
+        }
+    };
+    let p = generate(&params, 7, &mut |_| {}).expect("uniform-stress packing generates");
+    let s = &p.summary;
+    assert_eq!(s["weight_n"], 0.0, "no gravity during the compaction");
+    let (f, pl) = (s["floor_reaction_n"], s["platen_force_n"]);
+    assert!((f - pl).abs() / pl <= 0.02, "floor {f} N, platen {pl} N");
+    let h = p.container.column_height;
+    assert!(
+        (h - params.target_height_m).abs() <= params.height_tolerance_m,
+        "height {h}"
+    );
+    let mean_force = |upper: bool| {
+        let v: Vec<f64> = p
+            .contacts
+            .iter()
+            .filter(|c| {
+                let z = 0.5
+                    * (p.particles[c.i as usize].center[2] + p.particles[c.j as usize].center[2]);
+                if upper {
+                    z > 2.0 * h / 3.0
+                } else {
+                    z < h / 3.0
+                }
+            })
+            .filter_map(|c| c.normal_force)
+            .collect();
+        v.iter().sum::<f64>() / v.len() as f64
+    };
+    let ratio = mean_force(true) / mean_force(false);
+    assert!((ratio - 1.0).abs() < 0.2, "upper/lower mean force {ratio}");
+    // The gravity recipe's JSON has none of the new keys; the paper's has them all.
+    let json = tiny_params().to_json_value();
+    for key in ["platen_gravity_factor", "platen_cut_allowance_m"] {
+        assert!(
+            json.get(key).is_none(),
+            "{key} in the gravity recipe's JSON"
+        );
+        assert!(paper.to_json_value().get(key).is_some(), "{key} missing");
+    }
+    for (text, field) in [
+        (
+            "compaction = \"platen\"\nplaten_gravity_factor = -1.0",
+            "platen_gravity_factor",
+        ),
+        ("platen_cut_allowance_m = nan", "platen_cut_allowance_m"),
+    ] {
+        let err = PackingParams::from_toml_str(text, Path::new("s.toml")).unwrap_err();
+        assert_eq!(err.field(), Some(field), "{err}");
+    }
+}
+
 /// The summary's counts are those of the packing it describes (coordination counted once, by
 /// `PackingFile::coordination`).
 #[test]

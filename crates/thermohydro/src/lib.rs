@@ -47,6 +47,6 @@ pub use diagnostics::Profile;
 pub use error::{PackingError, SolverError};
 pub use integrators::StepStats;
 pub use linalg::{CgError, CgInfo, CgParams};
-pub use scene::{PackingSource, Scene, SceneError, Scheme};
+pub use scene::{PackingSource, Scene, SceneError, Scheme, paper_packing_table};
 pub use scene_overrides::Override;
 pub use simulation::{Control, Progress, RunObserver, RunOutcome, RunResult, Series, Simulation};

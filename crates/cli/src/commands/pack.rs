@@ -29,7 +29,7 @@ fn pack_params_from_scene(path: &Path) -> Result<(PackingParams, Option<u64>)> {
 pub fn run(a: PackArgs, v: Verbosity) -> Result<()> {
     let (params, scene_seed) = match &a.scene {
         Some(path) => pack_params_from_scene(path)?,
-        None => (PackingParams::default(), None),
+        None => (PackingParams::paper(), None),
     };
     let seed = a.seed.or(scene_seed).unwrap_or(DEFAULT_SEED);
     let (packing, path) = match &a.import {

@@ -50,6 +50,13 @@ pub(super) fn rest(sim: &mut Sim, platen_thickness: f64) -> Result<Rested, Packi
     // `platen_ramp_steps` while the released column rests (the rest criterion waits for the ramp).
     let ramp = p.platen_ramp_steps as u64;
     if p.compaction == Compaction::Platen {
+        // The platen's gravity (`platen_gravity_factor`) holds from the release to the force
+        // measurement, whose weight uses it. (Ramping it down with the platen force instead
+        // took 6 % more rest steps.)
+        if let Some(f) = p.platen_gravity_factor {
+            sim.g = f * p.standard_gravity_m_s2;
+            sim.world.gravity = Vector::new(0.0, 0.0, -sim.g as Real);
+        }
         let top = sim.column_top();
         sim.insert_platen(top, platen_thickness);
     }
@@ -65,7 +72,12 @@ pub(super) fn rest(sim: &mut Sim, platen_thickness: f64) -> Result<Rested, Packi
     let height_settled = sim.column_top();
     // Cut at the target height, then rest again (the cut barely disturbs the column). The
     // platen, if any, is moved down onto the cut column, keeping its force.
-    let trimmed = sim.trim_above(p.target_height_m);
+    let allowance = if sim.platen.is_some() {
+        p.platen_cut_allowance_m
+    } else {
+        0.0
+    };
+    let trimmed = sim.trim_above(p.target_height_m + allowance);
     if let Some(d) = p.cut_rest_damping_per_s {
         for k in 0..sim.bodies.len() {
             let rb = &mut sim.world.bodies[sim.bodies[k]];

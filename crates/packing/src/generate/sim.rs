@@ -202,11 +202,12 @@ impl Sim<'_> {
         }
     }
 
-    /// Whether the platen still sinks faster than a fifth of `rest_speed_m_s` (the column under
-    /// it still creeps); false without a platen.
+    /// Whether the platen still sinks faster than `rest_speed_m_s`, the bound on the particles'
+    /// r.m.s. speed (the column under it still creeps); false without a platen. (A fifth of it,
+    /// as before, took 6 % more rest steps on a slim column, for the same profiles.)
     pub(super) fn platen_moving(&self) -> bool {
         self.platen.is_some_and(|(body, _)| {
-            (self.world.bodies[body].linvel().z as f64).abs() > 0.2 * self.p.rest_speed_m_s
+            (self.world.bodies[body].linvel().z as f64).abs() > self.p.rest_speed_m_s
         })
     }
 

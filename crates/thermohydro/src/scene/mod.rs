@@ -33,7 +33,8 @@ pub enum PackingSource {
     /// file's directory when the scene is read from a file).
     Path(PathBuf),
     /// `[packing.generate]`: generator parameters, carried verbatim; the CLI resolves them through
-    /// the packing crate (an empty table = the generator's defaults, the paper's packing).
+    /// the packing crate (an empty table = the generator's base defaults, the gravity recipe;
+    /// the paper's scene holds the platen keys of [`paper_packing_table`]).
     Generate(toml::Table),
 }
 
@@ -200,6 +201,22 @@ pub mod limits {
     pub const MAX_RETRIES: u64 = 60;
 }
 
+/// The `[packing.generate]` table of the paper's scene: the generator's base parameters (an
+/// empty table: five stages under 4 g, the gravity recipe) compacted by a platen at a uniform
+/// 5 kPa (`compaction = "platen"`, `platen_stress_pa = 5000`, `platen_gravity_factor = 0`,
+/// `platen_cut_allowance_m = 0.0015`, `rest_damping_per_s = 30`; docs/packing.md,
+/// "Compaction by a platen"). It resolves to `frostdem_packing::PackingParams::paper()`, which
+/// a test of the CLI crate checks (this crate does not depend on the packing crate).
+pub fn paper_packing_table() -> toml::Table {
+    let mut t = toml::Table::new();
+    t.insert("compaction".into(), toml::Value::String("platen".into()));
+    t.insert("platen_stress_pa".into(), toml::Value::Float(5000.0));
+    t.insert("platen_gravity_factor".into(), toml::Value::Float(0.0));
+    t.insert("platen_cut_allowance_m".into(), toml::Value::Float(0.0015));
+    t.insert("rest_damping_per_s".into(), toml::Value::Float(30.0));
+    t
+}
+
 impl Default for Scene {
     fn default() -> Self {
         Scene::paper(-7.0)
@@ -211,7 +228,7 @@ impl Scene {
     /// top plate z > 0.16 m at `cold_end_c` [°C], T0 = 10 °C, w0 = 20 %, 40 h, explicit at 2 s.
     pub fn paper(cold_end_c: f64) -> Scene {
         Scene {
-            packing: PackingSource::Generate(toml::Table::new()),
+            packing: PackingSource::Generate(paper_packing_table()),
             plates: Plates {
                 bottom: Some(Plate {
                     height_m: 0.01,

@@ -43,7 +43,7 @@ impl Scene {
                 );
             }
             PackingSource::Generate(t) => {
-                o.push_str("# generator parameters, resolved by the packing crate (empty = its defaults)\n");
+                o.push_str("# generator parameters, resolved by the packing crate (empty = its base defaults, the gravity recipe)\n");
                 let mut generate = toml::Table::new();
                 generate.insert("generate".into(), toml::Value::Table(t.clone()));
                 let mut root = toml::Table::new();
