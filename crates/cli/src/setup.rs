@@ -499,3 +499,25 @@ mod tests {
         assert_ne!(base.compaction, PackingParams::paper().compaction);
     }
 }
+
+#[cfg(test)]
+mod fixture_tests {
+    use frostdem_thermohydro::Scene;
+
+    /// fixtures/scenes/paper-default.toml is `frostdem scene --default` (after its one-line
+    /// header): the paper's scene, packing recipe included, as the binary prints it.
+    #[test]
+    fn the_paper_default_fixture_is_the_paper_scene() {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../fixtures/scenes/paper-default.toml"
+        );
+        let text = std::fs::read_to_string(path).unwrap();
+        let (_, body) = text.split_once('\n').unwrap();
+        assert_eq!(
+            body,
+            Scene::paper(-7.0).to_documented_toml(),
+            "regenerate: (head -1 {path}; frostdem scene --default) > new"
+        );
+    }
+}

@@ -13,6 +13,7 @@ use crate::setup::{DEFAULT_SEED, PackingChoice, obtain_packing};
 use crate::setup::{apply_overrides, reproduce_top_face, run_with_progress_in};
 use anyhow::{Context, Result};
 use frostdem_format::PackingFile;
+use frostdem_packing::PackingParams;
 use frostdem_thermohydro::scene::ImplicitMethod;
 use frostdem_thermohydro::{PackingSource, RunResult, Scene, Simulation, output};
 use paper::{PAPER, PaperRow, Test, write_plots};
@@ -20,7 +21,8 @@ use report_md::report_markdown;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-/// The paper's packing, or the one `--packing` names.
+/// The paper's packing (`PackingParams::paper()`, the one the paper's scene asks for), or the
+/// one `--packing` names.
 fn reproduce_packing(
     packing: Option<&PathBuf>,
     cache: &CacheArgs,
@@ -28,7 +30,7 @@ fn reproduce_packing(
 ) -> Result<(PackingFile, PathBuf)> {
     let choice = match packing {
         Some(p) => PackingChoice::File(p.clone()),
-        None => PackingChoice::Generate(Box::default(), DEFAULT_SEED),
+        None => PackingChoice::Generate(Box::new(PackingParams::paper()), DEFAULT_SEED),
     };
     obtain_packing(&choice, cache, v)
 }

@@ -261,13 +261,29 @@ fn front_table(md: &mut String, tests: &[Test]) {
             t.err.front_m
         );
     }
+    // The fronts' offsets from the linear steady profile [mm] (positive: above it).
+    let offsets: Vec<f64> = tests
+        .iter()
+        .filter_map(|t| last_front(t.result).map(|h| 1e3 * (h - t.paper.front_linear_m)))
+        .collect();
+    let (lo, hi) = offsets
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+            (a.min(x), b.max(x))
+        });
+    if offsets.is_empty() {
+        return;
+    }
     let _ = writeln!(
         md,
-        "\nThe fronts end 7–9 mm above the linear steady profile's because the gravity-settled \
-         packing's conductivity falls from ≈ 1.8 W/(m·K) at the bottom to ≈ 1.0 at the top (the \
-         steady profile through it puts the fronts where the runs end); the paper's 0.06 m at \
-         −7 °C is not reached without a lower frozen conductivity or a plate contact resistance \
-         (MODEL.md §1): the difference is reported, not tuned away \
+        "\nThe fronts end {lo:+.0} to {hi:+.0} mm from the linear steady profile's (+: above). An \
+         offset is the network's conductivity profile: the steady profile through the packing's \
+         slab conductivities (`frostdem stats`, `local_conductivity`) puts the front where the \
+         runs end, within about 1 mm; the paper's packing is compacted at a uniform stress, so its \
+         conductivity is flat and the fronts sit at the linear profile, while the gravity-settled \
+         recipe's fell from ≈ 1.8 to ≈ 1.0 W/(m·K) upwards and put them 7–9 mm higher. The \
+         paper's 0.06 m at −7 °C is not reached without a lower frozen conductivity or a plate \
+         contact resistance (MODEL.md §1): the difference is reported, not tuned away \
          ([{DOC}, front]({DOC}#freezing-front-at-2400-min); calibration: docs/validation.md)."
     );
 }
