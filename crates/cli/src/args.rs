@@ -126,8 +126,9 @@ pub struct ReproduceArgs {
 /// `frostdem pack`.
 #[derive(Debug, Args)]
 pub struct PackArgs {
-    /// Scene file whose `[packing.generate]` section sets the generator parameters
-    /// [default: the paper's packing].
+    /// Scene file whose `[packing.generate]` section sets the generator parameters (an empty
+    /// section: the gravity-settled base recipe) [default: the paper's packing, compacted by a
+    /// platen at a uniform 5 kPa; docs/packing.md].
     #[arg(long, value_name = "FILE")]
     pub scene: Option<PathBuf>,
     /// Seed of the random number generator [default: the scene's, else 1].

@@ -26,6 +26,9 @@ Writes: the packing into the cache (printed path), --out FILE (JSON) if given, a
 Examples:
   frostdem pack
   frostdem pack --seed 7 --out packing.json
+  frostdem pack --scene fixtures/scenes/gravity-packing.toml --out gravity.json
+                  (the gravity-settled recipe, the default before the platen one)
+  frostdem stats gravity.json packing.json --plots profiles/
   frostdem pack --import spheres.txt --out imported.json --vtk paraview/";
 
 /// `frostdem freeze`.
