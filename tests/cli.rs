@@ -80,9 +80,14 @@ fn default_scene_is_a_valid_scene_and_check_accepts_it() {
     }
     // With its packing replaced by a file, `check` validates the scene and builds the network.
     let packing = env.lattice_packing("p.json", 4);
-    let body = text.replace(
-        "[packing.generate]\n",
-        &format!("[packing]\npath = {:?}\n", packing.display().to_string()),
+    // The generator table (the paper's platen recipe) runs up to the next blank line.
+    let start = text.find("[packing.generate]\n").expect("a generator table");
+    let end = start + text[start..].find("\n\n").expect("a blank line after it");
+    let body = format!(
+        "{}[packing]\npath = {:?}\n{}",
+        &text[..start],
+        packing.display().to_string(),
+        &text[end..]
     );
     let body = body.replace("height_m = 0.16", "height_m = 0.07");
     // The sensors must lie inside this shorter sample (0.06 m between the plates).
