@@ -324,6 +324,7 @@ fn every_command_has_examples_lists_its_files_and_prints_each_default_once() {
         "accuracy",
         "sweep",
         "plot",
+        "calibrate",
     ] {
         let h = help(&env, &[cmd]);
         assert!(h.contains("Examples: frostdem "), "{cmd} has examples: {h}");
@@ -340,6 +341,16 @@ fn every_command_has_examples_lists_its_files_and_prints_each_default_once() {
             );
         }
     }
+    let h = help(&env, &["sweep", "collect"]);
+    assert!(
+        h.contains("Examples: frostdem sweep collect") && h.contains("Writes"),
+        "{h}"
+    );
+    let h = help(&env, &["reproduce"]);
+    assert!(
+        h.contains("--no-error-estimate") && h.contains("frostdem reproduce --no-error-estimate"),
+        "reproduce --help gives the switch and an example: {h}"
+    );
     let h = help(&env, &["freeze"]);
     for file in [
         "sensors.csv",
@@ -400,7 +411,8 @@ fn the_report_names_scheme_step_time_error_and_the_sample_cut() {
         "Scheme: implicit, time step 60 s (backward Euler)",
         "## Scheme and time error",
         "time error",
-        "not estimated",
+        // the default estimates every number's error for the run (its companion at 120 s)
+        "estimated for this run (the default; `--no-error-estimate` leaves it out): each test was run again with the time step × 2",
         "docs/reproduction.md",
         "faces z = 0.010 m and z = 0.070 m",
         "| \u{2212}7 | 24.3 |",
@@ -437,8 +449,11 @@ fn table_row(report: &str, start: &str) -> Vec<String> {
         .collect()
 }
 
+/// The default report gives every number this run's own time error (issue 15: "the estimated
+/// time error of every number"), from a companion run per test at twice the tolerances;
+/// `--no-error-estimate` falls back to the documented errors and says so.
 #[test]
-fn error_estimate_gives_every_number_this_runs_time_error() {
+fn the_default_report_gives_every_number_this_runs_time_error() {
     let env = Env::new();
     let packing = lattice_run(&env, "");
     let p = packing.to_str().unwrap();
@@ -457,10 +472,10 @@ fn error_estimate_gives_every_number_this_runs_time_error() {
         assert_eq!(code(&o), 0, "{}", stderr(&o));
         std::fs::read_to_string(env.path(out).join("report.md")).unwrap()
     };
-    let report = run("rep", &["--error-estimate"]);
+    let report = run("rep", &[]);
     for needle in [
         "Scheme: adaptive, local error tolerance rtol 1e-4, atol 1e-3 K (temperature) and 5e-5 (water)",
-        "estimated for this run (`--error-estimate`): each test was run again with the three tolerances × 2",
+        "estimated for this run (the default; `--no-error-estimate` leaves it out): each test was run again with the three tolerances × 2",
         "|Δx| / 0.587",
     ] {
         assert!(report.contains(needle), "report lacks {needle}:\n{report}");
@@ -470,6 +485,7 @@ fn error_estimate_gives_every_number_this_runs_time_error() {
     let companion = run(
         "companion",
         &[
+            "--no-error-estimate",
             "--set",
             "time.rtol=2e-4",
             "--set",
@@ -492,7 +508,23 @@ fn error_estimate_gives_every_number_this_runs_time_error() {
     let digits = (1 - e.log10().floor() as i32).max(0) as usize;
     assert_eq!(row[4], format!("±{e:.digits$} %-point"), "{row:?}");
     assert!(!companion.contains("estimated for this run"), "{companion}");
-    assert!(companion.contains("documented estimates"), "{companion}");
+    assert!(
+        companion.contains("documented estimates")
+            && companion.contains("`--no-error-estimate` left out the companion runs"),
+        "{companion}"
+    );
+    // The old switch and the new one together are a usage error (exit 2, nothing written).
+    let o = env.run(&[
+        "reproduce",
+        "--packing",
+        p,
+        "--error-estimate",
+        "--no-error-estimate",
+        "--out",
+        "both",
+    ]);
+    assert_eq!(code(&o), 2, "{}", stderr(&o));
+    assert!(!env.path("both").exists());
     // Every number of every table has its own estimate.
     for cold in ["\u{2212}5", "\u{2212}7", "\u{2212}10"] {
         let t4 = table_row(&report, &format!("| {cold} | 2"));
@@ -515,12 +547,30 @@ fn error_estimate_gives_every_number_this_runs_time_error() {
         );
     }
     // A fixed step: the companion doubles it, first order.
-    let report = run(
-        "rep-be",
-        &["--scheme", "implicit", "--dt", "60", "--error-estimate"],
-    );
+    let report = run("rep-be", &["--scheme", "implicit", "--dt", "60"]);
     assert!(
         report.contains("run again with the time step × 2") && report.contains("p = 1"),
+        "{report}"
+    );
+    // The explicit scheme sub-steps at its stability limit: no companion unless asked for.
+    let o = env.run(&[
+        "reproduce",
+        "--packing",
+        p,
+        "--minutes",
+        "20",
+        "--scheme",
+        "explicit",
+        "--dt",
+        "60",
+        "--out",
+        "rep-ex",
+    ]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let report = std::fs::read_to_string(env.path("rep-ex/report.md")).unwrap();
+    assert!(
+        report.contains("the explicit scheme gets no companion run by default")
+            && !report.contains("estimated for this run"),
         "{report}"
     );
 }

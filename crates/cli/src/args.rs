@@ -110,11 +110,17 @@ pub struct ReproduceArgs {
     /// Simulated duration [min] [default: 2400, the paper's 40 h].
     #[arg(long, value_name = "MIN")]
     pub minutes: Option<f64>,
-    /// Estimate each reported number's time error for this run: every test runs a second time
-    /// with its tolerances × 2 (adaptive) or its step × 2, and report.md gives
-    /// |difference| / (2^p − 1) beside each number (p: the scheme's order). Costs ≈ 1.9× the
-    /// CPU time, so it is off; without it the report gives the documented estimates of the
-    /// setting.
+    /// Leave out the per-run time error estimate. By default every test runs a second time
+    /// beside it (its companion: the adaptive scheme's tolerances × 2, a fixed step × 2) and
+    /// report.md gives |difference| / (2^p − 1) beside each number (p: the scheme's order); the
+    /// companions cost ≈ 0.7–0.9× the CPU time of the tests. With this switch the report gives
+    /// the documented errors of the setting instead.
+    #[arg(long, conflicts_with = "error_estimate")]
+    pub no_error_estimate: bool,
+    /// Run the companions also with the explicit scheme, which by default gets none: it
+    /// sub-steps at its stability limit whatever `--dt` is, so a doubled step usually takes the
+    /// same sub-steps and estimates nothing, at the cost of a second explicit run. For the
+    /// other schemes the estimate is the default and this switch changes nothing.
     #[arg(long)]
     pub error_estimate: bool,
     #[command(flatten)]

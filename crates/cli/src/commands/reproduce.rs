@@ -1,6 +1,8 @@
 //! `frostdem reproduce`: the paper's three tests on one packing, run at the same time, then the
-//! report and figures ([`paper`], [`report_md`]); with `--error-estimate` each test's companion
-//! run (looser tolerances or a longer step, [`estimate`]) runs beside it, for the time errors.
+//! report and figures ([`paper`], [`report_md`]). By default each test's companion run (looser
+//! tolerances or a longer step, [`estimate`]) runs beside it, for the time error of every number
+//! of the report; `--no-error-estimate` leaves the companions out (and the explicit scheme gets
+//! none unless `--error-estimate`, see [`why_no_companions`]).
 
 mod estimate;
 mod paper;
@@ -108,7 +110,8 @@ pub fn run(a: ReproduceArgs, v: Verbosity) -> Result<()> {
     let mut sims = prepare(&a, &overrides, &packing, &packing_path, v)?;
     let n_tests = sims.len();
     let mut labels: Vec<String> = sims.iter().map(|(row, ..)| cold_end_label(row)).collect();
-    if a.error_estimate {
+    let why_not = why_no_companions(&a, &sims[0].1);
+    if why_not.is_none() {
         let companion = estimate::Companion::of(&sims[0].1.time);
         log(
             v,
@@ -138,13 +141,13 @@ pub fn run(a: ReproduceArgs, v: Verbosity) -> Result<()> {
         crate::setup::write_run_and_figures(&a.out.join(&dir), scene, &result, sim, true)?;
         results.push((*row, result, dir));
     }
-    let errors: Vec<(report_md::TimeError, bool)> = results
+    let errors: Vec<(report_md::TimeError, Option<String>)> = results
         .iter()
         .zip(&sims)
         .enumerate()
         .map(|(k, ((_, r, _), (_, scene, _)))| match companions.get(k) {
-            None => (report_md::time_error(&scene.time), false),
-            Some(c) => (companion_error(scene, r, c), true),
+            None => (report_md::time_error(&scene.time), why_not.clone()),
+            Some(c) => (companion_error(scene, r, c), None),
         })
         .collect();
     let tests: Vec<Test> = results
@@ -152,7 +155,7 @@ pub fn run(a: ReproduceArgs, v: Verbosity) -> Result<()> {
         .zip(&sims)
         .zip(errors)
         .map(
-            |(((row, r, dir), (_, scene, sim)), (err, estimated))| Test {
+            |(((row, r, dir), (_, scene, sim)), (err, documented_why))| Test {
                 paper: *row,
                 result: r,
                 dir: dir.clone(),
@@ -163,7 +166,7 @@ pub fn run(a: ReproduceArgs, v: Verbosity) -> Result<()> {
                     sim,
                 ),
                 err,
-                estimated,
+                documented_why,
             },
         )
         .collect();
@@ -199,6 +202,28 @@ pub fn run(a: ReproduceArgs, v: Verbosity) -> Result<()> {
         format!("report: {} ({total:.1} s in all)", report.display()),
     );
     Ok(())
+}
+
+/// Why the tests run without companions, so that the report gives the documented errors of the
+/// setting (`None`: they run, the default). `scene` is a resolved test scene.
+/// - `--no-error-estimate` leaves them out.
+/// - The explicit scheme gets none unless `--error-estimate`: it sub-steps at its stability limit
+///   whatever `dt` is, so the doubled step of its companion takes the same sub-steps (the
+///   estimate then says "not estimated") at the cost of a second run of about an hour per test
+///   on the paper's packing.
+fn why_no_companions(a: &ReproduceArgs, scene: &Scene) -> Option<String> {
+    if a.no_error_estimate {
+        Some("`--no-error-estimate` left out the companion runs that estimate them".into())
+    } else if scene.time.scheme == frostdem_thermohydro::Scheme::Explicit && !a.error_estimate {
+        Some(
+            "the explicit scheme gets no companion run by default: it sub-steps at its stability \
+             limit whatever dt is, so a companion at twice the step would take the same sub-steps; \
+             `--error-estimate` runs them anyway"
+                .into(),
+        )
+    } else {
+        None
+    }
 }
 
 /// The progress label of a test ("−7 °C").

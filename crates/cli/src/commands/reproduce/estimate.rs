@@ -1,4 +1,5 @@
-//! The per-run time error of `frostdem reproduce --error-estimate`: every test is run a second
+//! The per-run time error of `frostdem reproduce` (the default; `--no-error-estimate` leaves it
+//! out): every test is run a second
 //! time with a looser time discretisation (the companion run: the adaptive scheme's three
 //! tolerances × [`ADAPTIVE_TOL_FACTOR`], a fixed step × [`STEP_FACTOR`]), and the error of each
 //! reported number x is estimated from the difference of the two runs as in Richardson
@@ -84,7 +85,7 @@ impl Companion {
     /// The sentence of the report that says how the errors were estimated.
     pub fn basis(&self) -> String {
         format!(
-            "estimated for this run (`--error-estimate`): each test was run again with {} × {} \
+            "estimated for this run (the default; `--no-error-estimate` leaves it out): each test was run again with {} × {} \
              (its companion run), and each number's error is |x − x_companion| / ({}^p − 1) = \
              |Δx| / {:.3}, Richardson's estimate for an error that goes as the {}^p, with p = {}; \
              the maximum's height is a slice centre, and its error the slice shift between the \

@@ -88,8 +88,9 @@ pub struct Test<'a> {
     pub curves: RunCurves,
     /// The time error of each of its numbers.
     pub err: super::report_md::TimeError,
-    /// Whether `err` was estimated for this run (`--error-estimate`), not documented.
-    pub estimated: bool,
+    /// `None` if `err` was estimated for this run (its companion run, the default); else why
+    /// `err` holds the documented errors of the setting instead (one clause).
+    pub documented_why: Option<String>,
 }
 
 /// The front at the last record [m above the bottom face], if there is one.

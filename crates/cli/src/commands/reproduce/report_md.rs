@@ -1,6 +1,7 @@
 //! `report.md` of `frostdem reproduce`: FrostDEM's numbers beside the paper's Table 4 and §5.1,
-//! each with its estimated time error (this run's with `--error-estimate`, see
-//! [`super::estimate`]; else the documented one of the scheme as run, [`time_error`]), and one
+//! each with its estimated time error (by default this run's own, from its companion run, see
+//! [`super::estimate`]; with `--no-error-estimate` the documented one of the scheme as run,
+//! [`time_error`]), and one
 //! sentence per difference with the paper pointing to `docs/reproduction.md`.
 //!
 //! Heights in the tables are above the sample's bottom face (the paper's frame) with the
@@ -20,7 +21,8 @@ use std::fmt::Write as _;
 const DOC: &str = "docs/reproduction.md";
 
 /// The estimated time error of each number of one test's report rows: estimated for the run
-/// ([`super::estimate::time_error`]) or, without `--error-estimate`, the documented estimate
+/// ([`super::estimate::time_error`], the default) or, without companion runs
+/// (`--no-error-estimate`, the explicit scheme), the documented estimate
 /// of its scheme setting, as measured against the explicit 2 s run on the default packing
 /// ([`time_error`]: `docs/reproduction.md`, "Time-step error of this run" and "Explicit runs",
 /// with their commands).
@@ -129,7 +131,7 @@ pub fn time_error(t: &TimeParams) -> TimeError {
             "reference",
         ),
         _ => TimeError::all(
-            "no documented estimate for this setting; `frostdem reproduce --error-estimate` estimates it for the run, `frostdem accuracy --scene SCENE` measures the error of any setting against a converged reference (docs/accuracy.md)",
+            "no documented estimate for this setting; `frostdem reproduce` without `--no-error-estimate` estimates it for the run, `frostdem accuracy --scene SCENE` measures the error of any setting against a converged reference (docs/accuracy.md)",
             "not estimated",
         ),
     }
@@ -170,13 +172,13 @@ pub fn report_markdown(tests: &[Test], header: &str, plots: &[String]) -> String
         md,
         "Every number below carries its estimated time error: {}.{}\n",
         tests[0].err.basis,
-        if tests[0].estimated {
-            ""
-        } else {
-            " These are documented estimates for the setting, not this run's own: \
-             `frostdem reproduce --error-estimate` estimates every number's error for the run \
-             (a second run of each test, ≈ 1.9× the CPU time; the estimate is off by default \
-             for that cost)"
+        match &tests[0].documented_why {
+            None => String::new(),
+            Some(why) => format!(
+                " These are documented estimates for the setting, not this run's own: {why} \
+                 (a companion run of each test at tolerances or step × 2 estimates every \
+                 number's error for the run, [{DOC}]({DOC}#time-error-of-every-number-estimated-for-the-run))"
+            ),
         }
     );
     table4(&mut md, tests);
