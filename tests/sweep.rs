@@ -696,3 +696,89 @@ fn packing_seeds_cross_the_parameters_and_reach_the_run_scenes() {
     // Nothing ran.
     assert!(finished(&env.path("seeds")).is_empty());
 }
+
+/// `results.csv` states its units and its height frame in its header line (issue 15: "one time
+/// unit per file family stated in the header"), without `#` lines that plain readers would take
+/// for the header: every output column's name ends in its unit, every height comes as height
+/// above the sample's bottom face and as absolute z, and each row has its run's faces. The
+/// swept bottom plate moves the face between the rows, so the z columns must use each run's own.
+#[test]
+fn results_csv_names_every_unit_and_gives_heights_in_both_frames() {
+    let env = Env::new();
+    env.write(
+        "faces.toml",
+        &format!(
+            "scene = {:?}\n[[param]]\nkey = \"plates.bottom.height_m\"\nvalues = [0.004, 0.006]\n",
+            base_scene()
+        ),
+    );
+    let o = env.run(&["-q", "sweep", "faces.toml", "--out", "faces", "--no-plots"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let text = std::fs::read_to_string(env.path("faces/results.csv")).unwrap();
+    assert!(text.starts_with("run,id,status,"), "no line before the header: {text}");
+    assert!(!text.lines().any(|l| l.starts_with('#')), "{text}");
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let bare = ["run", "id", "status", "plates.bottom.height_m", "steps", "host", "error", "dir"];
+    for col in &header {
+        let with_unit = ["_m", "_pct", "_rel", "_j", "_s"]
+            .iter()
+            .any(|u| col.ends_with(u))
+            || (col.starts_with("tf_min_h") && col.ends_with('m'));
+        assert!(with_unit || bare.contains(col), "`{col}` names no unit: {header:?}");
+    }
+    let rows = results(&env.path("faces"));
+    assert_eq!(rows.len(), 2);
+    let f = |r: &HashMap<String, String>, k: &str| -> f64 {
+        r[k].parse()
+            .unwrap_or_else(|_| panic!("{k} = {:?} in {r:?}", r.get(k)))
+    };
+    let mut bottoms = Vec::new();
+    for r in &rows {
+        let summary: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(env.path("faces").join(&r["dir"]).join("summary.json"))
+                .unwrap(),
+        )
+        .unwrap();
+        let z0 = f(r, "sample_bottom_z_m");
+        assert_eq!(z0, summary["sample_bottom_z_m"].as_f64().unwrap(), "{r:?}");
+        assert_eq!(
+            f(r, "sample_top_z_m"),
+            summary["sample_top_z_m"].as_f64().unwrap(),
+            "{r:?}"
+        );
+        // The sample starts at the plate face (the lowest sample particle's centre above it).
+        assert!(z0 >= f(r, "plates.bottom.height_m") && z0 < f(r, "sample_top_z_m"), "{r:?}");
+        for (h, z) in [
+            ("front_end_m", "front_end_z_m"),
+            ("front_max_m", "front_max_z_m"),
+            ("max_water_height_m", "max_water_z_m"),
+        ] {
+            assert!((f(r, z) - (f(r, h) + z0)).abs() < 1e-12, "{z} = {h} + bottom: {r:?}");
+        }
+        assert!(
+            (f(r, "front_end_z_m") - summary["front_z_end_m"].as_f64().unwrap()).abs() < 1e-12,
+            "{r:?}"
+        );
+        assert!(
+            (f(r, "max_water_z_m") - summary["max_water_z_m"].as_f64().unwrap()).abs() < 1e-12,
+            "{r:?}"
+        );
+        bottoms.push(z0);
+    }
+    assert!(bottoms[1] > bottoms[0], "the swept plate moved the face: {bottoms:?}");
+    if python_module_available("pandas") {
+        let o = std::process::Command::new("python3")
+            .args([
+                "-c",
+                "import sys, pandas as pd\n\
+                 df = pd.read_csv(sys.argv[1])\n\
+                 assert list(df.columns[:3]) == ['run', 'id', 'status'], df.columns\n\
+                 d = df['front_end_z_m'] - df['front_end_m'] - df['sample_bottom_z_m']\n\
+                 assert d.abs().max() < 1e-12, d",
+                env.path("faces/results.csv").to_str().unwrap(),
+            ])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+}

@@ -72,6 +72,7 @@ pub struct SweepArgs {
 pub enum SweepAction {
     /// Gather a sweep directory's runs into `results.csv` and `plots/` (runs not yet complete
     /// are rows with status `pending`).
+    #[command(after_help = crate::help::SWEEP_COLLECT)]
     Collect {
         /// The sweep directory.
         #[arg(value_name = "DIR")]

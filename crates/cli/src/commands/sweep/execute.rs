@@ -22,17 +22,28 @@ pub const TF_PREFIX_OLD: &str = "tf_min_z";
 /// The outputs a run records (columns of `results.csv`, besides one `tf_min_h<h>m` column per
 /// sensor: the time [min] the sensor at height h above the sample's bottom face first reaches
 /// T_f; `tf_min_z<h>m`, the name before, is read as the same column).
-pub const OUTPUTS: [&str; 10] = [
+///
+/// Every name ends in its unit (`_m`, `_pct`, `_j`, `_s`, `_rel` for a ratio; `steps` is a
+/// count), and every height is given in both frames, as in a run's CSVs: `…_m` (or
+/// `max_water_height_m`) above the sample's bottom face, `…_z_m` absolute (the packing's and
+/// ParaView's z), with the faces `sample_bottom_z_m` and `sample_top_z_m` in every row
+/// (docs/sweeps.md, "results.csv": why no `#` header lines).
+pub const OUTPUTS: [&str; 15] = [
     "front_end_m",
+    "front_end_z_m",
     "front_max_m",
+    "front_max_z_m",
     "max_water_content_pct",
     "max_water_height_m",
+    "max_water_z_m",
     "energy_residual_rel",
     "water_residual_rel",
     "boundary_heat_j",
     "steps",
     "solver_wall_time_s",
     "wall_time_s",
+    "sample_bottom_z_m",
+    "sample_top_z_m",
 ];
 
 /// Whether the run in `rd` is finished: `Some(true)` ok (its `run.json` says ok and its
@@ -80,8 +91,15 @@ pub fn time_to_reach(times_s: &[f64], temps_c: &[f64], tf_c: f64) -> f64 {
     f64::NAN
 }
 
-/// A run's headline outputs (the row of `results.csv`).
-fn outputs(scene: &Scene, r: &RunResult, wall_s: f64) -> serde_json::Map<String, Json> {
+/// A run's headline outputs (the row of `results.csv`); `faces` are the sample's bottom and top
+/// faces, absolute z [m].
+fn outputs(
+    scene: &Scene,
+    r: &RunResult,
+    faces: (f64, f64),
+    wall_s: f64,
+) -> serde_json::Map<String, Json> {
+    let (z0, z1) = faces;
     let mut o = serde_json::Map::new();
     let front_max = r
         .front_height_m
@@ -89,19 +107,22 @@ fn outputs(scene: &Scene, r: &RunResult, wall_s: f64) -> serde_json::Map<String,
         .copied()
         .filter(|x| x.is_finite())
         .fold(f64::NAN, f64::max);
-    o.insert(
-        "front_end_m".into(),
-        num(r.front_height_m.last().copied().unwrap_or(f64::NAN)),
-    );
+    let front_end = r.front_height_m.last().copied().unwrap_or(f64::NAN);
+    o.insert("front_end_m".into(), num(front_end));
+    o.insert("front_end_z_m".into(), num(front_end + z0));
     o.insert("front_max_m".into(), num(front_max));
+    o.insert("front_max_z_m".into(), num(front_max + z0));
     o.insert("max_water_content_pct".into(), num(r.max_water_content_pct));
     o.insert("max_water_height_m".into(), num(r.max_water_height_m));
+    o.insert("max_water_z_m".into(), num(r.max_water_height_m + z0));
     o.insert("energy_residual_rel".into(), num(r.energy_residual_rel));
     o.insert("water_residual_rel".into(), num(r.water_residual_rel));
     o.insert("boundary_heat_j".into(), num(r.boundary_heat_j));
     o.insert("steps".into(), json!(r.stats.steps));
     o.insert("solver_wall_time_s".into(), num(r.wall_time_s));
     o.insert("wall_time_s".into(), num(wall_s));
+    o.insert("sample_bottom_z_m".into(), num(z0));
+    o.insert("sample_top_z_m".into(), num(z1));
     let tf = scene.phase_change.freezing_temperature_c;
     for (h, temps) in r.sensor_heights_m.iter().zip(&r.sensor_temps_c) {
         o.insert(
@@ -147,7 +168,7 @@ pub(super) fn execute(
     let started_unix = unix_now();
     let mut stopped = None;
     let outcome = attempt(rd, index, id, scene, packing, a, v, &mut stopped)
-        .map(|result| outputs(scene, &result, started.elapsed().as_secs_f64()));
+        .map(|(result, faces)| outputs(scene, &result, faces, started.elapsed().as_secs_f64()));
     if let Some(t) = stopped {
         log(
             v,
@@ -187,8 +208,8 @@ pub(super) fn execute(
 
 /// One attempt at a run in `rd`: the simulation (resumed from the checkpoint in `rd` where it
 /// can be), run with the directory's observer on `a.threads_per_run` threads, its files and
-/// figures written. If the run stops with a checkpoint, `stopped` gets the time [s] and the
-/// result is an error.
+/// figures written; returns the result and the sample's faces (bottom, top: absolute z [m]). If
+/// the run stops with a checkpoint, `stopped` gets the time [s] and the result is an error.
 #[allow(clippy::too_many_arguments)]
 fn attempt(
     rd: &Path,
@@ -199,7 +220,7 @@ fn attempt(
     a: &SweepArgs,
     v: Verbosity,
     stopped: &mut Option<f64>,
-) -> Result<Box<RunResult>> {
+) -> Result<(Box<RunResult>, (f64, f64))> {
     let (packing, packing_path) = packing.map_err(|e| anyhow!("{e}"))?;
     let mut sim = Simulation::new(scene, packing)?;
     let saved = output::saved_scene(scene);
@@ -258,7 +279,7 @@ fn attempt(
         }
     };
     crate::setup::write_run_and_figures(rd, scene, &result, &sim, !a.no_plots)?;
-    Ok(result)
+    Ok((result, (z0, sim.model.net.z_top)))
 }
 
 #[cfg(test)]
