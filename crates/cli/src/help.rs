@@ -9,13 +9,16 @@ Writes (into --out):
   plots/fig7-sensor-temperatures, fig8-front, fig9-water-content, fig10-temperature-profile
                                               (.svg and .png; the paper's values overlaid)
   report.md                                   FrostDEM beside the paper's Table 4 and §5.1,
-                                              each number with its time error (this run's
-                                              with --error-estimate)
+                                              each number with this run's time error,
+                                              estimated from a companion run per test
+                                              (tolerances or step × 2; nothing of it written);
+                                              documented errors with --no-error-estimate
 
 Examples:
   frostdem reproduce
   frostdem reproduce --packing target/default-packing.json --out repro
-  frostdem reproduce --error-estimate
+  frostdem reproduce --no-error-estimate
+  frostdem reproduce --scheme explicit --dt 2 --error-estimate
   frostdem reproduce --scheme implicit --dt 300 --minutes 600";
 
 /// `frostdem pack`.
@@ -118,7 +121,9 @@ Examples:
 /// `frostdem sweep`.
 pub const SWEEP: &str = "\
 Writes (into --out): sweep.json (the run list), runs/<hash>/ (one run directory each, as
-`freeze` writes, with its plots/ unless --no-plots, and run.json last), results.csv, plots/.
+`freeze` writes, with its plots/ unless --no-plots, and run.json last), results.csv (plain CSV,
+no '#' lines: each column name carries its unit, heights as ..._m above the sample's bottom
+face and ..._z_m absolute, with the faces sample_bottom_z_m, sample_top_z_m), plots/.
 An unfinished run keeps its series, INCOMPLETE and checkpoint.bin (every
 output.checkpoint_min of wall clock and on Ctrl-C); the same command resumes it from there.
 
@@ -126,6 +131,18 @@ Examples:
   frostdem sweep fixtures/sweep-tiny.toml --jobs 2
   frostdem sweep my-sweep.toml --slurm --partition short --time 30:00
   frostdem sweep collect my-sweep-sweep && frostdem plot my-sweep-sweep/runs/* --out cmp";
+
+/// `frostdem sweep collect`.
+pub const SWEEP_COLLECT: &str = "\
+Writes (into DIR): results.csv (one row per run of sweep.json, in run order; runs not finished
+are rows with status pending) and plots/ (each plotted output against each numeric swept key),
+both rebuilt from the runs' run.json. Runs nothing. Column names carry their units (_m, _pct,
+_j, _s, _rel; tf_min_h<h>m in minutes); heights above the sample's bottom face (..._m) and as
+absolute z (..._z_m), with each run's faces (sample_bottom_z_m, sample_top_z_m).
+
+Examples:
+  frostdem sweep collect my-sweep
+  frostdem sweep collect paper-sweep && python3 -c \"import pandas as pd; print(pd.read_csv('paper-sweep/results.csv'))\"";
 
 /// `calibrate`: the files it writes and examples.
 pub const CALIBRATE: &str = "\
