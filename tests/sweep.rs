@@ -715,16 +715,31 @@ fn results_csv_names_every_unit_and_gives_heights_in_both_frames() {
     let o = env.run(&["-q", "sweep", "faces.toml", "--out", "faces", "--no-plots"]);
     assert_eq!(code(&o), 0, "{}", stderr(&o));
     let text = std::fs::read_to_string(env.path("faces/results.csv")).unwrap();
-    assert!(text.starts_with("run,id,status,"), "no line before the header: {text}");
+    assert!(
+        text.starts_with("run,id,status,"),
+        "no line before the header: {text}"
+    );
     assert!(!text.lines().any(|l| l.starts_with('#')), "{text}");
     let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
-    let bare = ["run", "id", "status", "plates.bottom.height_m", "steps", "host", "error", "dir"];
+    let bare = [
+        "run",
+        "id",
+        "status",
+        "plates.bottom.height_m",
+        "steps",
+        "host",
+        "error",
+        "dir",
+    ];
     for col in &header {
         let with_unit = ["_m", "_pct", "_rel", "_j", "_s"]
             .iter()
             .any(|u| col.ends_with(u))
             || (col.starts_with("tf_min_h") && col.ends_with('m'));
-        assert!(with_unit || bare.contains(col), "`{col}` names no unit: {header:?}");
+        assert!(
+            with_unit || bare.contains(col),
+            "`{col}` names no unit: {header:?}"
+        );
     }
     let rows = results(&env.path("faces"));
     assert_eq!(rows.len(), 2);
@@ -747,13 +762,19 @@ fn results_csv_names_every_unit_and_gives_heights_in_both_frames() {
             "{r:?}"
         );
         // The sample starts at the plate face (the lowest sample particle's centre above it).
-        assert!(z0 >= f(r, "plates.bottom.height_m") && z0 < f(r, "sample_top_z_m"), "{r:?}");
+        assert!(
+            z0 >= f(r, "plates.bottom.height_m") && z0 < f(r, "sample_top_z_m"),
+            "{r:?}"
+        );
         for (h, z) in [
             ("front_end_m", "front_end_z_m"),
             ("front_max_m", "front_max_z_m"),
             ("max_water_height_m", "max_water_z_m"),
         ] {
-            assert!((f(r, z) - (f(r, h) + z0)).abs() < 1e-12, "{z} = {h} + bottom: {r:?}");
+            assert!(
+                (f(r, z) - (f(r, h) + z0)).abs() < 1e-12,
+                "{z} = {h} + bottom: {r:?}"
+            );
         }
         assert!(
             (f(r, "front_end_z_m") - summary["front_z_end_m"].as_f64().unwrap()).abs() < 1e-12,
@@ -765,7 +786,10 @@ fn results_csv_names_every_unit_and_gives_heights_in_both_frames() {
         );
         bottoms.push(z0);
     }
-    assert!(bottoms[1] > bottoms[0], "the swept plate moved the face: {bottoms:?}");
+    assert!(
+        bottoms[1] > bottoms[0],
+        "the swept plate moved the face: {bottoms:?}"
+    );
     if python_module_available("pandas") {
         let o = std::process::Command::new("python3")
             .args([
