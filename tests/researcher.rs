@@ -672,3 +672,47 @@ fn accuracy_refuses_steps_above_the_output_interval_and_has_a_quick_ladder() {
         assert!(row.starts_with(&format!("ladder,implicit,{dt},")), "{row}");
     }
 }
+
+/// The reproduction's figures overlay the paper's own values where the paper gives numbers
+/// (issue 15): Table 4's three maxima in Fig. 9, the ≈ 0.06 m front at −7 °C in Fig. 8 and the
+/// §5.1 crossing of the 0.10 m sensor in Fig. 7. The column is the paper's 0.18 m (a lattice of
+/// 60 layers), so that every paper height lies inside the sample.
+#[test]
+fn reproduce_figures_overlay_the_papers_values() {
+    let env = Env::new();
+    let p = frostdem_format::cubic_lattice(4, 4, 60, 0.0015);
+    frostdem_format::write_packing(&env.path("tall.json"), &p).unwrap();
+    let o = env.run(&[
+        "-q",
+        "reproduce",
+        "--packing",
+        "tall.json",
+        "--minutes",
+        "30",
+        "--scheme",
+        "implicit",
+        "--dt",
+        "60",
+        "--no-error-estimate",
+        "--out",
+        "rep",
+    ]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let svg =
+        |stem: &str| std::fs::read_to_string(env.path(&format!("rep/plots/{stem}.svg"))).unwrap();
+    let fig9 = svg("fig9-water-content");
+    for cold in ["\u{2212}5", "\u{2212}7", "\u{2212}10"] {
+        assert!(
+            fig9.contains(&format!("paper max, {cold} °C")),
+            "Fig. 9 marks Table 4 at {cold}"
+        );
+    }
+    assert!(
+        svg("fig8-front").contains("paper, \u{2212}7 °C: ≈ 0.06 m above bottom face"),
+        "Fig. 8 marks the paper's front"
+    );
+    assert!(
+        svg("fig7-sensor-temperatures").contains("paper: 0.10 m sensor (z = 0.110 m) at T"),
+        "Fig. 7 marks the §5.1 crossing"
+    );
+}
