@@ -276,9 +276,16 @@ fn front_table(md: &mut String, tests: &[Test]) {
     if offsets.is_empty() {
         return;
     }
+    // Signed whole millimetres with the minus sign; one number when both ends round alike.
+    let mm = |x: f64| format!("{x:+.0}").replace('-', "−");
+    let range = if mm(lo) == mm(hi) {
+        format!("{} mm", mm(lo))
+    } else {
+        format!("{} to {} mm", mm(lo), mm(hi))
+    };
     let _ = writeln!(
         md,
-        "\nThe fronts end {lo:+.0} to {hi:+.0} mm from the linear steady profile's (+: above). An \
+        "\nThe fronts end {range} from the linear steady profile's (+: above). An \
          offset is the network's conductivity profile: the steady profile through the packing's \
          slab conductivities (`frostdem stats`, `local_conductivity`) puts the front where the \
          runs end, within about 1 mm; the paper's packing is compacted at a uniform stress, so its \
