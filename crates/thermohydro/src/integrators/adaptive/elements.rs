@@ -13,6 +13,23 @@ use crate::model::Model;
 use crate::phase_change::{CoupledClosure, equilibrate_coupled};
 use crate::water::{activity, half_impedance, head, migration_rows};
 
+/// `body(start, a, b, …)` on every block of [`PAR_ELEMS`] elements of `0..n`, where `start` is
+/// the block's first element and `a, b, …` are the block's parts of the slices given as
+/// `a = &mut ws.a, b = &mut ws.b, …` (each borrowed mutably for the whole loop); the blocks are
+/// claimed in turn by the two threads of the team ([`for_blocks`]), the arithmetic per element
+/// the same either way. Evaluates to the sum of what the calls return (`u64`, e.g. closure
+/// iterations).
+macro_rules! in_element_blocks {
+    ($n:expr, $body:expr, $($name:ident = $slice:expr),+ $(,)?) => {{
+        $(let $name = SharedMut::new($slice);)+
+        for_blocks($n, PAR_ELEMS, |r| {
+            // SAFETY: `for_blocks` hands each block's range to one call only, so no two calls
+            // share an element of any slice
+            unsafe { ($body)(r.start, $($name.chunk(r.clone())),+) }
+        })
+    }};
+}
+
 /// Projects the iterate (e_it, W_it) onto the step's energy and water balances, one connected
 /// component c of the contact network at a time. With the residual sums
 /// R_e,c = Σ_{i∈c} [V_i (e_i − ê_i) − γ q_i] [J] and R_W,c = Σ_{i∈c} V_i (W_i − Ŵ_i) [m³], where
@@ -251,26 +268,16 @@ pub(super) fn close(model: &Model, ws: &mut Work, f: f64) -> u64 {
         }
         its
     };
-    // in blocks of PAR_ELEMS claimed in turn by the two threads of the team (the closure's
-    // iteration count varies by element); the same arithmetic either way
-    let (th, t, cl, cap) = (
-        SharedMut::new(&mut ws.th),
-        SharedMut::new(&mut ws.t),
-        SharedMut::new(&mut ws.cl),
-        SharedMut::new(&mut ws.cap),
-    );
-    for_blocks(n, PAR_ELEMS, |r| {
-        // SAFETY: each block's range is handed to one call only
-        unsafe {
-            body(
-                r.start,
-                th.chunk(r.clone()),
-                t.chunk(r.clone()),
-                cl.chunk(r.clone()),
-                cap.chunk(r),
-            )
-        }
-    })
+    // in blocks claimed in turn by the two threads of the team (the closure's iteration count
+    // varies by element)
+    in_element_blocks!(
+        n,
+        body,
+        th = &mut ws.th,
+        t = &mut ws.t,
+        cl = &mut ws.cl,
+        cap = &mut ws.cap,
+    )
 }
 
 /// Marks an element whose sharp activity has not been evaluated in the current attempt.
@@ -320,7 +327,8 @@ fn zones_and_heads(model: &Model, ws: &mut Work) {
                 dlt: &mut [f64],
                 dli: &mut [f64],
                 act: &mut [u8],
-                flips: &mut [u8]| {
+                flips: &mut [u8]|
+     -> u64 {
         for k in 0..phi.len() {
             let i = start + k;
             let (mut a, da) = activity(t[i], m.t_seg, m.seg_width);
@@ -346,34 +354,20 @@ fn zones_and_heads(model: &Model, ws: &mut Work) {
                 dli[k] = 0.0;
             }
         }
-    };
-    // in blocks of PAR_ELEMS claimed in turn by the two threads of the team; the same
-    // arithmetic either way
-    let (phi, dphi, half, dlt, dli, act, flips) = (
-        SharedMut::new(&mut ws.phi),
-        SharedMut::new(&mut ws.dphi),
-        SharedMut::new(&mut ws.half),
-        SharedMut::new(&mut ws.dlh_t),
-        SharedMut::new(&mut ws.dlh_i),
-        SharedMut::new(&mut ws.act),
-        SharedMut::new(&mut ws.flips),
-    );
-    for_blocks(n, PAR_ELEMS, |r| {
-        // SAFETY: each block's range is handed to one call only
-        unsafe {
-            body(
-                r.start,
-                phi.chunk(r.clone()),
-                dphi.chunk(r.clone()),
-                half.chunk(r.clone()),
-                dlt.chunk(r.clone()),
-                dli.chunk(r.clone()),
-                act.chunk(r.clone()),
-                flips.chunk(r),
-            );
-        }
         0
-    });
+    };
+    // in blocks claimed in turn by the two threads of the team
+    in_element_blocks!(
+        n,
+        body,
+        phi = &mut ws.phi,
+        dphi = &mut ws.dphi,
+        half = &mut ws.half,
+        dlt = &mut ws.dlh_t,
+        dli = &mut ws.dlh_i,
+        act = &mut ws.act,
+        flips = &mut ws.flips,
+    );
 }
 
 /// Fluxes at the iterate: heads, activity and impedance per element, then one pass over the
