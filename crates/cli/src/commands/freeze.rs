@@ -63,20 +63,7 @@ pub fn run(a: FreezeArgs, v: Verbosity) -> Result<()> {
         );
     }
     checkpointing::begin(&a.out, &saved, Start::Fresh, None, &how)?;
-    let result = run_checkpointed(
-        &a.out,
-        false,
-        &mut sim,
-        &identity,
-        &how,
-        a.stop_after,
-        "freeze",
-        v,
-    )?;
-    write_run_and_figures(&a.out, &scene, &result, &sim, !a.no_plots)?;
-    log(v, format!("results in {}", a.out.display()));
-    println!("{}", serde_json::to_string_pretty(&headline(&result))?);
-    Ok(())
+    run_into(&a.out, false, &mut sim, &scene, &identity, &how, &a, v)
 }
 
 /// `frostdem freeze --resume DIR`: the run in DIR continued from its checkpoint, with the scene
@@ -112,17 +99,25 @@ fn freeze_resume(dir: &Path, a: &FreezeArgs, v: Verbosity) -> Result<()> {
     );
     let how = resume_command(dir);
     checkpointing::begin(dir, &scene, Start::Resumed, Some(t), &how)?;
-    let result = run_checkpointed(
-        dir,
-        true,
-        &mut sim,
-        &identity,
-        &how,
-        a.stop_after,
-        "freeze",
-        v,
-    )?;
-    write_run_and_figures(dir, &scene, &result, &sim, !a.no_plots)?;
+    run_into(dir, true, &mut sim, &scene, &identity, &how, a, v)
+}
+
+/// Runs `sim` checkpointed into `dir` (`resumed`: continuing the checkpoint there), writes the
+/// run's outputs and figures into it and prints the headline: what a fresh and a resumed
+/// `freeze` do once their simulation is built.
+#[allow(clippy::too_many_arguments)]
+fn run_into(
+    dir: &Path,
+    resumed: bool,
+    sim: &mut Simulation,
+    scene: &Scene,
+    identity: &str,
+    how: &str,
+    a: &FreezeArgs,
+    v: Verbosity,
+) -> Result<()> {
+    let result = run_checkpointed(dir, resumed, sim, identity, how, a.stop_after, "freeze", v)?;
+    write_run_and_figures(dir, scene, &result, sim, !a.no_plots)?;
     log(v, format!("results in {}", dir.display()));
     println!("{}", serde_json::to_string_pretty(&headline(&result))?);
     Ok(())
