@@ -1,41 +1,28 @@
 //! The adaptive integrator: its achieved error follows the tolerance, on the paper's physics on
 //! the tiny packing fixture, for the finite phase-change rate and for equilibrium (k_ph = ∞).
-mod common;
-use common::*;
-use frostdem_format::read_packing;
+use frostdem_testkit::*;
 use frostdem_thermohydro::scene::*;
 use frostdem_thermohydro::{RunResult, Simulation};
 
-/// The paper's physics on the tiny fixture (as fixtures/scenes/accuracy-tiny.toml): +1 °C
-/// below z = 5 mm, −7 °C above z = 25 mm, 2 h from +10 °C.
-fn tiny_scene(k_ph: f64, tol: f64) -> Scene {
-    let mut s = Scene::paper(-7.0);
-    s.packing = PackingSource::Path(fixture("tiny-column.json"));
-    s.plates.bottom = Some(Plate {
-        height_m: 0.005,
-        temperature_c: 1.0,
-    });
-    s.plates.top = Some(Plate {
-        height_m: 0.025,
-        temperature_c: -7.0,
-    });
+/// The adaptive scheme at tolerance `tol` on [`tiny_scene`] (the tiny fixture between +1 °C and
+/// −7 °C plates, 2 h), with the output of fixtures/scenes/accuracy-tiny.toml: records every
+/// 4 min, six sensors, 4 mm slices.
+fn adaptive_scene(k_ph: f64, tol: f64) -> Scene {
+    let mut s = tiny_scene();
     s.phase_change.k_ph = k_ph;
     s.time.scheme = Scheme::Adaptive;
     s.time.rtol = tol;
     s.time.atol_temperature_k = 10.0 * tol;
     s.time.atol_water = tol;
-    s.time.duration_h = Some(2.0);
     s.output.interval_min = 4.0;
     s.output.snapshot_min = vec![];
     s.output.sensor_heights_m = vec![0.017, 0.014, 0.011, 0.008, 0.005, 0.002];
-    s.output.sensor_slab_m = 0.003;
     s.output.slice_m = 0.004;
     s
 }
 
 fn run_tiny(k_ph: f64, tol: f64) -> RunResult {
-    let packing = read_packing(&fixture("tiny-column.json")).unwrap();
-    let mut sim = Simulation::new(&tiny_scene(k_ph, tol), &packing).unwrap();
+    let mut sim = Simulation::new(&adaptive_scene(k_ph, tol), &tiny_column()).unwrap();
     let r = run(&mut sim);
     assert_balances(&r, 1e-12, 1e-13, &format!("k_ph {k_ph} tol {tol}"));
     r

@@ -1,8 +1,7 @@
 //! Phase change and water migration: Neumann (Stefan) freezing, water steady state,
 //! conservation to round-off, boundary-flux energy budget.
-mod common;
-use common::*;
 use frostdem_format::{chain, cubic_lattice};
+use frostdem_testkit::*;
 use frostdem_thermohydro::Simulation;
 use frostdem_thermohydro::scene::*;
 use frostdem_thermohydro::verification::neumann_lambda;
@@ -357,10 +356,7 @@ fn implicit_water_newton_converges_near_pore_full_on_a_generated_packing() {
     let packing = frostdem_format::read_packing(&fixture("small-column.json")).unwrap();
     for cold in [-5.0, -7.0, -10.0] {
         let mut scene = Scene::paper(cold);
-        scene.plates.top = Some(Plate {
-            height_m: packing.container.column_height - 0.02,
-            temperature_c: cold,
-        });
+        scene.plates.top = Some(plate(packing.container.column_height - 0.02, cold));
         scene.time.scheme = Scheme::Implicit;
         scene.time.dt_s = 60.0;
         scene.output.interval_min = 60.0;

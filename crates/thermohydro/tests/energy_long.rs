@@ -3,26 +3,20 @@
 //! a steady state while their sum stays small, and plain `+=` drifted by a correlated half ulp
 //! per step (integrators/plate_heat.rs); the sums are now compensated. A 12-sphere chain between
 //! two plates, heat only, 1e5 steps of 3600 s in both fixed-step schemes' implicit variants.
-mod common;
+use frostdem_testkit::{heat_scene, plate, run, set_scheme};
 use frostdem_thermohydro::Simulation;
-use frostdem_thermohydro::scene::{Plate, Plates};
+use frostdem_thermohydro::scene::Plates;
 
 #[test]
 fn a_hundred_thousand_hour_steps_keep_the_energy_balance() {
     let r = 1.5e-3;
     let packing = frostdem_format::chain(12, r);
     for method in ["implicit", "bdf2"] {
-        let mut s = common::heat_scene();
-        common::set_scheme(&mut s, method);
+        let mut s = heat_scene();
+        set_scheme(&mut s, method);
         s.plates = Plates {
-            bottom: Some(Plate {
-                height_m: 2.0 * r,
-                temperature_c: 1.0,
-            }),
-            top: Some(Plate {
-                height_m: 22.0 * r,
-                temperature_c: -7.0,
-            }),
+            bottom: Some(plate(2.0 * r, 1.0)),
+            top: Some(plate(22.0 * r, -7.0)),
         };
         s.initial.temperature_c = 10.0;
         s.time.dt_s = 3600.0;
@@ -30,7 +24,7 @@ fn a_hundred_thousand_hour_steps_keep_the_energy_balance() {
         s.time.duration_min = None;
         s.output.interval_min = 60.0 * 1e4;
         let mut sim = Simulation::new(&s, &packing).unwrap();
-        let res = common::run(&mut sim);
+        let res = run(&mut sim);
         assert_eq!(res.stats.steps, 100_000);
         let worst = res
             .diagnostics

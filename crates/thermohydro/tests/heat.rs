@@ -1,7 +1,6 @@
 //! Heat conduction verification: exact solutions of the semi-discrete network equations.
-mod common;
-use common::*;
 use frostdem_format::chain;
+use frostdem_testkit::*;
 use frostdem_thermohydro::Simulation;
 use frostdem_thermohydro::scene::*;
 
@@ -109,14 +108,8 @@ fn steady_conduction_is_linear_with_exact_flux() {
     let r = 1.5e-3;
     let packing = chain(nn, r);
     let mut scene = heat_scene();
-    scene.plates.bottom = Some(Plate {
-        height_m: 2.0 * r,
-        temperature_c: 4.0,
-    });
-    scene.plates.top = Some(Plate {
-        height_m: 2.0 * r * (nn as f64 - 1.0),
-        temperature_c: -6.0,
-    });
+    scene.plates.bottom = Some(plate(2.0 * r, 4.0));
+    scene.plates.top = Some(plate(2.0 * r * (nn as f64 - 1.0), -6.0));
     scene.time.scheme = Scheme::Implicit;
     let probe = Simulation::new(&scene, &packing).unwrap();
     let h = probe.model.net.h[0];

@@ -1,7 +1,6 @@
 //! Network: virtual conductivity test, Maxwell–Eucken, calibration, isolated particles.
-mod common;
-use common::*;
 use frostdem_format::{Particle, cubic_lattice, packing_from_particles};
+use frostdem_testkit::*;
 use frostdem_thermohydro::network::{
     Network, NetworkParams, conductivity_profile, effective_conductivity, maxwell_eucken_solid,
 };

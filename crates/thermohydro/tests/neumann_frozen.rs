@@ -3,9 +3,8 @@
 //! contacts (issue 10). Without the factor on the plate contact the first contact keeps the
 //! unfrozen conductivity, an extra resistance d (1/K − 1/K_fr) at the cold plate that grows with
 //! the spacing d; the front then falls several per cent behind.
-mod common;
-use common::*;
 use frostdem_format::chain;
+use frostdem_testkit::*;
 use frostdem_thermohydro::Simulation;
 use frostdem_thermohydro::verification::neumann_lambda_two_k;
 

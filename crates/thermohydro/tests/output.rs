@@ -1,7 +1,6 @@
 //! Output files: every writer produces a parseable file consistent with the in-memory result.
-mod common;
-use common::*;
 use frostdem_format::{PackingFile, cubic_lattice};
+use frostdem_testkit::*;
 use frostdem_thermohydro::output::{CSV_PREAMBLE_LINES, write_run};
 use frostdem_thermohydro::scene::*;
 use frostdem_thermohydro::{RunResult, Simulation};
@@ -163,14 +162,8 @@ fn heat_only_scene_has_no_water_state() {
 fn short_run(snapshot_min: Vec<f64>) -> (Scene, RunResult, Simulation, PackingFile) {
     let packing = cubic_lattice(3, 3, 20, 1.5e-3);
     let mut scene = heat_scene();
-    scene.plates.bottom = Some(Plate {
-        height_m: 0.004,
-        temperature_c: 1.0,
-    });
-    scene.plates.top = Some(Plate {
-        height_m: 0.056,
-        temperature_c: -7.0,
-    });
+    scene.plates.bottom = Some(plate(0.004, 1.0));
+    scene.plates.top = Some(plate(0.056, -7.0));
     scene.time.scheme = Scheme::Implicit;
     scene.time.dt_s = 60.0;
     scene.time.duration_h = Some(1.0);

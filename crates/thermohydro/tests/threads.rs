@@ -2,9 +2,8 @@
 //! (the two-thread team of `linalg::team`: two Gauss–Seidel domains, the operator's row halves,
 //! FGMRES's vector halves, the per-element blocks), on a packing large enough for every split
 //! to be active (more than `linalg::block::SPLIT_MIN_ROWS` rows, several element blocks).
-mod common;
-use common::*;
 use frostdem_format::{PackingFile, Particle, packing_from_particles};
+use frostdem_testkit::*;
 use frostdem_thermohydro::scene::*;
 use frostdem_thermohydro::{RunResult, Simulation};
 
@@ -43,14 +42,8 @@ fn run_on(threads: usize, packing: &PackingFile) -> RunResult {
     let top = (nz - 1.0) * 1.98 * 1.5e-3 + 1.5e-3;
     let mut s = Scene::paper(-7.0);
     s.packing = PackingSource::Path("lattice.json".into());
-    s.plates.bottom = Some(Plate {
-        height_m: 0.002,
-        temperature_c: 1.0,
-    });
-    s.plates.top = Some(Plate {
-        height_m: top - 0.002,
-        temperature_c: -7.0,
-    });
+    s.plates.bottom = Some(plate(0.002, 1.0));
+    s.plates.top = Some(plate(top - 0.002, -7.0));
     s.time.scheme = Scheme::Adaptive;
     s.time.duration_h = Some(3.0);
     s.output.interval_min = 30.0;
