@@ -17,7 +17,7 @@
 //! Each case prints one `STABILITY |...|` line (the table row of docs/stability.md); run with
 //! `cargo test -p frostdem-cli --release --test stability -- --nocapture --test-threads 2`.
 
-use frostdem_format::{PackingFile, Particle, cubic_lattice, packing_from_particles, read_packing};
+use frostdem_format::{PackingFile, Particle, cubic_lattice, packing_from_particles};
 use frostdem_thermohydro::scene::*;
 use frostdem_thermohydro::{RunResult, Simulation, SolverError};
 
@@ -29,36 +29,21 @@ const TOL_WATER: f64 = 1e-11;
 const TOL_ENERGY: f64 = 1e-9;
 
 mod support;
-use support::fixture;
+use support::{fixture, plate, tiny_column as tiny, tiny_scene};
 
-/// The tiny real packing (≈ 190 particles, 30 mm column).
-fn tiny() -> PackingFile {
-    read_packing(&fixture("tiny-column.json")).expect("fixtures/tiny-column.json")
-}
-
-/// Base scene on the tiny fixture: paper physics, bottom plate z < 5 mm at +1 °C, top plate
-/// z > 25 mm at −7 °C, T0 = 10 °C, 2 h, records every 10 min, snapshots every 30 min.
+/// Base scene: [`tiny_scene`] (the tiny fixture, bottom plate z < 5 mm at +1 °C, top plate
+/// z > 25 mm at −7 °C, T0 = 10 °C, 2 h) with `scheme` at its base step, records every 10 min,
+/// snapshots every 30 min.
 fn base(scheme: Scheme) -> Scene {
-    let mut s = Scene::paper(-7.0);
-    s.packing = PackingSource::Path(fixture("tiny-column.json"));
-    s.plates.bottom = Some(Plate {
-        height_m: 0.005,
-        temperature_c: 1.0,
-    });
-    s.plates.top = Some(Plate {
-        height_m: 0.025,
-        temperature_c: -7.0,
-    });
+    let mut s = tiny_scene();
     s.time.scheme = scheme;
     s.time.dt_s = match scheme {
         Scheme::Explicit => 2.0,
         Scheme::Implicit | Scheme::Adaptive => 60.0,
     };
-    s.time.duration_h = Some(2.0);
     s.output.interval_min = 10.0;
     s.output.snapshot_min = vec![0.0, 30.0, 60.0, 90.0];
     s.output.sensor_heights_m = vec![0.015, 0.01, 0.005];
-    s.output.sensor_slab_m = 0.003;
     s
 }
 
@@ -66,14 +51,8 @@ fn base(scheme: Scheme) -> Scene {
 fn lattice_scene(scheme: Scheme, nz: usize, r: f64) -> Scene {
     let mut s = base(scheme);
     s.packing = PackingSource::Path("synthetic.json".into());
-    s.plates.bottom = Some(Plate {
-        height_m: 2.0 * r,
-        temperature_c: 1.0,
-    });
-    s.plates.top = Some(Plate {
-        height_m: 2.0 * r * (nz as f64 - 1.0),
-        temperature_c: -7.0,
-    });
+    s.plates.bottom = Some(plate(2.0 * r, 1.0));
+    s.plates.top = Some(plate(2.0 * r * (nz as f64 - 1.0), -7.0));
     s.output.sensor_heights_m = vec![];
     s
 }
@@ -268,6 +247,18 @@ fn print_error(name: &str, scene: &Scene, msg: &str) {
     );
 }
 
+/// Runs a case that must fail with an error (after building); prints its error row and
+/// returns the error and its message.
+fn run_failing(name: &str, s: &Scene, p: &PackingFile) -> (SolverError, String) {
+    let mut sim = Simulation::new(s, p).unwrap_or_else(|e| panic!("{name}: build failed: {e}"));
+    let Err(err) = sim.run(&mut |_| {}) else {
+        panic!("{name}: finished, but an error was expected")
+    };
+    let msg = err.to_string();
+    print_error(name, s, &msg);
+    (err, msg)
+}
+
 /// Total ice volume Σ V θ_i of a snapshot [m³].
 fn ice_volume(sim: &Simulation, snap: &frostdem_thermohydro::simulation::Snapshot) -> f64 {
     snap.theta_i
@@ -369,9 +360,10 @@ fn warm_end_plus_40() {
     }
 }
 
-/// Runs a case that must finish and pass the checks, or fail with the implicit scheme's
-/// NoConvergence error naming the water Newton iteration (a clear error, never a panic or NaN).
-fn run_or_clear_water_newton_error(name: &str, s: &Scene, p: &PackingFile) {
+/// Runs a case that must finish and pass the checks, or fail with a NoConvergence error whose
+/// message names each of `causes` (a clear error, never a panic or NaN) and leaves an admissible
+/// state.
+fn run_or_clear_error(name: &str, s: &Scene, p: &PackingFile, causes: &[&str]) {
     let mut sim = Simulation::new(s, p).unwrap_or_else(|e| panic!("{name}: build failed: {e}"));
     match sim.run(&mut |_| {}) {
         Ok(res) => {
@@ -384,8 +376,7 @@ fn run_or_clear_water_newton_error(name: &str, s: &Scene, p: &PackingFile) {
             print_error(name, s, &msg);
             assert!(
                 matches!(e, SolverError::NoConvergence { .. })
-                    && msg.contains("water Newton")
-                    && msg.contains("halvings"),
+                    && causes.iter().all(|c| msg.contains(c)),
                 "{name}: {msg}"
             );
             // the state it stopped in is still admissible
@@ -395,6 +386,11 @@ fn run_or_clear_water_newton_error(name: &str, s: &Scene, p: &PackingFile) {
             );
         }
     }
+}
+
+/// [`run_or_clear_error`] with the implicit scheme's error naming the water Newton iteration.
+fn run_or_clear_water_newton_error(name: &str, s: &Scene, p: &PackingFile) {
+    run_or_clear_error(name, s, p, &["water Newton", "halvings"]);
 }
 
 /// Cold end +2 °C, above T_f and above the curve origin T_0 ≈ −0.19 °C: no ice, no front.
@@ -462,12 +458,7 @@ fn very_fast_migration_k_s_1e_minus_5() {
     let mut s = base(Scheme::Explicit);
     s.water.hydraulic_conductivity = 1e-5;
     s.time.strict = true;
-    let err = Simulation::new(&s, &p)
-        .unwrap()
-        .run(&mut |_| {})
-        .unwrap_err();
-    let msg = err.to_string();
-    print_error("K_s = 1e-5 m/s, strict", &s, &msg);
+    let (err, msg) = run_failing("K_s = 1e-5 m/s, strict", &s, &p);
     assert!(
         matches!(
             err,
@@ -617,12 +608,7 @@ fn nearly_dry_theta0_0_02() {
     let mut s = base(Scheme::Explicit);
     s.initial.water_content_pct = 0.02 / 1.3176 * 100.0;
     s.time.strict = true;
-    let err = Simulation::new(&s, &p)
-        .unwrap()
-        .run(&mut |_| {})
-        .unwrap_err();
-    let msg = err.to_string();
-    print_error("θ0 = 0.02 (near dry), strict", &s, &msg);
+    let (err, msg) = run_failing("θ0 = 0.02 (near dry), strict", &s, &p);
     match err {
         SolverError::Stability {
             process, limit_s, ..
@@ -639,12 +625,7 @@ fn nearly_dry_theta0_0_02() {
     // instead of ~1e12 sub-steps.
     let mut s = base(Scheme::Explicit);
     s.initial.water_content_pct = 0.02 / 1.3176 * 100.0;
-    let err = Simulation::new(&s, &p)
-        .unwrap()
-        .run(&mut |_| {})
-        .unwrap_err();
-    let msg = err.to_string();
-    print_error("θ0 = 0.02 (near dry), sub-stepping", &s, &msg);
+    let (err, msg) = run_failing("θ0 = 0.02 (near dry), sub-stepping", &s, &p);
     match err {
         SolverError::TooManySubsteps {
             process,
@@ -675,28 +656,12 @@ fn nearly_dry_implicit_finishes() {
     run_case("θ0 = 0.02 (near dry)", &s, &tiny(), &[]);
     let mut s = base(Scheme::Adaptive);
     s.initial.water_content_pct = 0.02 / 1.3176 * 100.0;
-    let mut sim = Simulation::new(&s, &tiny()).unwrap();
-    match sim.run(&mut |_| {}) {
-        Ok(res) => {
-            let (lo, hi) = bounds(&s, &[]);
-            let rep = check_run("θ0 = 0.02 (near dry)", &sim, &res, lo, hi);
-            print_row("θ0 = 0.02 (near dry)", &s, "finished", &rep);
-        }
-        Err(e) => {
-            let msg = e.to_string();
-            print_error("θ0 = 0.02 (near dry)", &s, &msg);
-            assert!(
-                matches!(e, SolverError::NoConvergence { .. })
-                    && msg.contains("adaptive step failed")
-                    && msg.contains("time.dt_min_s"),
-                "{msg}"
-            );
-            assert!(
-                sim.state.t.iter().all(|t| t.is_finite())
-                    && sim.state.theta_l.iter().all(|&l| l > 0.0)
-            );
-        }
-    }
+    run_or_clear_error(
+        "θ0 = 0.02 (near dry)",
+        &s,
+        &tiny(),
+        &["adaptive step failed", "time.dt_min_s"],
+    );
 }
 
 /// Implicit steps of one hour over 12 h (records every hour, so the loop does not shorten them).
@@ -775,14 +740,8 @@ fn radius_ratio_10() {
     for sc in SCHEMES {
         let mut s = base(sc);
         s.output.sensor_heights_m = vec![];
-        s.plates.bottom = Some(Plate {
-            height_m: 0.0009,
-            temperature_c: 1.0,
-        });
-        s.plates.top = Some(Plate {
-            height_m: ztop - 0.0001,
-            temperature_c: -7.0,
-        });
+        s.plates.bottom = Some(plate(0.0009, 1.0));
+        s.plates.top = Some(plate(ztop - 0.0001, -7.0));
         let (sim, _, _) = run_case("radius ratio 10", &s, &p, &[]);
         assert_eq!(sim.model.net.n, 28);
     }
@@ -931,12 +890,7 @@ fn explicit_refuses_or_substeps_above_its_limit() {
         res.stats
     );
     s.time.strict = true;
-    let err = Simulation::new(&s, &p)
-        .unwrap()
-        .run(&mut |_| {})
-        .unwrap_err();
-    let msg = err.to_string();
-    print_error("explicit dt = 10 s, strict", &s, &msg);
+    let (err, msg) = run_failing("explicit dt = 10 s, strict", &s, &p);
     match err {
         SolverError::Stability {
             limit_s,
