@@ -1,4 +1,4 @@
-//! Small synthetic packings (chains and lattices) for tests and verification scenes. They use the
+//! Small synthetic packings (chains, lattices, a scatter of spheres) for tests and verification scenes. They use the
 //! same file format as generated packings, with generator name `"synthetic"`; contacts come from a
 //! cell-list search (no parry3d, so the solver's tests need no geometry engine).
 
@@ -112,4 +112,27 @@ pub fn cubic_lattice(nx: usize, ny: usize, nz: usize, radius: f64) -> PackingFil
         radius * 1e-6,
         &format!("cubic {nx}x{ny}x{nz} r={radius}"),
     )
+}
+
+/// `n` spheres of radii 1–3 mm at pseudo-random places in a 36 mm × 36 mm × ≈ 53 mm box (a fixed
+/// linear congruential sequence, so the same packing every call; overlaps allowed, no contacts:
+/// gap tolerance 0). For statistics that need several radii and no particular structure.
+pub fn scatter(n: usize) -> PackingFile {
+    let mut x = 12345u64;
+    let mut rnd = || {
+        x = x
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (x >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let particles = (0..n)
+        .map(|_| {
+            let r = 0.001 + 0.002 * rnd();
+            Particle {
+                center: [0.003 + 0.03 * rnd(), 0.003 + 0.03 * rnd(), r + 0.05 * rnd()],
+                radius: r,
+            }
+        })
+        .collect();
+    packing_from_particles(particles, 0.0, "scatter")
 }

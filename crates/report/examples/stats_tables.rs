@@ -2,31 +2,10 @@
 //! scatter of spheres and a simple cubic lattice, and writes their solid-fraction profile chart
 //! into `target-report/charts/profile.{svg,png}`:
 //! `cargo run -p frostdem-report --release --example stats_tables`.
-use frostdem_format::{PackingFile, Particle, cubic_lattice, packing_from_particles};
+use frostdem_format::{cubic_lattice, scatter};
 use frostdem_report::stats::{
     StatsOptions, packing_stats, profile_chart, render_markdown, render_text,
 };
-
-/// `n` spheres of radii 1–3 mm at pseudo-random places (a fixed linear congruential sequence).
-fn scatter(n: usize) -> PackingFile {
-    let mut x = 12345u64;
-    let mut rnd = || {
-        x = x
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (x >> 11) as f64 / (1u64 << 53) as f64
-    };
-    let particles = (0..n)
-        .map(|_| {
-            let r = 0.001 + 0.002 * rnd();
-            Particle {
-                center: [0.003 + 0.03 * rnd(), 0.003 + 0.03 * rnd(), r + 0.05 * rnd()],
-                radius: r,
-            }
-        })
-        .collect();
-    packing_from_particles(particles, 0.0, "scatter")
-}
 
 fn main() {
     let opt = StatsOptions {

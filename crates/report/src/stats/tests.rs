@@ -1,5 +1,5 @@
 use super::*;
-use frostdem_format::{PackingFile, Particle, chain, cubic_lattice, packing_from_particles};
+use frostdem_format::{PackingFile, chain, cubic_lattice, scatter};
 use std::f64::consts::PI;
 
 /// Options that put every particle of a small test packing in the sample.
@@ -103,27 +103,6 @@ fn cubic_lattice_solid_fraction_is_pi_over_6() {
     for slab in &s.profile {
         assert!(close(slab.solid_fraction, PI / 6.0, 1e-12), "{slab:?}");
     }
-}
-
-/// A deterministic scatter of spheres of several radii (no contacts needed).
-fn scatter(n: usize) -> PackingFile {
-    let mut x = 12345u64;
-    let mut rnd = || {
-        x = x
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (x >> 11) as f64 / (1u64 << 53) as f64
-    };
-    let particles = (0..n)
-        .map(|_| {
-            let r = 0.001 + 0.002 * rnd();
-            Particle {
-                center: [0.003 + 0.03 * rnd(), 0.003 + 0.03 * rnd(), r + 0.05 * rnd()],
-                radius: r,
-            }
-        })
-        .collect();
-    packing_from_particles(particles, 0.0, "scatter")
 }
 
 #[test]
