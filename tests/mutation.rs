@@ -7,29 +7,36 @@
 use frostdem_format::PackingFile;
 use frostdem_thermohydro::{Scene, Simulation};
 use std::panic::{AssertUnwindSafe, catch_unwind};
-use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::path::Path;
 
 #[path = "support/mutate.rs"]
 mod mutate;
 use mutate::{Rng, mutate, numbers};
 
 mod support;
-
-/// The repository's `fixtures/`.
-fn fixtures() -> PathBuf {
-    support::repo().join("fixtures")
-}
+use support::{Env, code, stderr, tiny_column, tiny_column_path, tiny_scene_path};
 
 fn quiet<T>(f: impl FnOnce() -> T) -> std::thread::Result<T> {
     catch_unwind(AssertUnwindSafe(f))
 }
 
+/// Prints the `MUTATION | what: counts, N panics` line and asserts that no mutant panicked
+/// (naming the first that did).
+fn assert_no_panics(what: &str, counts: &str, panics: &[String]) {
+    eprintln!("MUTATION | {what}: {counts}, {} panics", panics.len());
+    assert!(
+        panics.is_empty(),
+        "{} panics, first: {}",
+        panics.len(),
+        panics[0]
+    );
+}
+
 #[test]
 fn mutated_scenes_never_panic_and_runs_never_end_ok_with_nan() {
-    let scene_path = fixtures().join("scenes/accuracy-tiny.toml");
+    let scene_path = tiny_scene_path();
     let orig = std::fs::read(&scene_path).unwrap();
-    let packing = frostdem_format::read_packing(&fixtures().join("tiny-column.json")).unwrap();
+    let packing = tiny_column();
     let nums = numbers(&orig);
     let mut rng = Rng(0x5eed_0011);
     let (mut accepted, mut ran) = (0, 0);
@@ -83,15 +90,10 @@ fn mutated_scenes_never_panic_and_runs_never_end_ok_with_nan() {
         }
     }
     let _ = std::panic::take_hook();
-    eprintln!(
-        "MUTATION | scenes: {accepted} accepted, {ran} run, {} panics",
-        panics.len()
-    );
-    assert!(
-        panics.is_empty(),
-        "{} panics, first: {}",
-        panics.len(),
-        panics[0]
+    assert_no_panics(
+        "scenes",
+        &format!("{accepted} accepted, {ran} run"),
+        &panics,
     );
     assert!(
         accepted > 50 && ran > 20,
@@ -101,7 +103,7 @@ fn mutated_scenes_never_panic_and_runs_never_end_ok_with_nan() {
 
 #[test]
 fn mutated_packings_never_panic() {
-    let path = fixtures().join("tiny-column.json");
+    let path = tiny_column_path();
     let orig = std::fs::read(&path).unwrap();
     let nums = numbers(&orig);
     let mut rng = Rng(0x5eed_0012);
@@ -127,58 +129,40 @@ fn mutated_packings_never_panic() {
         }
     }
     let _ = std::panic::take_hook();
-    eprintln!(
-        "MUTATION | packings: {accepted} accepted, {} panics",
-        panics.len()
-    );
-    assert!(
-        panics.is_empty(),
-        "{} panics, first: {}",
-        panics.len(),
-        panics[0]
-    );
+    assert_no_panics("packings", &format!("{accepted} accepted"), &panics);
     assert!(accepted > 10, "too few accepted mutants: {accepted}");
 }
 
 /// A sample through the real binary: exit codes 0, 1 or 2 only.
 #[test]
 fn mutated_inputs_through_check_and_stats_exit_0_1_or_2() {
-    let dir = tempfile::tempdir().unwrap();
-    let scene_orig = std::fs::read_to_string(fixtures().join("scenes/accuracy-tiny.toml"))
+    let env = Env::new();
+    let scene_orig = std::fs::read_to_string(tiny_scene_path())
         .unwrap()
         .replace("../tiny-column.json", "p.json");
-    let pack_orig = std::fs::read(fixtures().join("tiny-column.json")).unwrap();
-    std::fs::write(dir.path().join("p.json"), &pack_orig).unwrap();
+    let pack_orig = std::fs::read(tiny_column_path()).unwrap();
+    std::fs::write(env.path("p.json"), &pack_orig).unwrap();
     let (sn, pn) = (numbers(scene_orig.as_bytes()), numbers(&pack_orig));
     let mut rng = Rng(0x5eed_0013);
-    let run = |args: &[&str]| {
-        Command::new(env!("CARGO_BIN_EXE_frostdem"))
-            .args(args)
-            .current_dir(dir.path())
-            .env_remove("HOME")
-            .env("XDG_CACHE_HOME", dir.path().join("cache"))
-            .output()
-            .unwrap()
-    };
     for k in 0..40 {
         let s = mutate(&mut rng, scene_orig.as_bytes(), &sn);
-        std::fs::write(dir.path().join("s.toml"), &s).unwrap();
-        let o = run(&["check", "s.toml"]);
-        let c = o.status.code();
+        std::fs::write(env.path("s.toml"), &s).unwrap();
+        let o = env.run(&["check", "s.toml"]);
         assert!(
-            matches!(c, Some(0..=2)),
-            "check #{k} exit {c:?}: {}\n{}",
-            String::from_utf8_lossy(&o.stderr),
+            (0..=2).contains(&code(&o)),
+            "check #{k} exit {}: {}\n{}",
+            code(&o),
+            stderr(&o),
             String::from_utf8_lossy(&s)
         );
         let p = mutate(&mut rng, &pack_orig, &pn);
-        std::fs::write(dir.path().join("m.json"), &p).unwrap();
-        let o = run(&["stats", "m.json"]);
-        let c = o.status.code();
+        std::fs::write(env.path("m.json"), &p).unwrap();
+        let o = env.run(&["stats", "m.json"]);
         assert!(
-            matches!(c, Some(0..=2)),
-            "stats #{k} exit {c:?}: {}",
-            String::from_utf8_lossy(&o.stderr)
+            (0..=2).contains(&code(&o)),
+            "stats #{k} exit {}: {}",
+            code(&o),
+            stderr(&o)
         );
     }
 }

@@ -34,6 +34,7 @@
 mod mutate;
 
 use frostdem_format::PackingFile;
+use frostdem_testkit::repo;
 use frostdem_thermohydro::network::{Network, NetworkParams, conductivity_profile, contact_radii};
 use frostdem_thermohydro::{PackingSource, Scene, SceneError, Scheme, Simulation};
 use mutate::{Rng, mutate, mutate_json, numbers, set_field, toml_keys};
@@ -108,10 +109,6 @@ fn parse_opts() -> Opts {
         i += 2;
     }
     o
-}
-
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
 /// The generator of input `k` of `part`: independent of every other input (splitmix64 of the
@@ -224,6 +221,65 @@ struct Tally {
 impl Tally {
     fn reject(&mut self, kind: String) {
         *self.rejected.entry(kind).or_default() += 1;
+    }
+
+    /// Counts one in-process verdict on input `name` (a panic is saved under `out`): `None`
+    /// for a panic, else whether the input was accepted.
+    fn verdict<T>(
+        &mut self,
+        verdict: &Result<Result<T, String>, String>,
+        out: &Path,
+        name: &str,
+        bytes: &[u8],
+    ) -> Option<bool> {
+        self.inputs += 1;
+        match verdict {
+            Err(msg) => {
+                self.panics.push(format!("{name}: {msg}"));
+                save(out, "panics", name, bytes, msg);
+                None
+            }
+            Ok(Err(kind)) => {
+                self.reject(kind.clone());
+                Some(false)
+            }
+            Ok(Ok(_)) => {
+                self.accepted += 1;
+                Some(true)
+            }
+        }
+    }
+
+    /// Counts one run of the binary on input `name`: an exit other than 0 or 2 (or a timeout)
+    /// is a panic, an exit that disagrees with the in-process verdict `accepted` (`verdict`
+    /// describes it) a mismatch, both saved under `out`. Whether the run was neither.
+    fn binary(
+        &mut self,
+        r: &Ran,
+        (accepted, verdict): (Option<bool>, String),
+        out: &Path,
+        name: &str,
+        bytes: &[u8],
+    ) -> bool {
+        self.binary_runs += 1;
+        *self.binary_exit.entry(exit_name(r)).or_default() += 1;
+        if !matches!(r.code, Some(0 | 2)) || r.timed_out {
+            self.panics
+                .push(format!("{name}: binary {}: {}", exit_name(r), r.stderr));
+            save(out, "panics", name, bytes, &r.stderr);
+            false
+        } else if accepted.is_some() && accepted != Some(r.code == Some(0)) {
+            let note = format!(
+                "in-process {verdict} vs binary {}: {}",
+                exit_name(r),
+                r.stderr
+            );
+            self.mismatches.push(format!("{name}: {note}"));
+            save(out, "mismatches", name, bytes, &note);
+            false
+        } else {
+            true
+        }
     }
 }
 
@@ -610,40 +666,16 @@ fn main() {
         begin(name.clone(), &bytes);
         let verdict = guarded(|| check_in_process(&scene_path, &cached));
         end();
-        sc.inputs += 1;
-        let accepted = match &verdict {
-            Err(msg) => {
-                sc.panics.push(format!("{name}: {msg}"));
-                save(&o.out, "panics", &name, &bytes, msg);
-                None
-            }
-            Ok(Err(kind)) => {
-                sc.reject(kind.clone());
-                Some(false)
-            }
-            Ok(Ok(_)) => {
-                sc.accepted += 1;
-                Some(true)
-            }
-        };
+        let accepted = sc.verdict(&verdict, &o.out, &name, &bytes);
         if k.is_multiple_of(o.binary_every) {
             let r = run_binary(&o.bin, &work, &["check", "s.toml"], timeout);
-            sc.binary_runs += 1;
-            *sc.binary_exit.entry(exit_name(&r)).or_default() += 1;
-            let ok = matches!(r.code, Some(0 | 2)) && !r.timed_out;
-            if !ok {
-                sc.panics
-                    .push(format!("{name}: binary {}: {}", exit_name(&r), r.stderr));
-                save(&o.out, "panics", &name, &bytes, &r.stderr);
-            } else if accepted.is_some() && accepted != Some(r.code == Some(0)) {
-                let note = format!(
-                    "in-process {verdict:?} vs binary {}: {}",
-                    exit_name(&r),
-                    r.stderr
-                );
-                sc.mismatches.push(format!("{name}: {note}"));
-                save(&o.out, "mismatches", &name, &bytes, &note);
-            }
+            sc.binary(
+                &r,
+                (accepted, format!("{verdict:?}")),
+                &o.out,
+                &name,
+                &bytes,
+            );
         }
         if let Ok(Ok(scene)) = &verdict {
             accepted_seen += 1;
@@ -675,41 +707,15 @@ fn main() {
         begin(name.clone(), &bytes);
         let verdict = guarded(|| stats_in_process(&bytes));
         end();
-        pk.inputs += 1;
-        let accepted = match &verdict {
-            Err(msg) => {
-                pk.panics.push(format!("{name}: {msg}"));
-                save(&o.out, "panics", &name, &bytes, msg);
-                None
-            }
-            Ok(Err(kind)) => {
-                pk.reject(kind.clone());
-                Some(false)
-            }
-            Ok(Ok(())) => {
-                pk.accepted += 1;
-                Some(true)
-            }
-        };
+        let accepted = pk.verdict(&verdict, &o.out, &name, &bytes);
         if k.is_multiple_of(o.binary_every) {
             std::fs::write(&pack_path, &bytes).unwrap();
             let r = run_binary(&o.bin, &work, &["stats", "m.json"], timeout);
-            pk.binary_runs += 1;
-            *pk.binary_exit.entry(exit_name(&r)).or_default() += 1;
-            let ok = matches!(r.code, Some(0 | 2)) && !r.timed_out;
-            if !ok {
-                pk.panics
-                    .push(format!("{name}: binary {}: {}", exit_name(&r), r.stderr));
-                save(&o.out, "panics", &name, &bytes, &r.stderr);
-            } else if accepted.is_some() && accepted != Some(r.code == Some(0)) {
-                let note = format!(
-                    "in-process {verdict:?} vs binary {}: {}",
-                    exit_name(&r),
-                    r.stderr
-                );
-                pk.mismatches.push(format!("{name}: {note}"));
-                save(&o.out, "mismatches", &name, &bytes, &note);
-            } else if r.code == Some(0) && has_non_finite(&r.stdout) {
+            let verdict = format!("{verdict:?}");
+            if pk.binary(&r, (accepted, verdict), &o.out, &name, &bytes)
+                && r.code == Some(0)
+                && has_non_finite(&r.stdout)
+            {
                 pk.nan_exit0.push(name.clone());
                 save(&o.out, "nan", &name, &bytes, &r.stdout);
             }
