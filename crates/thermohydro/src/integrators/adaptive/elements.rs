@@ -30,6 +30,24 @@ macro_rules! in_element_blocks {
     }};
 }
 
+/// Adds each element's plate heat flow [W] (positive into the element) at the iterate's
+/// temperatures `ws.t` (with the frozen factors `ws.fk` where the conductivity depends on ice)
+/// into `ws.rate_e`; returns the (bottom, top) totals [W], (0, 0) without heat.
+fn add_iterate_plate_flows(model: &Model, ws: &mut Work) -> (f64, f64) {
+    if !model.heat {
+        return (0.0, 0.0);
+    }
+    let net = &model.net;
+    add_plate_flows(
+        &model.plates,
+        &net.hb_bottom,
+        &net.hb_top,
+        model.kfr_ratio.map(|_| &ws.fk[..]),
+        &ws.t,
+        &mut ws.rate_e,
+    )
+}
+
 /// Projects the iterate (e_it, W_it) onto the step's energy and water balances, one connected
 /// component c of the contact network at a time. With the residual sums
 /// R_e,c = Σ_{i∈c} [V_i (e_i − ê_i) − γ q_i] [J] and R_W,c = Σ_{i∈c} V_i (W_i − Ŵ_i) [m³], where
@@ -53,18 +71,7 @@ pub(super) fn project_balances(model: &Model, ws: &mut Work, gamma: f64) {
     let net = &model.net;
     // the plate flows per element into rate_e (scratch after Newton)
     ws.rate_e.fill(0.0);
-    ws.plate_q = if model.heat {
-        add_plate_flows(
-            &model.plates,
-            &net.hb_bottom,
-            &net.hb_top,
-            model.kfr_ratio.map(|_| &ws.fk[..]),
-            &ws.t,
-            &mut ws.rate_e,
-        )
-    } else {
-        (0.0, 0.0)
-    };
+    ws.plate_q = add_iterate_plate_flows(model, ws);
     let sums = &mut ws.comp_sums;
     sums.iter_mut().for_each(|s| *s = [0.0; 4]);
     for i in 0..net.n {
@@ -438,16 +445,5 @@ pub(super) fn fluxes(model: &Model, ws: &mut Work) {
     let (rw0, rw1) = ws.rate_w.split_at_mut(mid);
     let (c0, c1) = ws.sys.coef.split_at_mut(kmid);
     team::join(|| rows(0, re0, rw0, c0), || rows(mid, re1, rw1, c1));
-    ws.plate_q = if model.heat {
-        add_plate_flows(
-            &model.plates,
-            &net.hb_bottom,
-            &net.hb_top,
-            model.kfr_ratio.map(|_| &ws.fk[..]),
-            &ws.t,
-            &mut ws.rate_e,
-        )
-    } else {
-        (0.0, 0.0)
-    };
+    ws.plate_q = add_iterate_plate_flows(model, ws);
 }
