@@ -9,6 +9,7 @@
 //!
 //! What needs the `frostdem` binary (`CARGO_BIN_EXE_frostdem`, known only to the binary's own
 //! test crate) stays in `tests/support/mod.rs`.
+#![warn(missing_docs)]
 
 mod checks;
 mod paths;
