@@ -13,6 +13,41 @@ use crate::model::Model;
 use crate::phase_change::{CoupledClosure, equilibrate_coupled};
 use crate::water::{activity, half_impedance, head, migration_rows};
 
+/// `body(start, a, b, …)` on every block of [`PAR_ELEMS`] elements of `0..n`, where `start` is
+/// the block's first element and `a, b, …` are the block's parts of the slices given as
+/// `a = &mut ws.a, b = &mut ws.b, …` (each borrowed mutably for the whole loop); the blocks are
+/// claimed in turn by the two threads of the team ([`for_blocks`]), the arithmetic per element
+/// the same either way. Evaluates to the sum of what the calls return (`u64`, e.g. closure
+/// iterations).
+macro_rules! in_element_blocks {
+    ($n:expr, $body:expr, $($name:ident = $slice:expr),+ $(,)?) => {{
+        $(let $name = SharedMut::new($slice);)+
+        for_blocks($n, PAR_ELEMS, |r| {
+            // SAFETY: `for_blocks` hands each block's range to one call only, so no two calls
+            // share an element of any slice
+            unsafe { ($body)(r.start, $($name.chunk(r.clone())),+) }
+        })
+    }};
+}
+
+/// Adds each element's plate heat flow [W] (positive into the element) at the iterate's
+/// temperatures `ws.t` (with the frozen factors `ws.fk` where the conductivity depends on ice)
+/// into `ws.rate_e`; returns the (bottom, top) totals [W], (0, 0) without heat.
+fn add_iterate_plate_flows(model: &Model, ws: &mut Work) -> (f64, f64) {
+    if !model.heat {
+        return (0.0, 0.0);
+    }
+    let net = &model.net;
+    add_plate_flows(
+        &model.plates,
+        &net.hb_bottom,
+        &net.hb_top,
+        model.kfr_ratio.map(|_| &ws.fk[..]),
+        &ws.t,
+        &mut ws.rate_e,
+    )
+}
+
 /// Projects the iterate (e_it, W_it) onto the step's energy and water balances, one connected
 /// component c of the contact network at a time. With the residual sums
 /// R_e,c = Σ_{i∈c} [V_i (e_i − ê_i) − γ q_i] [J] and R_W,c = Σ_{i∈c} V_i (W_i − Ŵ_i) [m³], where
@@ -36,18 +71,7 @@ pub(super) fn project_balances(model: &Model, ws: &mut Work, gamma: f64) {
     let net = &model.net;
     // the plate flows per element into rate_e (scratch after Newton)
     ws.rate_e.fill(0.0);
-    ws.plate_q = if model.heat {
-        add_plate_flows(
-            &model.plates,
-            &net.hb_bottom,
-            &net.hb_top,
-            model.kfr_ratio.map(|_| &ws.fk[..]),
-            &ws.t,
-            &mut ws.rate_e,
-        )
-    } else {
-        (0.0, 0.0)
-    };
+    ws.plate_q = add_iterate_plate_flows(model, ws);
     let sums = &mut ws.comp_sums;
     sums.iter_mut().for_each(|s| *s = [0.0; 4]);
     for i in 0..net.n {
@@ -251,26 +275,16 @@ pub(super) fn close(model: &Model, ws: &mut Work, f: f64) -> u64 {
         }
         its
     };
-    // in blocks of PAR_ELEMS claimed in turn by the two threads of the team (the closure's
-    // iteration count varies by element); the same arithmetic either way
-    let (th, t, cl, cap) = (
-        SharedMut::new(&mut ws.th),
-        SharedMut::new(&mut ws.t),
-        SharedMut::new(&mut ws.cl),
-        SharedMut::new(&mut ws.cap),
-    );
-    for_blocks(n, PAR_ELEMS, |r| {
-        // SAFETY: each block's range is handed to one call only
-        unsafe {
-            body(
-                r.start,
-                th.chunk(r.clone()),
-                t.chunk(r.clone()),
-                cl.chunk(r.clone()),
-                cap.chunk(r),
-            )
-        }
-    })
+    // in blocks claimed in turn by the two threads of the team (the closure's iteration count
+    // varies by element)
+    in_element_blocks!(
+        n,
+        body,
+        th = &mut ws.th,
+        t = &mut ws.t,
+        cl = &mut ws.cl,
+        cap = &mut ws.cap,
+    )
 }
 
 /// Marks an element whose sharp activity has not been evaluated in the current attempt.
@@ -320,7 +334,8 @@ fn zones_and_heads(model: &Model, ws: &mut Work) {
                 dlt: &mut [f64],
                 dli: &mut [f64],
                 act: &mut [u8],
-                flips: &mut [u8]| {
+                flips: &mut [u8]|
+     -> u64 {
         for k in 0..phi.len() {
             let i = start + k;
             let (mut a, da) = activity(t[i], m.t_seg, m.seg_width);
@@ -346,34 +361,20 @@ fn zones_and_heads(model: &Model, ws: &mut Work) {
                 dli[k] = 0.0;
             }
         }
-    };
-    // in blocks of PAR_ELEMS claimed in turn by the two threads of the team; the same
-    // arithmetic either way
-    let (phi, dphi, half, dlt, dli, act, flips) = (
-        SharedMut::new(&mut ws.phi),
-        SharedMut::new(&mut ws.dphi),
-        SharedMut::new(&mut ws.half),
-        SharedMut::new(&mut ws.dlh_t),
-        SharedMut::new(&mut ws.dlh_i),
-        SharedMut::new(&mut ws.act),
-        SharedMut::new(&mut ws.flips),
-    );
-    for_blocks(n, PAR_ELEMS, |r| {
-        // SAFETY: each block's range is handed to one call only
-        unsafe {
-            body(
-                r.start,
-                phi.chunk(r.clone()),
-                dphi.chunk(r.clone()),
-                half.chunk(r.clone()),
-                dlt.chunk(r.clone()),
-                dli.chunk(r.clone()),
-                act.chunk(r.clone()),
-                flips.chunk(r),
-            );
-        }
         0
-    });
+    };
+    // in blocks claimed in turn by the two threads of the team
+    in_element_blocks!(
+        n,
+        body,
+        phi = &mut ws.phi,
+        dphi = &mut ws.dphi,
+        half = &mut ws.half,
+        dlt = &mut ws.dlh_t,
+        dli = &mut ws.dlh_i,
+        act = &mut ws.act,
+        flips = &mut ws.flips,
+    );
 }
 
 /// Fluxes at the iterate: heads, activity and impedance per element, then one pass over the
@@ -444,16 +445,5 @@ pub(super) fn fluxes(model: &Model, ws: &mut Work) {
     let (rw0, rw1) = ws.rate_w.split_at_mut(mid);
     let (c0, c1) = ws.sys.coef.split_at_mut(kmid);
     team::join(|| rows(0, re0, rw0, c0), || rows(mid, re1, rw1, c1));
-    ws.plate_q = if model.heat {
-        add_plate_flows(
-            &model.plates,
-            &net.hb_bottom,
-            &net.hb_top,
-            model.kfr_ratio.map(|_| &ws.fk[..]),
-            &ws.t,
-            &mut ws.rate_e,
-        )
-    } else {
-        (0.0, 0.0)
-    };
+    ws.plate_q = add_iterate_plate_flows(model, ws);
 }
