@@ -196,6 +196,11 @@ struct Work {
     /// residual sums and weight sums of [`project_balances`].
     comp: Vec<u32>,
     comp_sums: Vec<[f64; 4]>,
+    /// θ_l of each element at the projected iterate, linearised from `th` (the pore-full
+    /// hand-back's starting point), and whether the water projection left the element out
+    /// (it would have put it above θ_s).
+    th_proj: Vec<f64>,
+    capped: Vec<bool>,
     dx: Vec<f64>,
     wt: Vec<f64>,
     ww: Vec<f64>,
@@ -272,6 +277,8 @@ impl Adaptive {
             rhs: vec![0.0; 2 * n],
             comp,
             comp_sums: vec![[0.0; 4]; ncomp],
+            th_proj: z(),
+            capped: vec![false; n],
             dx: vec![0.0; 2 * n],
             wt: z(),
             ww: z(),

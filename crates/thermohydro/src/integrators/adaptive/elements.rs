@@ -58,17 +58,87 @@ pub(super) fn project_balances(model: &Model, ws: &mut Work, gamma: f64) {
         s[2] += v * ws.cap[i] * ws.wt[i];
         s[3] += v * ws.ww[i];
     }
+    let capped = model.water && cap_water_projection(model, ws);
     for i in 0..net.n {
-        let s = sums[ws.comp[i] as usize];
+        let s = ws.comp_sums[ws.comp[i] as usize];
+        let mut de = 0.0;
         if model.heat {
-            ws.e_it[i] -= s[0] * ws.cap[i] * ws.wt[i] / s[2];
+            de = s[0] * ws.cap[i] * ws.wt[i] / s[2];
+            ws.e_it[i] -= de;
         }
         if model.water {
-            ws.w_it[i] -= s[1] * ws.ww[i] / s[3];
+            let dw = if capped && ws.capped[i] {
+                0.0
+            } else {
+                s[1] * ws.ww[i] / s[3]
+            };
+            ws.w_it[i] -= dw;
+            ws.th_proj[i] = ws.th[i] - ws.cl[i][2] * de - ws.cl[i][3] * dw;
         }
     }
     if model.water {
         hand_back_overfill(model, ws, gamma);
+    }
+}
+
+/// Leaves out of the water projection of [`project_balances`] each element that its share
+/// would put above θ_s (θ_l moved along the closure's derivatives, as in [`adaptive_excess`]),
+/// the share going to the other elements of its component instead (their weight sum in
+/// `comp_sums[c][3]`, the left-out elements in `capped`), repeated until no further element
+/// crosses; returns whether any was left out (otherwise nothing is changed). Only a share that
+/// adds water can overfill: it is Newton's iteration error, but an element at θ_s inside a block
+/// of full elements (its inflow closed, no neighbour above its head) cannot hand it back
+/// upstream, and at w0 = 38.8 % such an element walked up to 2.6e-12 above θ_s over the run.
+/// A component whose every element is left out keeps the plain projection (the balance first).
+fn cap_water_projection(model: &Model, ws: &mut Work) -> bool {
+    let (net, ts) = (&model.net, model.mat.theta_s);
+    let crosses = |ws: &Work, i: usize| {
+        let s = ws.comp_sums[ws.comp[i] as usize];
+        let de = if model.heat {
+            s[0] * ws.cap[i] * ws.wt[i] / s[2]
+        } else {
+            0.0
+        };
+        let dw = s[1] * ws.ww[i] / s[3];
+        dw < 0.0 && ws.th[i] - ws.cl[i][2] * de - ws.cl[i][3] * dw > ts
+    };
+    if !(0..net.n).any(|i| crosses(ws, i)) {
+        return false;
+    }
+    let ncomp = ws.comp_sums.len();
+    let all: Vec<f64> = ws.comp_sums.iter().map(|c| c[3]).collect();
+    let mut plain = vec![false; ncomp];
+    ws.capped.fill(false);
+    loop {
+        let mut changed = false;
+        for i in 0..net.n {
+            if !ws.capped[i] && !plain[ws.comp[i] as usize] && crosses(ws, i) {
+                ws.capped[i] = true;
+                changed = true;
+            }
+        }
+        if !changed {
+            return true;
+        }
+        let mut kept = vec![0.0f64; ncomp];
+        for i in 0..net.n {
+            if !ws.capped[i] {
+                kept[ws.comp[i] as usize] += net.volume[i] * ws.ww[i];
+            }
+        }
+        for c in 0..ncomp {
+            if kept[c] > 0.0 {
+                ws.comp_sums[c][3] = kept[c];
+            } else {
+                plain[c] = true;
+                ws.comp_sums[c][3] = all[c];
+            }
+        }
+        for i in 0..net.n {
+            if plain[ws.comp[i] as usize] {
+                ws.capped[i] = false;
+            }
+        }
     }
 }
 
@@ -123,7 +193,7 @@ fn adaptive_excess(model: &Model, ws: &Work, gamma: f64, i: usize, back: f64) ->
     let r = m.rho_w / m.rho_i;
     let dw = back / v;
     let dth = ws.cl[i][3].clamp(0.0, 1.0);
-    let th = ws.th[i] + dth * dw;
+    let th = ws.th_proj[i] + dth * dw;
     let w = ws.w_it[i] + dw;
     let ice = (w - th).max(0.0);
     let over_s = if dth > 0.0 {
