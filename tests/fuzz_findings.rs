@@ -125,14 +125,24 @@ fn a_run_without_heat_writes_no_nan() {
 /// curves) quoted a NaN from inside a solve ("CG broke down: p·Ap = NaN", "GMRES broke down:
 /// non-finite value", "θ_l = NaN ≤ 0") without naming a field. Every failed step now names the
 /// likely field, the element and the time (crates/thermohydro/src/failure.rs); exit 2, no output.
+/// (A curve that cannot work at all is refused before the run: the next test.)
 #[test]
 fn a_failed_step_names_the_likely_field_the_element_and_the_time() {
     let env = Env::new();
     tiny(&env);
-    let cases: [(&str, &[&str], &str); 7] = [
-        ("implicit", &["water.fx_m=1e-6"], "water.fx_m"),
-        ("adaptive", &["water.fx_m=1e-6"], "water.fx_m"),
-        ("explicit", &["water.fx_m=1e-6"], "water.fx_m"),
+    // water.fx_m = 0.14: the suction at θ0 is 1e216 Pa, finite (so `check` only warns, see
+    // below; fx_m = 1e-6 is now refused before the run)
+    let cases: [(&str, &[&str], &str); 6] = [
+        (
+            "implicit",
+            &["water.fx_m=0.14"],
+            "initial.water_content_pct",
+        ),
+        (
+            "adaptive",
+            &["water.fx_m=0.14"],
+            "initial.water_content_pct",
+        ),
         (
             "adaptive",
             &["initial.water_content_pct=0.999", "phase_change.k_ph=inf"],
@@ -185,4 +195,112 @@ fn a_failed_step_names_the_likely_field_the_element_and_the_time() {
         );
         assert!(!env.path("run").exists(), "no output directory");
     }
+}
+
+/// Issue 11: `water.fx_m = 1e-6` (or anything that makes the Fredlund–Xing suction overflow at
+/// θ0) passed `check` and failed the first step of every scheme at run time. It is refused before
+/// the run by `check` and `freeze` (exit 2, one line naming the file, the field and the rule, no
+/// output directory). Valid settings far from where the solvers work (the thresholds of
+/// `scene::advice::SOLVER_ADVICE`, the ones a failed step names as its likely cause) and a
+/// nearly dry start are warned by `check` (exit 0, one line naming the field and the
+/// threshold); the defaults, and a setting the scene's scheme does not read, are not.
+#[test]
+fn settings_that_cannot_work_are_refused_before_the_run_and_far_ones_warned() {
+    let env = Env::new();
+    tiny(&env);
+    for m in ["1e-6", "0.13"] {
+        let set = format!("water.fx_m={m}");
+        let o = env.run(&["check", "s.toml", "--set", &set]);
+        let e = stderr(&o);
+        assert_eq!(code(&o), 2, "{e}");
+        assert!(
+            e.contains("s.toml") && e.contains("field water.fx_m") && e.contains("must be finite"),
+            "{e}"
+        );
+        assert_eq!(e.trim().lines().count(), 1, "{e}");
+        for scheme in ["implicit", "adaptive", "explicit"] {
+            let scheme_set = format!("time.scheme=\"{scheme}\"");
+            let o = env.run(&[
+                "freeze",
+                "--scene",
+                "s.toml",
+                "--out",
+                "run",
+                "--no-plots",
+                "--set",
+                &set,
+                "--set",
+                &scheme_set,
+            ]);
+            let e = stderr(&o);
+            assert_eq!(code(&o), 2, "{scheme}: {e}");
+            assert!(
+                e.contains("field water.fx_m") && !e.contains("likely cause"),
+                "{e}"
+            );
+            assert!(!env.path("run").exists(), "refused before the run");
+        }
+    }
+    let o = env.run(&["check", "s.toml"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    assert!(!stderr(&o).contains("warning"), "{}", stderr(&o));
+    let cases = [
+        (
+            "implicit",
+            "time.cg_max_iter=1",
+            "time.cg_max_iter",
+            "below 10",
+        ),
+        (
+            "implicit",
+            "time.max_newton=1",
+            "time.max_newton",
+            "below 4",
+        ),
+        (
+            "implicit",
+            "time.newton_tol=0.5",
+            "time.newton_tol",
+            "above 0.0001",
+        ),
+        ("implicit", "time.cg_tol=0.5", "time.cg_tol", "above 0.01"),
+        (
+            "adaptive",
+            "time.linear_max_iter=1",
+            "time.linear_max_iter",
+            "below 10",
+        ),
+        ("adaptive", "time.rtol=0.5", "time.rtol", "above 0.1"),
+        (
+            "adaptive",
+            "water.fx_m=0.14",
+            "initial.water_content_pct",
+            "1e12 Pa",
+        ),
+    ];
+    for (scheme, set, field, threshold) in cases {
+        let scheme_set = format!("time.scheme=\"{scheme}\"");
+        let o = env.run(&["check", "s.toml", "--set", &scheme_set, "--set", set]);
+        let e = stderr(&o);
+        assert_eq!(code(&o), 0, "{set}: {e}");
+        let w: Vec<&str> = e.lines().filter(|l| l.contains("warning")).collect();
+        assert_eq!(w.len(), 1, "{set}: {e}");
+        assert!(
+            w[0].starts_with("s.toml: warning: field ") && w[0].contains(field),
+            "{set}: {e}"
+        );
+        assert!(w[0].contains(threshold), "{set}: {e}");
+        assert!(e.contains(": ok"), "{set}: still valid: {e}");
+    }
+    // time.cg_max_iter is the implicit scheme's: the adaptive scheme does not read it
+    let o = env.run(&[
+        "check",
+        "s.toml",
+        "--set",
+        "time.scheme=\"adaptive\"",
+        "--set",
+        "time.cg_max_iter=1",
+    ]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    assert!(!stderr(&o).contains("warning"), "{}", stderr(&o));
 }

@@ -9,7 +9,8 @@
 //! 2. an element whose state (e, T, W, θ_l) is not finite (the fields of
 //!    [`crate::diagnostics::check_finite_state`]);
 //! 3. a solver setting far outside its useful range (a loose Newton or CG tolerance, a CG or
-//!    Newton iteration limit of a few iterations), named with its value and default;
+//!    Newton iteration limit of a few iterations: `scene::advice::SOLVER_ADVICE`, which
+//!    `frostdem check` warns about before the run), named with its value and default;
 //! 4. a nearly dry migrating element (suction ≥ [`DRY_SUCTION_PA`]): `initial.water_content_pct`
 //!    or the curve parameters;
 //! 5. otherwise the element with the stiffest water (largest dφ/dθ_l) or the first element, and
@@ -17,12 +18,11 @@
 
 use crate::error::{LikelyCause, SolverError};
 use crate::model::{Model, State};
-use crate::scene::{Scheme, TimeParams};
+use crate::scene::TimeParams;
+use crate::scene::advice::loose_settings;
 use crate::water::suction;
 
-/// Suction [Pa] above which a migrating element counts as nearly dry (θ0 = 0.02 gives ≈ 2e12 Pa
-/// with the paper's curve; the paper's range is 1e4–1e7 Pa).
-pub const DRY_SUCTION_PA: f64 = 1e12;
+pub use crate::scene::advice::DRY_SUCTION_PA;
 
 /// A likely cause: the element (sample index), the field(s) and why.
 struct Cause {
@@ -168,54 +168,14 @@ fn non_finite_state(model: &Model, s: &State) -> Option<Cause> {
     })
 }
 
-/// Rule 3: a solver setting far outside its useful range: (field, why).
+/// Rule 3: a solver setting far outside its useful range (the first of
+/// [`crate::scene::advice::loose_settings`], the settings `frostdem check` warns about): (field,
+/// why).
 fn loose_setting(t: &TimeParams) -> Option<(String, String)> {
-    let d = TimeParams::default();
-    let implicit = t.scheme == Scheme::Implicit;
-    let checks: [(bool, &str, String, String); 6] = [
-        (
-            implicit && t.newton_tol > 1e-4,
-            "time.newton_tol",
-            format!("{:e}", t.newton_tol),
-            format!("{:e}", d.newton_tol),
-        ),
-        (
-            implicit && t.max_newton < 4,
-            "time.max_newton",
-            t.max_newton.to_string(),
-            d.max_newton.to_string(),
-        ),
-        (
-            implicit && t.cg_tol > 1e-2,
-            "time.cg_tol",
-            format!("{:e}", t.cg_tol),
-            format!("{:e}", d.cg_tol),
-        ),
-        (
-            implicit && t.cg_max_iter < 10,
-            "time.cg_max_iter",
-            t.cg_max_iter.to_string(),
-            d.cg_max_iter.to_string(),
-        ),
-        (
-            t.scheme == Scheme::Adaptive && t.rtol > 1e-1,
-            "time.rtol",
-            format!("{:e}", t.rtol),
-            format!("{:e}", d.rtol),
-        ),
-        (
-            t.scheme == Scheme::Adaptive && t.linear_max_iter < 10,
-            "time.linear_max_iter",
-            t.linear_max_iter.to_string(),
-            d.linear_max_iter.to_string(),
-        ),
-    ];
-    checks.into_iter().find(|c| c.0).map(|(_, f, v, def)| {
-        (
-            f.to_string(),
-            format!("{f} = {v} is far from its default {def}: the solves stop before they are accurate and the iterates leave the admissible range"),
-        )
-    })
+    loose_settings(t)
+        .into_iter()
+        .next()
+        .map(|l| (l.field.to_string(), l.why()))
 }
 
 /// Rule 4: the migrating element with the largest suction, if it is nearly dry.

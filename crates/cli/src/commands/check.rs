@@ -1,4 +1,5 @@
-//! `frostdem check`: validate a scene (and build its network on its packing) without running it.
+//! `frostdem check`: validate a scene (and build its network on its packing) without running it,
+//! with a warning for each valid value that often makes a run fail (`Scene::warnings`).
 
 use crate::args::CheckArgs;
 use crate::progress::{Verbosity, log};
@@ -19,6 +20,9 @@ pub fn run(a: CheckArgs, v: Verbosity) -> Result<()> {
         );
     }
     let scene = Scene::from_file_with_overrides(&a.scene, &a.set.parse()?)?;
+    for w in scene.warnings() {
+        log(v, format!("{}: warning: {w}", a.scene.display()));
+    }
     match packing_choice(&scene, &a.scene, None)? {
         PackingChoice::File(p) => {
             let packing = frostdem_format::read_packing(&p)

@@ -37,6 +37,9 @@ pub fn run(a: FreezeArgs, v: Verbosity) -> Result<()> {
         .clone()
         .ok_or_else(|| anyhow::anyhow!("--scene: is required (or --resume DIR)"))?;
     let mut scene = load_scene(&scene_path, &a.set, a.scheme, a.dt)?;
+    for w in scene.warnings() {
+        log(v, format!("{}: warning: {w}", scene_path.display()));
+    }
     let choice = packing_choice(&scene, &scene_path, a.packing.as_ref())?;
     // `--out` is checked before anything runs.
     output::check_out_dir(&a.out).context("--out")?;

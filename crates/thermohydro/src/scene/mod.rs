@@ -9,10 +9,12 @@
 //! readings fixed there); [`Scene::paper`] is the paper's experiment.
 //!
 //! Each key is declared once, in [`types`] (name, type, default, unit, range, doc; the macro is
-//! in [`keys`]); [`validate`] adds the rules that tie keys together, [`render`] writes the
+//! in [`keys`]); [`validate`] adds the rules that tie keys together, [`advice`] the rule on the
+//! water retention curve at θ0 and the warnings of `frostdem check`, [`render`] writes the
 //! documented TOML and the key reference (docs/scene-keys.md) from the same declarations, and
 //! [`parse`] turns TOML errors into errors naming the field.
 
+pub mod advice;
 pub mod keys;
 mod parse;
 pub mod render;

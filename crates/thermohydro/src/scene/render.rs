@@ -169,5 +169,6 @@ pub fn keys_markdown() -> String {
             );
         }
     }
+    o.push_str(&super::advice::advice_markdown());
     o
 }

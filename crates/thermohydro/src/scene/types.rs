@@ -260,7 +260,9 @@ params! {
             toml "Fredlund–Xing a";
         /// Fredlund–Xing n.
         fx_n: f64 = 0.236, unit "-", range PosMax(0.0, MAX_CURVE_PARAMETER), toml "Fredlund–Xing n";
-        /// Fredlund–Xing m.
+        /// Fredlund–Xing m. With water migration, the suction s(θ0) and its slope must be
+        /// finite (checked with n, a and θ_s: `scene/advice.rs`; e.g. m ≤ 0.13 overflows with
+        /// the other defaults).
         fx_m: f64 = 1.825, unit "-", range PosMax(0.0, MAX_CURVE_PARAMETER), toml "Fredlund–Xing m";
         /// Saturated volumetric water content θ_s.
         theta_s: f64 = 0.512, unit "-", range Closed(MIN_THETA_S, 1.0),

@@ -1,7 +1,7 @@
 //! Validation of a scene: every key against its declared range ([`super::keys::Range`], in
 //! [`super::types`]), then the rules that tie keys together (θ0 in the pore space, the linear
-//! curve's bounds, one duration, the step and record counts, the adaptive step bounds, list
-//! lengths, slices), and the checks that need the packing.
+//! curve's bounds, the suction at θ0 (`advice.rs`), one duration, the step and record counts, the
+//! adaptive step bounds, list lengths, slices), and the checks that need the packing.
 
 use super::keys::{Check, Range};
 use super::limits::{self, *};
@@ -43,6 +43,7 @@ impl Scene {
             }
         }
         self.water.check_keys(&c)?;
+        self.check_suction_at_theta0(path)?;
         self.check_time(&c)?;
         self.check_output(&c)?;
         if let (Some(b), Some(t)) = (&self.plates.bottom, &self.plates.top) {
