@@ -315,3 +315,162 @@ fn kill_during_the_write_phase_leaves_no_half_written_run() {
         .collect();
     assert!(hidden.is_empty(), "staging removed: {hidden:?}");
 }
+
+/// A tmpfs file system of a given size mounted on a directory for as long as the value lives
+/// (unmounted when dropped, lazily if a file is still open).
+struct Tmpfs {
+    dir: PathBuf,
+}
+
+impl Tmpfs {
+    /// Mounts a tmpfs of `kib` KiB on `dir` (created); the reason when that is not permitted.
+    fn mount(dir: &std::path::Path, kib: u32) -> Result<Tmpfs, String> {
+        std::fs::create_dir_all(dir).map_err(|e| e.to_string())?;
+        let o = std::process::Command::new("mount")
+            .args(["-t", "tmpfs", "-o", &format!("size={kib}k"), "tmpfs"])
+            .arg(dir)
+            .output()
+            .map_err(|e| format!("cannot run mount: {e}"))?;
+        if o.status.success() {
+            Ok(Tmpfs {
+                dir: dir.to_path_buf(),
+            })
+        } else {
+            Err(format!(
+                "mount -t tmpfs failed: {}",
+                String::from_utf8_lossy(&o.stderr).trim()
+            ))
+        }
+    }
+}
+
+impl Drop for Tmpfs {
+    fn drop(&mut self) {
+        let ok = std::process::Command::new("umount")
+            .arg(&self.dir)
+            .status()
+            .is_ok_and(|s| s.success());
+        if !ok {
+            let _ = std::process::Command::new("umount")
+                .arg("-l")
+                .arg(&self.dir)
+                .status();
+        }
+    }
+}
+
+/// Every entry under `dir` (relative paths), depth first.
+fn tree(dir: &std::path::Path) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            out.push(p.strip_prefix(dir).unwrap().display().to_string());
+            if p.is_dir() {
+                stack.push(p);
+            }
+        }
+    }
+    out
+}
+
+/// Issue 11: a full disk at any moment of a run leaves no output directory, the complete one, or
+/// one that the readers report as unfinished, and no temporary file. The tiny fixture scene runs
+/// with `--out` on tmpfs file systems of growing size, so that the disk fills while the running
+/// run writes its series, while the finished run's CSV files, its snapshots or its figures are
+/// written into the staging directory, or not at all. Each failure exits 2 with one message
+/// naming the file and "No space left". Mounting needs root: without it the test says why and
+/// passes, unless `FROSTDEM_REQUIRE_TMPFS=1` (as `.ci/run` sets it).
+#[test]
+fn a_full_disk_leaves_no_run_a_complete_one_or_one_marked_unfinished() {
+    let env = Env::new();
+    std::fs::copy(support::fixture("tiny-column.json"), env.path("p.json")).unwrap();
+    let scene = std::fs::read_to_string(support::tiny_scene_path())
+        .unwrap()
+        .replace("../tiny-column.json", "p.json")
+        .replace("snapshot_min = []", "snapshot_min = [0.0, 60.0]");
+    env.write("s.toml", &scene);
+    let mut phases = std::collections::BTreeSet::new();
+    for kib in [
+        4, 8, 16, 24, 32, 48, 64, 80, 96, 112, 128, 160, 192, 256, 320, 384, 448, 2048,
+    ] {
+        let name = format!("fs{kib}");
+        let fs = match Tmpfs::mount(&env.path(&name), kib) {
+            Ok(fs) => fs,
+            Err(why) => {
+                assert!(
+                    std::env::var("FROSTDEM_REQUIRE_TMPFS").as_deref() != Ok("1"),
+                    "FROSTDEM_REQUIRE_TMPFS=1 but {why}"
+                );
+                eprintln!(
+                    "skipped: the disk-full test mounts tmpfs file systems (needs root): {why}"
+                );
+                return;
+            }
+        };
+        let out = format!("{name}/run");
+        let o = env.run(&["-q", "freeze", "--scene", "s.toml", "--out", &out]);
+        let e = stderr(&o);
+        let run = env.path(&out);
+        let phase = match code(&o) {
+            0 => {
+                assert!(run.join("summary.json").is_file() && run.join("run.pvd").is_file());
+                assert!(
+                    !run.join("INCOMPLETE").exists(),
+                    "{kib} KiB: finished, not marked"
+                );
+                "none (finished)"
+            }
+            2 => {
+                assert!(e.contains("No space left"), "{kib} KiB: {e}");
+                assert!(
+                    e.contains(&format!("{name}/")),
+                    "{kib} KiB: names the file: {e}"
+                );
+                assert_eq!(e.trim().lines().count(), 1, "{kib} KiB: one line: {e}");
+                if run.exists() {
+                    assert!(
+                        run.join("INCOMPLETE").is_file() && !run.join("summary.json").exists(),
+                        "{kib} KiB: a failed run's directory is marked unfinished: {:?}",
+                        tree(&run)
+                    );
+                    let o = env.run(&["plot", &out, "--out", "figs"]);
+                    assert_eq!(code(&o), 2, "{kib} KiB: {}", stderr(&o));
+                    assert!(stderr(&o).contains("unfinished run"), "{}", stderr(&o));
+                }
+                if !e.contains("frostdem-tmp") {
+                    "the running run's files"
+                } else if e.contains("plots") {
+                    "the figures"
+                } else if e.contains("snapshots") || e.contains("run.pvd") {
+                    "the snapshots"
+                } else {
+                    "the CSV and JSON files"
+                }
+            }
+            c => panic!("{kib} KiB: exit {c}: {e}"),
+        };
+        eprintln!("DISK FULL | {kib} KiB | {phase} | {}", e.trim());
+        phases.insert(phase);
+        let left = tree(&env.path(&name));
+        assert!(
+            left.iter()
+                .all(|p| !p.split('/').any(|c| c.starts_with('.'))),
+            "{kib} KiB: temporary files left: {left:?}"
+        );
+        drop(fs);
+    }
+    for p in [
+        "the running run's files",
+        "the CSV and JSON files",
+        "the snapshots",
+        "the figures",
+        "none (finished)",
+    ] {
+        assert!(
+            phases.contains(p),
+            "no size filled the disk while writing {p}: {phases:?}"
+        );
+    }
+}

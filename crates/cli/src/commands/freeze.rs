@@ -65,7 +65,13 @@ pub fn run(a: FreezeArgs, v: Verbosity) -> Result<()> {
             ),
         );
     }
-    checkpointing::begin(&a.out, &saved, Start::Fresh, None, &how)?;
+    if let Err(e) = checkpointing::begin(&a.out, &saved, Start::Fresh, None, &how) {
+        // The directory was emptied for this run (a previous run's outputs only, checked
+        // above): a run that cannot even write its scene and marker (a full disk) leaves none,
+        // rather than a directory no reader can tell from a finished one.
+        let _ = std::fs::remove_dir_all(&a.out);
+        return Err(e);
+    }
     let result = run_checkpointed(
         &a.out,
         false,
