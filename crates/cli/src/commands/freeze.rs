@@ -37,6 +37,9 @@ pub fn run(a: FreezeArgs, v: Verbosity) -> Result<()> {
         .clone()
         .ok_or_else(|| anyhow::anyhow!("--scene: is required (or --resume DIR)"))?;
     let mut scene = load_scene(&scene_path, &a.set, a.scheme, a.dt)?;
+    for w in scene.warnings() {
+        log(v, format!("{}: warning: {w}", scene_path.display()));
+    }
     let choice = packing_choice(&scene, &scene_path, a.packing.as_ref())?;
     // `--out` is checked before anything runs.
     output::check_out_dir(&a.out).context("--out")?;
@@ -62,7 +65,13 @@ pub fn run(a: FreezeArgs, v: Verbosity) -> Result<()> {
             ),
         );
     }
-    checkpointing::begin(&a.out, &saved, Start::Fresh, None, &how)?;
+    if let Err(e) = checkpointing::begin(&a.out, &saved, Start::Fresh, None, &how) {
+        // The directory was emptied for this run (a previous run's outputs only, checked
+        // above): a run that cannot even write its scene and marker (a full disk) leaves none,
+        // rather than a directory no reader can tell from a finished one.
+        let _ = std::fs::remove_dir_all(&a.out);
+        return Err(e);
+    }
     run_into(&a.out, false, &mut sim, &scene, &identity, &how, &a, v)
 }
 
