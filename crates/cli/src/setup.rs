@@ -410,7 +410,7 @@ pub fn write_run_and_figures(
         };
         figures().map_err(|e| frostdem_thermohydro::SolverError::Io {
             path: dir.join("plots"),
-            source: std::io::Error::other(format!("{e:#}")),
+            source: std::io::Error::other(crate::one_line(&e)),
         })
     })?;
     Ok(())
