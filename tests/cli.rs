@@ -81,7 +81,9 @@ fn default_scene_is_a_valid_scene_and_check_accepts_it() {
     // With its packing replaced by a file, `check` validates the scene and builds the network.
     let packing = env.lattice_packing("p.json", 4);
     // The generator table (the paper's platen recipe) runs up to the next blank line.
-    let start = text.find("[packing.generate]\n").expect("a generator table");
+    let start = text
+        .find("[packing.generate]\n")
+        .expect("a generator table");
     let end = start + text[start..].find("\n\n").expect("a blank line after it");
     let body = format!(
         "{}[packing]\npath = {:?}\n{}",

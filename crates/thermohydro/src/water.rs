@@ -19,23 +19,40 @@ use crate::model::Material;
 /// with water migration on), so the floor only guards iterates.
 pub const SUCTION_THETA_FLOOR: f64 = 1e-6;
 
-/// Suction s [Pa] and ds/dθ_l [Pa] at liquid content `theta` (Fredlund–Xing inverted).
-/// ds/dθ = (a/n)(E − e)^(1/n − 1) E · (−x/(m θ)), E = exp(x), x = (θ_s/θ)^(1/m).
+/// Suction s [Pa] and ds/dθ_l [Pa] at liquid content `theta` (Fredlund–Xing inverted), from
+/// the material's curve, the liquid content floored at [`SUCTION_THETA_FLOOR`].
 #[inline]
 pub fn suction(m: &Material, theta: f64) -> (f64, f64) {
     if theta >= m.theta_s {
         return (0.0, 0.0);
     }
-    let th = theta.max(SUCTION_THETA_FLOOR);
+    fredlund_xing_suction(
+        m.theta_s,
+        m.fx_a,
+        m.fx_n,
+        m.fx_m,
+        theta.max(SUCTION_THETA_FLOOR),
+    )
+}
+
+/// The inverted Fredlund–Xing curve itself: suction s = a (E − e)^(1/n) [Pa] and
+/// ds/dθ = (a/n)(E − e)^(1/n − 1) E · (−x/(m θ)) [Pa] at liquid content `theta` < θ_s, with
+/// E = exp(x), x = (θ_s/θ)^(1/m); (0, 0) at or above θ_s or where E ≤ e. `a_pa` in Pa, `n`,
+/// `m` dimensionless. Shared by [`suction`] and the scene's up-front check at θ0.
+#[inline]
+pub fn fredlund_xing_suction(theta_s: f64, a_pa: f64, n: f64, m: f64, theta: f64) -> (f64, f64) {
+    if theta >= theta_s {
+        return (0.0, 0.0);
+    }
     // powers as exp(y ln x): two ln + two exp instead of two pow + one exp (faster in libm)
-    let x = ((m.theta_s / th).ln() / m.fx_m).exp();
+    let x = ((theta_s / theta).ln() / m).exp();
     let ex = x.exp();
     let d = (ex - std::f64::consts::E).max(0.0);
     if d == 0.0 {
         return (0.0, 0.0);
     }
-    let s = m.fx_a * (d.ln() / m.fx_n).exp();
-    let ds = s / (m.fx_n * d) * ex * (-x / (m.fx_m * th));
+    let s = a_pa * (d.ln() / n).exp();
+    let ds = s / (n * d) * ex * (-x / (m * theta));
     (s, ds)
 }
 

@@ -15,10 +15,8 @@
 //! step) and of the closure θ_l = f (W − Î) + (1 − f) u after them; measured: 1.1e-16 at
 //! 38.8 %, 1.1e-15 at 38.85 %.
 
-mod common;
-
-use common::fixture;
 use frostdem_format::read_packing;
+use frostdem_testkit::fixture;
 use frostdem_thermohydro::Simulation;
 use frostdem_thermohydro::scene::{PackingSource, Plate, Scene, Scheme};
 

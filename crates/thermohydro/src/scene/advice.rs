@@ -159,23 +159,12 @@ impl std::fmt::Display for SceneWarning {
     }
 }
 
-/// The Fredlund–Xing suction s(θ) [Pa] and ds/dθ [Pa] of the scene's `[water]` table, with the
-/// operations of `water::suction` (the run's), so that a value this finds finite is finite in
+/// The Fredlund–Xing suction s(θ) [Pa] and ds/dθ [Pa] of the scene's `[water]` table, by the
+/// function `water::suction` (the run's) evaluates, so that a value this finds finite is finite in
 /// the run: s = a (exp(x) − e)^(1/n), x = (θ_s/θ)^(1/m); 0 at and above θ_s.
 pub fn fredlund_xing(s: &Scene, theta: f64) -> (f64, f64) {
     let w = &s.water;
-    if theta >= w.theta_s {
-        return (0.0, 0.0);
-    }
-    let x = ((w.theta_s / theta).ln() / w.fx_m).exp();
-    let ex = x.exp();
-    let d = (ex - std::f64::consts::E).max(0.0);
-    if d == 0.0 {
-        return (0.0, 0.0);
-    }
-    let suction = w.fx_a_kpa * 1000.0 * (d.ln() / w.fx_n).exp();
-    let slope = suction / (w.fx_n * d) * ex * (-x / (w.fx_m * theta));
-    (suction, slope)
+    crate::water::fredlund_xing_suction(w.theta_s, w.fx_a_kpa * 1000.0, w.fx_n, w.fx_m, theta)
 }
 
 impl Scene {
