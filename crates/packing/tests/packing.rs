@@ -509,6 +509,27 @@ fn import_refuses_malformed_files() {
 /// third are far closer to the lower third's than in the gravity recipe (whose top is nearly
 /// unloaded). The gravity recipe's parameters serialise without the compaction fields (its
 /// files and cache keys are those of the generator before the platen).
+/// Mean normal force [N] of the contacts in the upper (`upper`) or lower third of the column,
+/// by the height of the contact's midpoint.
+fn third_mean_force(q: &PackingFile, upper: bool) -> f64 {
+    let h = q.container.column_height;
+    let v: Vec<f64> = q
+        .contacts
+        .iter()
+        .filter(|c| {
+            let z =
+                0.5 * (q.particles[c.i as usize].center[2] + q.particles[c.j as usize].center[2]);
+            if upper {
+                z > 2.0 * h / 3.0
+            } else {
+                z < h / 3.0
+            }
+        })
+        .filter_map(|c| c.normal_force)
+        .collect();
+    v.iter().sum::<f64>() / v.len() as f64
+}
+
 #[test]
 fn platen_compaction_loads_the_top() {
     use frostdem_packing::Compaction;
@@ -540,27 +561,8 @@ fn platen_compaction_loads_the_top() {
         (h - params.target_height_m).abs() <= params.height_tolerance_m,
         "height {h}"
     );
-    // Mean force of the contacts in the upper and lower thirds of the column.
-    let third = |q: &PackingFile, upper: bool| {
-        let h = q.container.column_height;
-        let v: Vec<f64> = q
-            .contacts
-            .iter()
-            .filter(|c| {
-                let z = 0.5
-                    * (q.particles[c.i as usize].center[2] + q.particles[c.j as usize].center[2]);
-                if upper {
-                    z > 2.0 * h / 3.0
-                } else {
-                    z < h / 3.0
-                }
-            })
-            .filter_map(|c| c.normal_force)
-            .collect();
-        v.iter().sum::<f64>() / v.len() as f64
-    };
-    let ratio_platen = third(&p, true) / third(&p, false);
-    let ratio_gravity = third(tiny(), true) / third(tiny(), false);
+    let ratio_platen = third_mean_force(&p, true) / third_mean_force(&p, false);
+    let ratio_gravity = third_mean_force(tiny(), true) / third_mean_force(tiny(), false);
     assert!(
         ratio_platen > 0.6 && ratio_gravity < 0.5,
         "upper/lower mean force: platen {ratio_platen}, gravity {ratio_gravity}"
@@ -598,24 +600,7 @@ fn uniform_stress_platen_compaction_of_the_paper_recipe() {
         (h - params.target_height_m).abs() <= params.height_tolerance_m,
         "height {h}"
     );
-    let mean_force = |upper: bool| {
-        let v: Vec<f64> = p
-            .contacts
-            .iter()
-            .filter(|c| {
-                let z = 0.5
-                    * (p.particles[c.i as usize].center[2] + p.particles[c.j as usize].center[2]);
-                if upper {
-                    z > 2.0 * h / 3.0
-                } else {
-                    z < h / 3.0
-                }
-            })
-            .filter_map(|c| c.normal_force)
-            .collect();
-        v.iter().sum::<f64>() / v.len() as f64
-    };
-    let ratio = mean_force(true) / mean_force(false);
+    let ratio = third_mean_force(&p, true) / third_mean_force(&p, false);
     assert!((ratio - 1.0).abs() < 0.2, "upper/lower mean force {ratio}");
     // The gravity recipe's JSON has none of the new keys; the paper's has them all.
     let json = tiny_params().to_json_value();
