@@ -278,6 +278,24 @@ pub struct Model {
 }
 
 impl Model {
+    /// Adds each element's plate heat flow [W] (positive into the element) at the temperatures
+    /// `t` [°C], with the frozen factors `fk` where the conductivity depends on ice, into `rate`;
+    /// returns the (bottom, top) totals [W], (0, 0) without heat
+    /// ([`crate::boundary::add_plate_flows`] on this model's plate conductances).
+    pub(crate) fn add_plate_heat(&self, fk: &[f64], t: &[f64], rate: &mut [f64]) -> (f64, f64) {
+        if !self.heat {
+            return (0.0, 0.0);
+        }
+        crate::boundary::add_plate_flows(
+            &self.plates,
+            &self.net.hb_bottom,
+            &self.net.hb_top,
+            self.kfr_ratio.map(|_| fk),
+            t,
+            rate,
+        )
+    }
+
     /// Whether water/ice state is allocated (phase change or migration runs).
     pub fn has_water_state(&self) -> bool {
         self.phase || self.water

@@ -101,19 +101,7 @@ impl Stepper {
                 let net = &model.net;
                 add_conduction(&net.pair_i, &net.pair_j, &net.h, kfr, &s.t, &mut ws.rate_e);
             }
-            let plate_w = if model.heat {
-                let net = &model.net;
-                add_plate_flows(
-                    &model.plates,
-                    &net.hb_bottom,
-                    &net.hb_top,
-                    model.kfr_ratio.map(|_| &ws.fk[..]),
-                    &s.t,
-                    &mut ws.rate_e,
-                )
-            } else {
-                (0.0, 0.0)
-            };
+            let plate_w = model.add_plate_heat(&ws.fk, &s.t, &mut ws.rate_e);
             let ((lh, ih), (lw, iw)) = explicit_limits(model, s, ws);
             self.stats.min_heat_limit_s = self.stats.min_heat_limit_s.min(lh);
             self.stats.min_water_limit_s = self.stats.min_water_limit_s.min(lw);

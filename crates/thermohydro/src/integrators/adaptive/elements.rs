@@ -4,7 +4,6 @@
 //! block made exact there).
 
 use super::{ACTIVITY_MAX_FLIPS, Work};
-use crate::boundary::add_plate_flows;
 use crate::heat::{conduction_rows, frozen_factor, heat_capacity};
 use crate::integrators::PAR_ELEMS;
 use crate::integrators::saturation::return_overfill;
@@ -34,18 +33,7 @@ macro_rules! in_element_blocks {
 /// temperatures `ws.t` (with the frozen factors `ws.fk` where the conductivity depends on ice)
 /// into `ws.rate_e`; returns the (bottom, top) totals [W], (0, 0) without heat.
 fn add_iterate_plate_flows(model: &Model, ws: &mut Work) -> (f64, f64) {
-    if !model.heat {
-        return (0.0, 0.0);
-    }
-    let net = &model.net;
-    add_plate_flows(
-        &model.plates,
-        &net.hb_bottom,
-        &net.hb_top,
-        model.kfr_ratio.map(|_| &ws.fk[..]),
-        &ws.t,
-        &mut ws.rate_e,
-    )
+    model.add_plate_heat(&ws.fk, &ws.t, &mut ws.rate_e)
 }
 
 /// Projects the iterate (e_it, W_it) onto the step's energy and water balances, one connected
