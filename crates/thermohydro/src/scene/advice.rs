@@ -90,6 +90,8 @@ pub const SOLVER_ADVICE: [Advice; 6] = [
 pub struct LooseSetting {
     /// The dotted key.
     pub field: &'static str,
+    /// Its entry of [`SOLVER_ADVICE`].
+    pub advice: &'static Advice,
     /// Its value, as written in messages.
     pub value: String,
     /// Its default, as written in messages.
@@ -136,6 +138,7 @@ pub fn loose_settings(t: &TimeParams) -> Vec<LooseSetting> {
             };
             far.then(|| LooseSetting {
                 field: a.field,
+                advice: a,
                 value,
                 default: advice_value(&d, a.field).1,
             })
@@ -210,7 +213,7 @@ impl Scene {
                     l.value,
                     l.default,
                     self.time.scheme.name(),
-                    threshold_text(l.field)
+                    l.advice.threshold_text()
                 ),
             })
             .collect();
@@ -231,16 +234,14 @@ impl Scene {
     }
 }
 
-/// `above 1e-4` or `below 10` for a key of [`SOLVER_ADVICE`].
-fn threshold_text(field: &str) -> String {
-    SOLVER_ADVICE
-        .iter()
-        .find(|a| a.field == field)
-        .map(|a| match a.side {
-            Side::Above => format!("above {}", show(a.threshold)),
-            Side::Below => format!("below {}", show(a.threshold)),
-        })
-        .unwrap_or_default()
+impl Advice {
+    /// `above 1e-4` or `below 10`: where the setting is warned about.
+    pub fn threshold_text(&self) -> String {
+        match self.side {
+            Side::Above => format!("above {}", show(self.threshold)),
+            Side::Below => format!("below {}", show(self.threshold)),
+        }
+    }
 }
 
 /// The key reference's section on the rule and the warnings (docs/scene-keys.md).
@@ -261,7 +262,7 @@ pub fn advice_markdown() -> String {
             "| `{}` | {} | {} |\n",
             a.field,
             a.scheme.name(),
-            threshold_text(a.field)
+            a.threshold_text()
         ));
     }
     o

@@ -29,11 +29,19 @@ macro_rules! in_element_blocks {
     }};
 }
 
-/// Adds each element's plate heat flow [W] (positive into the element) at the iterate's
-/// temperatures `ws.t` (with the frozen factors `ws.fk` where the conductivity depends on ice)
-/// into `ws.rate_e`; returns the (bottom, top) totals [W], (0, 0) without heat.
-fn add_iterate_plate_flows(model: &Model, ws: &mut Work) -> (f64, f64) {
-    model.add_plate_heat(&ws.fk, &ws.t, &mut ws.rate_e)
+/// Element i's shares (δe [J/m³], δW [-]) of its component's energy and water residuals in
+/// [`project_balances`]: δe = R_e,c cap_i wt_i / Σ V cap wt (0 without heat), δW = R_W,c ww_i /
+/// Σ V ww, with the sums in `ws.comp_sums` (the water weight sum over the elements the
+/// projection keeps, [`cap_water_projection`]).
+#[inline]
+fn projection_shares(model: &Model, ws: &Work, i: usize) -> (f64, f64) {
+    let s = ws.comp_sums[ws.comp[i] as usize];
+    let de = if model.heat {
+        s[0] * ws.cap[i] * ws.wt[i] / s[2]
+    } else {
+        0.0
+    };
+    (de, s[1] * ws.ww[i] / s[3])
 }
 
 /// Projects the iterate (e_it, W_it) onto the step's energy and water balances, one connected
@@ -59,7 +67,7 @@ pub(super) fn project_balances(model: &Model, ws: &mut Work, gamma: f64) {
     let net = &model.net;
     // the plate flows per element into rate_e (scratch after Newton)
     ws.rate_e.fill(0.0);
-    ws.plate_q = add_iterate_plate_flows(model, ws);
+    ws.plate_q = model.add_plate_heat(&ws.fk, &ws.t, &mut ws.rate_e);
     let sums = &mut ws.comp_sums;
     sums.iter_mut().for_each(|s| *s = [0.0; 4]);
     for i in 0..net.n {
@@ -72,18 +80,12 @@ pub(super) fn project_balances(model: &Model, ws: &mut Work, gamma: f64) {
     }
     let capped = model.water && cap_water_projection(model, ws);
     for i in 0..net.n {
-        let s = ws.comp_sums[ws.comp[i] as usize];
-        let mut de = 0.0;
+        let (de, dw) = projection_shares(model, ws, i);
         if model.heat {
-            de = s[0] * ws.cap[i] * ws.wt[i] / s[2];
             ws.e_it[i] -= de;
         }
         if model.water {
-            let dw = if capped && ws.capped[i] {
-                0.0
-            } else {
-                s[1] * ws.ww[i] / s[3]
-            };
+            let dw = if capped && ws.capped[i] { 0.0 } else { dw };
             ws.w_it[i] -= dw;
             ws.th_proj[i] = ws.th[i] - ws.cl[i][2] * de - ws.cl[i][3] * dw;
         }
@@ -105,13 +107,7 @@ pub(super) fn project_balances(model: &Model, ws: &mut Work, gamma: f64) {
 fn cap_water_projection(model: &Model, ws: &mut Work) -> bool {
     let (net, ts) = (&model.net, model.mat.theta_s);
     let crosses = |ws: &Work, i: usize| {
-        let s = ws.comp_sums[ws.comp[i] as usize];
-        let de = if model.heat {
-            s[0] * ws.cap[i] * ws.wt[i] / s[2]
-        } else {
-            0.0
-        };
-        let dw = s[1] * ws.ww[i] / s[3];
+        let (de, dw) = projection_shares(model, ws, i);
         dw < 0.0 && ws.th[i] - ws.cl[i][2] * de - ws.cl[i][3] * dw > ts
     };
     if !(0..net.n).any(|i| crosses(ws, i)) {
@@ -503,5 +499,5 @@ pub(super) fn fluxes(model: &Model, ws: &mut Work) {
     let (rw0, rw1) = ws.rate_w.split_at_mut(mid);
     let (c0, c1) = ws.sys.coef.split_at_mut(kmid);
     team::join(|| rows(0, re0, rw0, c0), || rows(mid, re1, rw1, c1));
-    ws.plate_q = add_iterate_plate_flows(model, ws);
+    ws.plate_q = model.add_plate_heat(&ws.fk, &ws.t, &mut ws.rate_e);
 }
