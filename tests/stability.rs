@@ -29,7 +29,7 @@ const TOL_WATER: f64 = 1e-11;
 const TOL_ENERGY: f64 = 1e-9;
 
 mod support;
-use support::{fixture, plate, tiny_column as tiny, tiny_scene};
+use support::{fixture, plate, theta_l_excess, tiny_column as tiny, tiny_scene};
 
 /// Base scene: [`tiny_scene`] (the tiny fixture, bottom plate z < 5 mm at +1 °C, top plate
 /// z > 25 mm at −7 °C, T0 = 10 °C, 2 h) with `scheme` at its base step, records every 10 min,
@@ -571,11 +571,7 @@ fn nearly_saturated_w0_38_5_every_scheme() {
         let mut sim = Simulation::new(&s, &p).unwrap();
         let res = sim.run(&mut |_| {}).unwrap();
         let theta_s = sim.model.mat.theta_s;
-        let over = res
-            .diagnostics
-            .iter()
-            .map(|d| d.theta_l_max - theta_s)
-            .fold(f64::NEG_INFINITY, f64::max);
+        let over = theta_l_excess(&res, theta_s);
         let ice = res
             .diagnostics
             .iter()

@@ -54,3 +54,12 @@ pub fn python_module_available(module: &str) -> bool {
 pub fn csv_lines(text: &str) -> Vec<&str> {
     text.lines().filter(|l| !l.starts_with('#')).collect()
 }
+
+/// The largest θ_l − θ_s over the run's records [-] (negative when no record reached
+/// saturation).
+pub fn theta_l_excess(res: &RunResult, theta_s: f64) -> f64 {
+    res.diagnostics
+        .iter()
+        .map(|d| d.theta_l_max - theta_s)
+        .fold(f64::NEG_INFINITY, f64::max)
+}

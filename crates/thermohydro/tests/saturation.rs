@@ -16,7 +16,7 @@
 //! 38.8 %, 1.1e-15 at 38.85 %.
 
 use frostdem_format::read_packing;
-use frostdem_testkit::fixture;
+use frostdem_testkit::{fixture, theta_l_excess};
 use frostdem_thermohydro::Simulation;
 use frostdem_thermohydro::scene::{PackingSource, Plate, Scene, Scheme};
 
@@ -61,18 +61,13 @@ fn nearly_saturated_runs_end_at_theta_s_to_round_off() {
         let mut sim = Simulation::new(&s, &p).unwrap();
         let res = sim.run(&mut |_| {}).unwrap();
         let theta_s = sim.model.mat.theta_s;
-        let over = res
-            .diagnostics
-            .iter()
-            .map(|d| d.theta_l_max - theta_s)
-            .fold(f64::NEG_INFINITY, f64::max)
-            .max(
-                sim.state
-                    .theta_l
-                    .iter()
-                    .map(|t| t - theta_s)
-                    .fold(f64::NEG_INFINITY, f64::max),
-            );
+        let over = theta_l_excess(&res, theta_s).max(
+            sim.state
+                .theta_l
+                .iter()
+                .map(|t| t - theta_s)
+                .fold(f64::NEG_INFINITY, f64::max),
+        );
         println!(
             "SATURATION | w0 = {w0} % | {} | largest θ_l − θ_s = {over:.2e}",
             sc.name()
