@@ -225,15 +225,16 @@ fn csv_heights_and_paraview_z_agree_for_a_sensor_at_a_known_particle() {
 /// face plus `height`, the ParaView z of its particle layer; pandas (`comment='#'`) and VTK's
 /// CSV reader (ParaView's) load every file with numeric columns.
 fn csv_headers_state_the_frame_faces_and_time_unit(env: &Env, height: &str, z: f64) {
-    let files = [
-        "sensors.csv",
-        "sensor_positions.csv",
-        "front.csv",
-        "water_profile.csv",
-        "temperature_profile.csv",
-        "diagnostics.csv",
-    ];
-    for name in files {
+    // every CSV a run writes (the run's own list of its outputs)
+    let files: Vec<&str> = frostdem_thermohydro::output::OUTPUT_NAMES
+        .into_iter()
+        .filter(|n| n.ends_with(".csv"))
+        .collect();
+    assert!(
+        files.len() >= 6,
+        "the run lists its six CSV files: {files:?}"
+    );
+    for &name in &files {
         let text = std::fs::read_to_string(env.path("run").join(name)).unwrap();
         let comments: Vec<&str> = text.lines().take_while(|l| l.starts_with('#')).collect();
         assert_eq!(comments.len(), 5, "{name}: {text}");

@@ -10,6 +10,7 @@ mod checkpointing;
 mod commands;
 mod figures;
 mod help;
+mod markdown;
 mod overrides;
 mod progress;
 mod run_files;

@@ -18,7 +18,7 @@ mod atomic;
 mod synthetic;
 mod validate;
 
-pub use synthetic::{chain, cubic_lattice, packing_from_particles, scatter};
+pub use synthetic::{chain, cubic_lattice, packing_from_particles, scatter, unit_sequence};
 
 pub use atomic::{write_atomic, write_atomic_with};
 

@@ -114,17 +114,25 @@ pub fn cubic_lattice(nx: usize, ny: usize, nz: usize, radius: f64) -> PackingFil
     )
 }
 
-/// `n` spheres of radii 1–3 mm at pseudo-random places in a 36 mm × 36 mm × ≈ 53 mm box (a fixed
-/// linear congruential sequence, so the same packing every call; overlaps allowed, no contacts:
-/// gap tolerance 0). For statistics that need several radii and no particular structure.
-pub fn scatter(n: usize) -> PackingFile {
-    let mut x = 12345u64;
-    let mut rnd = || {
+/// A fixed pseudo-random sequence of numbers in [0, 1) from `seed` (Knuth's MMIX linear
+/// congruential generator x ← 6364136223846793005 x + 1442695040888963407 mod 2⁶⁴, the top 53 bits
+/// of x as the fraction): the same numbers on every machine, for synthetic test geometry that
+/// must not depend on a random-number crate's version.
+pub fn unit_sequence(seed: u64) -> impl FnMut() -> f64 {
+    let mut x = seed;
+    move || {
         x = x
             .wrapping_mul(6364136223846793005)
             .wrapping_add(1442695040888963407);
         (x >> 11) as f64 / (1u64 << 53) as f64
-    };
+    }
+}
+
+/// `n` spheres of radii 1–3 mm at pseudo-random places in a 36 mm × 36 mm × ≈ 53 mm box (a fixed
+/// linear congruential sequence, so the same packing every call; overlaps allowed, no contacts:
+/// gap tolerance 0). For statistics that need several radii and no particular structure.
+pub fn scatter(n: usize) -> PackingFile {
+    let mut rnd = unit_sequence(12345);
     let particles = (0..n)
         .map(|_| {
             let r = 0.001 + 0.002 * rnd();

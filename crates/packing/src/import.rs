@@ -142,6 +142,24 @@ pub fn parse_spheres(
     Ok(out)
 }
 
+/// The sphere of one row of four fields x, y, z, r at line `line` of `path`; `wrong_count`
+/// words the error for a row of another length (its argument: the number of fields).
+fn row_sphere(
+    path: &Path,
+    line: usize,
+    f: &[&str],
+    wrong_count: impl FnOnce(usize) -> String,
+) -> Result<Particle, PackingError> {
+    if f.len() != 4 {
+        return Err(err(path, line, wrong_count(f.len())));
+    }
+    let mut v = [0.0; 4];
+    for (c, name) in ["x", "y", "z", "r"].iter().enumerate() {
+        v[c] = number(path, line, name, f[c])?;
+    }
+    sphere(path, line, v)
+}
+
 /// The spheres of an `x y z r` text (blank and `#` lines skipped).
 fn parse_xyzr(text: &str, path: &Path) -> Result<Vec<Particle>, PackingError> {
     let mut out = Vec::new();
@@ -151,18 +169,9 @@ fn parse_xyzr(text: &str, path: &Path) -> Result<Vec<Particle>, PackingError> {
             continue;
         }
         let f: Vec<&str> = l.split_whitespace().collect();
-        if f.len() != 4 {
-            return Err(err(
-                path,
-                k + 1,
-                format!("{} columns; an x y z r line has exactly 4 numbers", f.len()),
-            ));
-        }
-        let mut v = [0.0; 4];
-        for (c, name) in ["x", "y", "z", "r"].iter().enumerate() {
-            v[c] = number(path, k + 1, name, f[c])?;
-        }
-        out.push(sphere(path, k + 1, v)?);
+        out.push(row_sphere(path, k + 1, &f, |n| {
+            format!("{n} columns; an x y z r line has exactly 4 numbers")
+        })?);
     }
     Ok(out)
 }
@@ -190,18 +199,9 @@ fn parse_csv(text: &str, path: &Path) -> Result<Vec<Particle>, PackingError> {
     }
     for (k, raw) in lines {
         let f: Vec<&str> = raw.split(',').map(str::trim).collect();
-        if f.len() != 4 {
-            return Err(err(
-                path,
-                k + 1,
-                format!("{} fields; each row has the 4 fields x,y,z,r", f.len()),
-            ));
-        }
-        let mut v = [0.0; 4];
-        for (c, name) in cols.iter().enumerate() {
-            v[c] = number(path, k + 1, name, f[c])?;
-        }
-        out.push(sphere(path, k + 1, v)?);
+        out.push(row_sphere(path, k + 1, &f, |n| {
+            format!("{n} fields; each row has the 4 fields x,y,z,r")
+        })?);
     }
     Ok(out)
 }

@@ -65,13 +65,7 @@ fn cut_keeps_exactly_the_centres_inside() {
         z_min: 0.0,
         z_max: 0.18,
     };
-    let mut s = 12345u64;
-    let mut next = || {
-        s = s
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (s >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut next = frostdem_format::unit_sequence(12345);
     let pts: Vec<Particle> = (0..20_000)
         .map(|_| Particle {
             center: [

@@ -90,14 +90,22 @@ pub trait Codec: Sized {
     fn get(d: &mut Dec) -> Result<Self, String>;
 }
 
-impl Codec for u64 {
-    fn put(&self, e: &mut Enc) {
-        e.raw(&self.to_le_bytes());
-    }
-    fn get(d: &mut Dec) -> Result<Self, String> {
-        Ok(u64::from_le_bytes(d.take(8)?.try_into().expect("8 bytes")))
-    }
+/// Unsigned integers: their little-endian bytes.
+macro_rules! le_codec {
+    ($($t:ty),*) => {$(
+        impl Codec for $t {
+            fn put(&self, e: &mut Enc) {
+                e.raw(&self.to_le_bytes());
+            }
+            fn get(d: &mut Dec) -> Result<Self, String> {
+                let bytes = d.take(std::mem::size_of::<$t>())?;
+                Ok(<$t>::from_le_bytes(bytes.try_into().expect("the type's size")))
+            }
+        }
+    )*};
 }
+
+le_codec!(u64, u32, u8);
 
 impl Codec for f64 {
     fn put(&self, e: &mut Enc) {
@@ -105,24 +113,6 @@ impl Codec for f64 {
     }
     fn get(d: &mut Dec) -> Result<Self, String> {
         Ok(f64::from_bits(u64::get(d)?))
-    }
-}
-
-impl Codec for u32 {
-    fn put(&self, e: &mut Enc) {
-        e.raw(&self.to_le_bytes());
-    }
-    fn get(d: &mut Dec) -> Result<Self, String> {
-        Ok(u32::from_le_bytes(d.take(4)?.try_into().expect("4 bytes")))
-    }
-}
-
-impl Codec for u8 {
-    fn put(&self, e: &mut Enc) {
-        e.raw(&[*self]);
-    }
-    fn get(d: &mut Dec) -> Result<Self, String> {
-        Ok(d.take(1)?[0])
     }
 }
 

@@ -136,12 +136,19 @@ pub enum SolverError {
     },
 }
 
+/// A plate's bound for a message: "0.01 m", or "none" where the scene has no such plate.
+fn plate_bound(z_m: &Option<f64>) -> String {
+    z_m.map_or_else(|| "none".into(), |z| format!("{z} m"))
+}
+
 /// Why a packing does not fit its scene (checked while the network is built).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PackingError {
     /// Every particle lies in a plate.
     #[error(
-        "no sample particles: all {particles} particles lie in the plates (bottom z < {bottom_below_m:?}, top z > {top_above_m:?})"
+        "no sample particles: all {particles} particles lie in the plates (bottom plate z < {}, top plate z > {}); lower plates.bottom.height_m, raise plates.top.height_m or use a taller packing",
+        plate_bound(bottom_below_m),
+        plate_bound(top_above_m)
     )]
     NoSample {
         /// Particles in the packing.

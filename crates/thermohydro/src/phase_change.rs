@@ -40,19 +40,25 @@ pub fn relaxation_factor(k_ph: f64, dt: f64) -> f64 {
     }
 }
 
+/// The closure of a dry element (W = 0): θ_l' = 0, T' = e'/C_dry, dT'/de' = 1/C_dry, with
+/// C_dry = ρ_d c_s [J/(m³·K)].
+fn dry_closure(m: &Material, e: f64) -> Closure {
+    let c = m.c_dry;
+    Closure {
+        theta_l: 0.0,
+        t: e / c,
+        dt_de: 1.0 / c,
+        iterations: 0,
+    }
+}
+
 /// Solves the end-of-step water state and temperature of one element from its enthalpy density
 /// `e` [J/m³], liquid-equivalent water `w` [-], liquid content at the start of the step
 /// `theta_old` [-] and relaxation factor `f` (see the module doc for the formula).
 /// `guess` is a starting value for θ_l' (for example last step's θ_l').
 pub fn equilibrate(m: &Material, e: f64, w: f64, theta_old: f64, f: f64, guess: f64) -> Closure {
     if w <= 0.0 {
-        let c = m.c_dry;
-        return Closure {
-            theta_l: 0.0,
-            t: e / c,
-            dt_de: 1.0 / c,
-            iterations: 0,
-        };
+        return dry_closure(m, e);
     }
     let dc = m.c_liq - m.c_ice_eq;
     let c_w = m.c_dry + m.c_ice_eq * w;
@@ -153,15 +159,16 @@ pub fn equilibrate_coupled(
         };
     }
     if w <= 0.0 {
-        let c = m.c_dry;
+        // Water added to a dry element is liquid (∂θ_l/∂W = 1) and leaves T = e/C_dry alone.
+        let d = dry_closure(m, e);
         return CoupledClosure {
-            theta_l: 0.0,
-            t: e / c,
-            dt_de: 1.0 / c,
+            theta_l: d.theta_l,
+            t: d.t,
+            dt_de: d.dt_de,
             dt_dw: 0.0,
             dth_de: 0.0,
             dth_dw: 1.0,
-            iterations: 0,
+            iterations: d.iterations,
         };
     }
     let c_w = m.c_dry + m.c_ice_eq * w;

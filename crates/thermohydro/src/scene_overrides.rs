@@ -347,37 +347,18 @@ mod tests {
     #[test]
     fn bad_overrides_name_the_key() {
         let p = Path::new("s.toml");
-        let (f, m) = field_of(Scene::from_toml_str_with_overrides(
-            BASE,
-            p,
-            &[ov("heat.conductivty=1.0")],
-        ));
+        let error_of = |o: &str| field_of(Scene::from_toml_str_with_overrides(BASE, p, &[ov(o)]));
+        let (f, m) = error_of("heat.conductivty=1.0");
         assert_eq!(f, "heat.conductivty");
         assert!(m.contains("unknown field") && m.contains("--set"), "{m}");
-        let (f, m) = field_of(Scene::from_toml_str_with_overrides(
-            BASE,
-            p,
-            &[ov("nosuch.key=1.0")],
-        ));
+        let (f, m) = error_of("nosuch.key=1.0");
         assert_eq!(f, "nosuch.key", "{m}");
-        let (f, m) = field_of(Scene::from_toml_str_with_overrides(
-            BASE,
-            p,
-            &[ov("heat.conductivity=fast")],
-        ));
+        let (f, m) = error_of("heat.conductivity=fast");
         assert_eq!(f, "heat.conductivity", "{m}");
-        let (f, m) = field_of(Scene::from_toml_str_with_overrides(
-            BASE,
-            p,
-            &[ov("heat.conductivity=-1.0")],
-        ));
+        let (f, m) = error_of("heat.conductivity=-1.0");
         assert_eq!(f, "heat.conductivity");
         assert!(m.contains("is -1") && m.contains("must be"), "{m}");
-        let (f, _) = field_of(Scene::from_toml_str_with_overrides(
-            BASE,
-            p,
-            &[ov("heat.conductivity.x=1")],
-        ));
+        let (f, _) = error_of("heat.conductivity.x=1");
         assert_eq!(f, "heat.conductivity.x");
     }
 }

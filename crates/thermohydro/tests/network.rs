@@ -226,8 +226,15 @@ fn packing_misfits_are_typed_errors() {
     let mut params = NetworkParams::from_scene(&heat_scene());
     params.bottom_below_m = Some(1.0);
     match Network::build(&packing, &params) {
-        Err(SolverError::Packing(PackingError::NoSample { particles, .. })) => {
-            assert_eq!(particles, 27)
+        Err(SolverError::Packing(e @ PackingError::NoSample { particles, .. })) => {
+            assert_eq!(particles, 27);
+            // the plates' bounds in metres, "none" for the absent top plate, and what to change
+            let m = e.to_string();
+            assert!(
+                m.contains("bottom plate z < 1 m") && m.contains("top plate z > none"),
+                "{m}"
+            );
+            assert!(m.contains("plates.bottom.height_m") && !m.contains("Some("), "{m}");
         }
         other => panic!("expected NoSample, got {other:?}"),
     }

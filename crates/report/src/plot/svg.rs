@@ -178,6 +178,17 @@ pub(super) fn svg_sized(chart_in: &Chart, w: f64, h: f64) -> String {
     s
 }
 
+/// The SVG attributes `x="…" y="…" width="…" height="…"` of the box `r` [px].
+fn rect_attrs(r: &Rect) -> String {
+    format!(
+        "x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\"",
+        f(r.x0),
+        f(r.y0),
+        f(r.x1 - r.x0),
+        f(r.y1 - r.y0)
+    )
+}
+
 /// Grid, frame, ticks, tick labels and axis labels.
 fn svg_axes(s: &mut String, chart: &Chart, l: &Layout) {
     let p = l.plot;
@@ -198,11 +209,8 @@ fn svg_axes(s: &mut String, chart: &Chart, l: &Layout) {
     // Frame and ticks.
     let _ = writeln!(
         s,
-        "<rect class=\"frame\" x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"none\" stroke=\"#000000\" stroke-width=\"1\"/>",
-        f(p.x0),
-        f(p.y0),
-        f(p.x1 - p.x0),
-        f(p.y1 - p.y0)
+        "<rect class=\"frame\" {} fill=\"none\" stroke=\"#000000\" stroke-width=\"1\"/>",
+        rect_attrs(&p)
     );
     let _ = write!(
         s,
@@ -271,6 +279,17 @@ fn svg_axes(s: &mut String, chart: &Chart, l: &Layout) {
     }
 }
 
+/// The colour of a reference line that names none.
+const REF_LINE_GREY: Color = Color(0x66, 0x66, 0x66);
+
+/// A dashed reference line of colour `c` along the SVG path data `d`.
+fn dashed_path(s: &mut String, d: &str, c: &str) {
+    let _ = write!(
+        s,
+        "<path d=\"{d}\" stroke=\"{c}\" stroke-width=\"1.2\" stroke-dasharray=\"6 4\" fill=\"none\"/>"
+    );
+}
+
 /// The horizontal and vertical reference lines (clipped to the plot area); their labels go to
 /// `notes`, drawn above the data.
 fn svg_ref_lines(s: &mut String, notes: &mut String, chart: &Chart, l: &Layout) {
@@ -280,14 +299,8 @@ fn svg_ref_lines(s: &mut String, notes: &mut String, chart: &Chart, l: &Layout) 
     for line in &chart.hlines {
         if l.y.ok(line.value) {
             let y = l.y.px(line.value);
-            let c = line.color.unwrap_or(Color(0x66, 0x66, 0x66)).hex();
-            let _ = write!(
-                s,
-                "<path d=\"M{} {}H{}\" stroke=\"{c}\" stroke-width=\"1.2\" stroke-dasharray=\"6 4\" fill=\"none\"/>",
-                f(p.x0),
-                f(y),
-                f(p.x1)
-            );
+            let c = line.color.unwrap_or(REF_LINE_GREY).hex();
+            dashed_path(s, &format!("M{} {}H{}", f(p.x0), f(y), f(p.x1)), &c);
             if !line.label.is_empty() {
                 let _ = write!(
                     notes,
@@ -307,14 +320,8 @@ fn svg_ref_lines(s: &mut String, notes: &mut String, chart: &Chart, l: &Layout) 
     for line in &chart.vlines {
         if l.x.ok(line.value) {
             let x = l.x.px(line.value);
-            let c = line.color.unwrap_or(Color(0x66, 0x66, 0x66)).hex();
-            let _ = write!(
-                s,
-                "<path d=\"M{} {}V{}\" stroke=\"{c}\" stroke-width=\"1.2\" stroke-dasharray=\"6 4\" fill=\"none\"/>",
-                f(x),
-                f(p.y0),
-                f(p.y1)
-            );
+            let c = line.color.unwrap_or(REF_LINE_GREY).hex();
+            dashed_path(s, &format!("M{} {}V{}", f(x), f(p.y0), f(p.y1)), &c);
             if !line.label.is_empty() {
                 // Beside the line: the glyphs lie left of the baseline, a subscript or descender
                 // reaches ≈ 3 px right of it, so 7 px keep the text off the dashes.
@@ -448,11 +455,8 @@ fn svg_markers(s: &mut String, notes: &mut String, chart: &Chart, l: &Layout) {
 fn svg_legend(s: &mut String, chart: &Chart, r: Rect, entries: &[usize], styles: &[Resolved]) {
     let _ = write!(
         s,
-        "<g class=\"legend\" font-size=\"{LEGEND_SIZE}\"><rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"#ffffff\" fill-opacity=\"0.9\" stroke=\"#999999\" stroke-width=\"0.8\"/>",
-        f(r.x0),
-        f(r.y0),
-        f(r.x1 - r.x0),
-        f(r.y1 - r.y0)
+        "<g class=\"legend\" font-size=\"{LEGEND_SIZE}\"><rect {} fill=\"#ffffff\" fill-opacity=\"0.9\" stroke=\"#999999\" stroke-width=\"0.8\"/>",
+        rect_attrs(&r)
     );
     for (row, &k) in entries.iter().enumerate() {
         let st = &styles[k];

@@ -112,10 +112,7 @@ impl PackingStats {
         values: Vec<f64>,
     ) {
         let d = Distribution::new(name, unit, values);
-        match self.distributions.iter_mut().find(|x| x.name == d.name) {
-            Some(slot) => *slot = d,
-            None => self.distributions.push(d),
-        }
+        replace_or_push(&mut self.distributions, d, |x| &x.name);
     }
 
     /// Adds a scalar (for example `("effective_conductivity", "W/(m K)", k)`); a scalar of the
@@ -126,10 +123,7 @@ impl PackingStats {
             unit: unit.into(),
             value,
         };
-        match self.extra_scalars.iter_mut().find(|x| x.name == s.name) {
-            Some(slot) => *slot = s,
-            None => self.extra_scalars.push(s),
-        }
+        replace_or_push(&mut self.extra_scalars, s, |x| &x.name);
     }
 
     /// Adds a vertical profile, one value per slab of [`Self::network_profile`] (for example
@@ -145,10 +139,7 @@ impl PackingStats {
             unit: unit.into(),
             values,
         };
-        match self.extra_profiles.iter_mut().find(|x| x.name == p.name) {
-            Some(slot) => *slot = p,
-            None => self.extra_profiles.push(p),
-        }
+        replace_or_push(&mut self.extra_profiles, p, |x| &x.name);
     }
 
     /// Every vertical network profile as `(name, unit, values per slab)`: `normal_force_mean`
@@ -478,4 +469,12 @@ fn base_distributions(
         distributions.push(Distribution::new("normal_force", "N", forces));
     }
     distributions
+}
+
+/// Puts `item` in the place of the entry of `list` with the same name (`name_of`), or appends it.
+fn replace_or_push<T>(list: &mut Vec<T>, item: T, name_of: impl Fn(&T) -> &String) {
+    match list.iter_mut().find(|x| name_of(x) == name_of(&item)) {
+        Some(slot) => *slot = item,
+        None => list.push(item),
+    }
 }

@@ -408,12 +408,7 @@ mod tests {
     /// (JᵀJ)⁻¹ of the analytic Jacobian.
     #[test]
     fn lm_recovers_an_exponential_and_respects_bounds() {
-        let ts: Vec<f64> = (0..12).map(|k| 0.3 * k as f64).collect();
-        let model = |u: &[f64]| -> Vec<f64> {
-            ts.iter()
-                .map(|&t| (u[0] * (-u[1] * t).exp() - 2.0 * (-0.7 * t).exp()) / 0.01)
-                .collect()
-        };
+        let model = crate::calibration::exponential_residuals;
         let mut calls = 0;
         let mut eval = |pts: &[(Vec<f64>, EvalKind)]| {
             calls += pts.len();

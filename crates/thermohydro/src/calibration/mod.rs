@@ -157,3 +157,14 @@ pub fn standard_errors(problem: &Problem, out: &LmOutcome) -> Option<(Vec<f64>, 
         .collect();
     Some((se, lm::correlation(c)))
 }
+
+/// The fit both optimisers' tests solve (lm.rs, nm.rs): exponential decay, the residuals
+/// r_k = (a e^{−b t_k} − 2 e^{−0.7 t_k}) / 0.01 at t_k = 0.3 k, k = 0…11, for u = (a, b); zero at
+/// (a, b) = (2, 0.7).
+#[cfg(test)]
+fn exponential_residuals(u: &[f64]) -> Vec<f64> {
+    (0..12)
+        .map(|k| 0.3 * k as f64)
+        .map(|t| (u[0] * (-u[1] * t).exp() - 2.0 * (-0.7 * t).exp()) / 0.01)
+        .collect()
+}

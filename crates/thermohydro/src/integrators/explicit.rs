@@ -79,7 +79,6 @@ impl Stepper {
         s: &mut State,
         dt: f64,
     ) -> Result<(), SolverError> {
-        let t_end = s.time_s + dt;
         let mut remaining = dt;
         let mut nsub = 0u64;
         let mut first = true;
@@ -146,7 +145,6 @@ impl Stepper {
                 break;
             }
         }
-        s.time_s = t_end;
         self.stats.substeps += nsub;
         self.stats.max_substeps_per_step = self.stats.max_substeps_per_step.max(nsub);
         Ok(())

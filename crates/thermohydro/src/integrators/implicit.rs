@@ -64,8 +64,8 @@ impl Stepper {
         model: &Model,
         s: &mut State,
         dt: f64,
+        t_end: f64,
     ) -> Result<(), SolverError> {
-        let t_end = s.time_s + dt;
         let mut remaining = dt;
         let mut h = dt;
         let mut halvings = 0u32;
@@ -116,7 +116,6 @@ impl Stepper {
                 }
             }
         }
-        s.time_s = t_end;
         Ok(())
     }
 
@@ -311,20 +310,14 @@ impl Stepper {
         let m = &model.mat;
         let n = net.n;
         let ws = &mut self.ws;
-        let hist = &self.hist;
+        let e_n = &ws.save.as_ref().expect("the step's start state is saved").e;
         if k.bdf {
             // e* = a1 e^n − a2 e^{n−1} (+ advected heat, already added to s.e)
-            let sv = ws.save.as_ref().expect("the step's start state is saved");
-            for i in 0..n {
-                s.e[i] += k.a2 * (sv.e[i] - hist.e[i]);
-            }
+            add_last_change(&mut s.e, k.a2, e_n, &self.hist.e);
         }
         ws.e_star.copy_from_slice(&s.e);
         if k.predict != 0.0 {
-            let sv = ws.save.as_ref().expect("the step's start state is saved");
-            for i in 0..n {
-                s.e[i] += k.predict * (sv.e[i] - hist.e[i]);
-            }
+            add_last_change(&mut s.e, k.predict, e_n, &self.hist.e);
         }
         self.stats.closure_iterations += close_all(model, s, ws, f);
         let kfr_on = model.kfr_ratio.is_some();
@@ -516,5 +509,14 @@ fn apply_water_correction(model: &Model, ws: &mut Workspace, theta0: &[f64]) {
             let hi = m.theta_s.max(theta0[i]);
             ws.theta_it[i] = (ws.theta_it[i] + d).clamp(THETA_L_ITERATE_FLOOR, hi);
         }
+    }
+}
+
+/// y_i ← y_i + c (y_i^n − y_i^{n−1}) for every element: the start state's change over the
+/// previous step, `now` = y^n (the saved start state), `before` = y^{n−1} (the history), scaled
+/// by BDF2's a2 (the extrapolated start) or by the predictor factor ω − a2 (Newton's start).
+fn add_last_change(y: &mut [f64], c: f64, now: &[f64], before: &[f64]) {
+    for ((y, a), b) in y.iter_mut().zip(now).zip(before) {
+        *y += c * (a - b);
     }
 }

@@ -462,13 +462,18 @@ impl Stepper {
     /// strict mode; implicit: one step, halved on failure).
     pub fn advance(&mut self, model: &Model, s: &mut State, dt: f64) -> Result<(), SolverError> {
         self.stats.steps += 1;
+        let t_end = s.time_s + dt;
         match self.scheme {
-            Scheme::Explicit => self.advance_explicit(model, s, dt),
-            Scheme::Implicit => self.advance_implicit(model, s, dt),
+            Scheme::Explicit => self.advance_explicit(model, s, dt)?,
+            Scheme::Implicit => self.advance_implicit(model, s, dt, t_end)?,
             Scheme::Adaptive => {
                 let a = self.adaptive.as_mut().expect("adaptive stepper");
-                a.advance(model, s, dt, &mut self.stats)
+                a.advance(model, s, dt, &mut self.stats)?
             }
         }
+        // Every scheme ends the step at t_end itself, not at the sum of its sub-steps (which
+        // differs from it by round-off).
+        s.time_s = t_end;
+        Ok(())
     }
 }

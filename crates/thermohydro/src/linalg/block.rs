@@ -28,7 +28,8 @@
 //! the operator's rows, run on two threads when rayon has them; the arithmetic is the same
 //! on one thread, so the result does not depend on the thread count.
 
-use super::amg::{Amg, Bsr2};
+use super::amg::Amg;
+use super::bsr2::Bsr2;
 use super::gmres::Operator;
 use super::team::{self, SharedMut, halves};
 

@@ -325,6 +325,7 @@ pub fn cg_in_place(
 
 pub mod amg;
 pub mod block;
+pub mod bsr2;
 pub mod gmres;
 pub mod team;
 

@@ -4,6 +4,7 @@
 
 use super::Fit;
 use crate::args::CalibrateArgs;
+use crate::markdown::table_head;
 use frostdem_thermohydro::RunResult;
 use frostdem_thermohydro::calibration::{ObservationFile, Quantity};
 use std::fmt::Write as _;
@@ -66,11 +67,14 @@ pub fn markdown(
             .join(", ")
     )
     .ok();
-    writeln!(
-        s,
-        "| key | start | fitted | standard error | bounds | scale |\n|---|---|---|---|---|---|"
-    )
-    .ok();
+    s.push_str(&table_head(&[
+        "key",
+        "start",
+        "fitted",
+        "standard error",
+        "bounds",
+        "scale",
+    ]));
     for (k, q) in p.params.iter().enumerate() {
         let e = se.map_or("—".into(), |(v, _)| format!("{:.3e}", v[k]));
         writeln!(
@@ -112,7 +116,16 @@ pub fn markdown(
         "## Every observation: model at the start values and fitted\n"
     )
     .ok();
-    writeln!(s, "| id | test | source | observed ± σ | start | fitted | (fitted − observed)/σ | fitted on |\n|---|---|---|---|---|---|---|---|").ok();
+    s.push_str(&table_head(&[
+        "id",
+        "test",
+        "source",
+        "observed ± σ",
+        "start",
+        "fitted",
+        "(fitted − observed)/σ",
+        "fitted on",
+    ]));
     for ob in &file.observations {
         let run = |runs: &[(String, RunResult)]| {
             runs.iter()
@@ -155,7 +168,19 @@ fn table4(
         "\n## Table 4: maximum total water content and its height\n"
     )
     .ok();
-    writeln!(*s, "| test | cold end [°C] | paper max [%] | start max [%] | fitted max [%] | fitted − paper [%] | paper height [m] | start height [m] | fitted height [m] | fitted − paper [m] | fitted 1 cm slice [m] |\n|---|---|---|---|---|---|---|---|---|---|---|").ok();
+    s.push_str(&table_head(&[
+        "test",
+        "cold end [°C]",
+        "paper max [%]",
+        "start max [%]",
+        "fitted max [%]",
+        "fitted − paper [%]",
+        "paper height [m]",
+        "start height [m]",
+        "fitted height [m]",
+        "fitted − paper [m]",
+        "fitted 1 cm slice [m]",
+    ]));
     let mut tests: Vec<&String> = vec![&a.on];
     tests.extend(a.predict.iter());
     for t in tests {

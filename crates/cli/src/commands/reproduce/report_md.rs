@@ -13,6 +13,7 @@ use super::paper::{
     fmt_opt, last_front, max_change_after,
 };
 use crate::figures::{minus, num};
+use crate::markdown::table_head;
 use frostdem_thermohydro::Scheme;
 use frostdem_thermohydro::scene::{ImplicitMethod, TimeParams};
 use std::fmt::Write as _;
@@ -205,11 +206,18 @@ fn table4(md: &mut String, tests: &[Test]) {
         md,
         "## Table 4: maximum total water content and its height\n"
     );
-    let _ = writeln!(
-        md,
-        "| cold end [°C] | paper max [%] | FrostDEM max [%] | difference [%-points] | time error [%-points] | paper height [m] | FrostDEM height [m] | FrostDEM z [m] | difference [m] | time error [m] |"
-    );
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|");
+    md.push_str(&table_head(&[
+        "cold end [°C]",
+        "paper max [%]",
+        "FrostDEM max [%]",
+        "difference [%-points]",
+        "time error [%-points]",
+        "paper height [m]",
+        "FrostDEM height [m]",
+        "FrostDEM z [m]",
+        "difference [m]",
+        "time error [m]",
+    ]));
     let (mut dw, mut dh) = (Vec::new(), Vec::new());
     for t in tests {
         let (r, err) = (t.result, &t.err);
@@ -244,11 +252,15 @@ fn table4(md: &mut String, tests: &[Test]) {
 /// The front at the end of the run.
 fn front_table(md: &mut String, tests: &[Test]) {
     let _ = writeln!(md, "\n## Freezing front at the end of the run\n");
-    let _ = writeln!(
-        md,
-        "| cold end [°C] | paper [m] | steady linear profile [m] | FrostDEM height [m] | FrostDEM z [m] | FrostDEM − paper [m] | time error [m] |"
-    );
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|");
+    md.push_str(&table_head(&[
+        "cold end [°C]",
+        "paper [m]",
+        "steady linear profile [m]",
+        "FrostDEM height [m]",
+        "FrostDEM z [m]",
+        "FrostDEM − paper [m]",
+        "time error [m]",
+    ]));
     for t in tests {
         let ours = last_front(t.result);
         let _ = writeln!(
@@ -304,8 +316,12 @@ fn section_5_1(md: &mut String, tests: &[Test]) {
     };
     let (r, err) = (t.result, &t.err);
     let _ = writeln!(md, "\n## §5.1 at −7 °C\n");
-    let _ = writeln!(md, "| statement | paper | FrostDEM | time error |");
-    let _ = writeln!(md, "|---|---|---|---|");
+    md.push_str(&table_head(&[
+        "statement",
+        "paper",
+        "FrostDEM",
+        "time error",
+    ]));
     let idx = r
         .sensor_heights_m
         .iter()
@@ -357,11 +373,14 @@ fn section_5_1(md: &mut String, tests: &[Test]) {
 /// Balances and cost per test.
 fn balances(md: &mut String, tests: &[Test]) {
     let _ = writeln!(md, "\n## Balances and cost\n");
-    let _ = writeln!(
-        md,
-        "| cold end [°C] | energy residual (rel.) | water residual (rel.) | wall time [s] | integrator steps | files |"
-    );
-    let _ = writeln!(md, "|---|---|---|---|---|---|");
+    md.push_str(&table_head(&[
+        "cold end [°C]",
+        "energy residual (rel.)",
+        "water residual (rel.)",
+        "wall time [s]",
+        "integrator steps",
+        "files",
+    ]));
     for t in tests {
         let r = t.result;
         let _ = writeln!(
