@@ -344,6 +344,18 @@ impl Tmpfs {
     }
 }
 
+impl Tmpfs {
+    /// Remounts the file system at `kib` KiB (room made, the files kept).
+    fn resize(&self, kib: u32) {
+        let ok = std::process::Command::new("mount")
+            .args(["-o", &format!("remount,size={kib}k")])
+            .arg(&self.dir)
+            .status()
+            .is_ok_and(|s| s.success());
+        assert!(ok, "remount of {} at {kib} KiB failed", self.dir.display());
+    }
+}
+
 impl Drop for Tmpfs {
     fn drop(&mut self) {
         let ok = std::process::Command::new("umount")
@@ -472,5 +484,53 @@ fn a_full_disk_leaves_no_run_a_complete_one_or_one_marked_unfinished() {
             phases.contains(p),
             "no size filled the disk while writing {p}: {phases:?}"
         );
+    }
+}
+
+/// A sweep on a full disk, while it plans its runs (16 KiB: the runs' scenes) or while a run
+/// writes its series (96 KiB), exits 2 with one line naming the file and "No space left", and
+/// leaves no temporary file; run again once there is room, the same command completes every
+/// run (`results.csv` with all 9 rows `ok`), resuming from what the failed one left.
+#[test]
+fn a_sweep_on_a_full_disk_exits_2_and_completes_when_run_again() {
+    let env = Env::new();
+    let sweep = support::fixture("sweep-tiny.toml");
+    let sweep = sweep.to_str().unwrap();
+    for kib in [16, 96] {
+        let name = format!("fs{kib}");
+        let fs = match Tmpfs::mount(&env.path(&name), kib) {
+            Ok(fs) => fs,
+            Err(why) => {
+                assert!(
+                    std::env::var("FROSTDEM_REQUIRE_TMPFS").as_deref() != Ok("1"),
+                    "FROSTDEM_REQUIRE_TMPFS=1 but {why}"
+                );
+                eprintln!("skipped: the sweep disk-full test mounts tmpfs (needs root): {why}");
+                return;
+            }
+        };
+        let out = format!("{name}/sw");
+        let args = ["-q", "sweep", sweep, "--out", &out, "--jobs", "1", "--no-plots"];
+        let o = env.run(&args);
+        let e = stderr(&o);
+        assert_eq!(code(&o), 2, "{kib} KiB: {e}");
+        assert!(e.contains("No space left") && e.contains(&format!("{name}/")), "{kib} KiB: {e}");
+        assert_eq!(e.trim().lines().count(), 1, "{kib} KiB: one line: {e}");
+        let left = tree(&env.path(&name));
+        assert!(
+            left.iter().all(|p| !p.split('/').any(|c| c.starts_with('.'))),
+            "{kib} KiB: temporary files left: {left:?}"
+        );
+        fs.resize(16 * 1024);
+        let o = env.run(&args);
+        assert_eq!(code(&o), 0, "{kib} KiB, run again: {}", stderr(&o));
+        let results = std::fs::read_to_string(env.path(&out).join("results.csv")).unwrap();
+        let status: Vec<&str> = results
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').nth(2).unwrap())
+            .collect();
+        assert_eq!(status, vec!["ok"; 9], "{kib} KiB, run again: {results}");
+        drop(fs);
     }
 }

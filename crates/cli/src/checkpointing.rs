@@ -89,7 +89,9 @@ pub enum Start {
 
 /// Makes `dir` the directory of a running run: emptied (a fresh start) or kept (a resumed
 /// one, whose checkpoint is at `checkpoint_s` [s]), with `scene.toml` (the saved scene) and the
-/// `INCOMPLETE` marker.
+/// `INCOMPLETE` marker. A fresh start that cannot write those two (a full disk) removes the
+/// directory it emptied: it leaves no run rather than a directory no reader can tell from a
+/// finished one (`freeze` and every run of a sweep alike).
 pub fn begin(
     dir: &Path,
     saved: &Scene,
@@ -104,9 +106,14 @@ pub fn begin(
         remove_stale_temp_files(dir);
     }
     let p = dir.join("scene.toml");
-    frostdem_format::write_atomic(&p, saved.to_documented_toml().as_bytes())
-        .with_context(|| format!("{}: cannot write", p.display()))?;
-    write_marker(dir, how, checkpoint_s).map_err(anyhow::Error::from)
+    let written = frostdem_format::write_atomic(&p, saved.to_documented_toml().as_bytes())
+        .with_context(|| format!("{}: cannot write", p.display()))
+        .and_then(|()| write_marker(dir, how, checkpoint_s).map_err(anyhow::Error::from));
+    if written.is_err() && start == Start::Fresh {
+        // emptied above: it held a previous run's outputs only (`clear_run_dir`)
+        let _ = std::fs::remove_dir_all(dir);
+    }
+    written
 }
 
 /// Removes the temporary files (`.NAME.PID.NANOS.tmp`, `frostdem_format::write_atomic`) that a

@@ -38,7 +38,12 @@ pub const GENERATOR_NAME: &str = "frostdem-packing";
 
 /// Version recorded as `generator.version` (the crate version plus an algorithm revision; it is
 /// part of the cache key, so bump the revision whenever the generated packings change).
-pub const GENERATOR_VERSION: &str = concat!(env!("CARGO_PKG_VERSION"), "+alg1");
+///
+/// Revisions: alg1, the five-stage deposition, rest and optional platen; alg2, the platen
+/// phase at rest by `rest_speed_m_s` (alg1: a fifth of it), so that a platen packing cached by
+/// alg1 under the same parameters is regenerated rather than reused (gravity-recipe packings
+/// are the same in both apart from this string and the hash).
+pub const GENERATOR_VERSION: &str = concat!(env!("CARGO_PKG_VERSION"), "+alg2");
 
 /// Versions of the physics crates that the generator uses (recorded in `generator.versions`).
 pub const PHYSICS_VERSIONS: [(&str, &str); 2] = [("rapier3d", "0.36.1"), ("parry3d", "0.31.1")];

@@ -300,6 +300,24 @@ fn cache_hit_miss_and_corruption() {
         CacheOutcome::Regenerated { reason } => assert!(reason.contains("seed"), "{reason}"),
         o => panic!("expected regeneration, got {o:?}"),
     }
+    // A file of the previous algorithm revision (alg1: the platen phase rested at a fifth of
+    // `rest_speed_m_s`) under this key is regenerated, the reason naming both versions.
+    let mut older = c.clone();
+    older.generator.version = "0.1.0+alg1".into();
+    older.generator.params_hash = frostdem_format::params_hash(
+        &older.generator.name,
+        &older.generator.version,
+        &older.generator.params,
+    );
+    write_packing(&path, &older).unwrap();
+    let (_, _, outcome) = cache.get_or_generate(&params, 7, &mut |_| {}).unwrap();
+    match outcome {
+        CacheOutcome::Regenerated { reason } => assert!(
+            reason.contains("0.1.0+alg1") && reason.contains(frostdem_packing::GENERATOR_VERSION),
+            "{reason}"
+        ),
+        o => panic!("expected regeneration, got {o:?}"),
+    }
     // Another seed is another key.
     assert_ne!(cache.path_for(&params, 7), cache.path_for(&params, 8));
     assert!(Cache::default_dir().is_some());

@@ -65,13 +65,7 @@ pub fn run(a: FreezeArgs, v: Verbosity) -> Result<()> {
             ),
         );
     }
-    if let Err(e) = checkpointing::begin(&a.out, &saved, Start::Fresh, None, &how) {
-        // The directory was emptied for this run (a previous run's outputs only, checked
-        // above): a run that cannot even write its scene and marker (a full disk) leaves none,
-        // rather than a directory no reader can tell from a finished one.
-        let _ = std::fs::remove_dir_all(&a.out);
-        return Err(e);
-    }
+    checkpointing::begin(&a.out, &saved, Start::Fresh, None, &how)?;
     run_into(&a.out, false, &mut sim, &scene, &identity, &how, &a, v)
 }
 
