@@ -345,6 +345,25 @@ impl Tmpfs {
 }
 
 impl Tmpfs {
+    /// [`Tmpfs::mount`], or `None` with the reason printed where mounting is not permitted (the
+    /// disk-full tests then pass as skipped), unless `FROSTDEM_REQUIRE_TMPFS=1` (`.ci/run`),
+    /// which makes it a failure.
+    fn mount_or_skip(dir: &std::path::Path, kib: u32) -> Option<Tmpfs> {
+        match Tmpfs::mount(dir, kib) {
+            Ok(fs) => Some(fs),
+            Err(why) => {
+                assert!(
+                    std::env::var("FROSTDEM_REQUIRE_TMPFS").as_deref() != Ok("1"),
+                    "FROSTDEM_REQUIRE_TMPFS=1 but {why}"
+                );
+                eprintln!(
+                    "skipped: the disk-full tests mount tmpfs file systems (needs root): {why}"
+                );
+                None
+            }
+        }
+    }
+
     /// Remounts the file system at `kib` KiB (room made, the files kept).
     fn resize(&self, kib: u32) {
         let ok = std::process::Command::new("mount")
@@ -408,18 +427,8 @@ fn a_full_disk_leaves_no_run_a_complete_one_or_one_marked_unfinished() {
         4, 8, 16, 24, 32, 48, 64, 80, 96, 112, 128, 160, 192, 256, 320, 384, 448, 2048,
     ] {
         let name = format!("fs{kib}");
-        let fs = match Tmpfs::mount(&env.path(&name), kib) {
-            Ok(fs) => fs,
-            Err(why) => {
-                assert!(
-                    std::env::var("FROSTDEM_REQUIRE_TMPFS").as_deref() != Ok("1"),
-                    "FROSTDEM_REQUIRE_TMPFS=1 but {why}"
-                );
-                eprintln!(
-                    "skipped: the disk-full test mounts tmpfs file systems (needs root): {why}"
-                );
-                return;
-            }
+        let Some(fs) = Tmpfs::mount_or_skip(&env.path(&name), kib) else {
+            return;
         };
         let out = format!("{name}/run");
         let o = env.run(&["-q", "freeze", "--scene", "s.toml", "--out", &out]);
@@ -498,27 +507,32 @@ fn a_sweep_on_a_full_disk_exits_2_and_completes_when_run_again() {
     let sweep = sweep.to_str().unwrap();
     for kib in [16, 96] {
         let name = format!("fs{kib}");
-        let fs = match Tmpfs::mount(&env.path(&name), kib) {
-            Ok(fs) => fs,
-            Err(why) => {
-                assert!(
-                    std::env::var("FROSTDEM_REQUIRE_TMPFS").as_deref() != Ok("1"),
-                    "FROSTDEM_REQUIRE_TMPFS=1 but {why}"
-                );
-                eprintln!("skipped: the sweep disk-full test mounts tmpfs (needs root): {why}");
-                return;
-            }
+        let Some(fs) = Tmpfs::mount_or_skip(&env.path(&name), kib) else {
+            return;
         };
         let out = format!("{name}/sw");
-        let args = ["-q", "sweep", sweep, "--out", &out, "--jobs", "1", "--no-plots"];
+        let args = [
+            "-q",
+            "sweep",
+            sweep,
+            "--out",
+            &out,
+            "--jobs",
+            "1",
+            "--no-plots",
+        ];
         let o = env.run(&args);
         let e = stderr(&o);
         assert_eq!(code(&o), 2, "{kib} KiB: {e}");
-        assert!(e.contains("No space left") && e.contains(&format!("{name}/")), "{kib} KiB: {e}");
+        assert!(
+            e.contains("No space left") && e.contains(&format!("{name}/")),
+            "{kib} KiB: {e}"
+        );
         assert_eq!(e.trim().lines().count(), 1, "{kib} KiB: one line: {e}");
         let left = tree(&env.path(&name));
         assert!(
-            left.iter().all(|p| !p.split('/').any(|c| c.starts_with('.'))),
+            left.iter()
+                .all(|p| !p.split('/').any(|c| c.starts_with('.'))),
             "{kib} KiB: temporary files left: {left:?}"
         );
         fs.resize(16 * 1024);

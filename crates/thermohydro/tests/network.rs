@@ -234,7 +234,10 @@ fn packing_misfits_are_typed_errors() {
                 m.contains("bottom plate z < 1 m") && m.contains("top plate z > none"),
                 "{m}"
             );
-            assert!(m.contains("plates.bottom.height_m") && !m.contains("Some("), "{m}");
+            assert!(
+                m.contains("plates.bottom.height_m") && !m.contains("Some("),
+                "{m}"
+            );
         }
         other => panic!("expected NoSample, got {other:?}"),
     }
