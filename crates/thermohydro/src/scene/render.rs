@@ -22,6 +22,20 @@ impl Scene {
         ]
     }
 
+    /// The unit of the declared scene key `dotted` (e.g. `"m/s"` for
+    /// `water.hydraulic_conductivity`, `""` for a flag or a name) as the key reference gives it;
+    /// `None` for a key outside the declared tables (`[packing]`, `[plates]`) or unknown.
+    pub fn key_unit(dotted: &str) -> Option<&'static str> {
+        let (table, name) = dotted.split_once('.')?;
+        Scene::default()
+            .tables()
+            .iter()
+            .filter(|t| t.name() == table)
+            .flat_map(|t| t.key_values())
+            .find(|(k, _)| k.name == name)
+            .map(|(k, _)| k.unit)
+    }
+
     /// Renders the fully resolved scene as TOML, every parameter commented with its unit and
     /// meaning. Parsing the result gives back an equal scene.
     pub fn to_documented_toml(&self) -> String {

@@ -128,6 +128,36 @@ fn slug(s: &str) -> String {
         .collect()
 }
 
+/// An axis label with its unit: a scene key's declared unit (`water.hydraulic_conductivity
+/// [m/s]`), else the unit its name ends in, as results.csv's columns name them
+/// (`front_end_m [m]`, `max_water_content_pct [%]`, `tf_min_h0.1m [min]`,
+/// `plates.top.temperature_c [°C]`); the bare name where neither gives one (`steps`, a seed).
+fn axis_label(name: &str) -> String {
+    let unit = frostdem_thermohydro::Scene::key_unit(name)
+        .filter(|u| !u.is_empty())
+        .or_else(|| {
+            if name.starts_with(TF_PREFIX) {
+                return Some("min");
+            }
+            let suffixes = [
+                ("_pct", "%"),
+                ("_m", "m"),
+                ("_c", "°C"),
+                ("_s", "s"),
+                ("_j", "J"),
+                ("_rel", "relative"),
+            ];
+            suffixes
+                .iter()
+                .find(|(s, _)| name.ends_with(s))
+                .map(|(_, u)| *u)
+        });
+    match unit {
+        Some(u) => format!("{name} [{u}]"),
+        None => name.to_string(),
+    }
+}
+
 /// One chart per (output, numeric parameter): the output against the parameter, one line per
 /// combination of the other parameters. Returns the number of charts written.
 fn write_plots(dir: &Path, plan: &Plan, rows: &[Row]) -> Result<usize> {
@@ -171,7 +201,7 @@ fn write_plots(dir: &Path, plan: &Plan, rows: &[Row]) -> Result<usize> {
             {
                 continue;
             }
-            let mut chart = Chart::new(format!("{o} against {p}"), p.clone(), o.clone());
+            let mut chart = Chart::new(format!("{o} against {p}"), axis_label(p), axis_label(o));
             chart.x_log = plan.log_keys.contains(p);
             for (label, mut pts) in groups {
                 pts.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -184,4 +214,32 @@ fn write_plots(dir: &Path, plan: &Plan, rows: &[Row]) -> Result<usize> {
         }
     }
     Ok(written)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::axis_label;
+
+    /// Swept keys take the unit of their declaration, outputs the one their name ends in; a
+    /// name with neither stays bare (no "[]").
+    #[test]
+    fn axis_labels_carry_the_unit() {
+        assert_eq!(
+            axis_label("water.hydraulic_conductivity"),
+            "water.hydraulic_conductivity [m/s]"
+        );
+        assert_eq!(axis_label("time.dt_s"), "time.dt_s [s]");
+        assert_eq!(
+            axis_label("plates.top.temperature_c"),
+            "plates.top.temperature_c [°C]"
+        );
+        assert_eq!(
+            axis_label("max_water_content_pct"),
+            "max_water_content_pct [%]"
+        );
+        assert_eq!(axis_label("front_end_m"), "front_end_m [m]");
+        assert_eq!(axis_label("tf_min_h0.1m"), "tf_min_h0.1m [min]");
+        assert_eq!(axis_label("steps"), "steps");
+        assert_eq!(axis_label("packing.generate.seed"), "packing.generate.seed");
+    }
 }
