@@ -9,8 +9,8 @@ Each DIR is a `frostdem freeze` output directory. Per run, one Markdown row:
 - water RMS / max [%-pt] over the fine slices of the final `water_profile.csv` (the smallest
   `slice_m`), and the RMS over the coarse (largest `slice_m`) slices;
 - the maximum of the coarse profile and its height (Table 4's number);
-- the integrator steps (explicit: its sub-steps), retries and Newton iterations from
-  `summary.json` where it has them.
+- the integrator steps (explicit: its sub-steps), retries, Newton iterations and linear
+  iterations (CG, or FGMRES for the adaptive scheme) from `summary.json` where it has them.
 Standard library only. Exit 2 naming the file if a file is missing or the runs do not match.
 """
 import csv
@@ -82,9 +82,9 @@ def main(argv):
     ref_fine, ref_coarse = profile(ref_dir)
     rows_ = rows(os.path.join(ref_dir, "water_profile.csv"))
     fine_mm, coarse_mm = (1e3 * f(r["slice_m"] for r in rows_) for f in (min, max))
-    print(f"| run | integrator steps (retries) | Newton | sensors RMS / max [K] "
+    print(f"| run | integrator steps (retries) | Newton | linear its | sensors RMS / max [K] "
           f"| water {fine_mm:g} mm RMS / max [%-pt] | water {coarse_mm:g} mm RMS [%-pt] | max water [%] |")
-    print("|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|")
     for d in [ref_dir] + runs:
         s, (fine, coarse) = sensors(d), profile(d)
         times = sorted(set(s) & set(ref_s))
@@ -98,10 +98,11 @@ def main(argv):
         cr, _ = rms_max([a[1] - b[1] for a, b in zip(coarse, ref_coarse)])
         h, w = max(coarse, key=lambda p: p[1])
         sm_ = summary(d)
-        retries, sub, newton = (find(sm_, k) for k in ("retries", "substeps", "newton_iterations"))
+        retries, sub, newton, lin = (
+            find(sm_, k) for k in ("retries", "substeps", "newton_iterations", "cg_iterations"))
         name = os.path.basename(os.path.normpath(d)) + (" (reference)" if d == ref_dir else "")
         dash = lambda v: "–" if v is None else f"{v:,}"
-        print(f"| {name} | {dash(sub)} ({dash(retries)}) | {dash(newton)} | {sr:.2g} / {sm:.2g} | "
+        print(f"| {name} | {dash(sub)} ({dash(retries)}) | {dash(newton)} | {dash(lin)} | {sr:.2g} / {sm:.2g} | "
               f"{wr:.3g} / {wm:.2g} | {cr:.3g} | {w:.3f} at {h:.3f} m |")
 
 
