@@ -14,6 +14,15 @@ fn tiny(env: &Env) {
     env.write("s.toml", &scene);
 }
 
+/// `frostdem freeze` of the tiny scene into `run/` (no plots) with `--set` of each of `sets`.
+fn freeze_tiny(env: &Env, sets: &[&str]) -> std::process::Output {
+    let mut args = vec!["freeze", "--scene", "s.toml", "--out", "run", "--no-plots"];
+    for s in sets {
+        args.extend(["--set", s]);
+    }
+    env.run(&args)
+}
+
 /// `soil.gravity = 0` passed `check`; `freeze` then failed with "θ_l = NaN" naming no field
 /// (implicit) or panicked in the phase-change closure (adaptive, exit 101).
 #[test]
@@ -24,20 +33,14 @@ fn zero_gravity_is_refused_by_check_and_freeze() {
     assert_eq!(code(&o), 2, "{}", stderr(&o));
     assert!(stderr(&o).contains("soil.gravity"), "{}", stderr(&o));
     for scheme in ["implicit", "adaptive"] {
-        let o = env.run(&[
-            "freeze",
-            "--scene",
-            "s.toml",
-            "--out",
-            "run",
-            "--no-plots",
-            "--set",
-            "soil.gravity=-0.0",
-            "--set",
-            &format!("time.scheme=\"{scheme}\""),
-            "--set",
-            "time.duration_min=5",
-        ]);
+        let o = freeze_tiny(
+            &env,
+            &[
+                "soil.gravity=-0.0",
+                &format!("time.scheme=\"{scheme}\""),
+                "time.duration_min=5",
+            ],
+        );
         assert_eq!(code(&o), 2, "{scheme}: {}", stderr(&o));
         assert!(stderr(&o).contains("soil.gravity"), "{}", stderr(&o));
         assert!(!env.path("run").exists(), "no output directory");
@@ -87,18 +90,7 @@ fn a_cylinder_wider_than_the_box_is_refused_by_stats() {
 fn a_run_without_heat_writes_no_nan() {
     let env = Env::new();
     tiny(&env);
-    let o = env.run(&[
-        "freeze",
-        "--scene",
-        "s.toml",
-        "--out",
-        "run",
-        "--no-plots",
-        "--set",
-        "processes.heat=false",
-        "--set",
-        "time.duration_min=5",
-    ]);
+    let o = freeze_tiny(&env, &["processes.heat=false", "time.duration_min=5"]);
     assert_eq!(code(&o), 0, "{}", stderr(&o));
     let text = std::fs::read_to_string(env.path("run/diagnostics.csv")).unwrap();
     let mut r = csv::ReaderBuilder::new()
@@ -166,22 +158,9 @@ fn a_failed_step_names_the_likely_field_the_element_and_the_time() {
     ];
     for (scheme, sets, field) in cases {
         let scheme_set = format!("time.scheme=\"{scheme}\"");
-        let mut args = vec![
-            "freeze",
-            "--scene",
-            "s.toml",
-            "--out",
-            "run",
-            "--no-plots",
-            "--set",
-            &scheme_set,
-            "--set",
-            "time.duration_min=10",
-        ];
-        for s in sets {
-            args.extend(["--set", s]);
-        }
-        let o = env.run(&args);
+        let mut all = vec![scheme_set.as_str(), "time.duration_min=10"];
+        all.extend(sets.iter().copied());
+        let o = freeze_tiny(&env, &all);
         let e = stderr(&o);
         assert_eq!(code(&o), 2, "{scheme} {sets:?}: {e}");
         let cause = e
@@ -220,18 +199,7 @@ fn settings_that_cannot_work_are_refused_before_the_run_and_far_ones_warned() {
         assert_eq!(e.trim().lines().count(), 1, "{e}");
         for scheme in ["implicit", "adaptive", "explicit"] {
             let scheme_set = format!("time.scheme=\"{scheme}\"");
-            let o = env.run(&[
-                "freeze",
-                "--scene",
-                "s.toml",
-                "--out",
-                "run",
-                "--no-plots",
-                "--set",
-                &set,
-                "--set",
-                &scheme_set,
-            ]);
+            let o = freeze_tiny(&env, &[&set, &scheme_set]);
             let e = stderr(&o);
             assert_eq!(code(&o), 2, "{scheme}: {e}");
             assert!(
