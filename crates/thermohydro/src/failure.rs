@@ -175,7 +175,7 @@ fn loose_setting(t: &TimeParams) -> Option<(String, String)> {
     loose_settings(t)
         .into_iter()
         .next()
-        .map(|l| (l.field.to_string(), l.why()))
+        .map(|l| (l.advice.field.to_string(), l.why()))
 }
 
 /// Rule 4: the migrating element with the largest suction, if it is nearly dry.

@@ -23,9 +23,7 @@ pub const SUCTION_THETA_FLOOR: f64 = 1e-6;
 /// the material's curve, the liquid content floored at [`SUCTION_THETA_FLOOR`].
 #[inline]
 pub fn suction(m: &Material, theta: f64) -> (f64, f64) {
-    if theta >= m.theta_s {
-        return (0.0, 0.0);
-    }
+    // (0, 0) at or above θ_s: the floor lies far below θ_s, so it cannot cross it
     fredlund_xing_suction(
         m.theta_s,
         m.fx_a,

@@ -88,9 +88,7 @@ pub const SOLVER_ADVICE: [Advice; 6] = [
 /// A setting of [`SOLVER_ADVICE`] beyond its threshold.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LooseSetting {
-    /// The dotted key.
-    pub field: &'static str,
-    /// Its entry of [`SOLVER_ADVICE`].
+    /// Its entry of [`SOLVER_ADVICE`] (the dotted key is `advice.field`).
     pub advice: &'static Advice,
     /// Its value, as written in messages.
     pub value: String,
@@ -104,7 +102,7 @@ impl LooseSetting {
     pub fn why(&self) -> String {
         format!(
             "{} = {} is far from its default {}: the solves stop before they are accurate and the iterates leave the admissible range",
-            self.field, self.value, self.default
+            self.advice.field, self.value, self.default
         )
     }
 }
@@ -137,7 +135,6 @@ pub fn loose_settings(t: &TimeParams) -> Vec<LooseSetting> {
                 Side::Below => x < a.threshold,
             };
             far.then(|| LooseSetting {
-                field: a.field,
                 advice: a,
                 value,
                 default: advice_value(&d, a.field).1,
@@ -207,7 +204,7 @@ impl Scene {
         let mut out: Vec<SceneWarning> = loose_settings(&self.time)
             .into_iter()
             .map(|l| SceneWarning {
-                field: l.field.to_string(),
+                field: l.advice.field.to_string(),
                 message: format!(
                     "is {}, far from its default {} ({} scheme: a step may fail to converge; the threshold is {})",
                     l.value,
@@ -246,12 +243,12 @@ impl Advice {
 
 /// The key reference's section on the rule and the warnings (docs/scene-keys.md).
 pub fn advice_markdown() -> String {
-    let mut o = String::from(
+    let mut o = format!(
         "\n## What `frostdem check` refuses or warns about beyond the ranges\n\n\
          - Refused (exit 2): with `processes.water_migration`, a Fredlund–Xing curve \
          (`water.fx_m`, `fx_n`, `fx_a_kpa`, `theta_s`) whose suction or slope is not finite at \
          the initial θ0: every element starts there, so the first step fails in every scheme.\n\
-         - Warned (exit 0; the run is tried): a start whose suction is at least 1e12 Pa (nearly \
+         - Warned (exit 0; the run is tried): a start whose suction is at least {DRY_SUCTION_PA:e} Pa (nearly \
          dry), and the solver settings below beyond their threshold for the scene's scheme \
          (each finishes on some scenes and fails on others; a failed step names the same \
          setting as its likely cause).\n\n\
