@@ -490,3 +490,66 @@ fn resume_two_runs_for_one_step(env: &Env, file: &str) {
         stderr(&o)
     );
 }
+
+/// SIGTERM (what Slurm sends at a time limit) in the middle of an adaptive step that cannot
+/// finish (its first linear solve asks a relative residual of 1e-300 with 4e9 iterations
+/// allowed): the step is abandoned, the checkpoint of the last completed step (the initial
+/// state) is written and the command exits 130 within seconds of the signal; the directory
+/// says how to resume.
+#[test]
+fn sigterm_abandons_an_adaptive_step_that_cannot_finish() {
+    use std::process::Stdio;
+    let env = Env::new();
+    let scene = tiny_scene();
+    let mut child = env
+        .command(&[
+            "freeze",
+            "--scene",
+            &scene,
+            "--scheme",
+            "adaptive",
+            "--set",
+            "time.linear_tol=1e-300",
+            "--set",
+            "time.linear_max_iter=4000000000",
+            "--out",
+            "r",
+            "--no-plots",
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // wait until the run has made its first record (it is then inside its first step)
+    let started = std::time::Instant::now();
+    while !std::fs::read_to_string(env.path("r/sensors.csv"))
+        .is_ok_and(|t| csv_lines(&t).len() >= 2)
+    {
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the run ended before the signal"
+        );
+        assert!(started.elapsed().as_secs() < 60, "the run did not start");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    assert!(child.try_wait().unwrap().is_none(), "the step finished");
+    let signalled = std::time::Instant::now();
+    // SAFETY: signalling our own child process.
+    unsafe {
+        libc::kill(child.id() as libc::pid_t, libc::SIGTERM);
+    }
+    let o = child.wait_with_output().unwrap();
+    let took = signalled.elapsed();
+    assert_eq!(code(&o), 130, "{}", stderr(&o));
+    // about ending, not speed: before, such a run kept running for minutes after the signal
+    assert!(took.as_secs() < 10, "exit {took:?} after SIGTERM");
+    assert!(
+        stderr(&o).contains("stopped at t = 0 min"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(env.path("r/checkpoint.bin").is_file());
+    let marker = std::fs::read_to_string(env.path("r/INCOMPLETE")).unwrap();
+    assert!(marker.contains("--resume"), "{marker}");
+}

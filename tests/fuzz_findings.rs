@@ -1,4 +1,4 @@
-//! Defects the fuzz campaign found (`crates/cli/examples/fuzz_campaign.rs`, docs/stability.md),
+//! Defects the fuzz campaign found (`crates/cli/examples/fuzz_campaign/`, docs/stability.md),
 //! each through the real binary on the tiny fixtures: exit 2 with the field named, never a
 //! panic (101) or an abort (a signal).
 
@@ -271,4 +271,41 @@ fn settings_that_cannot_work_are_refused_before_the_run_and_far_ones_warned() {
     ]);
     assert_eq!(code(&o), 0, "{}", stderr(&o));
     assert!(!stderr(&o).contains("warning"), "{}", stderr(&o));
+}
+
+/// Two in-range settings that `check` accepts with a warning: a steep retention curve (fx_n =
+/// 0.0153, suction 1e16 Pa at θ0) and a freezing curve that dries the migrating elements later
+/// (α = 0.00603). The implicit scheme refused both at once; the adaptive scheme crawled on in
+/// millisecond steps for many minutes without a progress line. Both schemes now exit 2 naming
+/// the nearly dry soil, without an output directory.
+#[test]
+fn nearly_dry_states_end_the_adaptive_scheme_as_the_implicit_one() {
+    let env = Env::new();
+    tiny(&env);
+    for set in ["water.fx_n=0.0152579", "phase_change.alpha=0.00603"] {
+        for scheme in ["implicit", "adaptive"] {
+            let t0 = std::time::Instant::now();
+            let o = freeze_tiny(
+                &env,
+                &[
+                    set,
+                    &format!("time.scheme=\"{scheme}\""),
+                    "time.duration_min=60",
+                ],
+            );
+            assert_eq!(code(&o), 2, "{set} {scheme}: {}", stderr(&o));
+            assert!(
+                stderr(&o).contains("the soil is nearly dry"),
+                "{}",
+                stderr(&o)
+            );
+            assert!(!env.path("run").exists(), "no output directory");
+            // about ending, not speed
+            assert!(
+                t0.elapsed().as_secs() < 30,
+                "{set} {scheme}: {:?}",
+                t0.elapsed()
+            );
+        }
+    }
 }

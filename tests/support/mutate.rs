@@ -1,5 +1,5 @@
 //! Mutators of scene (TOML) and packing (JSON) files, shared by the bounded mutation test
-//! (`tests/mutation.rs`) and the fuzz campaign (`crates/cli/examples/fuzz_campaign.rs`):
+//! (`tests/mutation.rs`) and the fuzz campaign (`crates/cli/examples/fuzz_campaign/`):
 //! byte flips, truncations, deleted lines or JSON elements, extreme numbers in place of the
 //! file's numbers ([`mutate`]), and field-aware edits: a known scene key set to an extreme or
 //! odd value ([`set_field`]), a JSON leaf replaced or an element deleted ([`mutate_json`]).

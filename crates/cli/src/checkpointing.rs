@@ -7,8 +7,9 @@
 //! `output.checkpoint_min` minutes of wall clock, and on Ctrl-C). The finished run's outputs
 //! then replace the directory whole (`output::write_run_with`), so the marker goes with it.
 //!
-//! Ctrl-C during such a run sets a flag ([`on_interrupt`]); the run writes a checkpoint at the
-//! end of the step it is in and the command exits with 130 saying how to resume. A second
+//! Ctrl-C (or SIGTERM) during such a run sets a flag ([`on_interrupt`]); the run abandons the
+//! adaptive step it is in (a fixed-step scheme finishes its step), writes a checkpoint of the
+//! last completed step and the command exits with 130 saying how to resume. A second
 //! Ctrl-C, or one outside such a run, stops at once.
 
 use anyhow::{Context, Result};
@@ -33,7 +34,7 @@ pub static ACTIVE_RUNS: AtomicUsize = AtomicUsize::new(0);
 /// staging directory (`output::write_run`), so no half-written run is left. Only
 /// async-signal-safe calls (atomics, `write`, `_exit`).
 pub extern "C" fn on_interrupt(_: libc::c_int) {
-    const SOFT: &[u8] = b"\nfrostdem: interrupted (Ctrl-C): writing a checkpoint at the end of the current step (Ctrl-C again stops at once, without one)\n";
+    const SOFT: &[u8] = b"\nfrostdem: interrupted (Ctrl-C): writing a checkpoint of the last completed step (Ctrl-C again stops at once, without one)\n";
     const HARD: &[u8] = b"\nfrostdem: interrupted (Ctrl-C); stopped at once (a run writes its finished outputs only once it has finished; an unfinished one keeps its last checkpoint)\n";
     if ACTIVE_RUNS.load(Ordering::SeqCst) > 0 && !INTERRUPTED.swap(true, Ordering::SeqCst) {
         // SAFETY: write(2) is async-signal-safe; SOFT is a static buffer.
@@ -229,6 +230,10 @@ impl RunObserver for DirObserver {
             Some(s) if self.last.elapsed().as_secs_f64() >= s => Control::Checkpoint,
             _ => Control::Continue,
         }
+    }
+
+    fn stop_flag(&self) -> Option<&AtomicBool> {
+        Some(&INTERRUPTED)
     }
 
     fn save_checkpoint(&mut self, image: &[u8], time_s: f64) -> Result<(), SolverError> {

@@ -237,6 +237,10 @@ impl RunObserver for BarObserver<'_> {
         }
     }
 
+    fn stop_flag(&self) -> Option<&std::sync::atomic::AtomicBool> {
+        self.inner.as_ref().and_then(|o| o.stop_flag())
+    }
+
     fn save_checkpoint(
         &mut self,
         image: &[u8],

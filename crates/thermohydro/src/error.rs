@@ -68,8 +68,8 @@ pub enum SolverError {
     },
     /// An implicit or adaptive step could not be completed even after the allowed retries.
     #[error(
-        "implicit step at t = {time_s} s did not converge after {retries} halvings (last dt {dt_s:e} s): {}{}{}",
-        adaptive_prefix(.adaptive),
+        "{}{}{}",
+        no_convergence_head(*.time_s, *.retries, *.dt_s, .adaptive, .cause),
         .cause,
         likely_suffix(.likely)
     )]
@@ -86,6 +86,16 @@ pub enum SolverError {
         cause: StepCause,
         /// The likely scene field behind it (added by `failure::explain_step_failure`).
         likely: Option<LikelyCause>,
+    },
+    /// A stop was requested (the run's stop flag, e.g. set by SIGINT or SIGTERM) while a step
+    /// was being attempted: the attempt was abandoned and the state is the last completed
+    /// step's (at `time_s`), ready to be checkpointed.
+    #[error(
+        "stopped at t = {time_s} s on request, in the middle of a step (the state is the last completed step's)"
+    )]
+    Interrupted {
+        /// Time of the last completed step [s].
+        time_s: f64,
     },
     /// A state variable left its admissible range (never silently continued).
     #[error("state out of range at t = {time_s} s: particle {particle}: {message}")]
@@ -195,6 +205,22 @@ pub enum StepCause {
     /// The adaptive scheme's step failed (Newton, linear solver, liquid content).
     #[error("{0}")]
     Adaptive(StepFailure),
+    /// The adaptive scheme spent `time.max_steps_per_record` attempted steps without reaching
+    /// the next output record: the state needs steps far below the record interval (stiff water
+    /// near dryness, a tolerance far tighter than the problem needs).
+    #[error(
+        "{attempts} attempted steps (time.max_steps_per_record) from t = {from_s} s did not reach the next record at t = {to_s} s: the mean accepted step was {mean_step_s:.3e} s, far below the record interval"
+    )]
+    TooMuchWork {
+        /// Attempted steps (accepted and failed) in this record interval.
+        attempts: u32,
+        /// Start of the record interval [s].
+        from_s: f64,
+        /// The next record's time [s].
+        to_s: f64,
+        /// Mean accepted step in the interval [s] (0 if none was accepted).
+        mean_step_s: f64,
+    },
 }
 
 /// The adaptive scheme's step-size state when it gave up.
@@ -231,14 +257,28 @@ impl std::fmt::Display for LikelyCause {
     }
 }
 
-fn adaptive_prefix(a: &Option<AdaptiveRetries>) -> String {
-    match a {
-        Some(a) => format!(
-            "adaptive step failed {} times in a row (next step {:.3e} s, smallest allowed \
-             time.dt_min_s = {:e} s): ",
+/// What [`SolverError::NoConvergence`] prints before its cause: the scheme, the time, the
+/// retries and the last step.
+fn no_convergence_head(
+    time_s: f64,
+    retries: u32,
+    dt_s: f64,
+    a: &Option<AdaptiveRetries>,
+    cause: &StepCause,
+) -> String {
+    match (a, cause) {
+        (_, StepCause::TooMuchWork { .. }) => {
+            format!("adaptive scheme stopped at t = {time_s} s: ")
+        }
+        (Some(a), _) => format!(
+            "adaptive step failed {} times in a row at t = {time_s} s (last step {dt_s:e} s, \
+             next {:.3e} s, smallest allowed time.dt_min_s = {:e} s): ",
             a.failures, a.next_dt_s, a.dt_min_s
         ),
-        None => String::new(),
+        (None, _) => format!(
+            "implicit step at t = {time_s} s did not converge after {retries} halvings \
+             (last dt {dt_s:e} s): "
+        ),
     }
 }
 

@@ -14,7 +14,11 @@
 //! 4. a nearly dry migrating element (suction ≥ [`DRY_SUCTION_PA`]): `initial.water_content_pct`
 //!    or the curve parameters;
 //! 5. otherwise the element with the stiffest water (largest dφ/dθ_l) or the first element, and
-//!    `time.dt_s` with the `[time]` solver settings.
+//!    `time.dt_s` with the `[time]` solver settings (for the adaptive scheme its tolerances and
+//!    `time.max_steps_per_record`).
+//!
+//! Rule 4 also ends an adaptive run at its first failed step from a nearly dry state
+//! ([`nearly_dry_element`]): smaller steps would only crawl on there (1e-3 s steps over hours).
 
 use crate::error::{LikelyCause, SolverError};
 use crate::model::{Model, State};
@@ -108,9 +112,14 @@ fn likely_cause(model: &Model, s: &State, time: &TimeParams) -> Option<Cause> {
         return Some(c);
     }
     let element = if water { stiffest(model, s) } else { first };
+    let field = if time.scheme == crate::scene::Scheme::Adaptive {
+        "the [time] tolerances (time.rtol, time.atol_*) or time.max_steps_per_record"
+    } else {
+        "time.dt_s or the [time] solver settings"
+    };
     Some(Cause {
         element,
-        field: "time.dt_s or the [time] solver settings".into(),
+        field: field.into(),
         why: "no non-finite value or out-of-range setting found in the state the run stopped at"
             .into(),
     })
@@ -178,14 +187,25 @@ fn loose_setting(t: &TimeParams) -> Option<(String, String)> {
         .map(|l| (l.advice.field.to_string(), l.why()))
 }
 
-/// Rule 4: the migrating element with the largest suction, if it is nearly dry.
-fn nearly_dry(model: &Model, s: &State) -> Option<Cause> {
+/// The migrating element (sample index) with the largest suction s(θ_l) [Pa], and that
+/// suction, if it is nearly dry (s ≥ [`DRY_SUCTION_PA`]); `None` otherwise or without a water
+/// state.
+pub(crate) fn nearly_dry_element(model: &Model, s: &State) -> Option<(usize, f64)> {
+    if s.theta_l.len() != model.net.n {
+        return None;
+    }
     let m = &model.mat;
     let (i, p) = (0..model.net.n)
         .filter(|&i| migrating(model, s, i))
         .map(|i| (i, suction(m, s.theta_l[i]).0))
         .fold((0, 0.0f64), |a, b| if b.1 > a.1 { b } else { a });
-    (p >= DRY_SUCTION_PA).then(|| Cause {
+    (p >= DRY_SUCTION_PA).then_some((i, p))
+}
+
+/// Rule 4: the migrating element with the largest suction, if it is nearly dry.
+fn nearly_dry(model: &Model, s: &State) -> Option<Cause> {
+    let (i, p) = nearly_dry_element(model, s)?;
+    Some(Cause {
         element: i,
         field: "initial.water_content_pct (or water.fx_*)".into(),
         why: format!(

@@ -44,9 +44,10 @@ use crate::error::{AdaptiveRetries, SolverError, StepCause};
 use crate::heat::enthalpy_density;
 use crate::linalg::amg::{Amg, AmgParams};
 use crate::linalg::block::BlockSystem;
-use crate::linalg::gmres::GmresWork;
+use crate::linalg::gmres::{GmresError, GmresWork};
 use crate::model::Model;
 use crate::model::State;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 pub use crate::error::StepFailure;
 pub use params::*;
@@ -114,6 +115,26 @@ struct Work {
     f0_e: Vec<f64>,
     f0_w: Vec<f64>,
     f0_i: Vec<f64>,
+}
+
+/// Why an attempted step produced no result.
+enum AttemptError {
+    /// It failed (it is retried smaller, or ends the run).
+    Failed(StepFailure),
+    /// The stop flag was set: the attempt was abandoned.
+    Stopped,
+}
+
+impl From<StepFailure> for AttemptError {
+    fn from(f: StepFailure) -> Self {
+        AttemptError::Failed(f)
+    }
+}
+
+/// Whether the stop flag is given and set.
+#[inline]
+fn stop_requested(stop: Option<&AtomicBool>) -> bool {
+    stop.is_some_and(|f| f.load(Ordering::Relaxed))
 }
 
 /// What an attempted step produced (held in the work arrays until accepted).
@@ -244,7 +265,30 @@ impl Adaptive {
         dt: f64,
         stats: &mut StepStats,
     ) -> Result<(), SolverError> {
+        self.advance_or_stop(model, s, dt, stats, None)
+    }
+
+    /// [`Adaptive::advance`], watching `stop`: it is read before every attempted step and every
+    /// Newton iteration, and once it is set the attempt under way is abandoned and
+    /// [`SolverError::Interrupted`] returned, with `s` at the last completed step and the
+    /// integrator's history intact (a checkpoint taken then resumes exactly where an
+    /// uninterrupted run would have gone on). Every attempt is bounded (Newton by
+    /// `max_newton`, each linear solve by its iteration limit, the balance projection's cap
+    /// and the pore-full hand-back by the element count), and so is their number: more than
+    /// `max_failures` failures in a row, a step below `dt_min`, a failed step from a state with
+    /// a nearly dry migrating element (suction ≥ [`crate::failure::DRY_SUCTION_PA`], where the
+    /// fixed-step implicit scheme also gives up), or more than `max_steps_per_call` attempts
+    /// in this call end it with [`SolverError::NoConvergence`].
+    pub fn advance_or_stop(
+        &mut self,
+        model: &Model,
+        s: &mut State,
+        dt: f64,
+        stats: &mut StepStats,
+        stop: Option<&AtomicBool>,
+    ) -> Result<(), SolverError> {
         let _team = crate::linalg::team::session();
+        let t_start = s.time_s;
         let t_end = s.time_s + dt;
         let scale = dt.max(1.0);
         if let Some(a) = self.ahead.take() {
@@ -266,10 +310,38 @@ impl Adaptive {
             self.ws.t_fixed.copy_from_slice(&s.t);
         }
         let mut failures = 0u32;
+        let (mut attempts, mut accepted_s, mut accepted) = (0u32, 0.0f64, 0u32);
         loop {
             if t_end - s.time_s <= TIME_EPS_REL * scale {
                 break;
             }
+            if stop_requested(stop) {
+                return Err(SolverError::Interrupted { time_s: s.time_s });
+            }
+            if attempts >= self.params.max_steps_per_call {
+                return Err(SolverError::NoConvergence {
+                    time_s: s.time_s,
+                    retries: attempts,
+                    dt_s: self.h_next,
+                    adaptive: Some(AdaptiveRetries {
+                        failures,
+                        next_dt_s: self.h_next,
+                        dt_min_s: self.params.dt_min,
+                    }),
+                    cause: StepCause::TooMuchWork {
+                        attempts,
+                        from_s: t_start,
+                        to_s: t_end,
+                        mean_step_s: if accepted > 0 {
+                            accepted_s / accepted as f64
+                        } else {
+                            0.0
+                        },
+                    },
+                    likely: None,
+                });
+            }
+            attempts += 1;
             let remaining = t_stop - s.time_s;
             let hp = self.h_next.min(self.params.dt_max);
             let h = if hp >= remaining * (1.0 - 1e-9) {
@@ -280,11 +352,14 @@ impl Adaptive {
                 hp
             };
             let clipped = h < hp;
-            let outcome = self.attempt(model, s, h, stats);
+            let outcome = self.attempt(model, s, h, stats, stop);
             let fail_cause;
+            let mut dry = false;
             match outcome {
                 Ok(a) if a.err <= 1.0 => {
                     self.accept(model, s, h, &a);
+                    accepted += 1;
+                    accepted_s += h;
                     stats.substeps += 1;
                     stats.min_step_s = stats.min_step_s.min(h);
                     stats.max_step_s = stats.max_step_s.max(h);
@@ -324,16 +399,22 @@ impl Adaptive {
                     self.h_next = h * fac;
                     fail_cause = StepCause::LocalError { ratio: a.err };
                 }
-                Err(f) => {
+                Err(AttemptError::Stopped) => {
+                    return Err(SolverError::Interrupted { time_s: s.time_s });
+                }
+                Err(AttemptError::Failed(f)) => {
                     self.h_next = h * FAILURE_SHRINK;
                     self.newton_limit = h * NEWTON_FAILURE_LIMIT;
                     fail_cause = StepCause::Adaptive(f);
+                    // smaller steps only crawl on from a nearly dry state (module doc of
+                    // `crate::failure`, rule 4): the run ends here as the implicit scheme's does
+                    dry = model.water && crate::failure::nearly_dry_element(model, s).is_some();
                 }
             }
             stats.retries += 1;
             self.failed_last = true;
             failures += 1;
-            if failures > self.params.max_failures || self.h_next < self.params.dt_min {
+            if dry || failures > self.params.max_failures || self.h_next < self.params.dt_min {
                 return Err(SolverError::NoConvergence {
                     time_s: s.time_s,
                     retries: failures,
@@ -396,13 +477,15 @@ impl Adaptive {
     }
 
     /// One attempted step of size h from `s` (left unchanged); the result is in the work arrays.
+    /// `stop` is read before every Newton iteration ([`AttemptError::Stopped`] once set).
     fn attempt(
         &mut self,
         model: &Model,
         s: &State,
         h: f64,
         stats: &mut StepStats,
-    ) -> Result<Attempt, StepFailure> {
+        stop: Option<&AtomicBool>,
+    ) -> Result<Attempt, AttemptError> {
         let m = &model.mat;
         if self.nprev == 0 && !self.ws.have_f0 {
             self.initial_rates(model, s, stats);
@@ -438,6 +521,9 @@ impl Adaptive {
         let mut prev_norm = f64::INFINITY;
         let mut it = 0u32;
         while !conv {
+            if stop_requested(stop) {
+                return Err(AttemptError::Stopped);
+            }
             stats.closure_iterations += close(model, ws, f);
             fluxes(model, ws);
             let rmax = ws.residual(model, k.gamma);
@@ -445,23 +531,26 @@ impl Adaptive {
                 return Err(StepFailure::Newton {
                     iterations: it,
                     norm: rmax,
-                });
+                }
+                .into());
             }
             if it >= p.max_newton {
                 return Err(StepFailure::Newton {
                     iterations: it,
                     norm,
-                });
+                }
+                .into());
             }
             it += 1;
             stats.newton_iterations += 1;
             stats.cg_solves += 1;
-            let info = match ws.solve(model, k.gamma, &p.gmres) {
+            let info = match ws.solve(model, k.gamma, &p.gmres, stop) {
                 Ok(info) => info,
+                Err(GmresError::Stopped { .. }) => return Err(AttemptError::Stopped),
                 Err(e) => {
                     // a failed solve's iterations are work done: counted too
                     stats.cg_iterations += e.iterations() as u64;
-                    return Err(e.into());
+                    return Err(StepFailure::from(e).into());
                 }
             };
             stats.cg_iterations += info.iterations as u64;
@@ -470,7 +559,8 @@ impl Adaptive {
                 return Err(StepFailure::Newton {
                     iterations: it,
                     norm,
-                });
+                }
+                .into());
             }
             conv = newton_converged(norm, prev_norm, newton_tol);
             prev_norm = norm;

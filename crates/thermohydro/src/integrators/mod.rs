@@ -461,6 +461,22 @@ impl Stepper {
     /// Advances `s` by `dt` [s] (explicit: in sub-steps below the stability limit, or an error in
     /// strict mode; implicit: one step, halved on failure).
     pub fn advance(&mut self, model: &Model, s: &mut State, dt: f64) -> Result<(), SolverError> {
+        self.advance_or_stop(model, s, dt, None)
+    }
+
+    /// [`Stepper::advance`], watching `stop`: the adaptive scheme reads it before every
+    /// attempted step and Newton iteration and, once it is set, abandons the attempt and returns
+    /// [`SolverError::Interrupted`] with `s` at its last completed step
+    /// ([`adaptive::Adaptive::advance_or_stop`]); the fixed-step schemes finish their step (a
+    /// bounded one: `time.max_substeps`, `time.max_retries`), and the caller reads the flag after
+    /// it.
+    pub fn advance_or_stop(
+        &mut self,
+        model: &Model,
+        s: &mut State,
+        dt: f64,
+        stop: Option<&std::sync::atomic::AtomicBool>,
+    ) -> Result<(), SolverError> {
         self.stats.steps += 1;
         let t_end = s.time_s + dt;
         match self.scheme {
@@ -468,7 +484,7 @@ impl Stepper {
             Scheme::Implicit => self.advance_implicit(model, s, dt, t_end)?,
             Scheme::Adaptive => {
                 let a = self.adaptive.as_mut().expect("adaptive stepper");
-                a.advance(model, s, dt, &mut self.stats)?
+                a.advance_or_stop(model, s, dt, &mut self.stats, stop)?
             }
         }
         // Every scheme ends the step at t_end itself, not at the sum of its sub-steps (which

@@ -238,6 +238,9 @@ pub struct BlockOperator<'a> {
     /// The AMG preconditioner (its fine level filled by [`BlockSystem::to_bsr`] and updated);
     /// `None`: block symmetric Gauss–Seidel.
     pub amg: Option<&'a mut Amg>,
+    /// A stop flag read before every FGMRES iteration ([`Operator::stop_requested`]); `None`:
+    /// none.
+    pub stop: Option<&'a std::sync::atomic::AtomicBool>,
 }
 
 impl BlockOperator<'_> {
@@ -273,6 +276,11 @@ impl BlockOperator<'_> {
 impl Operator for BlockOperator<'_> {
     fn len(&self) -> usize {
         2 * self.sys.plate.len()
+    }
+
+    fn stop_requested(&self) -> bool {
+        self.stop
+            .is_some_and(|f| f.load(std::sync::atomic::Ordering::Relaxed))
     }
 
     fn apply(&mut self, x: &[f64], y: &mut [f64]) {

@@ -27,6 +27,11 @@ pub trait Operator {
         self.precondition(r, z);
         self.apply(z, y);
     }
+    /// Whether the solve is to be abandoned (a stop was requested): [`gmres_in_place`] reads it
+    /// before every iteration and then returns [`GmresError::Stopped`]. Default: never.
+    fn stop_requested(&self) -> bool {
+        false
+    }
 }
 
 /// GMRES parameters.
@@ -81,15 +86,21 @@ pub enum GmresError {
         /// Iterations taken.
         iterations: usize,
     },
+    /// The operator asked for the solve to stop ([`Operator::stop_requested`]).
+    #[error("GMRES stopped on request after {iterations} iterations")]
+    Stopped {
+        /// Iterations taken.
+        iterations: usize,
+    },
 }
 
 impl GmresError {
     /// The iterations the failed solve took.
     pub fn iterations(&self) -> usize {
         match *self {
-            GmresError::NoConvergence { iterations, .. } | GmresError::Breakdown { iterations } => {
-                iterations
-            }
+            GmresError::NoConvergence { iterations, .. }
+            | GmresError::Breakdown { iterations }
+            | GmresError::Stopped { iterations } => iterations,
         }
     }
 }
@@ -295,6 +306,9 @@ pub fn gmres_in_place<A: Operator>(
         wk.g[0] = beta;
         let mut k = 0usize;
         while k < m && its < params.max_iter {
+            if op.stop_requested() {
+                return Err(GmresError::Stopped { iterations: its });
+            }
             op.precondition_apply(&wk.v[k], &mut wk.z[k], &mut wk.w);
             let hcol = &mut wk.hcol;
             let hk1 = orthogonalise(&mut wk.w, &wk.v, k, hcol);

@@ -316,6 +316,13 @@ params! {
         /// 201 against 225 steps and 11 % fewer FGMRES iterations for the same answer; 7200 s
         /// saved nothing more; docs/solver.md "Adaptive").
         dt_max_s: f64 = 3600.0, unit "s", range Gt(0.0), toml "adaptive: largest step";
+        /// Adaptive: attempted steps (accepted and failed) allowed between two output records
+        /// (or snapshots) before the run stops with an error naming the mean step: a state
+        /// that needs steps far below the record interval (stiff water near dryness) ends
+        /// instead of crawling on. The most any case of the stability matrix takes
+        /// (tests/stability.rs, 4-minute records) is 369.
+        max_steps_per_record: u32 = 2000, range AtLeastOne,
+            toml "adaptive: attempted steps per record before an error";
         /// Adaptive: relative residual tolerance of the FGMRES solve of each Newton correction
         /// (an inexact Newton correction: 1e-2 against 1e-3 took 21 % less time on the paper
         /// scene and moved its water profile by 3e-3 %-points).

@@ -172,20 +172,27 @@ impl Simulation {
                 target = target.min(snaps[lp.next_snap]);
             }
             let h = dt.min(target - t);
-            self.stepper
-                .advance(&self.model, &mut self.state, h)
-                .map_err(|e| {
-                    crate::failure::explain_step_failure(
+            let stepped =
+                self.stepper
+                    .advance_or_stop(&self.model, &mut self.state, h, obs.stop_flag());
+            let control = match stepped {
+                // abandoned in the middle of a step: the state is the last completed step's
+                Err(SolverError::Interrupted { .. }) => Control::Stop,
+                Err(e) => {
+                    return Err(crate::failure::explain_step_failure(
                         &self.model,
                         &self.state,
                         &self.stepper.params,
                         e,
-                    )
-                })?;
-            if (self.state.time_s - target).abs() < SNAP_TO_TARGET_REL * end.max(1.0) {
-                self.state.time_s = target;
-            }
-            let control = obs.after_step(self.state.time_s);
+                    ));
+                }
+                Ok(()) => {
+                    if (self.state.time_s - target).abs() < SNAP_TO_TARGET_REL * end.max(1.0) {
+                        self.state.time_s = target;
+                    }
+                    obs.after_step(self.state.time_s)
+                }
+            };
             if control != Control::Continue {
                 let before = lp.wall_s;
                 lp.wall_s += start.elapsed().as_secs_f64();

@@ -42,6 +42,12 @@ pub trait RunObserver {
     fn after_step(&mut self, _time_s: f64) -> Control {
         Control::Continue
     }
+    /// A flag that, once set, stops the run as [`Control::Stop`] does, but also in the middle
+    /// of an adaptive step (the attempt under way is abandoned and the checkpoint holds the
+    /// last completed step; a signal handler may set it). `None` (the default): no such flag.
+    fn stop_flag(&self) -> Option<&std::sync::atomic::AtomicBool> {
+        None
+    }
     /// Stores a checkpoint's whole file image (write it atomically). An error stops the run.
     fn save_checkpoint(&mut self, _image: &[u8], _time_s: f64) -> Result<(), SolverError> {
         Ok(())

@@ -9,6 +9,7 @@ use crate::linalg::block::{BlockOperator, Graph};
 use crate::linalg::gmres::{GmresError, GmresInfo, GmresParams, gmres_in_place};
 use crate::linalg::team::{SharedMut, halves};
 use crate::model::{Model, State};
+use std::sync::atomic::AtomicBool;
 
 impl Work {
     /// Error weights at the start of the step: w_T = atol_T + rtol |T| [K] and
@@ -70,12 +71,14 @@ impl Work {
 
     /// Completes the block Newton matrix at the iterate (row scales, the elements' local maps
     /// Ã from the closure derivatives and the zones; the conductances and flows came with the
-    /// fluxes) and solves it for the scaled correction `dx` by FGMRES.
+    /// fluxes) and solves it for the scaled correction `dx` by FGMRES, which reads `stop`
+    /// before every iteration ([`GmresError::Stopped`] once it is set).
     pub(super) fn solve(
         &mut self,
         model: &Model,
         gamma: f64,
         params: &GmresParams,
+        stop: Option<&AtomicBool>,
     ) -> Result<GmresInfo, GmresError> {
         let net = &model.net;
         let n = net.n;
@@ -152,6 +155,7 @@ impl Work {
             sys: &mut self.sys,
             graph,
             amg: self.amg.as_mut(),
+            stop,
         };
         gmres_in_place(&mut op, &self.rhs, &mut self.dx, params, &mut self.gw)
     }

@@ -27,6 +27,9 @@ pub struct AdaptiveParams {
     pub newton_frac: f64,
     /// Consecutive failed attempts (Newton, linear solver, error test) before the run stops.
     pub max_failures: u32,
+    /// Attempted steps (accepted and failed) allowed in one call of [`Adaptive::advance`]
+    /// (one record interval) before the run stops with [`crate::error::StepCause::TooMuchWork`].
+    pub max_steps_per_call: u32,
     /// Linear solver parameters.
     pub gmres: GmresParams,
     /// Whether FGMRES is preconditioned by the aggregation AMG (else block SGS).
@@ -49,6 +52,7 @@ impl AdaptiveParams {
             max_newton: t.max_newton.min(ADAPTIVE_MAX_NEWTON),
             newton_frac: NEWTON_FRACTION,
             max_failures: t.max_retries.max(1) * 2,
+            max_steps_per_call: t.max_steps_per_record,
             gmres: GmresParams {
                 tol: t.linear_tol,
                 restart: GMRES_RESTART,

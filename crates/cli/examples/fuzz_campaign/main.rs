@@ -1,4 +1,4 @@
-//! The fuzz campaign of issue 11, kept as a rerunnable tool (docs/stability.md gives the
+//! The fuzz campaign, kept as a rerunnable tool (docs/stability.md gives the
 //! command and the counts of the last run):
 //!
 //! ```sh
@@ -6,7 +6,7 @@
 //! nice -n 19 target/release/examples/fuzz_campaign --scenes 100000 --packings 100000 --freeze 1000 --seed 1
 //! ```
 //!
-//! Three parts, on the tiny fixtures (`fixtures/scenes/accuracy-tiny*.toml`, `sweep-tiny.toml`,
+//! Four parts, on the tiny fixtures (`fixtures/scenes/accuracy-tiny*.toml`, `sweep-tiny.toml`,
 //! `neumann-chain.toml`, `fixtures/tiny-column.json`), with the mutators of
 //! `tests/support/mutate.rs` (shared with `tests/mutation.rs`):
 //!
@@ -23,6 +23,10 @@
 //!    20 s): the run is shortened with `--set` to 5 steps of the scene's `dt_s` (adaptive: 20 min)
 //!    unless shorter already; exit 0 must leave only finite numbers in every CSV of the output
 //!    directory and no `null` in summary.json; every 10th run also draws its plots.
+//! 4. **In-range scenes through a whole `freeze`** (`--scaled N`, default 0; `scaled.rs`): the
+//!    tiny accuracy scene over 60 min in each scheme in turn with one to four numeric keys
+//!    scaled by 10^±3; an accepted one must end by itself within `--scaled-timeout-s`
+//!    (default 60 s) with exit 0 and finite outputs or exit 2.
 //!
 //! An in-process input that takes longer than the timeout stops the campaign with the input
 //! saved (it cannot be cancelled). Every input is a pure function of (seed, part, index), so
@@ -30,8 +34,9 @@
 //! `--out` (default `target/fuzz-campaign`), the counts printed as a Markdown table.
 //! Exit code: 0 if no panic, hang, NaN with exit 0 or verdict mismatch was found, else 1.
 
-#[path = "../../../tests/support/mutate.rs"]
+#[path = "../../../../tests/support/mutate.rs"]
 mod mutate;
+mod scaled;
 
 use frostdem_format::PackingFile;
 use frostdem_testkit::repo;
@@ -57,12 +62,15 @@ struct Opts {
     timeout_s: u64,
     bin: PathBuf,
     only: Option<(String, usize)>,
+    scaled: usize,
+    scaled_timeout_s: u64,
 }
 
 fn usage() -> ! {
     eprintln!(
         "usage: fuzz_campaign [--scenes N] [--packings N] [--freeze N] [--seed S] [--out DIR] \
-         [--binary-every K] [--timeout-s S] [--bin PATH] [--only scene:K|packing:K|freeze:K]"
+         [--binary-every K] [--timeout-s S] [--bin PATH] [--only scene:K|packing:K|freeze:K] \
+         [--scaled N] [--scaled-timeout-s S]"
     );
     std::process::exit(2)
 }
@@ -85,6 +93,8 @@ fn parse_opts() -> Opts {
         timeout_s: 20,
         bin: default_bin,
         only: None,
+        scaled: 0,
+        scaled_timeout_s: 60,
     };
     let args: Vec<String> = std::env::args().skip(1).collect();
     let mut i = 0;
@@ -100,6 +110,8 @@ fn parse_opts() -> Opts {
             "--timeout-s" => o.timeout_s = n(),
             "--out" => o.out = PathBuf::from(&v),
             "--bin" => o.bin = PathBuf::from(&v),
+            "--scaled" => o.scaled = n() as usize,
+            "--scaled-timeout-s" => o.scaled_timeout_s = n(),
             "--only" => {
                 let (part, k) = v.split_once(':').unwrap_or_else(|| usage());
                 o.only = Some((part.to_string(), k.parse().unwrap_or_else(|_| usage())));
@@ -730,6 +742,17 @@ fn main() {
             );
         }
     }
+    // 4. In-range scaled scenes through the binary.
+    let scaled_bound = Duration::from_secs(o.scaled_timeout_s);
+    let scaled = scaled::run(
+        &o.bin,
+        &work,
+        &o.out,
+        &cached,
+        o.scaled,
+        o.seed,
+        scaled_bound,
+    );
     let total_s = started.elapsed().as_secs_f64();
 
     // The report.
@@ -834,6 +857,9 @@ fn main() {
         println!("FAILURE: {p}");
     }
     failed |= !fr.panics.is_empty() || !freeze_hangs.is_empty() || !fr.nan_exit0.is_empty();
+    if o.scaled > 0 {
+        failed |= scaled::report(&scaled, scaled_bound);
+    }
     if fr.inputs < o.freeze {
         println!(
             "FAILURE: only {} of {} freeze runs (too few accepted scenes)",
