@@ -1,5 +1,5 @@
 //! Near saturation (issue 11): every scheme that hands overfilled water back
-//! (`integrators/saturation.rs`) ends with θ_l ≤ θ_s to round-off, both balances closed.
+//! (`water/pore_full.rs`) ends with θ_l ≤ θ_s to round-off, both balances closed.
 //!
 //! The scene is the stability matrix's base (tests/stability.rs `base`): the tiny fixture, a
 //! +1 °C plate below 5 mm and a −7 °C plate above 25 mm, 2 h from +10 °C, records every 10 min.

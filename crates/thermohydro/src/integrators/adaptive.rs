@@ -375,7 +375,7 @@ impl Adaptive {
             ws.th.copy_from_slice(&s.theta_l);
             for i in 0..n {
                 ws.i_hat[i] = self.ice[i];
-                ws.full[i] = s.theta_l[i] + m.ice(s.w[i], s.theta_l[i]) >= m.porosity;
+                ws.full[i] = crate::water::pore_full(m, s.theta_l[i], m.ice(s.w[i], s.theta_l[i]));
             }
         }
         // f = 1: the closure at the state itself (θ_old = W − I)

@@ -1,11 +1,11 @@
 //! The explicit scheme (forward Euler, the paper's): sub-steps below the stability limits,
 //! or a refusal naming the limit in strict mode (formulas in the parent module's doc).
 
-use super::saturation::return_overfill;
 use super::*;
+use crate::water::{Conduction, apply_cuts, free_room, pair_flux, return_overfill};
 
 /// Explicit stability limits (heat, water) [s] with the element that sets each (sample index).
-/// Water limits need `water_prep`, `water_heads` and [`water_pass`] done for this state.
+/// Water limits need the step's migration (`Migration::zones`, `heads`, `pass`) for this state.
 fn explicit_limits(model: &Model, s: &State, ws: &Workspace) -> ((f64, usize), (f64, usize)) {
     let m = &model.mat;
     let net = &model.net;
@@ -45,8 +45,8 @@ fn explicit_limits(model: &Model, s: &State, ws: &Workspace) -> ((f64, usize), (
     let mut water = (f64::INFINITY, 0usize);
     if model.water {
         for i in 0..net.n {
-            let d = ws.dphi[i] * ws.csum[i];
-            if ws.active[i] && d > 0.0 {
+            let d = ws.mig.dphi[i] * ws.mig.c_sum[i];
+            if ws.mig.active[i] && d > 0.0 {
                 let lim = net.volume[i] / d;
                 if lim < water.0 {
                     water = (lim, i);
@@ -62,13 +62,16 @@ fn explicit_limits(model: &Model, s: &State, ws: &Workspace) -> ((f64, usize), (
 /// room: θ_l ≤ max(θ_s, θ_l) and θ_l + θ_i ≤ φ (migration changes θ_l and W alike, not θ_i).
 /// A pore-full element (its inflow is closed) has no limit.
 fn explicit_excess(model: &Model, s: &State, ws: &Workspace, h: f64, i: usize, back: f64) -> f64 {
-    if ws.full[i] {
+    if ws.mig.full[i] {
         return f64::NEG_INFINITY;
     }
-    let m = &model.mat;
     let th = s.theta_l[i];
-    let pores = th + m.ice(s.w[i], th);
-    let room = model.net.volume[i] * (m.theta_s.max(th) - th).min(m.porosity - pores).max(0.0);
+    let room = free_room(
+        &model.mat,
+        model.net.volume[i],
+        th,
+        model.mat.ice(s.w[i], th),
+    );
     h * ws.rate_w[i] + back - room
 }
 
@@ -91,10 +94,17 @@ impl Stepper {
             // conductances of the same pass, then the sub-step.
             ws.rate_e.iter_mut().for_each(|x| *x = 0.0);
             if model.water {
-                let nfull = water_prep(model, s, ws);
+                let (m, net) = (&model.mat, &model.net);
+                let nfull = ws.mig.zones(m, &s.t, &s.w, &s.theta_l);
                 self.stats.max_pore_full = self.stats.max_pore_full.max(nfull);
-                water_heads(model, &s.theta_l, ws);
-                water_pass(model, &s.t, ws, model.heat, model.heat);
+                ws.mig.heads(m, &net.center, &s.theta_l, par_block(net.n));
+                let conduct = model.heat.then(|| Conduction {
+                    h: &net.h,
+                    kfr: model.kfr_ratio.map(|_| &ws.kfr[..]),
+                });
+                let advect = model.heat.then_some(m.c_liq);
+                let (rw, re) = (&mut ws.rate_w, &mut ws.rate_e);
+                ws.mig.pass(net, m.k_sat, &s.t, advect, conduct, rw, re);
             } else if model.heat {
                 let kfr = model.kfr_ratio.map(|_| &ws.kfr[..]);
                 let net = &model.net;
@@ -183,15 +193,16 @@ impl Stepper {
             }
         }
         if model.water {
-            // the inflow that would overfill an element goes back upstream (saturation.rs),
-            // from the state before the update
+            // the inflow that would overfill an element goes back upstream
+            // (`water::pore_full`), from the state before the update
+            let phi = &ws.mig.phi;
             let cuts = return_overfill(
                 &net.row_ptr,
                 &net.col,
-                &ws.phi,
+                phi,
                 |i, k| {
                     let j = net.col[k] as usize;
-                    h * ws.cw[net.csr_pair[k] as usize] * (ws.phi[j] - ws.phi[i])
+                    pair_flux(h * ws.mig.c[net.csr_pair[k] as usize], phi[i], phi[j])
                 },
                 |i, back| explicit_excess(model, s, ws, h, i, back),
             );
@@ -200,19 +211,10 @@ impl Stepper {
                 s.w[i] += dw;
                 s.theta_l[i] += dw;
             }
-            for c in &cuts {
-                let (vf, vt) = (net.volume[c.from], net.volume[c.to]);
-                s.w[c.from] -= c.volume_m3 / vf;
-                s.theta_l[c.from] -= c.volume_m3 / vf;
-                s.w[c.to] += c.volume_m3 / vt;
-                s.theta_l[c.to] += c.volume_m3 / vt;
-                if model.heat {
-                    // the heat the cut water carried (upwind: the sender's temperature)
-                    let a = model.mat.c_liq * s.t[c.to] * c.volume_m3;
-                    s.e[c.from] -= a / vf;
-                    s.e[c.to] += a / vt;
-                }
-            }
+            // the cut water with the heat it carried (upwind: the sender's temperature)
+            let heat = model.heat.then_some((model.mat.c_liq, &s.t[..]));
+            let th = Some(&mut s.theta_l[..]);
+            apply_cuts(&cuts, &net.volume, &mut s.w, th, heat, &mut s.e);
             for i in 0..net.n {
                 if !(s.theta_l[i] > 0.0) {
                     return Err(SolverError::OutOfRange {

@@ -212,7 +212,7 @@ impl Stepper {
         let n = net.n;
         let ws = &mut self.ws;
         let hist = &self.hist;
-        let nfull = water_prep(model, s, ws);
+        let nfull = ws.mig.zones(m, &s.t, &s.w, &s.theta_l);
         self.stats.max_pore_full = self.stats.max_pore_full.max(nfull);
         ws.theta_it.copy_from_slice(&s.theta_l);
         if k.predict != 0.0 {
@@ -228,23 +228,22 @@ impl Stepper {
         for _ in 0..k.max_newton {
             self.stats.newton_iterations += 1;
             self.stats.newton_water += 1;
-            let th = std::mem::take(&mut ws.theta_it);
-            water_heads(model, &th, ws);
-            ws.theta_it = th;
+            ws.mig.heads(m, &net.center, &ws.theta_it, par_block(n));
             // residual R_i = V_i (θ_i − θ_i^n) − h Σ C (φ_j − φ_i)
-            water_pass(model, &s.t, ws, false, false);
+            let (rw, re) = (&mut ws.rate_w, &mut ws.rate_e);
+            ws.mig.pass(net, m.k_sat, &s.t, None, None, rw, re);
             let mut rmax = 0.0f64;
             for i in 0..n {
                 let r = net.volume[i] * (ws.theta_it[i] - s.theta_l[i]) - k.hb * ws.rate_w[i];
                 ws.resid[i] = r;
-                let free = ws.active[i] && ws.csum[i] > 0.0;
+                let free = ws.mig.active[i] && ws.mig.c_sum[i] > 0.0;
                 ws.free[i] = free;
                 if free {
                     // The residual cannot be computed more exactly than the round-off of
                     // its flux terms, h Σ_j C_ij (φ_j − φ_i) with heads |φ| up to 1e8 m in a
                     // dry soil: measure it against tol plus that floor (64 ε h Σ C |φ_i| / V_i;
                     // the conservative update below keeps the water balance exact anyway).
-                    let floor = 64.0 * f64::EPSILON * k.hb * ws.csum[i] * ws.phi[i].abs();
+                    let floor = 64.0 * f64::EPSILON * k.hb * ws.mig.c_sum[i] * ws.mig.phi[i].abs();
                     rmax = rmax.max((r.abs() - floor).max(0.0) / net.volume[i]);
                 }
             }
@@ -258,15 +257,15 @@ impl Stepper {
             }
             for i in 0..n {
                 ws.diag[i] = if ws.free[i] {
-                    net.volume[i] / ws.dphi[i].max(DPHI_FLOOR_M)
+                    net.volume[i] / ws.mig.dphi[i].max(DPHI_FLOOR_M)
                 } else {
                     0.0
                 };
                 ws.rhs[i] = if ws.free[i] { -ws.resid[i] } else { 0.0 };
                 ws.dx[i] = 0.0;
             }
-            for p in 0..ws.cw.len() {
-                ws.coef[p] = k.hb * ws.cw[p];
+            for p in 0..ws.mig.c.len() {
+                ws.coef[p] = k.hb * ws.mig.c[p];
             }
             scatter_pairs(&ws.coef, &net.csr_pair, &mut ws.coef_csr);
             let its = solve_newton_correction(ws, &net.row_ptr, &net.col, &k.cgp, "water")?;
@@ -283,7 +282,9 @@ impl Stepper {
         }
         // Conservative update with the final heads (computed in the last iteration).
         ws.rate_w.iter_mut().for_each(|x| *x = 0.0);
-        water_flux_rates(model, &s.t, ws, model.heat);
+        let advect = model.heat.then_some(m.c_liq);
+        ws.mig
+            .add_fluxes(net, &s.t, advect, &mut ws.rate_w, &mut ws.rate_e);
         for i in 0..n {
             let dw = k.hb * ws.rate_w[i] / net.volume[i];
             add_liquid(s, i, dw, "water step", net.particle[i])?;
@@ -468,7 +469,7 @@ fn add_liquid(
 /// θ_l ≤ θ_s as a constraint of the implicit water Newton (an active set, only ever growing
 /// within the step): an element whose iterate is held at θ_s while its inflow still exceeds
 /// what it can store (residual below −tol V) becomes pore-full now, as the lagged rule of
-/// `water_prep` would flag it at the next step, and its inflow closes. Without this, Newton
+/// `Migration::zones` would flag it at the next step, and its inflow closes. Without this, Newton
 /// stalls at a fixed residual: an unfrozen element 8e-9 below θ_s at the start of a step
 /// (w0 = 38.5 %, θ0 = 0.991 θ_s) failed every halving. It binds only where the run could not
 /// converge before, so converging runs are unchanged. Returns whether an element closed.
@@ -477,11 +478,11 @@ fn close_full_inflows(model: &Model, ws: &mut Workspace, tol: f64) -> bool {
     let mut closed = false;
     for i in 0..net.n {
         if ws.free[i]
-            && !ws.full[i]
+            && !ws.mig.full[i]
             && ws.theta_it[i] >= m.theta_s
             && ws.resid[i] < -tol * net.volume[i]
         {
-            ws.full[i] = true;
+            ws.mig.full[i] = true;
             closed = true;
         }
     }
@@ -495,7 +496,7 @@ fn close_full_inflows(model: &Model, ws: &mut Workspace, tol: f64) -> bool {
 /// rises super-exponentially as θ_l falls, so an undamped linearised step overshoots by orders
 /// of magnitude there (it failed at t = 0 for θ0 = 0.02 even at dt/2¹²); near θ0 ≈ 0.26 the cap
 /// never binds. Only θ_l ≤ θ_s bounds the iterate. The pore-full rule is applied as it is in the
-/// explicit scheme, lagged: `water_prep` flags elements full at the start of the step and their
+/// explicit scheme, lagged: `Migration::zones` flags elements full at the start of the step and their
 /// inflow conductances are zero. Clamping the iterate to the free pore space as well
 /// contradicts that flag for an element just short of full (its inflow stays open but its
 /// content cannot rise), and Newton then stalls at a fixed residual (seen at T = T_s).
@@ -503,7 +504,7 @@ fn apply_water_correction(model: &Model, ws: &mut Workspace, theta0: &[f64]) {
     let m = &model.mat;
     for i in 0..model.net.n {
         if ws.free[i] {
-            let d = ws.dx[i] / ws.dphi[i].max(DPHI_FLOOR_M);
+            let d = ws.dx[i] / ws.mig.dphi[i].max(DPHI_FLOOR_M);
             let cap = 0.5 * ws.theta_it[i];
             let d = d.clamp(-cap, cap);
             let hi = m.theta_s.max(theta0[i]);

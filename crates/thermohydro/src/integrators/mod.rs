@@ -33,7 +33,6 @@ mod checkpoint;
 mod explicit;
 mod implicit;
 mod plate_heat;
-pub(crate) mod saturation;
 
 use crate::boundary::{add_plate_flows, plate_diag};
 use crate::error::SolverError;
@@ -42,7 +41,7 @@ use crate::linalg::{CgParams, CgWork, LaplacianSystem, cg_in_place, scatter_pair
 use crate::model::{Model, State};
 use crate::phase_change::{equilibrate, relaxation_factor};
 use crate::scene::{Scheme, TimeParams};
-use crate::water::{half_impedance, head};
+use crate::water::Migration;
 
 /// Counters of a run.
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
@@ -90,13 +89,9 @@ pub struct Workspace {
     rate_w: Vec<f64>,
     /// Implicit heat Newton: conductive and plate heat flow into each element [W].
     rate_heat: Vec<f64>,
-    active: Vec<bool>,
-    half_imp: Vec<f64>,
-    full: Vec<bool>,
-    phi: Vec<f64>,
-    dphi: Vec<f64>,
-    cw: Vec<f64>,
-    csum: Vec<f64>,
+    /// Water migration of the step: zones, half-conductances, pore-full flags, heads and the
+    /// pair conductances (`crate::water::Migration`).
+    mig: Migration,
     kfr: Vec<f64>,
     fk: Vec<f64>,
     sum_h: Vec<f64>,
@@ -139,13 +134,7 @@ impl Workspace {
             rate_e: vec![0.0; n],
             rate_w: vec![0.0; n],
             rate_heat: vec![0.0; n],
-            active: vec![false; n],
-            half_imp: vec![1.0; n],
-            full: vec![false; n],
-            phi: vec![0.0; n],
-            dphi: vec![0.0; n],
-            cw: vec![0.0; np],
-            csum: vec![0.0; n],
+            mig: Migration::new(n, np),
             kfr: if model.kfr_ratio.is_some() {
                 vec![1.0; np]
             } else {
@@ -175,132 +164,19 @@ impl Workspace {
     }
 }
 
-/// Per-element water prerequisites at the start of a step: migrating zone (T ≥ T_s), half
-/// impedances, pore-full flags; returns the number of pore-full elements.
-fn water_prep(model: &Model, s: &State, ws: &mut Workspace) -> u64 {
-    let m = &model.mat;
-    let mut nfull = 0;
-    for i in 0..model.net.n {
-        let ice = m.ice(s.w[i], s.theta_l[i]);
-        ws.active[i] = s.t[i] >= m.t_seg;
-        // 0 for an element that does not migrate, so that C_p = K_s half_i half_j G_p vanishes
-        // for every pair with such an end
-        ws.half_imp[i] = if !ws.active[i] {
-            0.0
-        } else if ice > 0.0 {
-            half_impedance(m, ice)
-        } else {
-            1.0
-        };
-        ws.full[i] = s.theta_l[i] + ice >= m.porosity;
-        nfull += ws.full[i] as u64;
-    }
-    nfull
-}
-
-/// Heads φ_i and φ'_i of the migrating elements at liquid contents `theta` (element-parallel
-/// in blocks of [`PAR_ELEMS`]: the suction costs two powers and an exponential per element).
-fn water_heads(model: &Model, theta: &[f64], ws: &mut Workspace) {
-    use rayon::prelude::*;
-    let m = &model.mat;
-    let c = &model.net.center;
-    let act = &ws.active;
-    let body = |start: usize, phi: &mut [f64], dphi: &mut [f64]| {
-        for k in 0..phi.len() {
-            let i = start + k;
-            if act[i] {
-                let (p, dp) = head(m, theta[i], c[i][2]);
-                phi[k] = p;
-                dphi[k] = dp;
-            }
-        }
-    };
-    if par_enabled(model.net.n) {
-        ws.phi
-            .par_chunks_mut(PAR_ELEMS)
-            .zip(ws.dphi.par_chunks_mut(PAR_ELEMS))
-            .enumerate()
-            .for_each(|(b, (p, d))| body(b * PAR_ELEMS, p, d));
-    } else {
-        body(0, &mut ws.phi, &mut ws.dphi);
-    }
-}
-
 /// Elements per parallel block of the per-element loops (water heads, phase-change closure).
 pub const PAR_ELEMS: usize = 2048;
+
+/// The parallel block size of the per-element loops for `n` elements (`None`: serial).
+#[inline]
+fn par_block(n: usize) -> Option<usize> {
+    par_enabled(n).then_some(PAR_ELEMS)
+}
 
 /// Whether element loops run in parallel: more than two blocks and more than one rayon thread.
 #[inline]
 fn par_enabled(n: usize) -> bool {
     n > 2 * PAR_ELEMS && rayon::current_num_threads() > 1
-}
-
-/// One pass over the pairs: water conductances C_p = K_s I_p G_p [m²/s] (0 unless both ends
-/// migrate; 0 if the flow would enter a pore-full element) into `cw` with their per-element sums
-/// `csum`, and the water fluxes Q_p = C_p (φ_j − φ_i) [m³/s] (positive into i) into `rate_w`
-/// (which this zeroes first). With `advect`, the advected sensible heat ρ_w c_w T_up Q
-/// (T_up = upwind temperature) and with `conduct` the conduction h_p (T_j − T_i) are added to
-/// `rate_e` [W] in the same pass (the caller zeroes `rate_e`). Needs [`water_prep`] and
-/// [`water_heads`] for this state.
-fn water_pass(model: &Model, t: &[f64], ws: &mut Workspace, advect: bool, conduct: bool) {
-    let net = &model.net;
-    let ks = model.mat.k_sat;
-    let cl = model.mat.c_liq;
-    ws.csum.iter_mut().for_each(|x| *x = 0.0);
-    ws.rate_w.iter_mut().for_each(|x| *x = 0.0);
-    let kfr = model.kfr_ratio.is_some();
-    for p in 0..net.g.len() {
-        let (i, j) = (net.pair_i[p] as usize, net.pair_j[p] as usize);
-        let (phi_i, phi_j) = (ws.phi[i], ws.phi[j]);
-        let into_i = phi_j > phi_i;
-        let blocked = if into_i { ws.full[i] } else { ws.full[j] };
-        let c = if blocked {
-            0.0
-        } else {
-            ks * ws.half_imp[i] * ws.half_imp[j] * net.g[p]
-        };
-        ws.cw[p] = c;
-        ws.csum[i] += c;
-        ws.csum[j] += c;
-        let q = c * (phi_j - phi_i);
-        ws.rate_w[i] += q;
-        ws.rate_w[j] -= q;
-        if advect || conduct {
-            let mut a = 0.0;
-            if advect {
-                a = cl * if into_i { t[j] } else { t[i] } * q;
-            }
-            if conduct {
-                let h = if kfr { net.h[p] * ws.kfr[p] } else { net.h[p] };
-                a += h * (t[j] - t[i]);
-            }
-            ws.rate_e[i] += a;
-            ws.rate_e[j] -= a;
-        }
-    }
-}
-
-/// Adds the water fluxes Q_ij = C_p (φ_j − φ_i) to `rate_w` [m³/s] and, if heat runs, their
-/// advected sensible heat ρ_w c_w T_up Q to `rate_e` [W] (T_up = upwind temperature).
-fn water_flux_rates(model: &Model, t: &[f64], ws: &mut Workspace, heat: bool) {
-    let net = &model.net;
-    let cl = model.mat.c_liq;
-    for p in 0..net.g.len() {
-        let c = ws.cw[p];
-        if c == 0.0 {
-            continue;
-        }
-        let (i, j) = (net.pair_i[p] as usize, net.pair_j[p] as usize);
-        let q = c * (ws.phi[j] - ws.phi[i]);
-        ws.rate_w[i] += q;
-        ws.rate_w[j] -= q;
-        if heat {
-            let tup = if q > 0.0 { t[j] } else { t[i] };
-            let a = cl * tup * q;
-            ws.rate_e[i] += a;
-            ws.rate_e[j] -= a;
-        }
-    }
 }
 
 /// Frozen-conductivity element factors `fk` (for the plate conductances) and pair factors `kfr`

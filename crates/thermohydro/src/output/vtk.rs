@@ -5,6 +5,7 @@ use super::io_err;
 use crate::error::SolverError;
 use crate::network::Role;
 use crate::simulation::{RunResult, Simulation, Snapshot};
+use crate::water;
 use frostdem_format::write_atomic_with;
 use std::io::Write;
 use std::path::Path;
@@ -308,9 +309,9 @@ fn write_vtp(w: &mut dyn Write, snap: &Snapshot, sim: &Simulation) -> std::io::R
 /// pair of the network (plate contacts are not lines), with cell arrays
 /// `conductance_w_per_k` (h_ij as used), `contact_radius_m` (a_ij = h_ij/(f k_s)),
 /// `heat_flux_w` = h_ij (T_i − T_j) (positive from the line's first point to its second), and
-/// with a water state `water_flux_m3_s` = K_s I_ij G_ij (φ_i − φ_j) (MODEL §6, positive from
-/// the first point to the second; 0 where either end is colder than T_s; the pore-full cut of
-/// the integrator is not applied).
+/// with a water state `water_flux_m3_s` = K_s I_ij G_ij (φ_i − φ_j) (MODEL §6 through
+/// `crate::water`'s pair conductance and flux; positive from the first point to the second; 0
+/// where either end is colder than T_s; the pore-full block of the integrators is not applied).
 fn write_network_vtp(w: &mut dyn Write, snap: &Snapshot, sim: &Simulation) -> std::io::Result<()> {
     let net = &sim.model.net;
     let m = &sim.model.mat;
@@ -335,14 +336,16 @@ fn write_network_vtp(w: &mut dyn Write, snap: &Snapshot, sim: &Simulation) -> st
         let q: Vec<f64> = (0..np)
             .map(|p| {
                 let (i, j) = (net.pair_i[p] as usize, net.pair_j[p] as usize);
-                if t[i] < m.t_seg || t[j] < m.t_seg {
+                if !water::migrates(m, t[i]) || !water::migrates(m, t[j]) {
                     return 0.0;
                 }
-                let (hi, _) = crate::water::head(m, snap.theta_l[i], net.height(i));
-                let (hj, _) = crate::water::head(m, snap.theta_l[j], net.height(j));
-                let imp = crate::water::half_impedance(m, snap.theta_i[i])
-                    * crate::water::half_impedance(m, snap.theta_i[j]);
-                m.k_sat * imp * net.g[p] * (hi - hj)
+                let (hi, _) = water::head(m, snap.theta_l[i], net.height(i));
+                let (hj, _) = water::head(m, snap.theta_l[j], net.height(j));
+                let hh = water::half_conductance(m, 1.0, snap.theta_i[i])
+                    * water::half_conductance(m, 1.0, snap.theta_i[j]);
+                let c = water::conductance_of_product(m.k_sat, hh, net.g[p]);
+                // positive from i to j: the flux into j
+                water::pair_flux(c, hj, hi)
             })
             .collect();
         cell.push(("water_flux_m3_s", VtkArray::scalars(q)));

@@ -113,7 +113,7 @@ impl Adaptive {
                     extrap(ice_n[i], i1, i2)
                 };
                 ws.th[i] = (ws.w_p[i] - ws.i_p[i]).clamp(0.0, ws.w_p[i].max(0.0));
-                ws.full[i] = s.theta_l[i] + m.ice(s.w[i], s.theta_l[i]) >= m.porosity;
+                ws.full[i] = crate::water::pore_full(m, s.theta_l[i], m.ice(s.w[i], s.theta_l[i]));
             }
         }
         ws.e_it.copy_from_slice(&ws.e_p);

@@ -6,11 +6,13 @@
 use super::{ACTIVITY_MAX_FLIPS, Work};
 use crate::heat::{conduction_rows, frozen_factor, heat_capacity};
 use crate::integrators::PAR_ELEMS;
-use crate::integrators::saturation::return_overfill;
 use crate::linalg::team::{self, SharedMut, for_blocks};
 use crate::model::Model;
 use crate::phase_change::{CoupledClosure, equilibrate_coupled};
-use crate::water::{activity, half_impedance, head, migration_rows};
+use crate::water::{
+    activity, apply_cuts, half_conductance, head, migration_rows, pair_conductance, pair_flux,
+    return_overfill,
+};
 
 /// `body(start, a, b, …)` on every block of [`PAR_ELEMS`] elements of `0..n`, where `start` is
 /// the block's first element and `a, b, …` are the block's parts of the slices given as
@@ -150,7 +152,7 @@ fn cap_water_projection(model: &Model, ws: &mut Work) -> bool {
     }
 }
 
-/// The pore-full block at the end of the step ([`return_overfill`]): water that the step put
+/// The pore-full block at the end of the step (`water::return_overfill`): water that the step put
 /// into an element beyond its room (its migration over γ, with the fluxes of the final iterate,
 /// or the BDF2 history term a2 (W_n − W_{n−1}) of an element that was filling) goes back to its
 /// upstream neighbours, in proportion to the flow each pair carries into it or would carry
@@ -164,26 +166,19 @@ fn hand_back_overfill(model: &Model, ws: &mut Work, gamma: f64) {
     let k_s = model.mat.k_sat;
     let share = |i: usize, k: usize| {
         let j = net.col[k] as usize;
-        gamma
-            * k_s
-            * ws.half[i]
-            * ws.half[j]
-            * net.g[net.csr_pair[k] as usize]
-            * (ws.phi[j] - ws.phi[i])
+        let c = pair_conductance(
+            gamma * k_s,
+            ws.half[i],
+            ws.half[j],
+            net.g[net.csr_pair[k] as usize],
+        );
+        pair_flux(c, ws.phi[i], ws.phi[j])
     };
     let cuts = return_overfill(&net.row_ptr, &net.col, &ws.phi, share, |i, back| {
         adaptive_excess(model, ws, gamma, i, back)
     });
-    for c in &cuts {
-        let (vf, vt) = (net.volume[c.from], net.volume[c.to]);
-        ws.w_it[c.from] -= c.volume_m3 / vf;
-        ws.w_it[c.to] += c.volume_m3 / vt;
-        if model.heat {
-            let a = model.mat.c_liq * ws.t[c.to] * c.volume_m3;
-            ws.e_it[c.from] -= a / vf;
-            ws.e_it[c.to] += a / vt;
-        }
-    }
+    let heat = model.heat.then_some((model.mat.c_liq, &ws.t[..]));
+    apply_cuts(&cuts, &net.volume, &mut ws.w_it, None, heat, &mut ws.e_it);
 }
 
 /// The volume [m³] by which element i, at the projected iterate plus `back` [m³] handed back
@@ -398,11 +393,7 @@ fn zones_and_heads(model: &Model, ws: &mut Work) {
             }
             if a > 0.0 {
                 let ice = m.ice(w[i], th[i]);
-                half[k] = if ice > 0.0 {
-                    a * half_impedance(m, ice)
-                } else {
-                    a
-                };
+                half[k] = half_conductance(m, a, ice);
                 dlt[k] = da / a;
                 dli[k] = if ice > 0.0 { dimp } else { 0.0 };
                 let (pv, dp) = head(m, th[i], c[i][2]);

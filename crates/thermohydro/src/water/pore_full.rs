@@ -1,34 +1,77 @@
-//! The pore-full block at the end of a step: water that a step's migration would put into an
-//! element beyond its free pore space is handed back to the elements it came from.
+//! The pore-full block (MODEL §6: an element whose pore space is full takes no inflow), made
+//! exact at the end of a step: water that a step's migration would put into an element beyond
+//! its room ([`free_room`]) is handed back to the elements it came from.
 //!
-//! The schemes flag pore-full elements (θ_l + θ_i ≥ φ) at the start of a step and close their
-//! inflow (`water_prep`, the adaptive `predict`). An element just short of full keeps its
-//! inflow open for the whole step, and near saturation (w0 = 38.5 %, θ0 = 0.991 θ_s) one
-//! step's inflow overfilled unfrozen elements: θ_l ended 7.8e-7 (explicit) and 4.0e-4
-//! (adaptive) above θ_s. [`return_overfill`] makes the block exact: an element whose step would
-//! leave it above its room (θ_l ≤ θ_s and θ_l + θ_i ≤ φ for what migration brings) has its
-//! inflows cut by the excess, pair by pair in proportion to their volumes; the cut water goes
-//! back to the elements that sent it (as if that part of the flow had stopped when the element
-//! filled). Those upstream elements may then be over their own room, so the cut cascades
-//! upstream: the elements are handled in increasing order of their head φ, and every flow goes
-//! from a higher head to a lower one, so each element is handled once, after everything it
-//! sent water to. A cut moves water between elements only (antisymmetric volume transfers):
-//! Σ V W is unchanged, and the callers move the advected heat with it, so Σ V e is unchanged
-//! too. A step in which no element overfills is not touched (its arithmetic is unchanged).
+//! The schemes flag pore-full elements ([`super::pore_full`]) at the start of a step and close
+//! their inflow ([`super::inflow_blocked`]). An element just short of full keeps its inflow
+//! open for the whole step, so one step's inflow can overfill it. [`return_overfill`] cuts the
+//! inflows of an element whose step would leave it above its room (θ_l ≤ θ_s and θ_l + θ_i ≤ φ
+//! for what migration brings) by the excess, pair by pair in proportion to their volumes; the
+//! cut water goes back to the elements that sent it (as if that part of the flow had stopped
+//! when the element filled). Those upstream elements may then be over their own room, so the
+//! cut cascades upstream: the elements are handled in increasing order of their head φ, and
+//! every flow goes from a higher head to a lower one, so each element is handled once, after
+//! everything it sent water to. A cut moves water between elements only (antisymmetric volume
+//! transfers, [`apply_cuts`]): Σ V W is unchanged, and the heat the water carried moves with
+//! it, so Σ V e is unchanged too. A step in which no element overfills is not touched (its
+//! arithmetic is unchanged).
 
 use std::cmp::{Ordering, Reverse};
 use std::collections::BinaryHeap;
 
+use crate::model::Material;
+
+/// The volume [m³] that migration may still bring into an element of volume `v` [m³] with
+/// liquid content `theta_l` and ice content `theta_ice` [-] (migration changes θ_l and W alike,
+/// not θ_i): V · max(0, min(max(θ_s, θ_l) − θ_l, φ − θ_l − θ_i)), i.e. up to θ_l = θ_s (an
+/// element already above θ_s has no room) and up to a full pore space θ_l + θ_i = φ.
+#[inline]
+pub fn free_room(m: &Material, v: f64, theta_l: f64, theta_ice: f64) -> f64 {
+    let pores = theta_l + theta_ice;
+    v * (m.theta_s.max(theta_l) - theta_l)
+        .min(m.porosity - pores)
+        .max(0.0)
+}
+
+/// Applies the cuts of [`return_overfill`] to the water contents `w` (and the liquid contents
+/// `theta_l` if given, which migration changes alike) of the elements with volumes `volume`
+/// [m³]: W_from −= v/V_from, W_to += v/V_to per cut; with `heat` = Some((ρ_w c_w, T)) the heat
+/// the cut water carried, ρ_w c_w T_to v ([`super::advected_heat`] at the sender's
+/// temperature, upwind), moves the same way between the enthalpy densities `e` [J/m³].
+pub fn apply_cuts(
+    cuts: &[Cut],
+    volume: &[f64],
+    w: &mut [f64],
+    mut theta_l: Option<&mut [f64]>,
+    heat: Option<(f64, &[f64])>,
+    e: &mut [f64],
+) {
+    for c in cuts {
+        let (vf, vt) = (volume[c.from], volume[c.to]);
+        w[c.from] -= c.volume_m3 / vf;
+        w[c.to] += c.volume_m3 / vt;
+        if let Some(th) = theta_l.as_deref_mut() {
+            th[c.from] -= c.volume_m3 / vf;
+            th[c.to] += c.volume_m3 / vt;
+        }
+        if let Some((cl, t)) = heat {
+            let a = super::advected_heat(cl, t[c.to], c.volume_m3);
+            e[c.from] -= a / vf;
+            e[c.to] += a / vt;
+        }
+    }
+}
+
 /// One cut of [`return_overfill`]: `volume_m3` [m³] of water goes back from element `from`
 /// (the overfilled receiver) to element `to` (the neighbour it came from).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub(crate) struct Cut {
+pub struct Cut {
     /// The receiver whose inflow is cut (sample index).
-    pub(crate) from: usize,
+    pub from: usize,
     /// The neighbour the water came from and goes back to (sample index).
-    pub(crate) to: usize,
+    pub to: usize,
     /// Volume handed back [m³] (> 0).
-    pub(crate) volume_m3: f64,
+    pub volume_m3: f64,
 }
 
 /// An element ordered by its head (a min-heap through `Reverse`; `total_cmp` orders a NaN too).
@@ -62,7 +105,7 @@ impl Ord for ByHead {
 /// Returns the cuts in the order they were made (empty, without allocating, when no element
 /// overfills). An overfilled element with no inflow share (no neighbour above its head) keeps
 /// its excess.
-pub(crate) fn return_overfill(
+pub fn return_overfill(
     row_ptr: &[u32],
     col: &[u32],
     phi: &[f64],

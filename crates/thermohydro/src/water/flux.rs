@@ -1,0 +1,319 @@
+//! The pair terms of water migration (MODEL §6) and the passes over the contact network that
+//! every scheme calls: the conductance C_ij = K_s ĥ_i ĥ_j G_ij of a pair, its flux
+//! Q_ij = C_ij (φ_j − φ_i) (positive into i), the flow's direction with the pore-full block,
+//! and the sensible heat ρ_w c_w T_up Q the water carries (T_up the upwind temperature).
+//!
+//! Two passes compute them over the network: [`Migration::pass`] pair by pair (each pair once,
+//! ±Q into its two ends; the fixed-step schemes) and [`migration_rows`] row by row (each pair
+//! from both of its ends, with exactly opposite flows, so that rows can run on different
+//! threads; the adaptive scheme's Newton iterate). The pair loop multiplies the conductance's
+//! factors left to right, ((K_s ĥ_i) ĥ_j) G ([`pair_conductance`]); the row loop forms the
+//! product ĥ_i ĥ_j first (it skips a pair whose product is 0) and multiplies
+//! (K_s (ĥ_i ĥ_j)) G ([`conductance_of_product`]), as does the ParaView output. The two orders
+//! agree to within a rounding (≤ 2 ulp) and each is kept so that each scheme's results stay
+//! what they are.
+
+use super::{half_conductance, head, migrates, pore_full};
+use crate::model::Material;
+use crate::network::Network;
+
+/// Water conductance C [m²/s] of a pair from its ends' half-conductances ĥ_i, ĥ_j [-]
+/// ([`super::half_conductance`]) and its geometric factor G [m]: C = k ĥ_i ĥ_j G, evaluated
+/// left to right. `k` = K_s [m/s] gives the conductance; a time factor folded in
+/// (k = γ K_s [m s/s]) gives the volume per unit head over a step γ [s].
+#[inline]
+pub fn pair_conductance(k: f64, half_i: f64, half_j: f64, g: f64) -> f64 {
+    k * half_i * half_j * g
+}
+
+/// Water conductance C = K_s (ĥ_i ĥ_j) G [m²/s] of a pair from the product `hh` = ĥ_i ĥ_j [-]
+/// of its ends' half-conductances (the row loop and the output form it first), K_s [m/s] and
+/// G [m]: the same conductance as [`pair_conductance`], the factors grouped differently.
+#[inline]
+pub fn conductance_of_product(k_s: f64, hh: f64, g: f64) -> f64 {
+    k_s * hh * g
+}
+
+/// Water flux Q [m³/s] of a pair with conductance `c` [m²/s] from element j into element i
+/// (positive into i): Q = C (φ_j − φ_i), heads φ [m]. Antisymmetric: swapping the ends gives −Q
+/// exactly.
+#[inline]
+pub fn pair_flux(c: f64, phi_i: f64, phi_j: f64) -> f64 {
+    c * (phi_j - phi_i)
+}
+
+/// Whether the flow of pair (i, j) runs into i (from j): φ_j > φ_i, and for equal heads the
+/// pair's orientation decides (into the end with the larger index), the same from both ends.
+#[inline]
+pub fn flows_into_first(phi_i: f64, phi_j: f64, i: usize, j: usize) -> bool {
+    phi_j > phi_i || (phi_j == phi_i && i > j)
+}
+
+/// Whether the flow of pair (i, j) would enter a pore-full element (`full`, per element): the
+/// receiver is i if `into_i`, else j. Such a pair's conductance is 0 (MODEL §6).
+#[inline]
+pub fn inflow_blocked(full: &[bool], into_i: bool, i: usize, j: usize) -> bool {
+    if into_i { full[i] } else { full[j] }
+}
+
+/// The upwind temperature of a pair's flow [°C]: T_j for a flow into i (`into_i`), T_i
+/// otherwise.
+#[inline]
+pub fn upwind(into_i: bool, t_i: f64, t_j: f64) -> f64 {
+    if into_i { t_j } else { t_i }
+}
+
+/// Sensible heat [W] (or [J] for a volume) that a flux `q` [m³/s] (or [m³]) carries at the
+/// upwind temperature `t_up` [°C]: ρ_w c_w T_up Q, with `c_liq` = ρ_w c_w [J/(m³ K)]; positive
+/// into the element the flux is positive into.
+#[inline]
+pub fn advected_heat(c_liq: f64, t_up: f64, q: f64) -> f64 {
+    c_liq * t_up * q
+}
+
+/// The conduction that [`Migration::pass`] adds in the same pass over the pairs:
+/// h_p f_p (T_j − T_i) [W] into i, with the pair conductances `h` [W/K] and, if given, the pair
+/// factors `kfr` (frozen conductivity; `crate::heat::harmonic` of the element factors).
+#[derive(Clone, Copy, Debug)]
+pub struct Conduction<'a> {
+    /// Pair heat conductances h_p [W/K].
+    pub h: &'a [f64],
+    /// Pair frozen-conductivity factors f_p [-] (none: 1).
+    pub kfr: Option<&'a [f64]>,
+}
+
+/// The water migration of a step, per element and per pair of the network: which elements
+/// migrate, their half-conductances, pore-full flags and heads, and the pair conductances. The
+/// fixed-step schemes fill it with [`Migration::zones`] (at the start of the step),
+/// [`Migration::heads`] (at each iterate) and [`Migration::pass`], and read the rates from it.
+#[derive(Clone, Debug)]
+pub struct Migration {
+    /// Per element: migrates (T ≥ T_s at the start of the step, [`super::migrates`]).
+    pub active: Vec<bool>,
+    /// Per element: half-conductance ĥ [-] ([`super::half_conductance`]; 0 where inactive).
+    pub half: Vec<f64>,
+    /// Per element: pore space full ([`super::pore_full`]); its inflow is closed.
+    pub full: Vec<bool>,
+    /// Per element: total head φ [m] (set where active).
+    pub phi: Vec<f64>,
+    /// Per element: dφ/dθ_l [m] (set where active).
+    pub dphi: Vec<f64>,
+    /// Per pair: water conductance C_p [m²/s] of the last [`Migration::pass`] (0 if blocked).
+    pub c: Vec<f64>,
+    /// Per element: Σ_p C_p over its pairs [m²/s] (the last [`Migration::pass`]).
+    pub c_sum: Vec<f64>,
+}
+
+impl Migration {
+    /// Arrays for `n` elements and `np` pairs (every element migrating, nothing full).
+    pub fn new(n: usize, np: usize) -> Self {
+        Migration {
+            active: vec![false; n],
+            half: vec![1.0; n],
+            full: vec![false; n],
+            phi: vec![0.0; n],
+            dphi: vec![0.0; n],
+            c: vec![0.0; np],
+            c_sum: vec![0.0; n],
+        }
+    }
+
+    /// Per-element prerequisites of a step from the temperatures `t` [°C], water contents `w`
+    /// and liquid contents `theta_l` at its start: the migrating zone ([`super::migrates`]),
+    /// the half-conductances (activity 1 or 0, [`super::half_conductance`]) and the pore-full
+    /// flags ([`super::pore_full`]). Returns the number of pore-full elements.
+    pub fn zones(&mut self, m: &Material, t: &[f64], w: &[f64], theta_l: &[f64]) -> u64 {
+        let mut nfull = 0;
+        for i in 0..self.active.len() {
+            let ice = m.ice(w[i], theta_l[i]);
+            self.active[i] = migrates(m, t[i]);
+            // 0 for an element that does not migrate, so that C_p = K_s half_i half_j G_p
+            // vanishes for every pair with such an end
+            let a = if self.active[i] { 1.0 } else { 0.0 };
+            self.half[i] = half_conductance(m, a, ice);
+            self.full[i] = pore_full(m, theta_l[i], ice);
+            nfull += self.full[i] as u64;
+        }
+        nfull
+    }
+
+    /// Heads φ_i and φ'_i ([`super::head`]) of the migrating elements at liquid contents
+    /// `theta`, elevations from the element centres `center` [m]; with `block` = Some(b) in
+    /// parallel blocks of b elements (the suction costs two powers and an exponential per
+    /// element; the arithmetic per element is the same either way).
+    pub fn heads(
+        &mut self,
+        m: &Material,
+        center: &[[f64; 3]],
+        theta: &[f64],
+        block: Option<usize>,
+    ) {
+        use rayon::prelude::*;
+        let act = &self.active;
+        let body = |start: usize, phi: &mut [f64], dphi: &mut [f64]| {
+            for k in 0..phi.len() {
+                let i = start + k;
+                if act[i] {
+                    let (p, dp) = head(m, theta[i], center[i][2]);
+                    phi[k] = p;
+                    dphi[k] = dp;
+                }
+            }
+        };
+        if let Some(b) = block {
+            self.phi
+                .par_chunks_mut(b)
+                .zip(self.dphi.par_chunks_mut(b))
+                .enumerate()
+                .for_each(|(k, (p, d))| body(k * b, p, d));
+        } else {
+            body(0, &mut self.phi, &mut self.dphi);
+        }
+    }
+
+    /// One pass over the pairs p = (i, j) of `net`: the water conductances
+    /// C_p = [`pair_conductance`](K_s, ĥ_i, ĥ_j, G_p) (0 if the flow would enter a pore-full
+    /// element, [`inflow_blocked`]) into `c` with their per-element sums `c_sum`, and the water
+    /// fluxes Q_p = C_p (φ_j − φ_i) [m³/s] (positive into i) into `rate_w` (which this zeroes
+    /// first). With `advect` = Some(ρ_w c_w) the advected sensible heat
+    /// ρ_w c_w T_up Q ([`advected_heat`], T_up [`upwind`]) and with `conduct` the conduction
+    /// h_p f_p (T_j − T_i) are added to `rate_e` [W] in the same pass (the caller zeroes
+    /// `rate_e`), ± into the pair's two ends. Needs [`Migration::zones`] and
+    /// [`Migration::heads`] for this state.
+    #[allow(clippy::too_many_arguments)]
+    pub fn pass(
+        &mut self,
+        net: &Network,
+        k_s: f64,
+        t: &[f64],
+        advect: Option<f64>,
+        conduct: Option<Conduction<'_>>,
+        rate_w: &mut [f64],
+        rate_e: &mut [f64],
+    ) {
+        self.c_sum.iter_mut().for_each(|x| *x = 0.0);
+        rate_w.iter_mut().for_each(|x| *x = 0.0);
+        for p in 0..net.g.len() {
+            let (i, j) = (net.pair_i[p] as usize, net.pair_j[p] as usize);
+            let (phi_i, phi_j) = (self.phi[i], self.phi[j]);
+            // i < j for every pair of the network: a tie flows into j
+            let into_i = flows_into_first(phi_i, phi_j, i, j);
+            let c = if inflow_blocked(&self.full, into_i, i, j) {
+                0.0
+            } else {
+                pair_conductance(k_s, self.half[i], self.half[j], net.g[p])
+            };
+            self.c[p] = c;
+            self.c_sum[i] += c;
+            self.c_sum[j] += c;
+            let q = pair_flux(c, phi_i, phi_j);
+            rate_w[i] += q;
+            rate_w[j] -= q;
+            if advect.is_some() || conduct.is_some() {
+                let mut a = 0.0;
+                if let Some(cl) = advect {
+                    a = advected_heat(cl, upwind(into_i, t[i], t[j]), q);
+                }
+                if let Some(k) = conduct {
+                    let h = if let Some(f) = k.kfr {
+                        k.h[p] * f[p]
+                    } else {
+                        k.h[p]
+                    };
+                    a += h * (t[j] - t[i]);
+                }
+                rate_e[i] += a;
+                rate_e[j] -= a;
+            }
+        }
+    }
+
+    /// Adds the water fluxes Q_p = C_p (φ_j − φ_i) of the conductances of the last
+    /// [`Migration::pass`] at the current heads to `rate_w` [m³/s] and, with `advect` =
+    /// Some(ρ_w c_w), their advected sensible heat ρ_w c_w T_up Q (T_up upwind of Q's sign) to
+    /// `rate_e` [W]; pairs with C_p = 0 are skipped.
+    pub fn add_fluxes(
+        &self,
+        net: &Network,
+        t: &[f64],
+        advect: Option<f64>,
+        rate_w: &mut [f64],
+        rate_e: &mut [f64],
+    ) {
+        for p in 0..net.g.len() {
+            let c = self.c[p];
+            if c == 0.0 {
+                continue;
+            }
+            let (i, j) = (net.pair_i[p] as usize, net.pair_j[p] as usize);
+            let q = pair_flux(c, self.phi[i], self.phi[j]);
+            rate_w[i] += q;
+            rate_w[j] -= q;
+            if let Some(cl) = advect {
+                let a = advected_heat(cl, upwind(q > 0.0, t[i], t[j]), q);
+                rate_e[i] += a;
+                rate_e[j] -= a;
+            }
+        }
+    }
+}
+
+/// Migration into the rows `lo .. lo + rate_w.len()` of the contact graph, row by row (each
+/// pair is evaluated from both of its ends, with exactly opposite flows, so the rows can be
+/// computed on different threads):
+///
+///   Q_k = C_k (φ_j − φ_i) [m³/s],   C_k = K_s (ĥ_i ĥ_j) G_p [m²/s],   j = col(k), p = csr_pair(k),
+///
+/// with ĥ the elements' half-conductances `half` (activity times half-impedance; a pair with
+/// ĥ_i ĥ_j = 0 exchanges nothing) and C_k = 0 when the flow would enter a pore-full element
+/// (`full`; for equal heads the pair's orientation decides, the same from both ends). Writes
+/// rate_w[i − lo] = Σ_k Q_k (positive into i), adds the heat the water carries,
+/// ρ_w c_w T_up Q_k with T_up = T_j for a flow into i and T_i otherwise (`advect` = (ρ_w c_w
+/// [J/(m³ K)], T [°C])), to rate_e[i − lo] [W], and hands each entry's (C_k, Q_k) to `jac`
+/// (entry index k − row_ptr[lo]) for the Newton matrix.
+#[allow(clippy::too_many_arguments)]
+pub fn migration_rows(
+    row_ptr: &[u32],
+    col: &[u32],
+    csr_pair: &[u32],
+    k_s: f64,
+    g: &[f64],
+    half: &[f64],
+    phi: &[f64],
+    full: Option<&[bool]>,
+    advect: Option<(f64, &[f64])>,
+    lo: usize,
+    rate_w: &mut [f64],
+    rate_e: &mut [f64],
+    mut jac: impl FnMut(usize, f64, f64),
+) {
+    let k0 = row_ptr[lo] as usize;
+    for r in 0..rate_w.len() {
+        let i = lo + r;
+        let (mut qi, mut ei) = (0.0, 0.0);
+        for k in row_ptr[i] as usize..row_ptr[i + 1] as usize {
+            let j = col[k] as usize;
+            let hh = half[i] * half[j];
+            if hh <= 0.0 {
+                jac(k - k0, 0.0, 0.0);
+                continue;
+            }
+            let (phi_i, phi_j) = (phi[i], phi[j]);
+            let into_i = flows_into_first(phi_i, phi_j, i, j);
+            let blocked = full.is_some_and(|f| inflow_blocked(f, into_i, i, j));
+            let c = if blocked {
+                0.0
+            } else {
+                conductance_of_product(k_s, hh, g[csr_pair[k] as usize])
+            };
+            let q = pair_flux(c, phi_i, phi_j);
+            jac(k - k0, c, q);
+            qi += q;
+            if let Some((cl, t)) = advect {
+                ei += advected_heat(cl, upwind(into_i, t[i], t[j]), q);
+            }
+        }
+        rate_w[r] = qi;
+        rate_e[r] += ei;
+    }
+}
