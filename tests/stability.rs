@@ -539,7 +539,7 @@ fn nearly_saturated_theta0_0_50() {
 /// The explicit scheme (lagged pore-full rule: one sub-step's inflow overfilled) and the
 /// adaptive scheme (the same within a step, and the BDF2 history term of an element flagged
 /// full) ended 7.8e-7 and 4.0e-4 above θ_s; both now hand the water a step would put beyond an
-/// element's room back upstream (integrators/saturation.rs). This asserts that they finish with
+/// element's room back upstream (`water/pore_full.rs`). This asserts that they finish with
 /// both balances and ice, and with θ_l ≤ θ_s to round-off (the checker's 1e-12).
 #[test]
 fn nearly_saturated_w0_38_5_every_scheme() {
