@@ -13,6 +13,8 @@
 //! reader never sees a half-written file.
 
 #![warn(missing_docs)]
+// Units are written in brackets ([m], [W/K]); they are not intra-doc links.
+#![allow(rustdoc::broken_intra_doc_links)]
 
 mod atomic;
 mod synthetic;
@@ -245,11 +247,11 @@ impl PackingFile {
         // fast path: straight into the typed structs (about half the time of the tree below on a
         // 21.6 MB packing); any failure, or another schema version, takes the tree path, whose
         // errors (schema version first, then the field path) are the ones reported
-        if let Ok(packing) = serde_json::from_slice::<PackingFile>(bytes) {
-            if packing.schema_version == SCHEMA_VERSION {
-                validate::validate(&packing, path)?;
-                return Ok(packing);
-            }
+        if let Ok(packing) = serde_json::from_slice::<PackingFile>(bytes)
+            && packing.schema_version == SCHEMA_VERSION
+        {
+            validate::validate(&packing, path)?;
+            return Ok(packing);
         }
         let value: serde_json::Value =
             serde_json::from_slice(bytes).map_err(|e| FormatError::Syntax {

@@ -84,8 +84,9 @@ pub enum SolverError {
         adaptive: Option<AdaptiveRetries>,
         /// What failed in the last attempt.
         cause: StepCause,
-        /// The likely scene field behind it (added by `failure::explain_step_failure`).
-        likely: Option<LikelyCause>,
+        /// The likely scene field behind it (added by `failure::explain_step_failure`; boxed,
+        /// so that every `Result<_, SolverError>` stays small).
+        likely: Option<Box<LikelyCause>>,
     },
     /// A state variable left its admissible range (never silently continued).
     #[error("state out of range at t = {time_s} s: particle {particle}: {message}")]
@@ -242,7 +243,7 @@ fn adaptive_prefix(a: &Option<AdaptiveRetries>) -> String {
     }
 }
 
-fn likely_suffix(l: &Option<LikelyCause>) -> String {
+fn likely_suffix(l: &Option<Box<LikelyCause>>) -> String {
     l.as_ref().map_or_else(String::new, |l| format!("; {l}"))
 }
 

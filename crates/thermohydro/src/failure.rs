@@ -40,15 +40,17 @@ pub fn explain_step_failure(
     err: SolverError,
 ) -> SolverError {
     let likely = || {
-        likely_cause(model, s, time).map(|c| LikelyCause {
-            particle: model
-                .net
-                .particle
-                .get(c.element)
-                .map_or(c.element, |&p| p as usize),
-            field: c.field,
-            why: c.why,
-            time_s: s.time_s,
+        likely_cause(model, s, time).map(|c| {
+            Box::new(LikelyCause {
+                particle: model
+                    .net
+                    .particle
+                    .get(c.element)
+                    .map_or(c.element, |&p| p as usize),
+                field: c.field,
+                why: c.why,
+                time_s: s.time_s,
+            })
         })
     };
     match err {

@@ -134,6 +134,8 @@ pub struct CoupledClosure {
 /// ∂T/∂e = T_e + T_θ θ_e = 1/(C D), ∂T/∂W = T_W + T_θ θ_W. On an isothermal plateau (a jump of
 /// the curve: the bracket collapses with a residual) T is pinned: ∂T/∂e = ∂T/∂W = 0,
 /// θ_e = 1/(ρ_w L_f + Δc T), θ_W = (ρ_w L_f − ρ_w c_ice T)/(ρ_w L_f + Δc T).
+// the element's state, the step's factors and a guess: scalars of the per-element hot loop
+#[allow(clippy::too_many_arguments)]
 pub fn equilibrate_coupled(
     m: &Material,
     eps: f64,

@@ -96,7 +96,7 @@ fn partner_loop(t: &'static Team) {
                 break;
             }
             spins = spins.wrapping_add(1);
-            if spins % 256 != 0 || since.elapsed() < SPIN_BEFORE_PARK {
+            if !spins.is_multiple_of(256) || since.elapsed() < SPIN_BEFORE_PARK {
                 std::hint::spin_loop();
                 continue;
             }
@@ -179,10 +179,10 @@ pub fn join<A: FnOnce() + Send, B: FnOnce() + Send>(a: A, b: B) {
     let ptr: *const (dyn Fn() + Sync + 'static) = unsafe { std::mem::transmute(fref) };
     unsafe { *t.job.get() = Some(JobPtr(ptr)) };
     let epoch = t.epoch.fetch_add(1, Ordering::SeqCst) + 1;
-    if t.parked.load(Ordering::SeqCst) {
-        if let Some(p) = t.partner.get() {
-            p.unpark();
-        }
+    if t.parked.load(Ordering::SeqCst)
+        && let Some(p) = t.partner.get()
+    {
+        p.unpark();
     }
     IN_SECTION.with(|c| c.set(true));
     let ra = catch_unwind(AssertUnwindSafe(a));
@@ -190,7 +190,7 @@ pub fn join<A: FnOnce() + Send, B: FnOnce() + Send>(a: A, b: B) {
     let mut spins = 0u32;
     while t.done.load(Ordering::Acquire) != epoch {
         spins = spins.wrapping_add(1);
-        if spins % 4096 == 0 {
+        if spins.is_multiple_of(4096) {
             std::thread::yield_now();
         } else {
             std::hint::spin_loop();

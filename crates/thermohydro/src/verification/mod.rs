@@ -93,7 +93,7 @@ mod tests {
         // agrees to 2e-16)
         assert!((erf(4.0) - 0.999_999_984_582_742_1).abs() < 1e-15);
         assert!((erfc(5.0) / 1.537_459_794_428_034_8e-12 - 1.0).abs() < 1e-14);
-        assert!((erfc(10.0) / 2.088_487_583_762_544_8e-45 - 1.0).abs() < 1e-14);
+        assert!((erfc(10.0) / 2.088_487_583_762_545e-45 - 1.0).abs() < 1e-14);
         assert_eq!(erf(-2.0), -erf(2.0));
         // Equal conductivities: the two-conductivity root is the one-conductivity one; a larger
         // frozen conductivity moves the front faster in units of its own diffusion length only
