@@ -5,6 +5,9 @@
 //! Exit codes: 0 ok; 1 a comparison found a difference beyond its tolerance; 2 an error (bad
 //! input, failed run), reported as one line naming the file, the field and what is allowed.
 
+// Units are written in brackets ([m], [s]); they are not intra-doc links.
+#![allow(rustdoc::broken_intra_doc_links)]
+
 mod args;
 mod checkpointing;
 mod commands;

@@ -14,6 +14,8 @@
 //! (single-threaded rapier; no wall-clock values in the file).
 
 #![warn(missing_docs)]
+// Units are written in brackets ([m], [W/K]); they are not intra-doc links.
+#![allow(rustdoc::broken_intra_doc_links)]
 
 mod cache;
 mod error;

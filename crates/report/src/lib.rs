@@ -5,6 +5,8 @@
 //! embedded in this crate (DejaVu Sans, see `assets/DejaVuSans-LICENSE.txt`), so figures look the
 //! same on every machine and need no system fonts.
 #![warn(missing_docs)]
+// Units are written in brackets ([m], [W/K]); they are not intra-doc links.
+#![allow(rustdoc::broken_intra_doc_links)]
 
 mod font;
 pub mod plot;

@@ -10,6 +10,8 @@
 //! What needs the `frostdem` binary (`CARGO_BIN_EXE_frostdem`, known only to the binary's own
 //! test crate) stays in `tests/support/mod.rs`.
 #![warn(missing_docs)]
+// Units are written in brackets ([m], [W/K]); they are not intra-doc links.
+#![allow(rustdoc::broken_intra_doc_links)]
 
 mod checks;
 mod paths;

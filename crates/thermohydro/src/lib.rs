@@ -23,6 +23,9 @@
 #![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
 // Units are written in brackets ([W], [m³/s]); they are not intra-doc links.
 #![allow(rustdoc::broken_intra_doc_links)]
+// Module docs link to the private helpers they describe; the links resolve in the developer
+// documentation (`cargo doc --document-private-items`), which is where they are read.
+#![allow(rustdoc::private_intra_doc_links)]
 
 pub mod boundary;
 pub mod calibration;

@@ -10,7 +10,7 @@
 //! which removes the first-order term of backward Euler; where the explicit ladder's errors stop
 //! falling with its step, they have reached the floor of this reference.
 //!
-//! Errors of a run against the reference (see [`compare`]):
+//! Errors of a run against the reference (see [`compare()`]):
 //! - sensors: RMS and max over every (sensor, record time) of |T_run − T_ref| [°C], the run's
 //!   series linearly interpolated onto the reference's record times;
 //! - front: RMS and max of |X_run − X_ref| [m] over the record times where both have a front,

@@ -132,7 +132,7 @@ pub fn contact_slab_means(
         .collect()
 }
 
-/// A vertical profile added by the caller: one value per slab of [`PackingStats::network_profile`].
+/// A vertical profile added by the caller: one value per slab of [`network_profile`].
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Profile {
     /// Name, snake_case (for example `"contact_radius"`).
