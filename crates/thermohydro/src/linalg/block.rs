@@ -29,12 +29,10 @@
 //! on one thread, so the result does not depend on the thread count.
 
 use super::amg::Amg;
-use super::bsr2::Bsr2;
+use super::bsr2::{Bsr2, Mat2, inv2, mul2};
 use super::gmres::Operator;
 use super::team::{self, SharedMut, halves};
 
-/// 2 × 2 matrix, row-major [a00, a01, a10, a11].
-pub type Mat2 = [f64; 4];
 /// 3 × 2 matrix, row-major [a00, a01, a10, a11, a20, a21] (an element's local map Ã).
 pub type Mat32 = [f64; 6];
 
@@ -45,20 +43,6 @@ fn mul32(a: &Mat32, x: [f64; 2]) -> [f64; 3] {
         a[2] * x[0] + a[3] * x[1],
         a[4] * x[0] + a[5] * x[1],
     ]
-}
-
-/// y = A x for a 2 × 2 block.
-#[inline]
-pub(crate) fn mul2(a: &Mat2, x: [f64; 2]) -> [f64; 2] {
-    [a[0] * x[0] + a[1] * x[1], a[2] * x[0] + a[3] * x[1]]
-}
-
-/// The inverse of a 2 × 2 block.
-#[inline]
-pub(crate) fn inv2(a: &Mat2) -> Mat2 {
-    let det = a[0] * a[3] - a[1] * a[2];
-    let r = 1.0 / det;
-    [a[3] * r, -a[1] * r, -a[2] * r, a[0] * r]
 }
 
 /// The block matrix (see the module doc) over a CSR graph it borrows.

@@ -2,7 +2,22 @@
 //! single-precision off-diagonal blocks, double-precision diagonal blocks with their inverses,
 //! and the block Gauss–Seidel sweeps the V-cycle smooths with.
 
-use super::block::{Mat2, inv2, mul2};
+/// 2 × 2 matrix, row-major [a00, a01, a10, a11].
+pub type Mat2 = [f64; 4];
+
+/// y = A x for a 2 × 2 block.
+#[inline]
+pub(crate) fn mul2(a: &Mat2, x: [f64; 2]) -> [f64; 2] {
+    [a[0] * x[0] + a[1] * x[1], a[2] * x[0] + a[3] * x[1]]
+}
+
+/// The inverse of a 2 × 2 block.
+#[inline]
+pub(crate) fn inv2(a: &Mat2) -> Mat2 {
+    let det = a[0] * a[3] - a[1] * a[2];
+    let r = 1.0 / det;
+    [a[3] * r, -a[1] * r, -a[2] * r, a[0] * r]
+}
 
 /// A 2 × 2 block in single precision.
 pub type Mat2f = [f32; 4];
