@@ -238,68 +238,6 @@ macro_rules! codec_struct {
 }
 pub(crate) use codec_struct;
 
-use crate::diagnostics::DiagnosticsRow;
-use crate::integrators::StepStats;
-use crate::model::State;
-use crate::simulation::Snapshot;
-
-codec_struct!(State {
-    time_s,
-    e,
-    t,
-    w,
-    theta_l,
-    heat_in_bottom_j,
-    heat_in_top_j,
-});
-
-codec_struct!(StepStats {
-    steps,
-    substeps,
-    retries,
-    newton_iterations,
-    newton_water,
-    cg_water,
-    cg_iterations,
-    cg_solves,
-    closure_iterations,
-    max_substeps_per_step,
-    min_heat_limit_s,
-    min_water_limit_s,
-    max_pore_full,
-    error_rejections,
-    min_step_s,
-    max_step_s,
-});
-
-codec_struct!(DiagnosticsRow {
-    time_min,
-    energy_residual_j,
-    energy_residual_rel,
-    water_residual_kg,
-    water_residual_rel,
-    bottom_heat_flow_w,
-    top_heat_flow_w,
-    t_min_c,
-    t_max_c,
-    theta_l_min,
-    theta_l_max,
-    theta_i_max,
-    pore_full,
-    steps,
-    substeps,
-    retries,
-    newton_iterations,
-    cg_iterations,
-});
-
-codec_struct!(Snapshot {
-    time_s,
-    temperature_c,
-    theta_l,
-    theta_i,
-});
-
 /// A payload encoder that starts with the run's identity.
 pub(crate) fn payload(identity: &str) -> Enc {
     let mut e = Enc::default();

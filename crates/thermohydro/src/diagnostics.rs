@@ -4,6 +4,7 @@
 //! All averages are volume-weighted over the sample elements whose centre height (above the
 //! sample's bottom face) falls in the slab or slice.
 
+use crate::checkpoint::codec_struct;
 use crate::error::SolverError;
 use crate::model::{Model, State};
 use crate::network::Network;
@@ -73,6 +74,27 @@ pub struct DiagnosticsRow {
     /// CG iterations so far.
     pub cg_iterations: u64,
 }
+
+codec_struct!(DiagnosticsRow {
+    time_min,
+    energy_residual_j,
+    energy_residual_rel,
+    water_residual_kg,
+    water_residual_rel,
+    bottom_heat_flow_w,
+    top_heat_flow_w,
+    t_min_c,
+    t_max_c,
+    theta_l_min,
+    theta_l_max,
+    theta_i_max,
+    pore_full,
+    steps,
+    substeps,
+    retries,
+    newton_iterations,
+    cg_iterations,
+});
 
 /// Element groups for sensors and slices (geometry is fixed, so built once).
 #[derive(Clone, Debug)]

@@ -7,6 +7,25 @@
 use super::{History, StepStats, Stepper};
 use crate::checkpoint::{Codec, Dec, Enc, codec_struct};
 
+codec_struct!(StepStats {
+    steps,
+    substeps,
+    retries,
+    newton_iterations,
+    newton_water,
+    cg_water,
+    cg_iterations,
+    cg_solves,
+    closure_iterations,
+    max_substeps_per_step,
+    min_heat_limit_s,
+    min_water_limit_s,
+    max_pore_full,
+    error_rejections,
+    min_step_s,
+    max_step_s,
+});
+
 codec_struct!(History {
     valid,
     e,

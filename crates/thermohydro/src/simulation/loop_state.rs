@@ -31,6 +31,17 @@ pub(super) struct LoopState {
     pub(super) wall_s: f64,
 }
 
+// The model state (`crate::model::State`) is checkpointed by the run loop.
+codec_struct!(State {
+    time_s,
+    e,
+    t,
+    w,
+    theta_l,
+    heat_in_bottom_j,
+    heat_in_top_j,
+});
+
 codec_struct!(LoopState {
     h0,
     m0,

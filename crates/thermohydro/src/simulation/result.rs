@@ -1,6 +1,7 @@
 //! What a run produces: the progress passed after every record, the particle-field snapshots and
 //! the [`RunResult`].
 
+use crate::checkpoint::codec_struct;
 use crate::diagnostics::{DiagnosticsRow, Profile};
 use crate::integrators::StepStats;
 use serde::Serialize;
@@ -36,6 +37,13 @@ pub struct Snapshot {
     /// Ice content θ_i of each sample element [-] (empty without water state).
     pub theta_i: Vec<f64>,
 }
+
+codec_struct!(Snapshot {
+    time_s,
+    temperature_c,
+    theta_l,
+    theta_i,
+});
 
 /// Everything a run produced, in memory.
 #[derive(Clone, Debug, Serialize)]
