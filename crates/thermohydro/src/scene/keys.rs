@@ -198,6 +198,23 @@ impl Check<'_> {
     }
 }
 
+/// A number as TOML: `nan`, `inf`, `-inf`, or Rust's shortest round-trip form.
+pub(crate) fn fmt_f64(x: f64) -> String {
+    if x.is_nan() {
+        "nan".into()
+    } else if x.is_infinite() {
+        if x > 0.0 { "inf".into() } else { "-inf".into() }
+    } else {
+        format!("{x:?}")
+    }
+}
+
+/// A list of numbers as a TOML array.
+pub(crate) fn list(v: &[f64]) -> String {
+    let items: Vec<String> = v.iter().map(|&x| fmt_f64(x)).collect();
+    format!("[{}]", items.join(", "))
+}
+
 /// A key's value: rendered as TOML, checked against its [`Range`].
 pub(crate) trait KeyValue {
     /// The value as TOML (`None`: an unset optional key).
@@ -208,7 +225,7 @@ pub(crate) trait KeyValue {
 
 impl KeyValue for f64 {
     fn toml(&self) -> Option<String> {
-        Some(super::render::fmt_f64(*self))
+        Some(fmt_f64(*self))
     }
     fn check(&self, c: &Check, key: &Key) -> Result<(), SceneError> {
         c.number(&key.field(), *self, key.range)
@@ -217,7 +234,7 @@ impl KeyValue for f64 {
 
 impl KeyValue for Option<f64> {
     fn toml(&self) -> Option<String> {
-        self.map(super::render::fmt_f64)
+        self.map(fmt_f64)
     }
     fn check(&self, c: &Check, key: &Key) -> Result<(), SceneError> {
         match self {
@@ -229,7 +246,7 @@ impl KeyValue for Option<f64> {
 
 impl KeyValue for Vec<f64> {
     fn toml(&self) -> Option<String> {
-        Some(super::render::list(self))
+        Some(list(self))
     }
     /// Each entry against the range, named `table.key[k]`.
     fn check(&self, c: &Check, key: &Key) -> Result<(), SceneError> {

@@ -2,7 +2,7 @@
 //! sweep's run ids) and the key reference (docs/scene-keys.md), both from the keys declared in
 //! [`super::types`].
 
-use super::keys::{Key, Table};
+use super::keys::{Table, fmt_f64};
 use super::types::TimeParams;
 use super::{PackingSource, Scene};
 use std::fmt::Write as _;
@@ -101,44 +101,9 @@ impl Scene {
     }
 }
 
-/// A number as TOML: `nan`, `inf`, `-inf`, or Rust's shortest round-trip form.
-pub(crate) fn fmt_f64(x: f64) -> String {
-    if x.is_nan() {
-        "nan".into()
-    } else if x.is_infinite() {
-        if x > 0.0 { "inf".into() } else { "-inf".into() }
-    } else {
-        format!("{x:?}")
-    }
-}
-
-/// A list of numbers as a TOML array.
-pub(crate) fn list(v: &[f64]) -> String {
-    let items: Vec<String> = v.iter().map(|&x| fmt_f64(x)).collect();
-    format!("[{}]", items.join(", "))
-}
-
 fn toml_string(s: &str) -> String {
     toml::Value::String(s.to_string()).to_string()
 }
-
-/// The `[time]` duration line (declared on `duration_h`): `duration_min = m` when only the
-/// minutes are given, else `duration_h` = the duration in hours.
-pub(crate) fn duration_line(t: &TimeParams, key: &Key, o: &mut String) {
-    match (t.duration_h, t.duration_min) {
-        (None, Some(m)) => {
-            let minutes = TimeParams::KEYS
-                .iter()
-                .find(|k| k.name == "duration_min")
-                .expect("duration_min is declared");
-            minutes.line(o, Some(fmt_f64(m)));
-        }
-        _ => key.line(o, Some(fmt_f64(t.duration_s() / 3600.0))),
-    }
-}
-
-/// No line of its own (`duration_min` is written by [`duration_line`]).
-pub(crate) fn no_line(_: &TimeParams, _: &Key, _: &mut String) {}
 
 /// The key reference (docs/scene-keys.md): one table per scene table, one row per declared
 /// key with its unit, default (as `frostdem scene --default` writes it; `(unset)` for an

@@ -2,7 +2,7 @@
 //! (the values of `MODEL.md`: the paper's Table 3 plus the readings fixed there), unit, allowed
 //! range and TOML comment. The choices named in scene files are the enums below.
 
-use super::keys::{Range::*, named_values, params};
+use super::keys::{Key, Range::*, fmt_f64, named_values, params};
 use super::limits::*;
 use serde::{Deserialize, Serialize};
 
@@ -330,10 +330,10 @@ params! {
             toml "adaptive: FGMRES iterations per Newton correction before h/4";
         /// Duration; 40 h when neither duration is given. Give either this or `duration_min`.
         duration_h: Option<f64> = None, unit "h", range PosMax(0.0, MAX_DURATION_H),
-            toml "run duration (or duration_min)", render super::render::duration_line;
+            toml "run duration (or duration_min)", render duration_line;
         /// Duration; alternative to `duration_h`.
         duration_min: Option<f64> = None, unit "min", range PosMax(0.0, MAX_DURATION_H * 60.0),
-            toml "run duration", render super::render::no_line;
+            toml "run duration", render no_line;
         /// Explicit: sub-steps are at most `safety` × the stability limit.
         safety: f64 = 0.9, unit "-", range Open(0.0, SAFETY_CEILING),
             toml "explicit sub-step ≤ safety × stability limit";
@@ -374,6 +374,24 @@ params! {
 
 /// The run duration when neither `time.duration_h` nor `time.duration_min` is given [h].
 pub const DEFAULT_DURATION_H: f64 = 40.0;
+
+/// The `[time]` duration line (declared on `duration_h`): `duration_min = m` when only the
+/// minutes are given, else `duration_h` = the duration in hours.
+pub(crate) fn duration_line(t: &TimeParams, key: &Key, o: &mut String) {
+    match (t.duration_h, t.duration_min) {
+        (None, Some(m)) => {
+            let minutes = TimeParams::KEYS
+                .iter()
+                .find(|k| k.name == "duration_min")
+                .expect("duration_min is declared");
+            minutes.line(o, Some(fmt_f64(m)));
+        }
+        _ => key.line(o, Some(fmt_f64(t.duration_s() / 3600.0))),
+    }
+}
+
+/// No line of its own (`duration_min` is written by [`duration_line`]).
+pub(crate) fn no_line(_: &TimeParams, _: &Key, _: &mut String) {}
 
 impl TimeParams {
     /// The run duration [s].
