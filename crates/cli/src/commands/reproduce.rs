@@ -143,7 +143,7 @@ pub fn run(a: ReproduceArgs, v: Verbosity) -> Result<()> {
         crate::setup::write_run_and_figures(&a.out.join(&dir), scene, &result, sim, true)?;
         results.push((*row, result, dir));
     }
-    let errors: Vec<(report_md::TimeError, Option<String>)> = results
+    let errors: Vec<(paper::TimeError, Option<String>)> = results
         .iter()
         .zip(&sims)
         .enumerate()
@@ -238,7 +238,7 @@ fn companion_error(
     scene: &Scene,
     r: &RunResult,
     companion: &Result<RunResult>,
-) -> report_md::TimeError {
+) -> paper::TimeError {
     let c = estimate::Companion::of(&scene.time);
     match companion {
         Err(e) => estimate::not_estimated(&format!("its companion run failed: {e:#}")),

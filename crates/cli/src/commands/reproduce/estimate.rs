@@ -12,8 +12,9 @@
 //! The maximum's height is a slice centre, not a smooth function of the step: its estimate is
 //! the companion's slice shift (0 when both runs put the maximum in the same slice).
 
-use super::paper::{PAPER_T_F_C, change_between, first_crossing_min, last_front, max_change_after};
-use super::report_md::TimeError;
+use super::paper::{
+    PAPER_T_F_C, TimeError, change_between, first_crossing_min, last_front, max_change_after,
+};
 use frostdem_thermohydro::scene::{ImplicitMethod, TimeParams};
 use frostdem_thermohydro::{RunResult, Scheme};
 

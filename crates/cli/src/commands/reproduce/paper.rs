@@ -87,7 +87,7 @@ pub struct Test<'a> {
     /// The run's curves for the figures (label: "cold end −7 °C").
     pub curves: RunCurves,
     /// The time error of each of its numbers.
-    pub err: super::report_md::TimeError,
+    pub err: TimeError,
     /// `None` if `err` was estimated for this run (its companion run, the default); else why
     /// `err` holds the documented errors of the setting instead (one clause).
     pub documented_why: Option<String>,
@@ -216,6 +216,48 @@ pub fn change_between(result: &RunResult, from_min: f64, to_min: f64) -> f64 {
         .iter()
         .map(|s| (value_at(s, from_min) - value_at(s, to_min)).abs())
         .fold(0.0, f64::max)
+}
+
+/// The estimated time error of each number of one test's report rows: estimated for the run
+/// ([`super::estimate::time_error`], the default) or, without companion runs
+/// (`--no-error-estimate`, the explicit scheme), the documented estimate
+/// of its scheme setting, as measured against the explicit 2 s run on the default packing
+/// ([`super::report_md::time_error`]: `docs/reproduction.md`, "Time-step error of this run" and "Explicit runs",
+/// with their commands).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TimeError {
+    /// How the estimate was obtained (one sentence).
+    pub basis: String,
+    /// Maximum water content [%-points].
+    pub water_pct: String,
+    /// Height of the maximum [m].
+    pub height_m: String,
+    /// Front height [m].
+    pub front_m: String,
+    /// The 0.10 m sensor's T_f crossing time [min].
+    pub crossing_010_min: String,
+    /// The highest sensor's T_f crossing time [min].
+    pub crossing_top_min: String,
+    /// The largest sensor change of the stable period [K].
+    pub stable_k: String,
+    /// The largest sensor changes 0–400 min and 400–1800 min [K].
+    pub rapid_k: String,
+}
+
+impl TimeError {
+    /// The same `text` for every number.
+    pub fn all(basis: impl Into<String>, text: &str) -> TimeError {
+        TimeError {
+            basis: basis.into(),
+            water_pct: text.into(),
+            height_m: text.into(),
+            front_m: text.into(),
+            crossing_010_min: text.into(),
+            crossing_top_min: text.into(),
+            stable_k: text.into(),
+            rapid_k: text.into(),
+        }
+    }
 }
 
 #[cfg(test)]

@@ -9,8 +9,8 @@
 
 use super::REPRODUCE_ATOL_WATER;
 use super::paper::{
-    PAPER_T_F_C, PAPER_T_F_CROSSING_MIN, Test, change_between, first_crossing_min, fmt_diff,
-    fmt_opt, last_front, max_change_after,
+    PAPER_T_F_C, PAPER_T_F_CROSSING_MIN, Test, TimeError, change_between, first_crossing_min,
+    fmt_diff, fmt_opt, last_front, max_change_after,
 };
 use crate::figures::{minus, num};
 use crate::markdown::table_head;
@@ -20,48 +20,6 @@ use std::fmt::Write as _;
 
 /// The documentation the report links to (relative to the repository).
 const DOC: &str = "docs/reproduction.md";
-
-/// The estimated time error of each number of one test's report rows: estimated for the run
-/// ([`super::estimate::time_error`], the default) or, without companion runs
-/// (`--no-error-estimate`, the explicit scheme), the documented estimate
-/// of its scheme setting, as measured against the explicit 2 s run on the default packing
-/// ([`time_error`]: `docs/reproduction.md`, "Time-step error of this run" and "Explicit runs",
-/// with their commands).
-#[derive(Debug, Clone, PartialEq)]
-pub struct TimeError {
-    /// How the estimate was obtained (one sentence).
-    pub basis: String,
-    /// Maximum water content [%-points].
-    pub water_pct: String,
-    /// Height of the maximum [m].
-    pub height_m: String,
-    /// Front height [m].
-    pub front_m: String,
-    /// The 0.10 m sensor's T_f crossing time [min].
-    pub crossing_010_min: String,
-    /// The highest sensor's T_f crossing time [min].
-    pub crossing_top_min: String,
-    /// The largest sensor change of the stable period [K].
-    pub stable_k: String,
-    /// The largest sensor changes 0–400 min and 400–1800 min [K].
-    pub rapid_k: String,
-}
-
-impl TimeError {
-    /// The same `text` for every number.
-    pub fn all(basis: impl Into<String>, text: &str) -> TimeError {
-        TimeError {
-            basis: basis.into(),
-            water_pct: text.into(),
-            height_m: text.into(),
-            front_m: text.into(),
-            crossing_010_min: text.into(),
-            crossing_top_min: text.into(),
-            stable_k: text.into(),
-            rapid_k: text.into(),
-        }
-    }
-}
 
 /// The estimated time error of a run with time parameters `t` (see [`TimeError`]): documented
 /// estimates for the adaptive scheme at its default tolerances or tighter, backward Euler at
