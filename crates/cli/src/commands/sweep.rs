@@ -16,7 +16,6 @@
 //! interrupted sweep resumes where it stopped, and a sweep extended by new values reuses the runs
 //! it shares with the old one.
 
-pub mod args;
 mod collect;
 mod execute;
 mod plan;
@@ -28,11 +27,11 @@ pub use collect::collect;
 pub use execute::{OUTPUTS, run_state};
 pub use plan::{Plan, Sweep};
 
+use crate::args::{SweepAction, SweepArgs};
 use crate::checkpointing;
 use crate::progress::{Verbosity, log};
 use crate::setup::{DEFAULT_SEED, PackingChoice, obtain_packing, params_from_generate_table};
 use anyhow::{Context, Result, anyhow, bail};
-use args::{SweepAction, SweepArgs};
 use execute::{execute, host};
 use frostdem_format::PackingFile;
 use frostdem_thermohydro::{PackingSource, Scene};

@@ -1,8 +1,8 @@
 //! One run of a sweep in its directory: its state (finished ok, failed, not finished), its
 //! execution with checkpoints, and its record `run.json` with the headline outputs.
 
-use super::args::SweepArgs;
 use super::values::num;
+use crate::args::SweepArgs;
 use crate::checkpointing::{self, Start};
 use crate::progress::{Verbosity, log};
 use anyhow::{Context, Result, anyhow};

@@ -4,8 +4,8 @@
 //! which reads the run list from `DIR/sweep.json`, skips a complete run and writes the run's
 //! directory; `frostdem sweep collect DIR` gathers whatever ran where. docs/cluster.md.
 
-use super::args::SweepArgs;
 use super::{Sweep, run_state};
+use crate::args::SweepArgs;
 use crate::progress::{Verbosity, log};
 use anyhow::{Context, Result, bail};
 use std::path::{Path, PathBuf};
