@@ -12,7 +12,6 @@
 //! Ctrl-C, or one outside such a run, stops at once.
 
 use anyhow::{Context, Result};
-use frostdem_format::PackingFile;
 use frostdem_thermohydro::checkpoint::FILE_NAME;
 use frostdem_thermohydro::output::{INCOMPLETE_FILE, SeriesFiles};
 use frostdem_thermohydro::{
@@ -260,16 +259,4 @@ impl Drop for ActiveGuard {
     fn drop(&mut self) {
         ACTIVE_RUNS.fetch_sub(1, Ordering::SeqCst);
     }
-}
-
-/// The packing a saved scene names, for a resumed run: its file (or the cached generated one).
-pub fn packing_of(
-    scene: &Scene,
-    scene_path: &Path,
-    cache: &crate::args::CacheArgs,
-    v: crate::progress::Verbosity,
-) -> Result<(PackingFile, PathBuf)> {
-    let choice = crate::setup::packing_choice(scene, scene_path, None)?;
-    crate::setup::obtain_packing(&choice, cache, v)
-        .with_context(|| format!("{}: field packing", scene_path.display()))
 }

@@ -143,6 +143,18 @@ pub fn packing_choice(
     })
 }
 
+/// The packing a saved scene names, for a resumed run: its file (or the cached generated one).
+pub fn packing_of(
+    scene: &Scene,
+    scene_path: &Path,
+    cache: &CacheArgs,
+    v: Verbosity,
+) -> Result<(PackingFile, PathBuf)> {
+    let choice = packing_choice(scene, scene_path, None)?;
+    obtain_packing(&choice, cache, v)
+        .with_context(|| format!("{}: field packing", scene_path.display()))
+}
+
 /// Reads a scene file, applies the `--set` overrides to its TOML tree, validates it, and applies
 /// `--scheme`/`--dt`.
 pub fn load_scene(

@@ -4,7 +4,7 @@ use crate::args::FreezeArgs;
 use crate::checkpointing::{self, Start};
 use crate::progress::{Verbosity, log};
 use crate::setup::{
-    load_scene, obtain_packing, packing_choice, run_checkpointed, write_run_and_figures,
+    load_scene, obtain_packing, packing_choice, packing_of, run_checkpointed, write_run_and_figures,
 };
 use anyhow::{Context, Result};
 use frostdem_format::PackingFile;
@@ -88,7 +88,7 @@ fn freeze_resume(dir: &Path, a: &FreezeArgs, v: Verbosity) -> Result<()> {
     }
     let scene_path = dir.join("scene.toml");
     let scene = Scene::from_file(&scene_path)?;
-    let (packing, packing_path) = checkpointing::packing_of(&scene, &scene_path, &a.cache, v)?;
+    let (packing, packing_path) = packing_of(&scene, &scene_path, &a.cache, v)?;
     let mut sim = simulation_on(&scene, &scene_path, &packing, &packing_path)?;
     let identity = checkpointing::identity(&scene, &packing_path)?;
     let t = sim.resume(&ck, &identity)?;
