@@ -84,8 +84,9 @@ pub enum SolverError {
         adaptive: Option<AdaptiveRetries>,
         /// What failed in the last attempt.
         cause: StepCause,
-        /// The likely scene field behind it (added by `failure::explain_step_failure`).
-        likely: Option<LikelyCause>,
+        /// The likely scene field behind it (added by `failure::explain_step_failure`; boxed,
+        /// so that every `Result<_, SolverError>` stays small).
+        likely: Option<Box<LikelyCause>>,
     },
     /// A stop was requested (the run's stop flag, e.g. set by SIGINT or SIGTERM) while a step
     /// was being attempted: the attempt was abandoned and the state is the last completed
@@ -282,7 +283,7 @@ fn no_convergence_head(
     }
 }
 
-fn likely_suffix(l: &Option<LikelyCause>) -> String {
+fn likely_suffix(l: &Option<Box<LikelyCause>>) -> String {
     l.as_ref().map_or_else(String::new, |l| format!("; {l}"))
 }
 
