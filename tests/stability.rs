@@ -77,8 +77,14 @@ struct Report {
 /// Temperature bounds of a scene (initial and plate temperatures), widened by `extra` values.
 fn bounds(scene: &Scene, extra: &[f64]) -> (f64, f64) {
     let mut v = vec![scene.initial.temperature_c];
-    v.extend(scene.plates.bottom.iter().map(|p| p.temperature_c));
-    v.extend(scene.plates.top.iter().map(|p| p.temperature_c));
+    v.extend(
+        scene
+            .plates
+            .bottom
+            .iter()
+            .map(|p| p.temperature_c.initial_c()),
+    );
+    v.extend(scene.plates.top.iter().map(|p| p.temperature_c.initial_c()));
     v.extend_from_slice(extra);
     (
         v.iter().copied().fold(f64::INFINITY, f64::min),
@@ -332,7 +338,7 @@ fn cold_end_minus_40() {
     let p = tiny();
     for sc in SCHEMES {
         let mut s = base(sc);
-        s.plates.top.as_mut().unwrap().temperature_c = -40.0;
+        s.plates.top.as_mut().unwrap().temperature_c = PlateTemperature::Constant(-40.0);
         let (_, res, rep) = run_case("cold end -40 °C", &s, &p, &[]);
         assert!(rep.t_min < -20.0, "the sample gets cold: {}", rep.t_min);
         assert!(res.front_height_m.last().unwrap().is_finite());
@@ -349,7 +355,7 @@ fn warm_end_plus_40() {
     let p = tiny();
     for sc in SCHEMES {
         let mut s = base(sc);
-        s.plates.bottom.as_mut().unwrap().temperature_c = 40.0;
+        s.plates.bottom.as_mut().unwrap().temperature_c = PlateTemperature::Constant(40.0);
         let (_, res, rep) = run_case("warm end +40 °C", &s, &p, &[]);
         assert!(rep.t_max > 20.0, "the sample warms: {}", rep.t_max);
         assert!(
@@ -399,7 +405,7 @@ fn cold_end_above_freezing_forms_no_ice() {
     let p = tiny();
     for sc in SCHEMES {
         let mut s = base(sc);
-        s.plates.top.as_mut().unwrap().temperature_c = 2.0;
+        s.plates.top.as_mut().unwrap().temperature_c = PlateTemperature::Constant(2.0);
         let (_, res, rep) = run_case("cold end +2 °C (no ice)", &s, &p, &[]);
         assert_eq!(rep.theta_i_max, 0.0, "{sc:?}: no ice ever");
         assert!(
@@ -427,8 +433,8 @@ fn thawing_a_frozen_sample() {
     for sc in SCHEMES {
         let mut s = base(sc);
         s.initial.temperature_c = -5.0;
-        s.plates.bottom.as_mut().unwrap().temperature_c = 5.0;
-        s.plates.top.as_mut().unwrap().temperature_c = 5.0;
+        s.plates.bottom.as_mut().unwrap().temperature_c = PlateTemperature::Constant(5.0);
+        s.plates.top.as_mut().unwrap().temperature_c = PlateTemperature::Constant(5.0);
         s.time.duration_h = Some(4.0);
         s.output.snapshot_min = vec![0.0, 60.0, 120.0, 180.0];
         let (sim, res, _) = run_case("thawing (-5 °C sample, +5 °C plates)", &s, &p, &[]);

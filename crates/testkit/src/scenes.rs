@@ -6,10 +6,7 @@ use frostdem_thermohydro::scene::*;
 
 /// A plate face at `height_m` [m] held at `temperature_c` [°C].
 pub fn plate(height_m: f64, temperature_c: f64) -> Plate {
-    Plate {
-        height_m,
-        temperature_c,
-    }
+    Plate::fixed(height_m, temperature_c)
 }
 
 /// The paper's physics (`Scene::paper(-7.0)`: all processes, default parameters, from +10 °C)

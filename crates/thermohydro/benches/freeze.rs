@@ -96,14 +96,8 @@ fn main() {
         }
     }
     if let Some((b, t)) = plates {
-        scene.plates.bottom = Some(Plate {
-            height_m: b,
-            temperature_c: 1.0,
-        });
-        scene.plates.top = Some(Plate {
-            height_m: t,
-            temperature_c: cold,
-        });
+        scene.plates.bottom = Some(Plate::fixed(b, 1.0));
+        scene.plates.top = Some(Plate::fixed(t, cold));
     }
     let t0 = std::time::Instant::now();
     let packing = match &packing_path {
@@ -117,10 +111,7 @@ fn main() {
                 format!("synthetic:cubic_lattice({nx},{ny},{nz},0.0015)").into(),
             );
             let top = nz as f64 * 0.003 - 0.01;
-            scene.plates.top = Some(Plate {
-                height_m: top,
-                temperature_c: cold,
-            });
+            scene.plates.top = Some(Plate::fixed(top, cold));
             scene.output.sensor_heights_m = [0.09, 0.07, 0.05, 0.03, 0.01]
                 .into_iter()
                 .filter(|h| *h < top - 0.01)

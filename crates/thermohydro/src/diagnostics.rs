@@ -73,6 +73,13 @@ pub struct DiagnosticsRow {
     pub newton_iterations: u64,
     /// CG iterations so far.
     pub cg_iterations: u64,
+    /// The bottom plate's temperature [°C]: a column only when a plate's temperature varies in
+    /// time (`None` otherwise, or without a bottom plate).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bottom_plate_c: Option<f64>,
+    /// The top plate's temperature [°C], as `bottom_plate_c`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub top_plate_c: Option<f64>,
 }
 
 codec_struct!(DiagnosticsRow {
@@ -94,6 +101,8 @@ codec_struct!(DiagnosticsRow {
     retries,
     newton_iterations,
     cg_iterations,
+    bottom_plate_c,
+    top_plate_c,
 });
 
 /// Element groups for sensors and slices (geometry is fixed, so built once).

@@ -265,8 +265,8 @@ pub struct Model {
     pub mat: Material,
     /// Contact network.
     pub net: crate::network::Network,
-    /// Boundary values (plates).
-    pub plates: crate::boundary::PlateValues,
+    /// The plates: temperature programs and series conductances.
+    pub plates: crate::boundary::Plates,
     /// Heat conduction runs.
     pub heat: bool,
     /// Phase change runs.
@@ -278,22 +278,39 @@ pub struct Model {
 }
 
 impl Model {
-    /// Adds each element's plate heat flow [W] (positive into the element) at the temperatures
-    /// `t` [°C], with the frozen factors `fk` where the conductivity depends on ice, into `rate`;
-    /// returns the (bottom, top) totals [W], (0, 0) without heat
-    /// ([`crate::boundary::add_plate_flows`] on this model's plate conductances).
-    pub(crate) fn add_plate_heat(&self, fk: &[f64], t: &[f64], rate: &mut [f64]) -> (f64, f64) {
+    /// Adds each element's plate heat flow [W] (positive into the element) at the plate
+    /// temperatures `pv` and the element temperatures `t` [°C], with the frozen factors `fk`
+    /// where the conductivity depends on ice, into `rate`; returns the (bottom, top) totals [W],
+    /// (0, 0) without heat ([`crate::boundary::add_plate_flows`] on this model's plate
+    /// conductances).
+    pub(crate) fn add_plate_heat(
+        &self,
+        pv: &crate::boundary::PlateValues,
+        fk: &[f64],
+        t: &[f64],
+        rate: &mut [f64],
+    ) -> (f64, f64) {
         if !self.heat {
             return (0.0, 0.0);
         }
         crate::boundary::add_plate_flows(
-            &self.plates,
-            &self.net.hb_bottom,
-            &self.net.hb_top,
+            pv,
+            &self.plate_conductances(),
             self.kfr_ratio.map(|_| fk),
             t,
             rate,
         )
+    }
+
+    /// The plate temperatures at time `t` [s].
+    pub fn plate_values(&self, t: f64) -> crate::boundary::PlateValues {
+        self.plates.values_at(t)
+    }
+
+    /// The network's plate contact conductances with the plates' series conductances.
+    pub fn plate_conductances(&self) -> crate::boundary::PlateConductances<'_> {
+        self.plates
+            .conductances(&self.net.hb_bottom, &self.net.hb_top)
     }
 
     /// Whether water/ice state is allocated (phase change or migration runs).

@@ -270,12 +270,12 @@ mod tests {
             ],
         )
         .unwrap();
-        assert_eq!(s.plates.top.as_ref().unwrap().temperature_c, -5.0);
+        assert_eq!(s.plates.top.as_ref().unwrap().temperature_c, (-5.0).into());
         assert_eq!(s.heat.conductivity, 2.0);
         assert_eq!(s.time.scheme, Scheme::Implicit);
         assert_eq!(s.output.sensor_heights_m, vec![0.02, 0.01]);
         let mut expected = base.clone();
-        expected.plates.top.as_mut().unwrap().temperature_c = -5.0;
+        expected.plates.top.as_mut().unwrap().temperature_c = (-5.0).into();
         expected.heat.conductivity = 2.0;
         expected.time.scheme = Scheme::Implicit;
         expected.output.sensor_heights_m = vec![0.02, 0.01];

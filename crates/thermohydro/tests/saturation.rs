@@ -26,14 +26,8 @@ const BOUND: f64 = 1e-14;
 fn scene(scheme: Scheme, w0: f64) -> Scene {
     let mut s = Scene::paper(-7.0);
     s.packing = PackingSource::Path(fixture("tiny-column.json"));
-    s.plates.bottom = Some(Plate {
-        height_m: 0.005,
-        temperature_c: 1.0,
-    });
-    s.plates.top = Some(Plate {
-        height_m: 0.025,
-        temperature_c: -7.0,
-    });
+    s.plates.bottom = Some(Plate::fixed(0.005, 1.0));
+    s.plates.top = Some(Plate::fixed(0.025, -7.0));
     s.time.scheme = scheme;
     s.time.dt_s = if scheme == Scheme::Explicit {
         2.0

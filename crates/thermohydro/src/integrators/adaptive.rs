@@ -30,8 +30,8 @@
 //! component (T in K, W and I in volume fraction). A step is accepted when err ≤ 1; the next
 //! step is h · clamp(0.9 err^(−1/(p+1)), 0.2, 2), p the order. Steps do not stop at output
 //! times: a step that passes one hands the caller the linear interpolant between the step's
-//! two levels there ([`Adaptive::advance`]); only the run's end is landed on (the last steps
-//! before it stretched or split).
+//! two levels there ([`Adaptive::advance`]); only the run's end and the breakpoints of the
+//! plates' temperature programs are landed on (the last steps before each stretched or split).
 //!
 //! Newton: the update test extrapolates the contraction rate and asks the remaining iteration
 //! error, times the error constant, to be a tenth of the tolerance (CVODE's test); a sharp
@@ -39,7 +39,7 @@
 
 use super::plate_heat::PlateHeat;
 use super::{BDF2_MAX_RATIO, StepStats, bdf2_coefficients};
-use crate::boundary::plate_diag;
+use crate::boundary::{PlateValues, plate_diag};
 use crate::error::{AdaptiveRetries, SolverError, StepCause};
 use crate::heat::enthalpy_density;
 use crate::linalg::amg::{Amg, AmgParams};
@@ -111,6 +111,9 @@ struct Work {
     amg: Option<Amg>,
     gw: GmresWork,
     plate_q: (f64, f64),
+    /// The plate temperatures the attempt takes its plate flows at (the step's end; the
+    /// step's start for the first step's initial rates).
+    plate_now: PlateValues,
     have_f0: bool,
     f0_e: Vec<f64>,
     f0_w: Vec<f64>,
@@ -211,6 +214,7 @@ impl Adaptive {
                 .then(|| Amg::new(&model.net.row_ptr, &model.net.col, AmgParams::default())),
             gw: GmresWork::default(),
             plate_q: (0.0, 0.0),
+            plate_now: model.plate_values(0.0),
             have_f0: false,
             f0_e: z(),
             f0_w: z(),
@@ -220,9 +224,8 @@ impl Adaptive {
         if model.heat {
             for i in 0..n {
                 ws.sys.plate[i] = plate_diag(
-                    &model.plates,
-                    &model.net.hb_bottom,
-                    &model.net.hb_top,
+                    &model.plate_values(0.0),
+                    &model.plate_conductances(),
                     None,
                     i,
                 );
@@ -342,7 +345,13 @@ impl Adaptive {
                 });
             }
             attempts += 1;
-            let remaining = t_stop - s.time_s;
+            // steps land on the run's end and on every breakpoint of a plate's temperature
+            // program (where its slope changes), as on the end
+            let land = model
+                .plates
+                .next_breakpoint_s(s.time_s)
+                .map_or(t_stop, |b| b.min(t_stop));
+            let remaining = land - s.time_s;
             let hp = self.h_next.min(self.params.dt_max);
             let h = if hp >= remaining * (1.0 - 1e-9) {
                 remaining
@@ -450,6 +459,7 @@ impl Adaptive {
         let m = &model.mat;
         let has_w = model.has_water_state();
         let n = model.net.n;
+        ws.plate_now = model.plate_values(s.time_s);
         ws.e_it.copy_from_slice(&s.e);
         if has_w {
             ws.w_it.copy_from_slice(&s.w);
@@ -507,6 +517,7 @@ impl Adaptive {
             k = StepCoefficients::new(h, h1, h2, 1);
         }
         self.predict(model, s, h, &k, stats);
+        self.ws.plate_now = model.plate_values(s.time_s + h);
         let f = if m.k_ph.is_infinite() {
             0.0
         } else {

@@ -20,9 +20,8 @@ fn explicit_limits(model: &Model, s: &State, ws: &Workspace) -> ((f64, usize), (
             // Σ_j h_ij + Σ_b h_ib [W/K]: precomputed, or with the frozen-conductivity factors
             let sh = if model.kfr_ratio.is_some() {
                 let mut x = plate_diag(
-                    &model.plates,
-                    &net.hb_bottom,
-                    &net.hb_top,
+                    &model.plate_values(s.time_s),
+                    &model.plate_conductances(),
                     plate_fk(model, ws),
                     i,
                 );
@@ -110,7 +109,9 @@ impl Stepper {
                 let net = &model.net;
                 add_conduction(&net.pair_i, &net.pair_j, &net.h, kfr, &s.t, &mut ws.rate_e);
             }
-            let plate_w = model.add_plate_heat(&ws.fk, &s.t, &mut ws.rate_e);
+            // forward Euler: the plate temperatures at the sub-step's start
+            let pv = model.plate_values(s.time_s + (dt - remaining));
+            let plate_w = model.add_plate_heat(&pv, &ws.fk, &s.t, &mut ws.rate_e);
             let ((lh, ih), (lw, iw)) = explicit_limits(model, s, ws);
             self.stats.min_heat_limit_s = self.stats.min_heat_limit_s.min(lh);
             self.stats.min_water_limit_s = self.stats.min_water_limit_s.min(lw);

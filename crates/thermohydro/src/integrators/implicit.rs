@@ -3,6 +3,7 @@
 //! the enthalpy (formulas in the parent module's doc).
 
 use super::*;
+use crate::boundary::PlateValues;
 use crate::error::StepCause;
 
 use crate::error::ImplicitFailure as StepError;
@@ -56,6 +57,8 @@ struct StepSetup {
     bdf: bool,
     /// Predictor factor ω − a2 of the Newton start (0: start from the start state).
     predict: f64,
+    /// The plate temperatures at the step's end (where backward Euler and BDF2 take the flux).
+    pv: PlateValues,
 }
 
 impl Stepper {
@@ -182,6 +185,7 @@ impl Stepper {
             hb,
             bdf,
             predict,
+            pv: model.plate_values(s.time_s + h),
         };
         if model.water {
             self.implicit_water(model, s, &k)?;
@@ -341,9 +345,8 @@ impl Stepper {
                 &mut ws.rate_heat,
             );
             add_plate_flows(
-                &model.plates,
-                &net.hb_bottom,
-                &net.hb_top,
+                &k.pv,
+                &model.plate_conductances(),
                 model.kfr_ratio.map(|_| &ws.fk[..]),
                 &s.t,
                 &mut ws.rate_heat,
@@ -366,14 +369,8 @@ impl Stepper {
             for i in 0..n {
                 let d = ws.dtde[i];
                 ws.free[i] = d > 0.0;
-                let pd = k.hb
-                    * plate_diag(
-                        &model.plates,
-                        &net.hb_bottom,
-                        &net.hb_top,
-                        plate_fk(model, ws),
-                        i,
-                    );
+                let pd =
+                    k.hb * plate_diag(&k.pv, &model.plate_conductances(), plate_fk(model, ws), i);
                 ws.diag[i] = if d > 0.0 { net.volume[i] / d + pd } else { 0.0 };
                 ws.rhs[i] = if d > 0.0 { -ws.resid[i] } else { 0.0 };
                 ws.dx[i] = 0.0;
@@ -386,13 +383,7 @@ impl Stepper {
                 let dti = ws.dx[i];
                 let mut a = -ws.resid[i]
                     - k.hb
-                        * plate_diag(
-                            &model.plates,
-                            &net.hb_bottom,
-                            &net.hb_top,
-                            plate_fk(model, ws),
-                            i,
-                        )
+                        * plate_diag(&k.pv, &model.plate_conductances(), plate_fk(model, ws), i)
                         * dti;
                 for k in net.row_ptr[i] as usize..net.row_ptr[i + 1] as usize {
                     a -= ws.coef_csr[k] * (dti - ws.dx[net.col[k] as usize]);
@@ -422,9 +413,8 @@ impl Stepper {
         let hist = &self.hist;
         // Conservative update from the fluxes at the converged temperatures (in ws.rate_heat).
         let (qb, qt) = crate::boundary::plate_flows(
-            &model.plates,
-            &net.hb_bottom,
-            &net.hb_top,
+            &k.pv,
+            &model.plate_conductances(),
             plate_fk(model, ws),
             &s.t,
         );

@@ -123,9 +123,8 @@ impl Workspace {
         }
         for (i, s) in sum_h.iter_mut().enumerate() {
             *s += plate_diag(
-                &model.plates,
-                &model.net.hb_bottom,
-                &model.net.hb_top,
+                &model.plate_values(0.0),
+                &model.plate_conductances(),
                 None,
                 i,
             );

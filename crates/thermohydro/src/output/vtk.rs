@@ -238,7 +238,7 @@ fn write_vtp(w: &mut dyn Write, snap: &Snapshot, sim: &Simulation) -> std::io::R
     let net = &sim.model.net;
     let roles = &net.role;
     let np = roles.len();
-    let pv = &sim.model.plates;
+    let pv = &sim.model.plate_values(snap.time_s);
     let geo = &sim.particle_geometry;
     let field = |k: usize, f: &dyn Fn(usize) -> f64, plate: &dyn Fn(Role) -> f64| -> f64 {
         match roles[k] {

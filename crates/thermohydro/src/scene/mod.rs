@@ -17,10 +17,12 @@
 pub mod advice;
 pub mod keys;
 mod parse;
+pub mod plate_temperature;
 pub mod render;
 pub mod types;
 pub mod validate;
 
+pub use plate_temperature::{Cycle, PlateTemperature, TemperatureProgram};
 pub use types::*;
 
 use parse::{check_tables, toml_error};
@@ -40,14 +42,33 @@ pub enum PackingSource {
     Generate(toml::Table),
 }
 
-/// A plate: fixed temperature, no water. Particles beyond `height_m` belong to it.
+/// A plate: a prescribed temperature (constant or over time), no water. Particles beyond
+/// `height_m` belong to it.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Plate {
     /// Bottom plate: particles with centre z < `height_m`; top plate: z > `height_m` [m].
     pub height_m: f64,
-    /// Fixed temperature of the plate [°C].
-    pub temperature_c: f64,
+    /// The plate's temperature [°C]: a constant, a table over time, a logged CSV file or
+    /// freeze–thaw cycles ([`PlateTemperature`]).
+    pub temperature_c: PlateTemperature,
+    /// Heat-transfer coefficient between the plate's temperature and the sample face
+    /// [W/(m²·K)] (a contact or bath resistance 1/(h A) in series with the plate contacts;
+    /// `crate::boundary`); unset (the default): ideal contact, the plate's particles at the
+    /// plate temperature.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub heat_transfer_w_per_m2_k: Option<f64>,
+}
+
+impl Plate {
+    /// A plate at `height_m` [m] held at `temperature_c` [°C], in ideal contact.
+    pub fn fixed(height_m: f64, temperature_c: f64) -> Plate {
+        Plate {
+            height_m,
+            temperature_c: PlateTemperature::Constant(temperature_c),
+            heat_transfer_w_per_m2_k: None,
+        }
+    }
 }
 
 /// The two plates. An omitted plate means an insulated, impermeable face (no plate particles).
@@ -177,6 +198,9 @@ pub mod limits {
     pub const MAX_LATENT_HEAT: f64 = 1e8;
     /// Largest conductivity [W/(m·K)] (diamond: ≈ 2,200).
     pub const MAX_CONDUCTIVITY: f64 = 1e4;
+    /// Largest plate heat-transfer coefficient [W/(m²·K)] (boiling and condensing water reach
+    /// ≈ 1e5; beyond, the plate is in ideal contact for every sample).
+    pub const MAX_HEAT_TRANSFER_W_PER_M2_K: f64 = 1e8;
     /// Largest effective modulus [Pa] (diamond: ≈ 1.2e12).
     pub const MAX_MODULUS_PA: f64 = 1e13;
     /// Largest gravitational acceleration [m/s²].
@@ -232,14 +256,8 @@ impl Scene {
         Scene {
             packing: PackingSource::Generate(paper_packing_table()),
             plates: Plates {
-                bottom: Some(Plate {
-                    height_m: 0.01,
-                    temperature_c: 1.0,
-                }),
-                top: Some(Plate {
-                    height_m: 0.16,
-                    temperature_c: cold_end_c,
-                }),
+                bottom: Some(Plate::fixed(0.01, 1.0)),
+                top: Some(Plate::fixed(0.16, cold_end_c)),
             },
             initial: Initial::default(),
             processes: Processes::default(),
@@ -260,11 +278,21 @@ impl Scene {
     pub fn from_toml_str(text: &str, path: &Path) -> Result<Scene, SceneError> {
         let mut scene: Scene = toml::from_str(text).map_err(|e| toml_error(path, text, e))?;
         check_tables(text, path)?;
+        let dir = path.parent().filter(|d| !d.as_os_str().is_empty());
         if let PackingSource::Path(p) = &mut scene.packing
             && p.is_relative()
-            && let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty())
+            && let Some(dir) = dir
         {
             *p = dir.join(&*p);
+        }
+        for (name, plate) in [
+            ("bottom", &mut scene.plates.bottom),
+            ("top", &mut scene.plates.top),
+        ] {
+            if let Some(p) = plate {
+                p.temperature_c
+                    .load_file(dir, &format!("plates.{name}.temperature_c"))?;
+            }
         }
         scene.validate_at(path)?;
         if scene.time.duration_h.is_none() && scene.time.duration_min.is_none() {

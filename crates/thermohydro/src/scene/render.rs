@@ -82,7 +82,18 @@ impl Scene {
                 f(p.height_m),
                 "m; particles with centre z below this are the bottom plate"
             );
-            line!("temperature_c", f(p.temperature_c), "°C; fixed");
+            line!(
+                "temperature_c",
+                p.temperature_c.to_toml(),
+                p.temperature_c.comment()
+            );
+            if let Some(h) = p.heat_transfer_w_per_m2_k {
+                line!(
+                    "heat_transfer_w_per_m2_k",
+                    f(h),
+                    "W/(m²·K); plate-to-sample coefficient (unset: ideal contact)"
+                );
+            }
         }
         if let Some(p) = &self.plates.top {
             o.push_str("[plates.top]\n");
@@ -91,7 +102,18 @@ impl Scene {
                 f(p.height_m),
                 "m; particles with centre z above this are the top plate"
             );
-            line!("temperature_c", f(p.temperature_c), "°C; fixed");
+            line!(
+                "temperature_c",
+                p.temperature_c.to_toml(),
+                p.temperature_c.comment()
+            );
+            if let Some(h) = p.heat_transfer_w_per_m2_k {
+                line!(
+                    "heat_transfer_w_per_m2_k",
+                    f(h),
+                    "W/(m²·K); plate-to-sample coefficient (unset: ideal contact)"
+                );
+            }
         }
         for table in self.tables() {
             let _ = write!(o, "\n[{}]\n", table.name());

@@ -52,7 +52,8 @@ impl Scene {
         Ok(())
     }
 
-    /// The packing path, each plate's height and temperature, the top plate above the bottom.
+    /// The packing path, each plate's height, temperature program and heat-transfer coefficient,
+    /// the top plate above the bottom.
     fn check_plates(&self, c: &Check) -> Result<(), SceneError> {
         let path = c.path;
         if let PackingSource::Path(p) = &self.packing
@@ -71,11 +72,15 @@ impl Scene {
                     p.height_m,
                     Range::Closed(-MAX_LENGTH_M, MAX_LENGTH_M),
                 )?;
-                c.number(
-                    &format!("plates.{name}.temperature_c"),
-                    p.temperature_c,
-                    Range::Temperature,
-                )?;
+                p.temperature_c
+                    .check(path, &format!("plates.{name}.temperature_c"))?;
+                if let Some(h) = p.heat_transfer_w_per_m2_k {
+                    c.number(
+                        &format!("plates.{name}.heat_transfer_w_per_m2_k"),
+                        h,
+                        Range::PosMax(0.0, MAX_HEAT_TRANSFER_W_PER_M2_K),
+                    )?;
+                }
             }
         }
         if let (Some(b), Some(t)) = (&self.plates.bottom, &self.plates.top)

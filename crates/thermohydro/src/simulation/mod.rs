@@ -15,7 +15,7 @@ mod result;
 pub use observer::{Control, RunObserver, RunOutcome, Series};
 pub use result::{Progress, RunResult, Snapshot};
 
-use crate::boundary::PlateValues;
+use crate::boundary::{PlateFace, Plates, robin_conductances};
 use crate::diagnostics::Groups;
 use crate::error::SolverError;
 use crate::integrators::Stepper;
@@ -55,6 +55,24 @@ pub struct Simulation {
     resumed: Option<Box<LoopState>>,
 }
 
+/// The model's plates: each plate's temperature program and, with a heat-transfer coefficient,
+/// the series conductances of [`crate::boundary::robin_conductances`] over the network's face
+/// area.
+fn model_plates(scene: &Scene, net: &Network) -> Plates {
+    let face = |p: &Option<crate::scene::Plate>, h_ib: &[f64]| {
+        p.as_ref().map(|p| PlateFace {
+            program: p.temperature_c.program(),
+            robin: p
+                .heat_transfer_w_per_m2_k
+                .map_or_else(Vec::new, |h| robin_conductances(h, net.area, h_ib)),
+        })
+    };
+    Plates {
+        bottom: face(&scene.plates.bottom, &net.hb_bottom),
+        top: face(&scene.plates.top, &net.hb_top),
+    }
+}
+
 impl Simulation {
     /// Validates the scene, builds the network (fails on isolated particles, failed calibration)
     /// and the initial state. Nothing is written.
@@ -66,10 +84,7 @@ impl Simulation {
         let p = &scene.processes;
         let model = Model {
             mat,
-            plates: PlateValues {
-                bottom_c: scene.plates.bottom.as_ref().map(|b| b.temperature_c),
-                top_c: scene.plates.top.as_ref().map(|t| t.temperature_c),
-            },
+            plates: model_plates(scene, &net),
             heat: p.heat,
             phase: p.phase_change,
             water: p.water_migration,

@@ -98,7 +98,9 @@ impl Simulation {
         rec.front.push(front_height(&tp, self.model.mat.t_freeze));
         let fk = element_factors(self.model.kfr_ratio, &s.w, &s.theta_l);
         let fk = (!fk.is_empty()).then_some(&fk[..]);
-        let (qb, qt) = plate_flows(&self.model.plates, &net.hb_bottom, &net.hb_top, fk, &s.t);
+        let pv = self.model.plate_values(s.time_s);
+        let (qb, qt) = plate_flows(&pv, &self.model.plate_conductances(), fk, &s.t);
+        let varying = self.model.plates.vary();
         rec.qb.push(qb);
         rec.qt.push(qt);
         let (er, err) = self.energy_residual(h0, e_scale);
@@ -111,6 +113,8 @@ impl Simulation {
             energy_residual_rel: err,
             water_residual_kg: wr,
             water_residual_rel: wrr,
+            bottom_plate_c: pv.bottom_c.filter(|_| varying),
+            top_plate_c: pv.top_c.filter(|_| varying),
             bottom_heat_flow_w: qb,
             top_heat_flow_w: qt,
             t_min_c: tmin,

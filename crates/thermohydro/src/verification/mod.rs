@@ -4,11 +4,13 @@
 //! - [`compare`]: interpolation onto record times, RMS/max norms, Richardson extrapolation and
 //!   the observed order p = ln(e₁/e₂)/ln(h₁/h₂);
 //! - [`neumann`]: the Neumann case a scene may represent and a run's front against it;
+//! - [`faces`]: a semi-infinite solid behind a convective face or a ramped face temperature;
 //! - [`study`]: one [`RunRow`] per run of an accuracy study and the orders between them.
 //!
 //! `frostdem accuracy` (crates/cli) runs the study and writes its files; the numerics are here.
 
 pub mod compare;
+pub mod faces;
 pub mod neumann;
 pub mod study;
 

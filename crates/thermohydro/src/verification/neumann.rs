@@ -41,6 +41,11 @@ impl NeumannCase {
     pub fn detect(scene: &Scene, packing: &PackingFile) -> Option<NeumannCase> {
         let p = &scene.processes;
         let top = scene.plates.top.as_ref()?;
+        // a plate held at one temperature in ideal contact
+        let t_top = top.temperature_c.constant()?;
+        if top.heat_transfer_w_per_m2_k.is_some() {
+            return None;
+        }
         let pc = &scene.phase_change;
         let tf = pc.freezing_temperature_c;
         let ti = scene.initial.temperature_c;
@@ -48,7 +53,7 @@ impl NeumannCase {
             || scene.plates.bottom.is_some()
             || pc.curve != CurveKind::Step
             || !pc.k_ph.is_infinite()
-            || !(ti > tf && top.temperature_c < tf)
+            || !(ti > tf && t_top < tf)
         {
             return None;
         }
@@ -66,7 +71,7 @@ impl NeumannCase {
         let cs = m.c_dry + m.c_ice_eq * w;
         let cl = m.c_dry + m.c_liq * w;
         let k = scene.heat.conductivity;
-        let lambda = neumann_lambda(cs, cl, k, m.latent * w, top.temperature_c, tf, ti);
+        let lambda = neumann_lambda(cs, cl, k, m.latent * w, t_top, tf, ti);
         Some(NeumannCase {
             lambda,
             alpha_s: k / cs,

@@ -69,7 +69,7 @@ pub(super) fn project_balances(model: &Model, ws: &mut Work, gamma: f64) {
     let net = &model.net;
     // the plate flows per element into rate_e (scratch after Newton)
     ws.rate_e.fill(0.0);
-    ws.plate_q = model.add_plate_heat(&ws.fk, &ws.t, &mut ws.rate_e);
+    ws.plate_q = model.add_plate_heat(&ws.plate_now, &ws.fk, &ws.t, &mut ws.rate_e);
     let sums = &mut ws.comp_sums;
     sums.iter_mut().for_each(|s| *s = [0.0; 4]);
     for i in 0..net.n {
@@ -490,5 +490,5 @@ pub(super) fn fluxes(model: &Model, ws: &mut Work) {
     let (rw0, rw1) = ws.rate_w.split_at_mut(mid);
     let (c0, c1) = ws.sys.coef.split_at_mut(kmid);
     team::join(|| rows(0, re0, rw0, c0), || rows(mid, re1, rw1, c1));
-    ws.plate_q = model.add_plate_heat(&ws.fk, &ws.t, &mut ws.rate_e);
+    ws.plate_q = model.add_plate_heat(&ws.plate_now, &ws.fk, &ws.t, &mut ws.rate_e);
 }

@@ -134,9 +134,8 @@ impl Work {
         if model.kfr_ratio.is_some() {
             for i in 0..net.n {
                 self.sys.plate[i] = plate_diag(
-                    &model.plates,
-                    &net.hb_bottom,
-                    &net.hb_top,
+                    &self.plate_now,
+                    &model.plate_conductances(),
                     Some(&self.fk),
                     i,
                 );
