@@ -11,7 +11,9 @@
 //! the key.
 //!
 //! `packing.path` and `packing.generate[.…]` exclude each other: setting one removes the other
-//! from the base scene (a sweep can swap a generated packing for a file and back).
+//! from the base scene (a sweep can swap a generated packing for a file and back). So do
+//! `time.duration_h` and `time.duration_min`: an override of the duration in either unit
+//! replaces the scene's duration, whichever unit the file gave it in.
 
 use crate::scene::{Scene, SceneError};
 use std::path::Path;
@@ -88,20 +90,7 @@ pub fn apply_to_table(
 ) -> Result<(), SceneError> {
     for o in overrides {
         let parts: Vec<&str> = o.key.split('.').collect();
-        if parts[0] == "packing"
-            && parts.len() >= 2
-            && let Some(toml::Value::Table(p)) = root.get_mut("packing")
-        {
-            match parts[1] {
-                "path" => {
-                    p.remove("generate");
-                }
-                "generate" => {
-                    p.remove("path");
-                }
-                _ => {}
-            }
-        }
+        remove_alternative(root, &parts);
         let mut table = &mut *root;
         for (k, part) in parts[..parts.len() - 1].iter().enumerate() {
             let entry = table
@@ -127,6 +116,31 @@ pub fn apply_to_table(
         table.insert(parts[parts.len() - 1].to_string(), o.value.clone());
     }
     Ok(())
+}
+
+/// The keys that exclude each other, by table: setting one removes the others.
+const ALTERNATIVES: [(&str, [&str; 2]); 2] = [
+    ("packing", ["path", "generate"]),
+    ("time", ["duration_h", "duration_min"]),
+];
+
+/// Removes from `root` the alternative of the key `parts` sets (`packing.path` ↔
+/// `packing.generate`, `time.duration_h` ↔ `time.duration_min`), so that the override replaces
+/// what the scene gave in the other form.
+fn remove_alternative(root: &mut toml::Table, parts: &[&str]) {
+    let [table, key, ..] = *parts else {
+        return;
+    };
+    for (name, pair) in ALTERNATIVES {
+        if table == name
+            && pair.contains(&key)
+            && let Some(toml::Value::Table(t)) = root.get_mut(name)
+        {
+            for other in pair.iter().filter(|k| **k != key) {
+                t.remove(*other);
+            }
+        }
+    }
 }
 
 /// Names the override a field error comes from: the error's field if an override set it or a
@@ -335,6 +349,33 @@ mod tests {
             back.packing,
             crate::PackingSource::Path("dir/q.json".into())
         );
+    }
+
+    #[test]
+    fn a_duration_in_either_unit_replaces_the_scenes() {
+        let p = Path::new("s.toml");
+        let hours = format!("{BASE}\n[time]\nduration_h = 40.0\n");
+        let s =
+            Scene::from_toml_str_with_overrides(&hours, p, &[ov("time.duration_min=120")]).unwrap();
+        assert_eq!(
+            (s.time.duration_h, s.time.duration_min),
+            (None, Some(120.0))
+        );
+        let minutes = format!("{BASE}\n[time]\nduration_min = 30.0\n");
+        let s =
+            Scene::from_toml_str_with_overrides(&minutes, p, &[ov("time.duration_h=2")]).unwrap();
+        assert_eq!(s.time.duration_s(), 7200.0);
+        // the later of two overrides wins
+        let s = Scene::from_toml_str_with_overrides(
+            &minutes,
+            p,
+            &[ov("time.duration_h=2"), ov("time.duration_min=5")],
+        )
+        .unwrap();
+        assert_eq!(s.time.duration_s(), 300.0);
+        // the file alone may still not give both
+        let both = format!("{BASE}\n[time]\nduration_h = 1.0\nduration_min = 30.0\n");
+        assert!(Scene::from_toml_str(&both, p).is_err());
     }
 
     fn field_of(r: Result<Scene, SceneError>) -> (String, String) {

@@ -328,7 +328,8 @@ params! {
         /// rate run's took more than 30).
         linear_max_iter: u32 = 200, range AtLeastOne,
             toml "adaptive: FGMRES iterations per Newton correction before h/4";
-        /// Duration; 40 h when neither duration is given. Give either this or `duration_min`.
+        /// Duration; 40 h when neither duration is given. Give either this or `duration_min`;
+        /// an override of either (`--set`, a sweep's `[set]`) replaces the scene's duration.
         duration_h: Option<f64> = None, unit "h", range PosMax(0.0, MAX_DURATION_H),
             toml "run duration (or duration_min)", render super::render::duration_line;
         /// Duration; alternative to `duration_h`.

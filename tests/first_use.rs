@@ -1,0 +1,80 @@
+//! What a new user trips over, through the real binary on the tiny fixtures: overrides of the
+//! duration, a percent given as a fraction, what an adaptive run records, `-q`, the resume and
+//! signal wording, and the messages for a directory or file of the wrong kind.
+
+mod support;
+use support::{Env, code, repo, stderr, stdout};
+
+/// The tiny scene (accuracy-tiny.toml: implicit 60 s, `duration_min = 120`) as `s.toml`, its
+/// packing copied beside it as `p.json`.
+fn tiny(env: &Env) {
+    std::fs::copy(repo().join("fixtures/tiny-column.json"), env.path("p.json")).unwrap();
+    let scene = std::fs::read_to_string(repo().join("fixtures/scenes/accuracy-tiny.toml"))
+        .unwrap()
+        .replace("../tiny-column.json", "p.json");
+    env.write("s.toml", &scene);
+}
+
+/// `scene --resolve FILE --set …`'s `[time]` duration lines.
+fn resolved_duration(env: &Env, file: &str, set: &str) -> Vec<String> {
+    let o = env.run(&["scene", "--resolve", file, "--set", set]);
+    assert_eq!(code(&o), 0, "{set}: {}", stderr(&o));
+    stdout(&o)
+        .lines()
+        .filter(|l| l.starts_with("duration_"))
+        .map(|l| l.split('#').next().unwrap().trim().to_string())
+        .collect()
+}
+
+/// `check` of `frostdem scene --default` (duration_h = 40) with `--set time.duration_min=120`
+/// was refused as "given together with time.duration_h"; a sweep's `[set]` was too. An
+/// override in either unit replaces the scene's duration, whichever unit the file used.
+#[test]
+fn a_duration_override_in_either_unit_replaces_the_scenes() {
+    let env = Env::new();
+    tiny(&env);
+    let o = env.run(&["scene", "--default"]);
+    env.write("my.toml", &stdout(&o));
+    let o = env.run(&["check", "my.toml", "--set", "time.duration_min=120"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    assert_eq!(
+        resolved_duration(&env, "my.toml", "time.duration_min=90"),
+        ["duration_min = 90.0"]
+    );
+    // s.toml gives minutes; hours replace them
+    assert_eq!(
+        resolved_duration(&env, "s.toml", "time.duration_h=0.5"),
+        ["duration_h = 0.5"]
+    );
+    // a file giving both is still refused
+    let both = std::fs::read_to_string(env.path("s.toml"))
+        .unwrap()
+        .replace(
+            "duration_min = 120.0",
+            "duration_min = 120.0\nduration_h = 2.0",
+        );
+    env.write("both.toml", &both);
+    let o = env.run(&["check", "both.toml"]);
+    assert_eq!(code(&o), 2, "{}", stderr(&o));
+    assert!(stderr(&o).contains("time.duration_min"), "{}", stderr(&o));
+    // a sweep's [set] in minutes on a base scene in hours
+    let hours = std::fs::read_to_string(env.path("s.toml"))
+        .unwrap()
+        .replace("duration_min = 120.0", "duration_h = 2.0");
+    env.write("h.toml", &hours);
+    env.write(
+        "sw.toml",
+        "scene = \"h.toml\"\n\n[set]\ntime.duration_min = 30.0\n\n[[param]]\nkey = \"heat.conductivity\"\nvalues = [1.0, 2.0]\n",
+    );
+    let o = env.run(&["sweep", "sw.toml", "--out", "sw", "--plan-only"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let runs: Vec<_> = std::fs::read_dir(env.path("sw/runs"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert_eq!(runs.len(), 2);
+    for r in runs {
+        let s = frostdem_thermohydro::Scene::from_file(&r.join("scene.toml")).unwrap();
+        assert_eq!(s.time.duration_s(), 1800.0, "{}", r.display());
+    }
+}
