@@ -78,3 +78,45 @@ fn a_duration_override_in_either_unit_replaces_the_scenes() {
         assert_eq!(s.time.duration_s(), 1800.0, "{}", r.display());
     }
 }
+
+/// `--set initial.water_content_pct=0.2` passed `check` with a warning, then `freeze` died
+/// after seconds with a long Newton message. Below 1 % (with phase change or migration) both
+/// refuse it up front: exit 2, one line naming the file and the key, "0.2 % — did you mean
+/// 20 %?", no output directory. 1 % itself, 0 for a heat-only scene and the defaults pass.
+#[test]
+fn a_percent_given_as_a_fraction_is_refused_up_front() {
+    let env = Env::new();
+    tiny(&env);
+    for (w, meant) in [("0.2", "20"), ("0.07", "7"), ("0.999", "99.9")] {
+        let set = format!("initial.water_content_pct={w}");
+        for args in [
+            vec!["check", "s.toml", "--set", &set],
+            vec!["freeze", "--scene", "s.toml", "--out", "run", "--set", &set],
+        ] {
+            let o = env.run(&args);
+            let e = stderr(&o);
+            assert_eq!(code(&o), 2, "{args:?}: {e}");
+            assert_eq!(e.trim().lines().count(), 1, "{e}");
+            assert!(
+                e.contains("s.toml")
+                    && e.contains("field initial.water_content_pct")
+                    && e.contains(&format!("is {w} % — did you mean {meant} %?")),
+                "{e}"
+            );
+            assert!(!env.path("run").exists(), "no output");
+        }
+    }
+    let o = env.run(&["check", "s.toml", "--set", "initial.water_content_pct=1"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    assert!(!stderr(&o).contains("did you mean"), "{}", stderr(&o));
+    let heat_only = [
+        "--set",
+        "processes.phase_change=false",
+        "--set",
+        "processes.water_migration=false",
+        "--set",
+        "initial.water_content_pct=0.5",
+    ];
+    let o = env.run(&[&["check", "s.toml"][..], &heat_only].concat());
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+}

@@ -123,7 +123,8 @@ fn a_failed_step_names_the_likely_field_the_element_and_the_time() {
     let env = Env::new();
     tiny(&env);
     // water.fx_m = 0.14: the suction at θ0 is 1e216 Pa, finite (so `check` only warns, see
-    // below; fx_m = 1e-6 is now refused before the run)
+    // below; fx_m = 1e-6 is now refused before the run); w0 = 1 %, the driest start not taken
+    // for a fraction (the campaign's 0.999 % is now refused before the run: tests/first_use.rs)
     let cases: [(&str, &[&str], &str); 6] = [
         (
             "implicit",
@@ -137,12 +138,12 @@ fn a_failed_step_names_the_likely_field_the_element_and_the_time() {
         ),
         (
             "adaptive",
-            &["initial.water_content_pct=0.999", "phase_change.k_ph=inf"],
+            &["initial.water_content_pct=1.0", "phase_change.k_ph=inf"],
             "initial.water_content_pct",
         ),
         (
             "implicit",
-            &["initial.water_content_pct=0.999", "phase_change.k_ph=inf"],
+            &["initial.water_content_pct=1.0", "phase_change.k_ph=inf"],
             "initial.water_content_pct",
         ),
         (

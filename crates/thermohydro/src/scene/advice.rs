@@ -14,6 +14,7 @@
 //! and `time.rtol = 1` and failed with `rtol = 0.5`. A curve whose suction is not finite at θ0,
 //! by contrast, fails the first step in every scheme (every element starts at θ0).
 
+use super::limits::MIN_WATER_CONTENT_PCT;
 use super::{Scene, SceneError, Scheme, TimeParams, ferr, show};
 use std::path::Path;
 
@@ -248,6 +249,9 @@ pub fn advice_markdown() -> String {
          - Refused (exit 2): with `processes.water_migration`, a Fredlund–Xing curve \
          (`water.fx_m`, `fx_n`, `fx_a_kpa`, `theta_s`) whose suction or slope is not finite at \
          the initial θ0: every element starts there, so the first step fails in every scheme.\n\
+         - Refused (exit 2): with `processes.phase_change` or `processes.water_migration`, an \
+         `initial.water_content_pct` above 0 and below {MIN_WATER_CONTENT_PCT} %: a fraction given for a \
+         percent (0.2 for 20 %), said as \"0.2 % — did you mean 20 %?\".\n\
          - Warned (exit 0; the run is tried): a start whose suction is at least {DRY_SUCTION_PA:e} Pa (nearly \
          dry), and the solver settings below beyond their threshold for the scene's scheme \
          (each finishes on some scenes and fails on others; a failed step names the same \
