@@ -2,6 +2,8 @@
 //! duration, a percent given as a fraction, what an adaptive run records, `-q`, the resume and
 //! signal wording, and the messages for a directory or file of the wrong kind.
 
+use std::path::Path;
+
 mod support;
 use support::{Env, code, repo, stderr, stdout};
 
@@ -13,6 +15,11 @@ fn tiny(env: &Env) {
         .unwrap()
         .replace("../tiny-column.json", "p.json");
     env.write("s.toml", &scene);
+}
+
+/// A file's JSON.
+fn json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
 
 /// `scene --resolve FILE --set …`'s `[time]` duration lines.
@@ -119,4 +126,59 @@ fn a_percent_given_as_a_fraction_is_refused_up_front() {
     ];
     let o = env.run(&[&["check", "s.toml"][..], &heat_only].concat());
     assert_eq!(code(&o), 0, "{}", stderr(&o));
+}
+
+/// `freeze --scheme adaptive --dt 30` ignored `--dt` silently and summary.json said `dt_s: 30`.
+/// It warns; summary.json and stdout record the steps taken (count, smallest, largest) and no
+/// `dt_s`; the saved scene keeps the scene's step. A fixed-step run records its `dt_s`.
+#[test]
+fn an_adaptive_run_warns_about_dt_and_records_the_steps_taken() {
+    let env = Env::new();
+    tiny(&env);
+    let short = ["--set", "time.duration_min=30", "--no-plots"];
+    let o = env.run(
+        &[
+            &[
+                "freeze", "--scene", "s.toml", "--out", "a", "--scheme", "adaptive",
+            ][..],
+            &["--dt", "30"],
+            &short,
+        ]
+        .concat(),
+    );
+    let e = stderr(&o);
+    assert_eq!(code(&o), 0, "{e}");
+    assert!(
+        e.contains("warning: --dt 30 is ignored: the adaptive scheme chooses its own steps"),
+        "{e}"
+    );
+    let s = json(&env.path("a/summary.json"));
+    assert!(s.get("dt_s").is_none(), "{s}");
+    let taken = &s["steps_taken"];
+    let count = taken["count"].as_u64().unwrap();
+    assert_eq!(count, s["stats"]["substeps"].as_u64().unwrap());
+    assert!(count > 1, "{taken}");
+    let (lo, hi) = (
+        taken["smallest_s"].as_f64().unwrap(),
+        taken["largest_s"].as_f64().unwrap(),
+    );
+    assert!(0.0 < lo && lo < hi && hi <= 1800.0, "{taken}");
+    assert_eq!(taken["rejected"], s["stats"]["retries"]);
+    let head: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(head["steps_taken"], *taken);
+    let saved = frostdem_thermohydro::Scene::from_file(&env.path("a/scene.toml")).unwrap();
+    assert_eq!(saved.time.dt_s, 60.0, "the scene's step, not --dt");
+    // a fixed step: dt_s, no warning
+    let o = env.run(
+        &[
+            &["freeze", "--scene", "s.toml", "--out", "i", "--dt", "120"][..],
+            &short,
+        ]
+        .concat(),
+    );
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    assert!(!stderr(&o).contains("ignored"), "{}", stderr(&o));
+    let s = json(&env.path("i/summary.json"));
+    assert_eq!(s["dt_s"], 120.0);
+    assert!(s.get("steps_taken").is_none(), "{s}");
 }

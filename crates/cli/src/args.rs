@@ -193,7 +193,8 @@ pub struct FreezeArgs {
     /// Time-integration scheme [default: the scene's].
     #[arg(long, value_enum)]
     pub scheme: Option<SchemeArg>,
-    /// Time step [s] [default: the scene's].
+    /// Time step [s] of the fixed-step schemes [default: the scene's]; the adaptive scheme
+    /// chooses its own steps and ignores it (with a warning).
     #[arg(long, value_name = "S")]
     pub dt: Option<f64>,
     /// Do not draw the run's figures (`plots/`).

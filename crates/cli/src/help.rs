@@ -43,7 +43,9 @@ Writes (into --out, all or nothing):
   water_profile.csv        slice_m, height_m, water_content_pct, z_m (final, 1 cm and 2 mm)
   temperature_profile.csv  height_m, temperature_c, z_m (final, fine slices)
   diagnostics.csv          balances, extremes, counters per record (time_min)
-  summary.json             headline numbers, sample faces (sample_bottom_z_m, sample_top_z_m)
+  summary.json             headline numbers (front_height_end_m, ...), sample faces
+                           (sample_bottom_z_m, sample_top_z_m), the steps: dt_s, or for the
+                           adaptive scheme steps_taken (count, smallest_s, largest_s)
   scene.toml               the resolved scene, every parameter documented
   run.pvd, snapshots/      ParaView: particles_<t>min.vtp, network_<t>min.vtp (time in s)
   plots/                   sensors, front, water-profile, temperature-profile (.svg, .png);

@@ -31,7 +31,9 @@
 //!   content, coarse 1 cm and fine 2 mm slices; heights are slice centres);
 //! - `temperature_profile.csv`: `height_m,temperature_c,z_m` (end, fine slices);
 //! - `diagnostics.csv`: balances, extremes and counters per record (`time_min`);
-//! - `summary.json`; `scene.toml` (the resolved scene, documented);
+//! - `summary.json` (the run's scheme and steps, [`step_record`]: `dt_s` for a fixed step,
+//!   `steps_taken` for the adaptive scheme; the faces; the headline results, e.g.
+//!   `front_height_end_m`; the balances; `stats`); `scene.toml` (the resolved scene, documented);
 //! - `snapshots/particles_<t>min.vtp` and `snapshots/network_<t>min.vtp` (VTK XML PolyData,
 //!   named by the snapshot's time in minutes, see [`snapshot_name`]) and `run.pvd` (collection,
 //!   timestep = physical time in seconds);
@@ -400,9 +402,8 @@ fn write_files(
     })
     .map_err(io_err(&p))?;
     let p = dir.join("summary.json");
-    let summary = serde_json::json!({
+    let mut summary = serde_json::json!({
         "scheme": result.scheme,
-        "dt_s": result.dt_s,
         "duration_s": result.duration_s,
         "elements": result.elements,
         "sample_bottom_z_m": z0,
@@ -425,12 +426,43 @@ fn write_files(
         "conductances": sim.model.net.conductance_summary(),
         "virtual_test": sim.model.net.k_eff_test,
     });
+    let (key, steps) = step_record(result);
+    summary[key] = steps;
     let mut bytes = serde_json::to_vec_pretty(&summary).expect("summary serialises");
     bytes.push(b'\n');
     write_atomic(&p, &bytes).map_err(io_err(&p))?;
     let p = dir.join("scene.toml");
     write_atomic(&p, scene.to_documented_toml().as_bytes()).map_err(io_err(&p))?;
     write_vtk(dir, result, sim)
+}
+
+/// The steps a run took, as `summary.json` records them: `("dt_s", dt)` for the fixed-step
+/// schemes (the scene's step; the explicit scheme's sub-steps are in `stats`), and for the
+/// adaptive scheme, which chooses its own steps and ignores `time.dt_s`, `("steps_taken",
+/// {"count", "smallest_s", "largest_s", "rejected"})`: the accepted steps, the smallest and
+/// largest of them [s], and the steps retried (a failed solve or the local error test).
+pub fn step_record(result: &RunResult) -> (&'static str, serde_json::Value) {
+    if result.scheme == crate::scene::Scheme::Adaptive.name() {
+        let st = &result.stats;
+        let finite = |x: f64| {
+            if x.is_finite() {
+                serde_json::json!(x)
+            } else {
+                serde_json::Value::Null
+            }
+        };
+        (
+            "steps_taken",
+            serde_json::json!({
+                "count": st.substeps,
+                "smallest_s": finite(st.min_step_s),
+                "largest_s": finite(st.max_step_s),
+                "rejected": st.retries,
+            }),
+        )
+    } else {
+        ("dt_s", serde_json::json!(result.dt_s))
+    }
 }
 
 /// The `sensors.csv` column (and `sensor_positions.csv` `column`) of the sensor at `height_m`

@@ -4,11 +4,12 @@ use crate::args::FreezeArgs;
 use crate::checkpointing::{self, Start};
 use crate::progress::{Verbosity, log};
 use crate::setup::{
-    load_scene, obtain_packing, packing_choice, run_checkpointed, write_run_and_figures,
+    apply_overrides, load_scene, obtain_packing, packing_choice, run_checkpointed,
+    write_run_and_figures,
 };
 use anyhow::{Context, Result};
 use frostdem_format::PackingFile;
-use frostdem_thermohydro::{PackingSource, RunResult, Scene, Simulation, output};
+use frostdem_thermohydro::{PackingSource, RunResult, Scene, Scheme, Simulation, output};
 use std::path::Path;
 
 /// What names the packing of a `freeze`, for its errors: `--packing` or the scene's field.
@@ -36,7 +37,19 @@ pub fn run(a: FreezeArgs, v: Verbosity) -> Result<()> {
         .scene
         .clone()
         .ok_or_else(|| anyhow::anyhow!("--scene: is required (or --resume DIR)"))?;
-    let mut scene = load_scene(&scene_path, &a.set, a.scheme, a.dt)?;
+    let mut scene = load_scene(&scene_path, &a.set, a.scheme, None)?;
+    if let Some(dt) = a.dt {
+        if scene.time.scheme == Scheme::Adaptive {
+            log(
+                v,
+                format!(
+                    "freeze: warning: --dt {dt} is ignored: the adaptive scheme chooses its own steps (time.dt_initial_s, time.dt_min_s, time.dt_max_s); summary.json records the steps taken (--scheme implicit, bdf2 or explicit uses --dt)"
+                ),
+            );
+        } else {
+            apply_overrides(&mut scene, &scene_path, None, Some(dt))?;
+        }
+    }
     for w in scene.warnings() {
         log(v, format!("{}: warning: {w}", scene_path.display()));
     }
@@ -126,18 +139,21 @@ fn run_into(
     Ok(())
 }
 
+/// The run's headline on stdout: a few of `summary.json`'s values, under its names.
 fn headline(r: &RunResult) -> serde_json::Value {
-    serde_json::json!({
+    let mut h = serde_json::json!({
         "scheme": r.scheme,
-        "dt_s": r.dt_s,
         "max_water_content_pct": r.max_water_content_pct,
         "max_water_height_m": r.max_water_height_m,
-        "front_end_m": r.front_height_m.last(),
+        "front_height_end_m": r.front_height_m.last(),
         "energy_residual_rel": r.energy_residual_rel,
         "water_residual_rel": r.water_residual_rel,
         "wall_time_s": r.wall_time_s,
         "steps": r.stats.steps,
-    })
+    });
+    let (key, steps) = output::step_record(r);
+    h[key] = steps;
+    h
 }
 
 /// The scene checked against its packing and its simulation built, errors naming both files.
