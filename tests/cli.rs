@@ -177,7 +177,9 @@ fn freeze_writes_every_output_with_its_columns() {
     let env = Env::new();
     let packing = env.lattice_packing("p.json", 4);
     let scene = env.scene("s.toml", &packing, "");
-    let o = env.run(&["-q", "freeze", "--scene", "s.toml", "--out", "run"]);
+    let o = env.run(&[
+        "-q", "freeze", "--scene", "s.toml", "--out", "run", "--json",
+    ]);
     assert_eq!(code(&o), 0, "{}", stderr(&o));
     let _ = scene;
     let summary: serde_json::Value =

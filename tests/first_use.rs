@@ -182,3 +182,63 @@ fn an_adaptive_run_warns_about_dt_and_records_the_steps_taken() {
     assert_eq!(s["dt_s"], 120.0);
     assert!(s.get("steps_taken").is_none(), "{s}");
 }
+
+/// `-q` printed `freeze`'s JSON and `pack --import`'s table; stdout's `front_end_m` was
+/// `front_height_end_m` in summary.json. `-q` prints nothing on stdout unless `--json` asks;
+/// the headline uses summary.json's names and values.
+#[test]
+fn quiet_prints_nothing_unless_asked_and_the_headline_uses_the_summarys_names() {
+    let env = Env::new();
+    tiny(&env);
+    let run = [
+        "freeze",
+        "--scene",
+        "s.toml",
+        "--no-plots",
+        "--set",
+        "time.duration_min=20",
+    ];
+    let o = env.run(&[&["-q"][..], &run, &["--out", "q"]].concat());
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    assert_eq!((stdout(&o), stderr(&o)), (String::new(), String::new()));
+    let o = env.run(&[&["-q"][..], &run, &["--out", "j", "--json"]].concat());
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    assert_eq!(stderr(&o), "");
+    let head: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let summary = json(&env.path("j/summary.json"));
+    let keys: Vec<&String> = head.as_object().unwrap().keys().collect();
+    assert!(keys.contains(&&"front_height_end_m".to_string()), "{head}");
+    for k in keys {
+        // `steps` is summary.json's `stats.steps` (and results.csv's `steps`)
+        let in_summary = match k.as_str() {
+            "steps" => &summary["stats"]["steps"],
+            _ => &summary[k],
+        };
+        assert_eq!(head[k], *in_summary, "{k}: stdout and summary.json agree");
+    }
+    // pack --import: the table only without -q, the JSON with --json
+    let tiny = support::tiny_column();
+    let text: String = tiny
+        .particles
+        .iter()
+        .map(|p| {
+            format!(
+                "{} {} {} {}\n",
+                p.center[0], p.center[1], p.center[2], p.radius
+            )
+        })
+        .collect();
+    env.write("tiny.txt", &text);
+    let o = env.run(&["-q", "pack", "--import", "tiny.txt"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    assert_eq!(stdout(&o), "");
+    let o = env.run(&["-q", "pack", "--import", "tiny.txt", "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert!(v["stats"].is_object(), "{v}");
+    let o = env.run(&["pack", "--import", "tiny.txt"]);
+    assert!(
+        stdout(&o).starts_with("packing: tiny.txt"),
+        "{}",
+        stdout(&o)
+    );
+}

@@ -9,7 +9,8 @@ use std::path::PathBuf;
 #[derive(Debug, Parser)]
 #[command(name = "frostdem", version, propagate_version = true)]
 pub struct Cli {
-    /// Print only errors (no progress, no summaries on stderr).
+    /// Print only errors: no progress or summaries on stderr, and nothing on stdout unless
+    /// `--json` asks for it (`freeze`, `pack`).
     #[arg(short, long, global = true, conflicts_with = "verbose")]
     pub quiet: bool,
     /// Print more detail (per-stage and per-interval log lines).
@@ -143,7 +144,8 @@ pub struct PackArgs {
     /// Also write the packing to this file (JSON).
     #[arg(long, value_name = "FILE")]
     pub out: Option<PathBuf>,
-    /// Print the statistics as JSON on stdout.
+    /// Print the statistics as JSON on stdout (also with `-q`, which otherwise prints no
+    /// table).
     #[arg(long)]
     pub json: bool,
     /// Import the spheres of FILE instead of generating: an `x y z r` text file (YADE
@@ -200,6 +202,10 @@ pub struct FreezeArgs {
     /// Do not draw the run's figures (`plots/`).
     #[arg(long)]
     pub no_plots: bool,
+    /// Print the run's headline (JSON, `summary.json`'s names) on stdout also with `-q`
+    /// (without `-q` it is printed anyway).
+    #[arg(long)]
+    pub json: bool,
     #[command(flatten)]
     pub set: crate::overrides::SetArgs,
     #[command(flatten)]

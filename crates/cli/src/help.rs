@@ -58,6 +58,7 @@ While it runs, --out holds INCOMPLETE (the marker), scene.toml, sensors.csv, fro
 diagnostics.csv (flushed at every record) and checkpoint.bin (every output.checkpoint_min
 minutes of wall clock, default 5, and on Ctrl-C, which then exits with 130); the finished run
 replaces the directory whole. `--resume DIR` continues an unfinished run from its checkpoint.
+Prints the headline of summary.json on stdout (JSON; with -q only if --json is given).
 
 Examples:
   frostdem scene --default > my.toml && frostdem freeze --scene my.toml --out run

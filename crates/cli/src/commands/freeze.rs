@@ -135,7 +135,9 @@ fn run_into(
     let result = run_checkpointed(dir, resumed, sim, identity, how, a.stop_after, "freeze", v)?;
     write_run_and_figures(dir, scene, &result, sim, !a.no_plots)?;
     log(v, format!("results in {}", dir.display()));
-    println!("{}", serde_json::to_string_pretty(&headline(&result))?);
+    if a.json || v != Verbosity::Quiet {
+        println!("{}", serde_json::to_string_pretty(&headline(&result))?);
+    }
     Ok(())
 }
 

@@ -82,7 +82,7 @@ pub fn run(a: PackArgs, v: Verbosity) -> Result<()> {
             "{}",
             serde_json::to_string_pretty(&serde_json::json!({ "path": path, "stats": stats }))?
         );
-    } else {
+    } else if v != Verbosity::Quiet {
         println!("packing: {}", path.display());
         print!("{}", table(&[stats]));
     }
