@@ -242,3 +242,53 @@ fn quiet_prints_nothing_unless_asked_and_the_headline_uses_the_summarys_names() 
         stdout(&o)
     );
 }
+
+/// After `freeze --resume`, "90.26 s wall (29.98 s total)" put this session's time in
+/// brackets as the total. A resumed run says "this session X s, in all Y s wall".
+#[test]
+fn a_resumed_run_labels_this_sessions_time_and_the_whole_runs() {
+    let env = Env::new();
+    tiny(&env);
+    let o = env.run(&[
+        "freeze",
+        "--scene",
+        "s.toml",
+        "--out",
+        "r",
+        "--no-plots",
+        "--stop-after",
+        "5",
+    ]);
+    assert_eq!(code(&o), 130, "{}", stderr(&o));
+    assert!(
+        !stderr(&o).contains("Ctrl-C"),
+        "a stop by --stop-after: {}",
+        stderr(&o)
+    );
+    let o = env.run(&["freeze", "--resume", "r"]);
+    let e = stderr(&o);
+    assert_eq!(code(&o), 0, "{e}");
+    let line = e
+        .lines()
+        .find(|l| l.starts_with("freeze: implicit scheme"))
+        .unwrap();
+    let after = line
+        .split_once("this session ")
+        .map(|x| x.1)
+        .unwrap_or_else(|| panic!("{line}"));
+    let (session, rest) = after
+        .split_once(" s, in all ")
+        .unwrap_or_else(|| panic!("{line}"));
+    let (all, _) = rest
+        .split_once(" s wall, ")
+        .unwrap_or_else(|| panic!("{line}"));
+    session.parse::<f64>().unwrap();
+    let all: f64 = all.parse().unwrap();
+    let summary = json(&env.path("r/summary.json"));
+    let recorded = summary["wall_time_s"].as_f64().unwrap();
+    assert!(
+        (all - recorded).abs() <= 0.005,
+        "{line}: in all = summary.json's {recorded}"
+    );
+    assert!(!line.contains("total"), "{line}");
+}

@@ -211,6 +211,18 @@ fn interrupt_writes_a_checkpoint(signal: libc::c_int) {
     assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
     let e = stderr(&o);
     assert!(e.contains("interrupted"), "{e}");
+    // the signal is named as what it is (Slurm's SIGTERM is no Ctrl-C)
+    let (name, other) = if signal == libc::SIGTERM {
+        ("SIGTERM", "Ctrl-C")
+    } else {
+        ("Ctrl-C", "SIGTERM")
+    };
+    assert!(
+        e.contains(&format!("interrupted ({name})"))
+            && e.contains(&format!("stopped by {name} at t = "))
+            && !e.contains(other),
+        "{e}"
+    );
     assert!(
         e.contains("checkpoint run/checkpoint.bin written")
             && e.contains("frostdem freeze --resume run"),

@@ -19,37 +19,59 @@ use frostdem_thermohydro::{
     Control, PackingSource, RunObserver, Scene, Series, SolverError, output,
 };
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicI32, AtomicUsize, Ordering};
 use std::time::Instant;
 
 /// Set by the first Ctrl-C while a checkpointing run is active.
 pub static INTERRUPTED: AtomicBool = AtomicBool::new(false);
 /// Checkpointing runs in progress (they watch [`INTERRUPTED`]).
 pub static ACTIVE_RUNS: AtomicUsize = AtomicUsize::new(0);
+/// The signal that set [`INTERRUPTED`] (0: none yet), for the messages ([`signal_name`]).
+pub static SIGNAL: AtomicI32 = AtomicI32::new(0);
 
-/// Ctrl-C (SIGINT). During a checkpointing run (the first time): set [`INTERRUPTED`], so that
+/// How the messages name the signal that interrupted the run: `Ctrl-C` (SIGINT) or `SIGTERM`
+/// (`None` before one, or for a stop by `--stop-after`).
+pub fn signal_name() -> Option<&'static str> {
+    match SIGNAL.load(Ordering::SeqCst) {
+        0 => None,
+        libc::SIGTERM => Some("SIGTERM"),
+        _ => Some("Ctrl-C"),
+    }
+}
+
+/// Ctrl-C (SIGINT) or SIGTERM, named as such in its messages. During a checkpointing run (the
+/// first time): record the signal in [`SIGNAL`] and set [`INTERRUPTED`], so that
 /// the run writes a checkpoint and the command exits with 130. Otherwise (nothing resumable
 /// runs, or a second Ctrl-C): stop at once with 130; a run's outputs are written through a
 /// staging directory (`output::write_run`), so no half-written run is left. Only
 /// async-signal-safe calls (atomics, `write`, `_exit`).
-pub extern "C" fn on_interrupt(_: libc::c_int) {
+pub extern "C" fn on_interrupt(signal: libc::c_int) {
     const SOFT: &[u8] = b"\nfrostdem: interrupted (Ctrl-C): writing a checkpoint at the end of the current step (Ctrl-C again stops at once, without one)\n";
     const HARD: &[u8] = b"\nfrostdem: interrupted (Ctrl-C); stopped at once (a run writes its finished outputs only once it has finished; an unfinished one keeps its last checkpoint)\n";
+    const SOFT_TERM: &[u8] = b"\nfrostdem: interrupted (SIGTERM): writing a checkpoint at the end of the current step (a second signal stops at once, without one)\n";
+    const HARD_TERM: &[u8] = b"\nfrostdem: interrupted (SIGTERM); stopped at once (a run writes its finished outputs only once it has finished; an unfinished one keeps its last checkpoint)\n";
+    let (soft, hard) = if signal == libc::SIGTERM {
+        (SOFT_TERM, HARD_TERM)
+    } else {
+        (SOFT, HARD)
+    };
     if ACTIVE_RUNS.load(Ordering::SeqCst) > 0 && !INTERRUPTED.swap(true, Ordering::SeqCst) {
-        // SAFETY: write(2) is async-signal-safe; SOFT is a static buffer.
+        SIGNAL.store(signal, Ordering::SeqCst);
+        // SAFETY: write(2) is async-signal-safe; `soft` is a static buffer.
         unsafe {
-            libc::write(2, SOFT.as_ptr().cast(), SOFT.len());
+            libc::write(2, soft.as_ptr().cast(), soft.len());
         }
         return;
     }
-    // SAFETY: write(2) and _exit(2) are async-signal-safe; HARD is a static buffer.
+    // SAFETY: write(2) and _exit(2) are async-signal-safe; `hard` is a static buffer.
     unsafe {
-        libc::write(2, HARD.as_ptr().cast(), HARD.len());
+        libc::write(2, hard.as_ptr().cast(), hard.len());
         libc::_exit(130);
     }
 }
 
-/// A command stopped by Ctrl-C (or `--stop-after`) after writing checkpoints: exit code 130.
+/// A command stopped by Ctrl-C, SIGTERM (or `--stop-after`) after writing checkpoints: exit
+/// code 130.
 #[derive(Debug)]
 pub struct Interrupted(pub String);
 

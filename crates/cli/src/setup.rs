@@ -261,6 +261,8 @@ pub fn run_observed_with_progress(
 ) -> Result<RunOutcome> {
     let end_min = (sim.scene.time.duration_s() / 60.0).ceil() as u64;
     let bar = Progress::new_in(multi, v, label, end_min, "min");
+    // a resumed run starts at its checkpoint's time; its wall time sums all its sessions
+    let resumed = sim.state.time_s > 0.0;
     let started = Instant::now();
     let mut obs = BarObserver {
         bar,
@@ -291,13 +293,20 @@ pub fn run_observed_with_progress(
     } else {
         format!("dt {} s", result.dt_s)
     };
+    let session_s = started.elapsed().as_secs_f64();
+    let wall = if resumed {
+        format!(
+            "this session {session_s:.2} s, in all {:.2} s wall",
+            result.wall_time_s
+        )
+    } else {
+        format!("{:.2} s wall ({session_s:.2} s total)", result.wall_time_s)
+    };
     bar.println(format!(
-        "{label}: {} scheme, {step}, {} steps ({} integrator steps), {:.2} s wall ({:.2} s total), energy residual {:.1e}, water residual {:.1e}",
+        "{label}: {} scheme, {step}, {} steps ({} integrator steps), {wall}, energy residual {:.1e}, water residual {:.1e}",
         result.scheme,
         result.stats.steps,
         result.stats.substeps,
-        result.wall_time_s,
-        started.elapsed().as_secs_f64(),
         result.energy_residual_rel,
         result.water_residual_rel
     ));
@@ -352,7 +361,8 @@ pub fn run_checkpointed(
     match outcome {
         RunOutcome::Finished(r) => Ok(*r),
         RunOutcome::Stopped { time_s } => Err(checkpointing::Interrupted(format!(
-            "{label}: stopped at t = {} min; checkpoint {} written; resume with {how}",
+            "{label}: stopped{} at t = {} min; checkpoint {} written; resume with {how}",
+            checkpointing::signal_name().map_or(String::new(), |s| format!(" by {s}")),
             time_s / 60.0,
             dir.join(frostdem_thermohydro::checkpoint::FILE_NAME)
                 .display()
