@@ -17,7 +17,8 @@ fn tiny_scene() -> String {
 }
 
 /// Every file under `dir` (relative path → bytes); `summary.json` without its wall times (the
-/// only values a resumed run may change).
+/// only values a resumed run may change) and no `frostdem.log` (the command's transcript,
+/// which a resumed run continues with its own lines).
 fn tree(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
     fn walk(base: &Path, d: &Path, out: &mut BTreeMap<PathBuf, Vec<u8>>) {
         for e in std::fs::read_dir(d).unwrap() {
@@ -26,6 +27,9 @@ fn tree(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
                 walk(base, &p, out);
             } else {
                 let rel = p.strip_prefix(base).unwrap().to_path_buf();
+                if rel == Path::new("frostdem.log") {
+                    continue;
+                }
                 let mut bytes = std::fs::read(&p).unwrap();
                 if rel == Path::new("summary.json") {
                     let mut v: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
@@ -223,10 +227,19 @@ fn bad_checkpoints_exit_2_naming_the_file() {
     let o = env.run(&["freeze", "--resume", "run"]);
     assert_eq!(code(&o), 2);
     assert!(stderr(&o).contains("nothing to resume"), "{}", stderr(&o));
+    std::fs::create_dir(env.path("empty")).unwrap();
+    let o = env.run(&["freeze", "--resume", "empty"]);
+    assert_eq!(code(&o), 2);
+    assert!(
+        stderr(&o).contains("--resume empty: has no checkpoint.bin"),
+        "{}",
+        stderr(&o)
+    );
+    // and one that does not exist
     let o = env.run(&["freeze", "--resume", "nowhere"]);
     assert_eq!(code(&o), 2);
     assert!(
-        stderr(&o).contains("nowhere") && stderr(&o).contains("has no checkpoint.bin"),
+        stderr(&o).contains("--resume nowhere: does not exist"),
         "{}",
         stderr(&o)
     );

@@ -292,3 +292,53 @@ fn a_resumed_run_labels_this_sessions_time_and_the_whole_runs() {
     );
     assert!(!line.contains("total"), "{line}");
 }
+
+/// `freeze --resume nodir` said "has no checkpoint.bin" for a directory that does not exist;
+/// a scene given as a packing got "expected value at line 1 column 1" and no more.
+#[test]
+fn a_missing_resume_directory_and_a_scene_given_as_a_packing_say_what_they_are() {
+    let env = Env::new();
+    tiny(&env);
+    let o = env.run(&["freeze", "--resume", "nodir"]);
+    assert_eq!(code(&o), 2);
+    assert!(
+        stderr(&o).contains("--resume nodir: does not exist")
+            && !stderr(&o).contains("checkpoint.bin"),
+        "{}",
+        stderr(&o)
+    );
+    let o = env.run(&["freeze", "--resume", "s.toml"]);
+    assert_eq!(code(&o), 2);
+    assert!(
+        stderr(&o).contains("--resume s.toml: is not a directory"),
+        "{}",
+        stderr(&o)
+    );
+    for args in [
+        vec![
+            "freeze",
+            "--scene",
+            "s.toml",
+            "--packing",
+            "s.toml",
+            "--out",
+            "run",
+        ],
+        vec!["stats", "s.toml"],
+    ] {
+        let o = env.run(&args);
+        let e = stderr(&o);
+        assert_eq!(code(&o), 2, "{e}");
+        assert!(
+            e.contains("s.toml: not a valid packing file")
+                && e.contains("reads like TOML: a scene?"),
+            "{e}"
+        );
+        assert!(!env.path("run").exists());
+    }
+    // a broken JSON packing gets no such hint
+    env.write("bad.json", "{\"schema_version\": ");
+    let o = env.run(&["stats", "bad.json"]);
+    assert_eq!(code(&o), 2);
+    assert!(!stderr(&o).contains("TOML"), "{}", stderr(&o));
+}

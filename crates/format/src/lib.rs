@@ -254,7 +254,7 @@ impl PackingFile {
         let value: serde_json::Value =
             serde_json::from_slice(bytes).map_err(|e| FormatError::Syntax {
                 path: path.to_path_buf(),
-                message: e.to_string(),
+                message: format!("{e}{}", toml_hint(bytes)),
             })?;
         validate::check_schema_version(&value, path)?;
         let packing: PackingFile =
@@ -302,6 +302,33 @@ pub fn read_packing(path: &Path) -> Result<PackingFile, FormatError> {
         source,
     })?;
     PackingFile::from_json_slice(&bytes, path)
+}
+
+/// For a file that is not JSON but reads like TOML (its first line that is neither blank nor a
+/// `#` comment is a `[table]` header or a `key = value` line): the hint that it is probably a
+/// scene given where a packing belongs; empty otherwise.
+fn toml_hint(bytes: &[u8]) -> &'static str {
+    let text = String::from_utf8_lossy(bytes);
+    let first = text
+        .lines()
+        .map(str::trim)
+        .find(|l| !l.is_empty() && !l.starts_with('#'));
+    let toml_like = first.is_some_and(|l| {
+        let header =
+            l.starts_with('[') && l.ends_with(']') && l[1..].starts_with(char::is_alphabetic);
+        let key = l.split_once('=').is_some_and(|(k, _)| {
+            let k = k.trim();
+            !k.is_empty()
+                && k.chars()
+                    .all(|c| c.is_ascii_alphanumeric() || "_-.\"".contains(c))
+        });
+        header || key
+    });
+    if toml_like {
+        " (the file reads like TOML: a scene? A packing is the JSON file `frostdem pack --out FILE` writes; a scene goes to `--scene` or `frostdem check`)"
+    } else {
+        ""
+    }
 }
 
 /// Validates and writes a packing file atomically (temporary file, then rename).

@@ -86,6 +86,17 @@ pub fn run(a: FreezeArgs, v: Verbosity) -> Result<()> {
 /// it saved (`DIR/scene.toml`) and the packing that names; its outputs go into DIR.
 fn freeze_resume(dir: &Path, a: &FreezeArgs, v: Verbosity) -> Result<()> {
     let ck = dir.join(frostdem_thermohydro::checkpoint::FILE_NAME);
+    if !dir.is_dir() {
+        anyhow::bail!(
+            "--resume {}: {}; give the --out directory of an unfinished run",
+            dir.display(),
+            if dir.exists() {
+                "is not a directory"
+            } else {
+                "does not exist"
+            }
+        );
+    }
     if !ck.is_file() {
         if dir.join("summary.json").is_file() && !dir.join(output::INCOMPLETE_FILE).exists() {
             anyhow::bail!(
