@@ -342,3 +342,42 @@ fn a_missing_resume_directory_and_a_scene_given_as_a_packing_say_what_they_are()
     assert_eq!(code(&o), 2);
     assert!(!stderr(&o).contains("TOML"), "{}", stderr(&o));
 }
+
+/// `--out` of a finished run was replaced without a word (a 40 h run lost). It is refused
+/// (exit 2, the run untouched) unless `--force`; an unfinished run's directory is still
+/// started again without it.
+#[test]
+fn a_finished_run_is_replaced_only_with_force() {
+    let env = Env::new();
+    tiny(&env);
+    let run = ["freeze", "--scene", "s.toml", "--out", "r", "--no-plots"];
+    let o = env.run(&[&run[..], &["--set", "time.duration_min=8"]].concat());
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let before = std::fs::read(env.path("r/summary.json")).unwrap();
+    let o = env.run(&run);
+    let e = stderr(&o);
+    assert_eq!(code(&o), 2, "{e}");
+    assert_eq!(e.trim().lines().count(), 1, "{e}");
+    assert!(
+        e.contains("--out r: holds a finished run") && e.contains("--force"),
+        "{e}"
+    );
+    assert_eq!(std::fs::read(env.path("r/summary.json")).unwrap(), before);
+    let o = env.run(&[&run[..], &["--force"]].concat());
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let after = json(&env.path("r/summary.json"));
+    assert_eq!(after["duration_s"], 7200.0, "replaced by the 120 min run");
+    // an unfinished run (stopped, with its checkpoint) is no finished run
+    let o = env.run(&[
+        "freeze",
+        "--scene",
+        "s.toml",
+        "--out",
+        "u",
+        "--stop-after",
+        "2",
+    ]);
+    assert_eq!(code(&o), 130, "{}", stderr(&o));
+    let o = env.run(&["freeze", "--scene", "s.toml", "--out", "u", "--no-plots"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+}

@@ -305,7 +305,10 @@ fn kill_during_the_write_phase_leaves_no_half_written_run() {
         // The write phase was too quick to catch: then the directory must be complete.
         assert!(env.path("run/run.pvd").exists());
     }
-    let o = env.run(&["-q", "freeze", "--scene", "s.toml", "--out", "run"]);
+    // (--force: the kill may have come after the run had finished)
+    let o = env.run(&[
+        "-q", "freeze", "--scene", "s.toml", "--out", "run", "--force",
+    ]);
     assert_eq!(code(&o), 0, "{}", stderr(&o));
     assert!(env.path("run/run.pvd").exists() && env.path("run/summary.json").exists());
     assert_eq!(

@@ -180,7 +180,7 @@ pub struct FreezeArgs {
     pub scene: Option<PathBuf>,
     /// Continue the unfinished run in DIR from its checkpoint (DIR/checkpoint.bin, with the
     /// scene it saved, DIR/scene.toml); the outputs go into DIR.
-    #[arg(long, value_name = "DIR", conflicts_with_all = ["scene", "packing", "out", "scheme", "dt", "set"])]
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["scene", "packing", "out", "force", "scheme", "dt", "set"])]
     pub resume: Option<PathBuf>,
     /// Stop after N output records as Ctrl-C would: write a checkpoint and exit with 130 (for
     /// testing `--resume`).
@@ -189,9 +189,13 @@ pub struct FreezeArgs {
     /// Packing file to use instead of the scene's `[packing]` section.
     #[arg(long, value_name = "FILE")]
     pub packing: Option<PathBuf>,
-    /// Output directory (replaced whole; see the files below).
+    /// Output directory (replaced whole; see the files below). A directory holding a finished
+    /// run is refused unless --force.
     #[arg(long, value_name = "DIR", default_value = "frostdem-freeze")]
     pub out: PathBuf,
+    /// Replace the finished run in --out.
+    #[arg(long)]
+    pub force: bool,
     /// Time-integration scheme [default: the scene's].
     #[arg(long, value_enum)]
     pub scheme: Option<SchemeArg>,

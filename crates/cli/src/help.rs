@@ -57,7 +57,8 @@ ParaView's CSV reader skips them (Comment Characters '#', VTK 9.5 and later).
 While it runs, --out holds INCOMPLETE (the marker), scene.toml, sensors.csv, front.csv and
 diagnostics.csv (flushed at every record) and checkpoint.bin (every output.checkpoint_min
 minutes of wall clock, default 5, and on Ctrl-C, which then exits with 130); the finished run
-replaces the directory whole. `--resume DIR` continues an unfinished run from its checkpoint.
+replaces the directory whole; a finished run in --out is replaced only with --force.
+`--resume DIR` continues an unfinished run from its checkpoint.
 Prints the headline of summary.json on stdout (JSON; with -q only if --json is given).
 
 Examples:

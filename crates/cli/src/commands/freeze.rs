@@ -23,6 +23,11 @@ fn packing_field(scene: &Scene, scene_path: &Path, a: &FreezeArgs) -> String {
     }
 }
 
+/// Whether `dir` holds a finished run: its `summary.json` and no `INCOMPLETE` marker.
+fn finished_run(dir: &Path) -> bool {
+    dir.join("summary.json").is_file() && !dir.join(output::INCOMPLETE_FILE).exists()
+}
+
 /// The command that resumes the run in `dir`.
 fn resume_command(dir: &Path) -> String {
     format!("`frostdem freeze --resume {}`", dir.display())
@@ -56,6 +61,12 @@ pub fn run(a: FreezeArgs, v: Verbosity) -> Result<()> {
     let choice = packing_choice(&scene, &scene_path, a.packing.as_ref())?;
     // `--out` is checked before anything runs.
     output::check_out_dir(&a.out).context("--out")?;
+    if finished_run(&a.out) && !a.force {
+        anyhow::bail!(
+            "--out {}: holds a finished run (summary.json, no INCOMPLETE); a run replaces its output directory whole: give --force to replace it, or another --out",
+            a.out.display()
+        );
+    }
     let (packing, packing_path) = obtain_packing(&choice, &a.cache, v)
         .with_context(|| packing_field(&scene, &scene_path, &a))?;
     if let Some(p) = &a.packing {
@@ -98,7 +109,7 @@ fn freeze_resume(dir: &Path, a: &FreezeArgs, v: Verbosity) -> Result<()> {
         );
     }
     if !ck.is_file() {
-        if dir.join("summary.json").is_file() && !dir.join(output::INCOMPLETE_FILE).exists() {
+        if finished_run(dir) {
             anyhow::bail!(
                 "--resume {}: the run in it has finished (summary.json, no INCOMPLETE); nothing to resume",
                 dir.display()
