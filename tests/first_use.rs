@@ -381,3 +381,59 @@ fn a_finished_run_is_replaced_only_with_force() {
     let o = env.run(&["freeze", "--scene", "s.toml", "--out", "u", "--no-plots"]);
     assert_eq!(code(&o), 0, "{}", stderr(&o));
 }
+
+/// `stats --json`'s first packing.
+fn stats_json(env: &Env, args: &[&str]) -> serde_json::Value {
+    let o = env.run(&[&["stats", "--json"][..], args].concat());
+    assert_eq!(code(&o), 0, "{args:?}: {}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    v["packings"][0].clone()
+}
+
+/// `soil.porosity` and `water.theta_s` are one pore space (φ = θ_s) but two keys: `check`
+/// accepted 0.45 against 0.512, and compared neither with the packing. It warns (exit 0, the
+/// key and both values named), and prints the packing's own sample porosity, the one
+/// `frostdem stats --scene` gives for the same faces, beside the scene's.
+#[test]
+fn check_warns_when_porosity_and_theta_s_differ_and_prints_the_packings() {
+    let env = Env::new();
+    tiny(&env);
+    let o = env.run(&["check", "s.toml", "--set", "soil.porosity=0.45"]);
+    let e = stderr(&o);
+    assert_eq!(code(&o), 0, "{e}");
+    let w: Vec<&str> = e.lines().filter(|l| l.contains("warning")).collect();
+    assert_eq!(w.len(), 1, "{e}");
+    assert!(
+        w[0].starts_with(
+            "s.toml: warning: field water.theta_s: is 0.512, but soil.porosity is 0.45"
+        ),
+        "{e}"
+    );
+    let line = e
+        .lines()
+        .find(|l| l.starts_with("s.toml: porosity: soil.porosity 0.45, the packing's "))
+        .unwrap_or_else(|| panic!("{e}"));
+    let packing: f64 = line
+        .split("the packing's ")
+        .nth(1)
+        .and_then(|r| r.split_whitespace().next())
+        .unwrap()
+        .parse()
+        .unwrap();
+    let s = stats_json(&env, &["p.json", "--scene", "s.toml"]);
+    let n = 1.0 - s["sample_solid_fraction"].as_f64().unwrap();
+    assert!((packing - n).abs() < 1e-4, "{line} against stats' {n}");
+    // equal keys (the default), or no migration: no warning
+    for set in ["soil.porosity=0.512", "processes.water_migration=false"] {
+        let o = env.run(&[
+            "check",
+            "s.toml",
+            "--set",
+            set,
+            "--set",
+            "water.theta_s=0.512",
+        ]);
+        assert_eq!(code(&o), 0, "{}", stderr(&o));
+        assert!(!stderr(&o).contains("warning"), "{set}: {}", stderr(&o));
+    }
+}

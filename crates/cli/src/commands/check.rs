@@ -5,6 +5,8 @@ use crate::args::CheckArgs;
 use crate::progress::{Verbosity, log};
 use crate::setup::{PackingChoice, packing_choice};
 use anyhow::{Context, Result};
+use frostdem_format::PackingFile;
+use frostdem_report::stats::{StatsOptions, packing_stats};
 use frostdem_thermohydro::{Scene, Simulation};
 
 /// `frostdem check SCENE`.
@@ -28,7 +30,7 @@ pub fn run(a: CheckArgs, v: Verbosity) -> Result<()> {
             let packing = frostdem_format::read_packing(&p)
                 .with_context(|| format!("{}: field packing.path", a.scene.display()))?;
             scene.validate_on_packing(&a.scene, &packing)?;
-            Simulation::new(&scene, &packing).with_context(|| {
+            let sim = Simulation::new(&scene, &packing).with_context(|| {
                 format!("scene {} on packing {}", a.scene.display(), p.display())
             })?;
             log(
@@ -40,6 +42,17 @@ pub fn run(a: CheckArgs, v: Verbosity) -> Result<()> {
                     packing.particles.len()
                 ),
             );
+            let (z0, z1) = (sim.model.net.z_bottom, sim.model.net.z_top);
+            if let Some(n) = sample_porosity(&packing, z0, z1) {
+                log(
+                    v,
+                    format!(
+                        "{}: porosity: soil.porosity {}, the packing's {n:.4} (its sample, z = {z0:.4} … {z1:.4} m, as `frostdem stats` counts it)",
+                        a.scene.display(),
+                        scene.soil.porosity
+                    ),
+                );
+            }
         }
         PackingChoice::Generate(params, seed) => {
             params.validate()?;
@@ -53,4 +66,17 @@ pub fn run(a: CheckArgs, v: Verbosity) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// The porosity of the packing's sample between the faces `z0` and `z1` [m]: 1 − its solid
+/// fraction there (`frostdem stats`' "porosity n"); `None` for a packing the statistics refuse.
+fn sample_porosity(packing: &PackingFile, z0: f64, z1: f64) -> Option<f64> {
+    let opt = StatsOptions {
+        z_bottom_plate: z0,
+        top_plate_gap: packing.container.column_height - z1,
+        ..StatsOptions::default()
+    };
+    packing_stats("", packing, &opt)
+        .ok()
+        .map(|s| 1.0 - s.sample_solid_fraction)
 }

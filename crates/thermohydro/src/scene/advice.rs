@@ -199,8 +199,9 @@ impl Scene {
     }
 
     /// The notes on a valid scene (see the module doc): each solver setting of
-    /// [`SOLVER_ADVICE`] beyond its threshold for the scene's scheme, and a nearly dry start
-    /// (suction at θ0 ≥ [`DRY_SUCTION_PA`] with water migration on).
+    /// [`SOLVER_ADVICE`] beyond its threshold for the scene's scheme, and with water migration
+    /// on a `water.theta_s` other than `soil.porosity` and a nearly dry start (suction at θ0 ≥
+    /// [`DRY_SUCTION_PA`]).
     pub fn warnings(&self) -> Vec<SceneWarning> {
         let mut out: Vec<SceneWarning> = loose_settings(&self.time)
             .into_iter()
@@ -215,6 +216,16 @@ impl Scene {
                 ),
             })
             .collect();
+        if self.processes.water_migration && self.water.theta_s != self.soil.porosity {
+            out.push(SceneWarning {
+                field: "water.theta_s".into(),
+                message: format!(
+                    "is {}, but soil.porosity is {}: the model reads them as one pore space (φ = θ_s; the pore-full limit takes φ, the suction curve θ_s); give both the same value",
+                    show(self.water.theta_s),
+                    show(self.soil.porosity)
+                ),
+            });
+        }
         if self.processes.water_migration {
             let theta0 = self.theta0();
             let (p, _) = fredlund_xing(self, theta0);
@@ -252,7 +263,8 @@ pub fn advice_markdown() -> String {
          - Refused (exit 2): with `processes.phase_change` or `processes.water_migration`, an \
          `initial.water_content_pct` above 0 and below {MIN_WATER_CONTENT_PCT} %: a fraction given for a \
          percent (0.2 for 20 %), said as \"0.2 % — did you mean 20 %?\".\n\
-         - Warned (exit 0; the run is tried): a start whose suction is at least {DRY_SUCTION_PA:e} Pa (nearly \
+         - Warned (exit 0; the run is tried): with water migration, a `water.theta_s` other than \
+         `soil.porosity` (the model reads them as one pore space, φ = θ_s); a start whose suction is at least {DRY_SUCTION_PA:e} Pa (nearly \
          dry), and the solver settings below beyond their threshold for the scene's scheme \
          (each finishes on some scenes and fails on others; a failed step names the same \
          setting as its likely cause).\n\n\

@@ -160,7 +160,8 @@ params! {
     pub struct SoilParams in "soil" {
         /// Solid (grain) density ρ_s.
         solid_density: f64 = 2700.0, unit "kg/m³", range PosMax(0.0, MAX_DENSITY), toml "ρ_s";
-        /// Porosity φ = θ_s.
+        /// Porosity φ = θ_s (with water migration, `check` and `freeze` warn when
+        /// `water.theta_s` differs; `check` prints the packing's own sample porosity beside it).
         porosity: f64 = 0.512, unit "-", range Open(0.0, 1.0), toml "φ = θ_s of the pore space";
         /// Water density ρ_w.
         water_density: f64 = 1000.0, unit "kg/m³", range PosMax(0.0, MAX_DENSITY), toml "ρ_w";
@@ -265,7 +266,8 @@ params! {
         /// finite (checked with n, a and θ_s: `scene/advice.rs`; e.g. m ≤ 0.13 overflows with
         /// the other defaults).
         fx_m: f64 = 1.825, unit "-", range PosMax(0.0, MAX_CURVE_PARAMETER), toml "Fredlund–Xing m";
-        /// Saturated volumetric water content θ_s.
+        /// Saturated volumetric water content θ_s; the model takes it equal to `soil.porosity`
+        /// (a warning when it is not).
         theta_s: f64 = 0.512, unit "-", range Closed(MIN_THETA_S, 1.0),
             toml "saturated volumetric water content";
         /// Saturated hydraulic conductivity K_s.
