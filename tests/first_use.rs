@@ -437,3 +437,65 @@ fn check_warns_when_porosity_and_theta_s_differ_and_prints_the_packings() {
         assert!(!stderr(&o).contains("warning"), "{set}: {}", stderr(&o));
     }
 }
+
+/// `stats --bottom-plate` is a z, `--top-plate` a thickness, unlike the scene's
+/// `plates.top.height_m`; passing the scene's values gave an empty sample without a word.
+/// `--scene FILE` takes both faces from the scene; options that leave no sample are an error
+/// saying what they mean.
+#[test]
+fn stats_takes_the_plate_faces_from_a_scene_and_explains_its_options() {
+    let env = Env::new();
+    tiny(&env);
+    let s = stats_json(&env, &["p.json", "--scene", "s.toml"]);
+    assert_eq!(s["z_bottom_plate"], 0.005);
+    assert_eq!(s["z_top_plate"], 0.025);
+    let h = support::tiny_column().container.column_height;
+    let gap = format!("{}", h - 0.025);
+    let same = stats_json(
+        &env,
+        &["p.json", "--bottom-plate", "0.005", "--top-plate", &gap],
+    );
+    assert_eq!(same["sample_count"], s["sample_count"]);
+    assert!(s["sample_count"].as_u64().unwrap() > 0);
+    // the scene's values given to the options: refused, saying what they are
+    let o = env.run(&[
+        "stats",
+        "p.json",
+        "--bottom-plate",
+        "0.005",
+        "--top-plate",
+        "0.025",
+    ]);
+    let e = stderr(&o);
+    assert_eq!(code(&o), 2, "{e}");
+    assert_eq!(e.trim().lines().count(), 1, "{e}");
+    assert!(
+        e.contains("leave no particle in the sample")
+            && e.contains("--top-plate the top plate's thickness")
+            && e.contains("--scene FILE"),
+        "{e}"
+    );
+    assert_eq!(stdout(&o), "");
+    let o = env.run(&[
+        "stats",
+        "p.json",
+        "--scene",
+        "s.toml",
+        "--top-plate",
+        "0.01",
+    ]);
+    assert_eq!(code(&o), 2, "{}", stderr(&o));
+    let high = std::fs::read_to_string(env.path("s.toml"))
+        .unwrap()
+        .replace("height_m = 0.025", "height_m = 0.04");
+    env.write("high.toml", &high);
+    let o = env.run(&["stats", "p.json", "--scene", "high.toml"]);
+    assert_eq!(code(&o), 2);
+    assert!(
+        stderr(&o).contains(
+            "--scene high.toml: field plates.top.height_m: is 0.04, above the top of p.json"
+        ),
+        "{}",
+        stderr(&o)
+    );
+}

@@ -237,15 +237,21 @@ pub struct StatsArgs {
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
-    /// Height of the top of the bottom plate [m] (particles whose centre is below are plate)
-    /// [default: 0.01 m, the face `reproduce` uses, for a column of 0.09 m or more; column
-    /// height / 18 for shorter ones].
+    /// Take the plate faces from this scene file: z = `plates.bottom.height_m` and
+    /// `plates.top.height_m`, the faces a run of the scene uses (a plate the scene does not
+    /// give: the default below).
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["bottom_plate", "top_plate"])]
+    pub scene: Option<PathBuf>,
+    /// Height of the top of the bottom plate [m] (particles whose centre is below are plate;
+    /// as the scene's `plates.bottom.height_m`) [default: 0.01 m, the face `reproduce` uses,
+    /// for a column of 0.09 m or more; column height / 18 for shorter ones].
     #[arg(long, value_name = "M")]
     pub bottom_plate: Option<f64>,
-    /// Thickness of the top plate [m] (particles whose centre is above column height minus
-    /// this are plate) [default: down to the face `reproduce` uses, z = 0.16 m for a column
-    /// within 2 mm of the paper's 0.18 m, else 0.02 m, for a column of 0.09 m or more; column
-    /// height / 9 for shorter ones].
+    /// Thickness of the top plate [m], a thickness, not a height: particles whose centre is
+    /// above column height minus this are plate (the scene's `plates.top.height_m` is the
+    /// face's z: give the scene with --scene) [default: down to the face `reproduce` uses,
+    /// z = 0.16 m for a column within 2 mm of the paper's 0.18 m, else 0.02 m, for a column of
+    /// 0.09 m or more; column height / 9 for shorter ones].
     #[arg(long, value_name = "M")]
     pub top_plate: Option<f64>,
     /// For two packings: exit with code 1 if a Kolmogorov–Smirnov statistic exceeds this

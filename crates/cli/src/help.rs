@@ -95,7 +95,8 @@ Writes: nothing unless --plots DIR (profile_<name>.svg/.png).
 Examples:
   frostdem stats packing.json
   frostdem stats a.json b.json --ks-tolerance 0.1
-  frostdem stats packing.json --json --plots stats-plots";
+  frostdem stats packing.json --json --plots stats-plots
+  frostdem stats packing.json --scene my.toml   (the plate faces of the scene's runs)";
 
 /// `frostdem scene`.
 pub const SCENE: &str = "\

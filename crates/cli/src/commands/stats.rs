@@ -20,7 +20,8 @@ use std::path::Path;
 ///
 /// Plates default to the faces `reproduce` uses ([`crate::setup::paper_faces`]), so
 /// that the sample counted here is the one a reproduction runs; `bottom_plate` is the bottom
-/// face's z [m], `top_plate` the top plate's thickness below the column height [m].
+/// face's z [m], `top_plate` the top plate's thickness below the column height [m]; given
+/// faces that leave no particle in the sample are an error saying what the options mean.
 ///
 /// Also adds porosity, void ratio, the touching-only coordination and the overlap shares
 /// (`frostdem_report::stats::structure`), and warns on stderr about overlaps above
@@ -34,6 +35,7 @@ pub fn packing_stats(
 ) -> Result<PackingStats> {
     let height = packing.container.column_height;
     let (face_bottom, face_top) = crate::setup::paper_faces(height);
+    let (given_bottom, given_top) = (bottom_plate, top_plate);
     let bottom_plate = bottom_plate.unwrap_or(face_bottom);
     let top_plate = top_plate.unwrap_or(height - face_top);
     let opt = StatsOptions {
@@ -47,6 +49,14 @@ pub fn packing_stats(
         .unwrap_or_else(|| path.display().to_string());
     let mut stats =
         base_stats(&name, packing, &opt).with_context(|| format!("{}", path.display()))?;
+    if stats.sample_count == 0 && (given_bottom.is_some() || given_top.is_some()) {
+        anyhow::bail!(
+            "{}: the plate faces z = {} … {} m leave no particle in the sample: --bottom-plate is the bottom face's z, --top-plate the top plate's thickness below the column's top ({height} m); for a scene's faces (plates.*.height_m, both z) give --scene FILE",
+            path.display(),
+            stats.z_bottom_plate,
+            stats.z_top_plate,
+        );
+    }
     let top = height - top_plate;
     let st = structure(packing, bottom_plate, top, stats.sample_solid_fraction);
     stats.add_scalar("porosity n = 1 − solid fraction (sample)", "-", st.porosity);
@@ -143,16 +153,24 @@ pub fn run(a: &StatsArgs) -> Result<()> {
                 a.contact_radius
             )
         })?;
+    let faces = match &a.scene {
+        Some(p) => Some(scene_faces(p)?),
+        None => None,
+    };
     let mut all = Vec::new();
     for path in &a.packings {
         let packing = frostdem_format::read_packing(path)?;
-        all.push(packing_stats(
-            &packing,
-            path,
-            a.bottom_plate,
-            a.top_plate,
-            rule,
-        )?);
+        let height = packing.container.column_height;
+        let (bottom, top) = match (faces, &a.scene) {
+            (Some((_, Some(t))), Some(scene)) if t > height => anyhow::bail!(
+                "--scene {}: field plates.top.height_m: is {t}, above the top of {} ({height} m)",
+                scene.display(),
+                path.display()
+            ),
+            (Some((b, t)), _) => (b, t.map(|t| height - t)),
+            (None, _) => (a.bottom_plate, a.top_plate),
+        };
+        all.push(packing_stats(&packing, path, bottom, top, rule)?);
     }
     if let Some(dir) = &a.plots {
         std::fs::create_dir_all(dir).with_context(|| format!("{}", dir.display()))?;
@@ -211,6 +229,17 @@ pub fn run(a: &StatsArgs) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// The plate faces of the scene `path` (bottom z, top z) [m], each `None` where the scene has
+/// no such plate, for `stats --scene`.
+fn scene_faces(path: &Path) -> Result<(Option<f64>, Option<f64>)> {
+    let scene = frostdem_thermohydro::Scene::from_file(path).context("--scene")?;
+    let p = &scene.plates;
+    Ok((
+        p.bottom.as_ref().map(|b| b.height_m),
+        p.top.as_ref().map(|t| t.height_m),
+    ))
 }
 
 /// Writes `packing.vtp` and `network.vtp` of `packing` into `dir` (`frostdem pack --vtk`), with
