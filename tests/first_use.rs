@@ -499,3 +499,72 @@ fn stats_takes_the_plate_faces_from_a_scene_and_explains_its_options() {
         stderr(&o)
     );
 }
+
+/// The text of an SVG file's `<text>` elements.
+fn svg_texts(path: &Path) -> Vec<String> {
+    let svg = std::fs::read_to_string(path).unwrap();
+    svg.split("<text")
+        .skip(1)
+        .filter_map(|t| Some(t.split_once('>')?.1.split_once("</text>")?.0.to_string()))
+        .collect()
+}
+
+/// `plot run1 run2` took the z axis and the faces from the first run only: a second run on a
+/// taller packing left the frame. The axis spans every run's sample, and faces that differ are
+/// drawn per run, labelled with their runs.
+#[test]
+fn plot_takes_its_axes_from_every_run_and_draws_faces_per_run() {
+    let env = Env::new();
+    tiny(&env);
+    std::fs::copy(
+        repo().join("fixtures/small-column.json"),
+        env.path("q.json"),
+    )
+    .unwrap();
+    let tall = std::fs::read_to_string(env.path("s.toml"))
+        .unwrap()
+        .replace("\"p.json\"", "\"q.json\"")
+        .replace("height_m = 0.025", "height_m = 0.05")
+        .replace(
+            "sensor_heights_m = [0.017, 0.014, 0.011, 0.008, 0.005, 0.002]",
+            "sensor_heights_m = [0.04, 0.02]",
+        );
+    env.write("tall.toml", &tall);
+    for (scene, out) in [("s.toml", "a"), ("tall.toml", "b")] {
+        let o = env.run(&[
+            "-q",
+            "freeze",
+            "--scene",
+            scene,
+            "--out",
+            out,
+            "--no-plots",
+            "--set",
+            "time.duration_min=8",
+        ]);
+        assert_eq!(code(&o), 0, "{scene}: {}", stderr(&o));
+    }
+    let o = env.run(&["plot", "a", "b", "--out", "figs"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    for figure in ["front", "water-profile", "temperature-profile"] {
+        let texts = svg_texts(&env.path(&format!("figs/{figure}.svg")));
+        // z ticks [m] (the other axis: minutes, %, °C, none of them in [0.045, 0.1))
+        let ticks: Vec<f64> = texts.iter().filter_map(|t| t.parse().ok()).collect();
+        assert!(
+            ticks.iter().any(|z| (0.045..0.1).contains(z)),
+            "{figure}: the z axis reaches b's top face: {texts:?}"
+        );
+        for label in ["a, b: bottom face", "a: top face", "b: top face"] {
+            assert!(
+                texts.iter().any(|t| t == label),
+                "{figure}: {label}: {texts:?}"
+            );
+        }
+    }
+    // one run (or runs sharing their faces): two face lines, unlabelled by run
+    let o = env.run(&["plot", "a", "--out", "one"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let texts = svg_texts(&env.path("one/front.svg"));
+    assert!(texts.iter().any(|t| t == "top face"), "{texts:?}");
+    assert!(!texts.iter().any(|t| t.contains(": top face")), "{texts:?}");
+}

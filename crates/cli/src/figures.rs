@@ -109,32 +109,44 @@ pub fn at_time(min: f64) -> String {
     format!("t = {} min", num(min, 0))
 }
 
-/// The vertical-axis label for absolute z with the faces of `runs` (the first run's faces, and
-/// "faces differ" when runs disagree by more than 0.1 mm).
+/// Whether all `runs` have the same sample faces (within 0.1 mm).
+fn same_faces(runs: &[&RunCurves]) -> bool {
+    runs.first().is_none_or(|first| {
+        runs.iter().all(|r| {
+            (r.bottom_z_m - first.bottom_z_m).abs() < 1e-4
+                && (r.top_z_m - first.top_z_m).abs() < 1e-4
+        })
+    })
+}
+
+/// The vertical-axis label for absolute z with the faces of `runs` (the faces, or "faces
+/// differ" when runs disagree by more than 0.1 mm).
 fn z_label(runs: &[&RunCurves]) -> String {
-    let Some(first) = runs.first() else {
-        return "z [m]".into();
-    };
-    let same = runs.iter().all(|r| {
-        (r.bottom_z_m - first.bottom_z_m).abs() < 1e-4 && (r.top_z_m - first.top_z_m).abs() < 1e-4
-    });
-    if same {
-        format!(
+    match runs.first() {
+        None => "z [m]".into(),
+        Some(first) if same_faces(runs) => format!(
             "z [m] (absolute; sample faces z = {} and {} m)",
             num(first.bottom_z_m, 3),
             num(first.top_z_m, 3)
-        )
-    } else {
-        "z [m] (absolute; sample faces differ between runs)".into()
+        ),
+        Some(_) => "z [m] (absolute; sample faces differ between runs)".into(),
     }
 }
 
-/// The z range of a chart: the first run's faces with 6 % of the sample height around them, so
-/// that the face lines and their labels lie inside the frame (`None` without finite faces).
+/// The z range of a chart: from the lowest bottom face to the highest top face of all runs,
+/// with 6 % of that height around them, so that every run's curves, face lines and their
+/// labels lie inside the frame (`None` without finite faces).
 fn z_range(runs: &[&RunCurves]) -> Option<(f64, f64)> {
-    let r = runs.first()?;
-    let pad = 0.06 * (r.top_z_m - r.bottom_z_m);
-    (pad.is_finite() && pad > 0.0).then_some((r.bottom_z_m - pad, r.top_z_m + pad))
+    let lo = runs
+        .iter()
+        .map(|r| r.bottom_z_m)
+        .fold(f64::INFINITY, f64::min);
+    let hi = runs
+        .iter()
+        .map(|r| r.top_z_m)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let pad = 0.06 * (hi - lo);
+    (pad.is_finite() && pad > 0.0).then_some((lo - pad, hi + pad))
 }
 
 /// A slice thickness for legends: "4 mm".
@@ -149,24 +161,34 @@ fn slice_text(m: f64) -> String {
     }
 }
 
-/// Dashed lines at the sample's faces of the first run (`horizontal`: at y values).
+/// Dashed lines at the sample's faces: two when all runs share them, else one per distinct
+/// face (within 0.1 mm), labelled with the runs it belongs to.
 fn face_lines(runs: &[&RunCurves]) -> Vec<RefLine> {
-    runs.first()
-        .map(|r| {
-            vec![
-                RefLine {
-                    value: r.bottom_z_m,
-                    label: "bottom face".into(),
-                    color: None,
-                },
-                RefLine {
-                    value: r.top_z_m,
-                    label: "top face".into(),
-                    color: None,
-                },
-            ]
+    let shared = same_faces(runs);
+    let mut lines: Vec<(f64, &str, Vec<&str>)> = Vec::new();
+    for r in runs {
+        for (value, face) in [(r.bottom_z_m, "bottom face"), (r.top_z_m, "top face")] {
+            match lines
+                .iter_mut()
+                .find(|(v, f, _)| *f == face && (v - value).abs() < 1e-4)
+            {
+                Some((_, _, names)) => names.push(&r.label),
+                None => lines.push((value, face, vec![&r.label])),
+            }
+        }
+    }
+    lines
+        .into_iter()
+        .map(|(value, face, names)| RefLine {
+            value,
+            label: if shared {
+                face.to_string()
+            } else {
+                format!("{}: {face}", names.join(", "))
+            },
+            color: None,
         })
-        .unwrap_or_default()
+        .collect()
 }
 
 /// The T_f reference line (label with a subscript, see `frostdem_report::plot`).

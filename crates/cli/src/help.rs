@@ -70,7 +70,8 @@ Examples:
 /// `frostdem plot`.
 pub const PLOT: &str = "\
 Writes (into --out): front, water-profile, temperature-profile with one curve (set) per run,
-and sensors-<run> per run (.svg and .png). A run directory is what `freeze`, `reproduce`
+and sensors-<run> per run (.svg and .png). The z axis spans every run's sample; runs whose
+faces differ get their own face lines, labelled with the run. A run directory is what `freeze`, `reproduce`
 (cold-end-*c/) or `sweep` (runs/<hash>/) write.
 
 Examples:
