@@ -568,3 +568,35 @@ fn plot_takes_its_axes_from_every_run_and_draws_faces_per_run() {
     assert!(texts.iter().any(|t| t == "top face"), "{texts:?}");
     assert!(!texts.iter().any(|t| t.contains(": top face")), "{texts:?}");
 }
+
+/// A relative `packing.path` in a sweep's `[set]` resolves against the base scene's directory,
+/// not the sweep file's; the error for a missing file said neither.
+#[test]
+fn a_sweeps_packing_path_resolves_against_the_base_scene_and_says_so() {
+    let env = Env::new();
+    tiny(&env);
+    std::fs::create_dir_all(env.path("sub")).unwrap();
+    std::fs::copy(env.path("s.toml"), env.path("sub/base.toml")).unwrap();
+    std::fs::copy(env.path("p.json"), env.path("sub/p.json")).unwrap();
+    let sweep = |packing: &str| {
+        format!(
+            "scene = \"sub/base.toml\"\n\n[set]\npacking.path = \"{packing}\"\n\n[[param]]\nkey = \"heat.conductivity\"\nvalues = [1.0, 2.0]\n"
+        )
+    };
+    // q.json is beside the sweep file only
+    std::fs::copy(env.path("p.json"), env.path("q.json")).unwrap();
+    env.write("sw.toml", &sweep("q.json"));
+    let o = env.run(&["sweep", "sw.toml", "--out", "sw", "--plan-only"]);
+    let e = stderr(&o);
+    assert_eq!(code(&o), 2, "{e}");
+    assert!(
+        e.contains("sub/q.json")
+            && e.contains("resolved against the base scene's directory")
+            && e.contains("sub"),
+        "{e}"
+    );
+    assert!(!env.path("sw").exists(), "nothing written");
+    env.write("sw.toml", &sweep("p.json"));
+    let o = env.run(&["sweep", "sw.toml", "--out", "sw", "--plan-only"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+}

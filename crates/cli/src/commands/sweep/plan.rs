@@ -155,10 +155,21 @@ fn resolve_runs(
             .with_context(|| format!("{}: run {index} ({label})", file.display()))?;
         if let PackingSource::Path(p) = &scene.packing {
             let abs = std::fs::canonicalize(p).map_err(|e| {
+                // a path the sweep gives is read as the base scene would read it
+                let from_sweep = overrides.iter().any(|o| o.key == "packing.path");
+                let base_dir = base.parent().unwrap_or(Path::new("."));
                 anyhow!(
-                    "{}: run {index} ({label}): packing file {}: {e}",
+                    "{}: run {index} ({label}): packing file {}: {e}{}",
                     file.display(),
-                    p.display()
+                    p.display(),
+                    if from_sweep {
+                        format!(
+                            " (a relative packing.path in the sweep file is resolved against the base scene's directory, {}, as in the scene itself)",
+                            base_dir.display()
+                        )
+                    } else {
+                        String::new()
+                    }
                 )
             })?;
             scene.packing = PackingSource::Path(abs);
