@@ -5,15 +5,6 @@
 mod support;
 use support::{Env, code, repo, stderr};
 
-/// The tiny scene (accuracy-tiny.toml) in the test directory, its packing copied beside it.
-fn tiny(env: &Env) {
-    std::fs::copy(repo().join("fixtures/tiny-column.json"), env.path("p.json")).unwrap();
-    let scene = std::fs::read_to_string(repo().join("fixtures/scenes/accuracy-tiny.toml"))
-        .unwrap()
-        .replace("../tiny-column.json", "p.json");
-    env.write("s.toml", &scene);
-}
-
 /// `frostdem freeze` of the tiny scene into `run/` (no plots) with `--set` of each of `sets`.
 fn freeze_tiny(env: &Env, sets: &[&str]) -> std::process::Output {
     let mut args = vec!["freeze", "--scene", "s.toml", "--out", "run", "--no-plots"];
@@ -28,7 +19,7 @@ fn freeze_tiny(env: &Env, sets: &[&str]) -> std::process::Output {
 #[test]
 fn zero_gravity_is_refused_by_check_and_freeze() {
     let env = Env::new();
-    tiny(&env);
+    env.tiny_scene();
     let o = env.run(&["check", "s.toml", "--set", "soil.gravity=0"]);
     assert_eq!(code(&o), 2, "{}", stderr(&o));
     assert!(stderr(&o).contains("soil.gravity"), "{}", stderr(&o));
@@ -89,7 +80,7 @@ fn a_cylinder_wider_than_the_box_is_refused_by_stats() {
 #[test]
 fn a_run_without_heat_writes_no_nan() {
     let env = Env::new();
-    tiny(&env);
+    env.tiny_scene();
     let o = freeze_tiny(&env, &["processes.heat=false", "time.duration_min=5"]);
     assert_eq!(code(&o), 0, "{}", stderr(&o));
     let text = std::fs::read_to_string(env.path("run/diagnostics.csv")).unwrap();
@@ -121,7 +112,7 @@ fn a_run_without_heat_writes_no_nan() {
 #[test]
 fn a_failed_step_names_the_likely_field_the_element_and_the_time() {
     let env = Env::new();
-    tiny(&env);
+    env.tiny_scene();
     // water.fx_m = 0.14: the suction at θ0 is 1e216 Pa, finite (so `check` only warns, see
     // below; fx_m = 1e-6 is now refused before the run); w0 = 1 %, the driest start not taken
     // for a fraction (the campaign's 0.999 % is now refused before the run: tests/first_use.rs)
@@ -187,7 +178,7 @@ fn a_failed_step_names_the_likely_field_the_element_and_the_time() {
 #[test]
 fn settings_that_cannot_work_are_refused_before_the_run_and_far_ones_warned() {
     let env = Env::new();
-    tiny(&env);
+    env.tiny_scene();
     for m in ["1e-6", "0.13"] {
         let set = format!("water.fx_m={m}");
         let o = env.run(&["check", "s.toml", "--set", &set]);

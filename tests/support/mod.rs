@@ -12,6 +12,11 @@ use std::process::{Command, Output};
 #[allow(unused_imports)]
 pub use frostdem_testkit::*;
 
+/// A JSON file's value (e.g. a run's `summary.json`).
+pub fn read_json(path: &std::path::Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
 /// The exit code of a finished run (−1 if a signal ended it).
 pub fn code(o: &Output) -> i32 {
     o.status.code().unwrap_or(-1)
@@ -59,6 +64,20 @@ impl Env {
     /// Runs `frostdem ARGS` in the directory and waits for it.
     pub fn run(&self, args: &[&str]) -> Output {
         self.command(args).output().expect("the binary runs")
+    }
+
+    /// The tiny scene (`fixtures/scenes/accuracy-tiny.toml`: implicit 60 s, `duration_min =
+    /// 120`) as `s.toml`, its packing (`fixtures/tiny-column.json`) copied beside it as `p.json`.
+    pub fn tiny_scene(&self) {
+        std::fs::copy(
+            repo().join("fixtures/tiny-column.json"),
+            self.path("p.json"),
+        )
+        .unwrap();
+        let scene = std::fs::read_to_string(repo().join("fixtures/scenes/accuracy-tiny.toml"))
+            .unwrap()
+            .replace("../tiny-column.json", "p.json");
+        self.write("s.toml", &scene);
     }
 
     /// Writes a file (creating its directories) and returns its path.
