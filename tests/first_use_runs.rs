@@ -1,6 +1,6 @@
 //! What a new user trips over in runs and their directories, through the real binary on the
 //! tiny fixtures: what an adaptive run records, `-q`, the resume and signal wording, a finished
-//! run's `--out`, and the messages for a directory or file of the wrong kind.
+//! run's `--out`, the run's log, and the messages for a directory or file of the wrong kind.
 //! (Scenes, packings and figures: `tests/first_use.rs`.)
 
 mod support;
@@ -258,4 +258,105 @@ fn a_finished_run_is_replaced_only_with_force() {
     assert_eq!(code(&o), 130, "{}", stderr(&o));
     let o = env.run(&["freeze", "--scene", "s.toml", "--out", "u", "--no-plots"]);
     assert_eq!(code(&o), 0, "{}", stderr(&o));
+}
+
+/// A failed run left no trace. `freeze` keeps `frostdem.log` with the run: the version, the
+/// command, the progress lines (one per record, also with `-q`) and the summary; a stopped
+/// run's log ends with the stop, and its resumed run continues it; a run that fails before its
+/// first checkpoint (its directory removed) leaves `NAME.frostdem.log` beside it with the error.
+/// A command refused before the run writes none.
+#[test]
+fn a_run_keeps_its_log_and_a_failed_run_leaves_one_beside_its_directory() {
+    let env = Env::new();
+    env.tiny_scene();
+    let log = |p: &str| std::fs::read_to_string(env.path(p)).unwrap_or_default();
+    let o = env.run(&[
+        "-q",
+        "freeze",
+        "--scene",
+        "s.toml",
+        "--out",
+        "ok",
+        "--no-plots",
+        "--set",
+        "time.duration_min=8",
+    ]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let text = log("ok/frostdem.log");
+    assert!(
+        text.starts_with(&format!("frostdem {} (started)", env!("CARGO_PKG_VERSION"))),
+        "{text}"
+    );
+    assert!(
+        text.contains("command: ") && text.contains("freeze --scene s.toml --out ok"),
+        "{text}"
+    );
+    assert!(text.contains("freeze: t = 8.0 min, front "), "{text}");
+    assert!(text.contains("freeze: implicit scheme, dt 60 s"), "{text}");
+    // stopped, then resumed
+    let o = env.run(&[
+        "freeze",
+        "--scene",
+        "s.toml",
+        "--out",
+        "st",
+        "--no-plots",
+        "--stop-after",
+        "2",
+    ]);
+    assert_eq!(code(&o), 130, "{}", stderr(&o));
+    let text = log("st/frostdem.log");
+    assert!(
+        text.trim_end()
+            .ends_with("resume with `frostdem freeze --resume st`"),
+        "{text}"
+    );
+    let o = env.run(&["freeze", "--resume", "st"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let text = log("st/frostdem.log");
+    let (first, second) = text
+        .split_once("(resumed)")
+        .unwrap_or_else(|| panic!("{text}"));
+    assert!(first.contains("stopped at t = "), "{text}");
+    assert!(
+        second.contains("freeze --resume st") && second.contains("this session "),
+        "{text}"
+    );
+    // a run failing at its first steps: no directory, the log beside it with the error
+    let o = env.run(&[
+        "freeze",
+        "--scene",
+        "s.toml",
+        "--out",
+        "bad",
+        "--no-plots",
+        "--set",
+        "time.duration_min=10",
+        "--set",
+        "initial.water_content_pct=1.0",
+        "--set",
+        "phase_change.k_ph=inf",
+    ]);
+    assert_eq!(code(&o), 2, "{}", stderr(&o));
+    assert!(!env.path("bad").exists());
+    let text = log("bad.frostdem.log");
+    let error = stderr(&o)
+        .lines()
+        .find(|l| l.starts_with("error: "))
+        .unwrap()
+        .to_string();
+    assert!(text.trim_end().ends_with(&error), "{text}");
+    assert!(text.contains("freeze: t = 0.0 min"), "{text}");
+    // refused before the run: nothing
+    let o = env.run(&[
+        "freeze",
+        "--scene",
+        "s.toml",
+        "--out",
+        "no",
+        "--set",
+        "initial.water_content_pct=0.2",
+    ]);
+    assert_eq!(code(&o), 2);
+    assert!(!env.path("no").exists() && !env.path("no.frostdem.log").exists());
 }

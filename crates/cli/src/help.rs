@@ -47,6 +47,9 @@ Writes (into --out, all or nothing):
                            (sample_bottom_z_m, sample_top_z_m), the steps: dt_s, or for the
                            adaptive scheme steps_taken (count, smallest_s, largest_s)
   scene.toml               the resolved scene, every parameter documented
+  frostdem.log             the command, its version, the progress and summary lines (also
+                           with -q) and, for a stopped or failed run, its last message; a run
+                           failing before its first checkpoint leaves only DIR.frostdem.log
   run.pvd, snapshots/      ParaView: particles_<t>min.vtp, network_<t>min.vtp (time in s)
   plots/                   sensors, front, water-profile, temperature-profile (.svg, .png);
                            not with --no-plots

@@ -14,6 +14,7 @@ mod markdown;
 mod overrides;
 mod progress;
 mod run_files;
+mod run_log;
 mod setup;
 
 use clap::Parser;
@@ -75,19 +76,22 @@ fn main() -> ExitCode {
         }
     };
     match commands::run(cli) {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(()) => {
+            run_log::finish(None);
+            ExitCode::SUCCESS
+        }
         Err(e) => {
-            if let Some(stop) = e.downcast_ref::<checkpointing::Interrupted>() {
-                eprintln!("frostdem: {stop}");
-                return ExitCode::from(130);
-            }
-            if let Some(cmp) = e.downcast_ref::<ComparisonFailed>() {
-                eprintln!("comparison: {cmp}");
-                return ExitCode::from(1);
-            }
-            // One line: the chain of causes, outermost first.
-            eprintln!("error: {}", one_line(&e));
-            ExitCode::from(2)
+            let (line, code) = if let Some(stop) = e.downcast_ref::<checkpointing::Interrupted>() {
+                (format!("frostdem: {stop}"), 130)
+            } else if let Some(cmp) = e.downcast_ref::<ComparisonFailed>() {
+                (format!("comparison: {cmp}"), 1)
+            } else {
+                // One line: the chain of causes, outermost first.
+                (format!("error: {}", one_line(&e)), 2)
+            };
+            eprintln!("{line}");
+            run_log::finish(Some(&line));
+            ExitCode::from(code)
         }
     }
 }

@@ -15,8 +15,10 @@ pub enum Verbosity {
     Verbose,
 }
 
-/// Logs a line to stderr unless quiet.
+/// Logs a line to stderr unless quiet (and to the run's transcript, `crate::run_log`, if one
+/// is kept, whatever the verbosity).
 pub fn log(v: Verbosity, msg: impl AsRef<str>) {
+    crate::run_log::line(msg.as_ref());
     if v != Verbosity::Quiet {
         eprintln!("{}", msg.as_ref());
     }
@@ -105,8 +107,10 @@ impl Progress {
     }
 
     /// Prints a log line (unless quiet): above the group of bars when the bar is drawn in one,
-    /// so that the group's redraw does not overwrite it, else on stderr.
+    /// so that the group's redraw does not overwrite it, else on stderr; and keeps it in the
+    /// run's transcript (`crate::run_log`), if any.
     pub fn println(&self, msg: impl AsRef<str>) {
+        crate::run_log::line(msg.as_ref());
         if self.verbosity == Verbosity::Quiet {
             return;
         }

@@ -211,10 +211,13 @@ impl RunObserver for BarObserver<'_> {
         series: &frostdem_thermohydro::Series<'_>,
     ) -> Result<(), frostdem_thermohydro::SolverError> {
         let p = series.progress;
+        let record = format!("{}: {}", self.label, record_line(p));
         if self.v == Verbosity::Verbose {
-            self.bar
-                .println(format!("{}: {}", self.label, record_line(p)));
+            self.bar.println(record);
+        } else {
+            crate::run_log::line(&record);
         }
+        crate::run_log::flush();
         let msg = format!(
             "steps {} (+{} sub, {} retries)",
             p.steps, p.substeps, p.retries
@@ -398,8 +401,9 @@ fn record_line(p: &frostdem_thermohydro::Progress) -> String {
     line
 }
 
-/// Writes a run's directory (`output::write_run_with`) and, with `plots`, its figures into its
-/// `plots/`, drawn from the files just written (`crate::run_files`), all or nothing.
+/// Writes a run's directory (`output::write_run_with`) with the run's transcript, if one is
+/// kept (`crate::run_log`), and, with `plots`, its figures into its `plots/`, drawn from the
+/// files just written (`crate::run_files`), all or nothing.
 pub fn write_run_and_figures(
     dir: &Path,
     scene: &Scene,
@@ -411,6 +415,13 @@ pub fn write_run_and_figures(
         .file_name()
         .map_or_else(|| "run".to_string(), |n| n.to_string_lossy().into_owned());
     output::write_run_with(dir, scene, result, sim, &mut |staging| {
+        // the transcript (a `freeze` run's) is committed with the outputs
+        crate::run_log::write_into(staging).map_err(|source| {
+            frostdem_thermohydro::SolverError::Io {
+                path: staging.join(crate::run_log::FILE_NAME),
+                source,
+            }
+        })?;
         if !plots {
             return Ok(());
         }

@@ -77,7 +77,7 @@ fn num(x: f64) -> String {
 
 /// The files and directories a run writes into its output directory (anything else there
 /// makes [`check_out_dir`] refuse the directory).
-pub const OUTPUT_NAMES: [&str; 13] = [
+pub const OUTPUT_NAMES: [&str; 14] = [
     "sensors.csv",
     "sensor_positions.csv",
     "front.csv",
@@ -91,7 +91,12 @@ pub const OUTPUT_NAMES: [&str; 13] = [
     "plots",
     crate::checkpoint::FILE_NAME,
     INCOMPLETE_FILE,
+    LOG_FILE,
 ];
+
+/// The transcript `frostdem freeze` keeps with a run (the command, the version, the progress
+/// and summary lines, the error of a failed run); the solver writes none.
+pub const LOG_FILE: &str = "frostdem.log";
 
 /// The marker file of a run that has not finished: its directory then holds `scene.toml`, the
 /// series so far (`sensors.csv`, `front.csv`, `diagnostics.csv`, flushed at every record by

@@ -3,6 +3,7 @@
 use crate::args::FreezeArgs;
 use crate::checkpointing::{self, Start};
 use crate::progress::{Verbosity, log};
+use crate::run_log;
 use crate::setup::{
     apply_overrides, load_scene, obtain_packing, packing_choice, run_checkpointed,
     write_run_and_figures,
@@ -36,8 +37,10 @@ fn resume_command(dir: &Path) -> String {
 /// `frostdem freeze`.
 pub fn run(a: FreezeArgs, v: Verbosity) -> Result<()> {
     if let Some(dir) = &a.resume {
+        run_log::start(dir, true);
         return freeze_resume(dir, &a, v);
     }
+    run_log::start(&a.out, false);
     let scene_path = a
         .scene
         .clone()
@@ -90,6 +93,8 @@ pub fn run(a: FreezeArgs, v: Verbosity) -> Result<()> {
         );
     }
     checkpointing::begin(&a.out, &saved, Start::Fresh, None, &how)?;
+    run_log::begun();
+    run_log::line(&format!("packing: {}", packing_path.display()));
     run_into(&a.out, false, &mut sim, &scene, &identity, &how, &a, v)
 }
 
@@ -137,6 +142,12 @@ fn freeze_resume(dir: &Path, a: &FreezeArgs, v: Verbosity) -> Result<()> {
     );
     let how = resume_command(dir);
     checkpointing::begin(dir, &scene, Start::Resumed, Some(t), &how)?;
+    run_log::begun();
+    run_log::line(&format!(
+        "packing: {}; resumed from t = {} min",
+        packing_path.display(),
+        t / 60.0
+    ));
     run_into(dir, true, &mut sim, &scene, &identity, &how, a, v)
 }
 
