@@ -72,9 +72,9 @@ fn a_duration_override_in_either_unit_replaces_the_scenes() {
 }
 
 /// `--set initial.water_content_pct=0.2` passed `check` with a warning, then `freeze` died
-/// after seconds with a long Newton message. Below 1 % (with phase change or migration) both
-/// refuse it up front: exit 2, one line naming the file and the key, "0.2 % — did you mean
-/// 20 %?", no output directory. 1 % itself, 0 for a heat-only scene and the defaults pass.
+/// after seconds with a long Newton message. Below 1 % (with water migration) both refuse it
+/// up front: exit 2, one line naming the file and the key, "0.2 % — did you mean 20 %?", no
+/// output directory. 1 % itself and a scene without migration pass.
 #[test]
 fn a_percent_given_as_a_fraction_is_refused_up_front() {
     let env = Env::new();
@@ -101,15 +101,13 @@ fn a_percent_given_as_a_fraction_is_refused_up_front() {
     let o = env.run(&["check", "s.toml", "--set", "initial.water_content_pct=1"]);
     assert_eq!(code(&o), 0, "{}", stderr(&o));
     assert!(!stderr(&o).contains("did you mean"), "{}", stderr(&o));
-    let heat_only = [
-        "--set",
-        "processes.phase_change=false",
+    let no_migration = [
         "--set",
         "processes.water_migration=false",
         "--set",
         "initial.water_content_pct=0.5",
     ];
-    let o = env.run(&[&["check", "s.toml"][..], &heat_only].concat());
+    let o = env.run(&[&["check", "s.toml"][..], &no_migration].concat());
     assert_eq!(code(&o), 0, "{}", stderr(&o));
 }
 

@@ -406,8 +406,14 @@ fn a_water_content_below_the_solver_floor_is_refused() {
         "initial.water_content_pct",
     );
     assert!(m.contains("0.0001") && m.contains("water_migration"), "{m}");
-    // 0.01 % (θ0 = 1.3e-4) is above the floor; without migration any θ0 > 0 is allowed.
-    parse(&format!("{MIN}[initial]\nwater_content_pct = 0.01\n")).unwrap();
+    // 0.01 % (θ0 = 1.3e-4) is above the floor, but below 1 % a value is refused as a fraction
+    // given for a percent; 1 % is allowed; without migration any θ0 > 0 is allowed.
+    let m = refused(
+        "[initial]\nwater_content_pct = 0.01\n",
+        "initial.water_content_pct",
+    );
+    assert!(m.contains("is 0.01 % — did you mean 1 %?"), "{m}");
+    parse(&format!("{MIN}[initial]\nwater_content_pct = 1.0\n")).unwrap();
     parse(&format!(
         "{MIN}[initial]\nwater_content_pct = 1e-300\n[processes]\nwater_migration = false\n"
     ))

@@ -260,7 +260,7 @@ pub fn advice_markdown() -> String {
          - Refused (exit 2): with `processes.water_migration`, a Fredlund–Xing curve \
          (`water.fx_m`, `fx_n`, `fx_a_kpa`, `theta_s`) whose suction or slope is not finite at \
          the initial θ0: every element starts there, so the first step fails in every scheme.\n\
-         - Refused (exit 2): with `processes.phase_change` or `processes.water_migration`, an \
+         - Refused (exit 2): with `processes.water_migration`, an \
          `initial.water_content_pct` above 0 and below {MIN_WATER_CONTENT_PCT} %: a fraction given for a \
          percent (0.2 for 20 %), said as \"0.2 % — did you mean 20 %?\".\n\
          - Warned (exit 0; the run is tried): with water migration, a `water.theta_s` other than \

@@ -169,7 +169,7 @@ pub mod limits {
     pub const MAX_LENGTH_M: f64 = 1e3;
     /// Largest initial mass water content [%].
     pub const MAX_WATER_CONTENT_PCT: f64 = 1e3;
-    /// Smallest non-zero initial mass water content [%] with phase change or water migration:
+    /// Smallest non-zero initial mass water content [%] with water migration:
     /// a value below is refused as a fraction given for a percent (0.2 for 20 %; the soils the
     /// model is for hold 5–60 %, and a start that dry fails the water solves).
     pub const MIN_WATER_CONTENT_PCT: f64 = 1.0;

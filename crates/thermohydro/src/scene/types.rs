@@ -135,8 +135,8 @@ params! {
         /// Initial temperature T0.
         temperature_c: f64 = 10.0, unit "°C", range Temperature, toml "initial temperature T0";
         /// Initial mass water content w0 (all liquid), in percent; θ0 = w0 ρ_d/ρ_w
-        /// (`Scene::theta0`) must fit the pore space. With phase change or water migration a
-        /// value between 0 and 1 % is refused as a fraction given for a percent (0.2 for 20 %).
+        /// (`Scene::theta0`) must fit the pore space. With water migration a value between 0
+        /// and 1 % is refused as a fraction given for a percent (0.2 for 20 %).
         water_content_pct: f64 = 20.0, unit "%", range Closed(0.0, MAX_WATER_CONTENT_PCT),
             toml "initial mass water content w0 (all liquid)";
     }

@@ -94,29 +94,11 @@ impl Scene {
         Ok(())
     }
 
-    /// w0 not a fraction given for a percent (at least [`limits::MIN_WATER_CONTENT_PCT`] unless
-    /// 0 or only heat runs), θ0 ([`Scene::theta0`]) within the pore space, > 0 unless only heat
-    /// runs, and at least [`limits::MIN_THETA0_MIGRATION`] with water migration.
+    /// θ0 ([`Scene::theta0`]) within the pore space, > 0 unless only heat runs, at least
+    /// [`limits::MIN_THETA0_MIGRATION`] with water migration, and w0 not a fraction given for a
+    /// percent (at least [`limits::MIN_WATER_CONTENT_PCT`] with water migration).
     fn check_theta0(&self, path: &Path) -> Result<(), SceneError> {
         let s = &self.soil;
-        let w0 = self.initial.water_content_pct;
-        if w0 > 0.0
-            && w0 < MIN_WATER_CONTENT_PCT
-            && (self.processes.phase_change || self.processes.water_migration)
-        {
-            return Err(ferr(
-                path,
-                "initial.water_content_pct",
-                format!(
-                    "is {} % — did you mean {} %? (a percent, not a fraction: below {} % it is refused \
-                     when processes.phase_change or processes.water_migration is on)",
-                    show(w0),
-                    // × 100 without the float noise (0.07 × 100 = 7.000000000000001)
-                    show((w0 * 1e11).round() / 1e9),
-                    show(MIN_WATER_CONTENT_PCT)
-                ),
-            ));
-        }
         let theta0 = self.theta0();
         if theta0 > s.porosity {
             return Err(ferr(
@@ -151,6 +133,27 @@ impl Scene {
                     show(theta0),
                     show(MIN_THETA0_MIGRATION),
                     show(MIN_THETA0_MIGRATION)
+                ),
+            ));
+        }
+        // after the floor: a value too small for any fraction gets the floor's message
+        let w0 = self.initial.water_content_pct;
+        if w0 > 0.0 && w0 < MIN_WATER_CONTENT_PCT && self.processes.water_migration {
+            // × 100 without the float noise (0.07 × 100 = 7.000000000000001)
+            let meant = (w0 * 1e11).round() / 1e9;
+            let guess = if meant >= MIN_WATER_CONTENT_PCT {
+                format!(" — did you mean {} %?", show(meant))
+            } else {
+                String::new()
+            };
+            return Err(ferr(
+                path,
+                "initial.water_content_pct",
+                format!(
+                    "is {} %{guess} (a percent, not a fraction: below {} % it is refused when \
+                     processes.water_migration is on)",
+                    show(w0),
+                    show(MIN_WATER_CONTENT_PCT)
                 ),
             ));
         }
