@@ -4,7 +4,14 @@
 //! (Scenes, packings and figures: `tests/first_use.rs`.)
 
 mod support;
+use std::process::Output;
 use support::{Env, code, read_json as json, stderr, stdout};
+
+/// `frostdem freeze --scene s.toml --out OUT --no-plots` with `extra` arguments, in `env`.
+fn freeze(env: &Env, out: &str, extra: &[&str]) -> Output {
+    let args = ["freeze", "--scene", "s.toml", "--out", out, "--no-plots"];
+    env.run(&[&args[..], extra].concat())
+}
 
 /// `freeze --scheme adaptive --dt 30` ignored `--dt` silently and summary.json said `dt_s: 30`.
 /// It warns; summary.json and stdout record the steps taken (count, smallest, largest) and no
@@ -13,16 +20,11 @@ use support::{Env, code, read_json as json, stderr, stdout};
 fn an_adaptive_run_warns_about_dt_and_records_the_steps_taken() {
     let env = Env::new();
     env.tiny_scene();
-    let short = ["--set", "time.duration_min=30", "--no-plots"];
-    let o = env.run(
-        &[
-            &[
-                "freeze", "--scene", "s.toml", "--out", "a", "--scheme", "adaptive",
-            ][..],
-            &["--dt", "30"],
-            &short,
-        ]
-        .concat(),
+    let short = ["--set", "time.duration_min=30"];
+    let o = freeze(
+        &env,
+        "a",
+        &[&short[..], &["--scheme", "adaptive", "--dt", "30"]].concat(),
     );
     let e = stderr(&o);
     assert_eq!(code(&o), 0, "{e}");
@@ -47,13 +49,7 @@ fn an_adaptive_run_warns_about_dt_and_records_the_steps_taken() {
     let saved = frostdem_thermohydro::Scene::from_file(&env.path("a/scene.toml")).unwrap();
     assert_eq!(saved.time.dt_s, 60.0, "the scene's step, not --dt");
     // a fixed step: dt_s, no warning
-    let o = env.run(
-        &[
-            &["freeze", "--scene", "s.toml", "--out", "i", "--dt", "120"][..],
-            &short,
-        ]
-        .concat(),
-    );
+    let o = freeze(&env, "i", &[&short[..], &["--dt", "120"]].concat());
     assert_eq!(code(&o), 0, "{}", stderr(&o));
     assert!(!stderr(&o).contains("ignored"), "{}", stderr(&o));
     let s = json(&env.path("i/summary.json"));
@@ -68,18 +64,11 @@ fn an_adaptive_run_warns_about_dt_and_records_the_steps_taken() {
 fn quiet_prints_nothing_unless_asked_and_the_headline_uses_the_summarys_names() {
     let env = Env::new();
     env.tiny_scene();
-    let run = [
-        "freeze",
-        "--scene",
-        "s.toml",
-        "--no-plots",
-        "--set",
-        "time.duration_min=20",
-    ];
-    let o = env.run(&[&["-q"][..], &run, &["--out", "q"]].concat());
+    let short = ["-q", "--set", "time.duration_min=20"];
+    let o = freeze(&env, "q", &short);
     assert_eq!(code(&o), 0, "{}", stderr(&o));
     assert_eq!((stdout(&o), stderr(&o)), (String::new(), String::new()));
-    let o = env.run(&[&["-q"][..], &run, &["--out", "j", "--json"]].concat());
+    let o = freeze(&env, "j", &[&short[..], &["--json"]].concat());
     assert_eq!(code(&o), 0, "{}", stderr(&o));
     assert_eq!(stderr(&o), "");
     let head: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
@@ -127,16 +116,7 @@ fn quiet_prints_nothing_unless_asked_and_the_headline_uses_the_summarys_names() 
 fn a_resumed_run_labels_this_sessions_time_and_the_whole_runs() {
     let env = Env::new();
     env.tiny_scene();
-    let o = env.run(&[
-        "freeze",
-        "--scene",
-        "s.toml",
-        "--out",
-        "r",
-        "--no-plots",
-        "--stop-after",
-        "5",
-    ]);
+    let o = freeze(&env, "r", &["--stop-after", "5"]);
     assert_eq!(code(&o), 130, "{}", stderr(&o));
     assert!(
         !stderr(&o).contains("Ctrl-C"),
@@ -228,11 +208,10 @@ fn a_missing_resume_directory_and_a_scene_given_as_a_packing_say_what_they_are()
 fn a_finished_run_is_replaced_only_with_force() {
     let env = Env::new();
     env.tiny_scene();
-    let run = ["freeze", "--scene", "s.toml", "--out", "r", "--no-plots"];
-    let o = env.run(&[&run[..], &["--set", "time.duration_min=8"]].concat());
+    let o = freeze(&env, "r", &["--set", "time.duration_min=8"]);
     assert_eq!(code(&o), 0, "{}", stderr(&o));
     let before = std::fs::read(env.path("r/summary.json")).unwrap();
-    let o = env.run(&run);
+    let o = freeze(&env, "r", &[]);
     let e = stderr(&o);
     assert_eq!(code(&o), 2, "{e}");
     assert_eq!(e.trim().lines().count(), 1, "{e}");
@@ -241,22 +220,14 @@ fn a_finished_run_is_replaced_only_with_force() {
         "{e}"
     );
     assert_eq!(std::fs::read(env.path("r/summary.json")).unwrap(), before);
-    let o = env.run(&[&run[..], &["--force"]].concat());
+    let o = freeze(&env, "r", &["--force"]);
     assert_eq!(code(&o), 0, "{}", stderr(&o));
     let after = json(&env.path("r/summary.json"));
     assert_eq!(after["duration_s"], 7200.0, "replaced by the 120 min run");
     // an unfinished run (stopped, with its checkpoint) is no finished run
-    let o = env.run(&[
-        "freeze",
-        "--scene",
-        "s.toml",
-        "--out",
-        "u",
-        "--stop-after",
-        "2",
-    ]);
+    let o = freeze(&env, "u", &["--stop-after", "2"]);
     assert_eq!(code(&o), 130, "{}", stderr(&o));
-    let o = env.run(&["freeze", "--scene", "s.toml", "--out", "u", "--no-plots"]);
+    let o = freeze(&env, "u", &[]);
     assert_eq!(code(&o), 0, "{}", stderr(&o));
 }
 
@@ -270,17 +241,7 @@ fn a_run_keeps_its_log_and_a_failed_run_leaves_one_beside_its_directory() {
     let env = Env::new();
     env.tiny_scene();
     let log = |p: &str| std::fs::read_to_string(env.path(p)).unwrap_or_default();
-    let o = env.run(&[
-        "-q",
-        "freeze",
-        "--scene",
-        "s.toml",
-        "--out",
-        "ok",
-        "--no-plots",
-        "--set",
-        "time.duration_min=8",
-    ]);
+    let o = freeze(&env, "ok", &["-q", "--set", "time.duration_min=8"]);
     assert_eq!(code(&o), 0, "{}", stderr(&o));
     let text = log("ok/frostdem.log");
     assert!(
@@ -294,16 +255,7 @@ fn a_run_keeps_its_log_and_a_failed_run_leaves_one_beside_its_directory() {
     assert!(text.contains("freeze: t = 8.0 min, front "), "{text}");
     assert!(text.contains("freeze: implicit scheme, dt 60 s"), "{text}");
     // stopped, then resumed
-    let o = env.run(&[
-        "freeze",
-        "--scene",
-        "s.toml",
-        "--out",
-        "st",
-        "--no-plots",
-        "--stop-after",
-        "2",
-    ]);
+    let o = freeze(&env, "st", &["--stop-after", "2"]);
     assert_eq!(code(&o), 130, "{}", stderr(&o));
     let text = log("st/frostdem.log");
     assert!(
@@ -323,20 +275,18 @@ fn a_run_keeps_its_log_and_a_failed_run_leaves_one_beside_its_directory() {
         "{text}"
     );
     // a run failing at its first steps: no directory, the log beside it with the error
-    let o = env.run(&[
-        "freeze",
-        "--scene",
-        "s.toml",
-        "--out",
+    let o = freeze(
+        &env,
         "bad",
-        "--no-plots",
-        "--set",
-        "time.duration_min=10",
-        "--set",
-        "initial.water_content_pct=1.0",
-        "--set",
-        "phase_change.k_ph=inf",
-    ]);
+        &[
+            "--set",
+            "time.duration_min=10",
+            "--set",
+            "initial.water_content_pct=1.0",
+            "--set",
+            "phase_change.k_ph=inf",
+        ],
+    );
     assert_eq!(code(&o), 2, "{}", stderr(&o));
     assert!(!env.path("bad").exists());
     let text = log("bad.frostdem.log");
@@ -348,15 +298,7 @@ fn a_run_keeps_its_log_and_a_failed_run_leaves_one_beside_its_directory() {
     assert!(text.trim_end().ends_with(&error), "{text}");
     assert!(text.contains("freeze: t = 0.0 min"), "{text}");
     // refused before the run: nothing
-    let o = env.run(&[
-        "freeze",
-        "--scene",
-        "s.toml",
-        "--out",
-        "no",
-        "--set",
-        "initial.water_content_pct=0.2",
-    ]);
+    let o = freeze(&env, "no", &["--set", "initial.water_content_pct=0.2"]);
     assert_eq!(code(&o), 2);
     assert!(!env.path("no").exists() && !env.path("no.frostdem.log").exists());
 }
