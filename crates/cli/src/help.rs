@@ -24,7 +24,8 @@ Examples:
 /// `frostdem pack`.
 pub const PACK: &str = "\
 Writes: the packing into the cache (printed path), --out FILE (JSON) if given, and with
---vtk DIR: DIR/packing.vtp and DIR/network.vtp. Prints the packing's statistics.
+--vtk DIR: DIR/packing.vtp and DIR/network.vtp. Prints the packing's statistics (a table, or
+JSON with --json; with -q only the JSON, if asked).
 
 Examples:
   frostdem pack
