@@ -211,6 +211,18 @@ fn interrupt_writes_a_checkpoint(signal: libc::c_int) {
     assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
     let e = stderr(&o);
     assert!(e.contains("interrupted"), "{e}");
+    // the signal is named as what it is (Slurm's SIGTERM is no Ctrl-C)
+    let (name, other) = if signal == libc::SIGTERM {
+        ("SIGTERM", "Ctrl-C")
+    } else {
+        ("Ctrl-C", "SIGTERM")
+    };
+    assert!(
+        e.contains(&format!("interrupted ({name})"))
+            && e.contains(&format!("stopped by {name} at t = "))
+            && !e.contains(other),
+        "{e}"
+    );
     assert!(
         e.contains("checkpoint run/checkpoint.bin written")
             && e.contains("frostdem freeze --resume run"),
@@ -293,7 +305,10 @@ fn kill_during_the_write_phase_leaves_no_half_written_run() {
         // The write phase was too quick to catch: then the directory must be complete.
         assert!(env.path("run/run.pvd").exists());
     }
-    let o = env.run(&["-q", "freeze", "--scene", "s.toml", "--out", "run"]);
+    // (--force: the kill may have come after the run had finished)
+    let o = env.run(&[
+        "-q", "freeze", "--scene", "s.toml", "--out", "run", "--force",
+    ]);
     assert_eq!(code(&o), 0, "{}", stderr(&o));
     assert!(env.path("run/run.pvd").exists() && env.path("run/summary.json").exists());
     assert_eq!(

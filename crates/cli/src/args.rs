@@ -9,7 +9,8 @@ use std::path::PathBuf;
 #[derive(Debug, Parser)]
 #[command(name = "frostdem", version, propagate_version = true)]
 pub struct Cli {
-    /// Print only errors (no progress, no summaries on stderr).
+    /// Print only errors: no progress or summaries on stderr, and nothing on stdout unless
+    /// `--json` asks for it (`freeze`, `pack`).
     #[arg(short, long, global = true, conflicts_with = "verbose")]
     pub quiet: bool,
     /// Print more detail (per-stage and per-interval log lines).
@@ -143,7 +144,8 @@ pub struct PackArgs {
     /// Also write the packing to this file (JSON).
     #[arg(long, value_name = "FILE")]
     pub out: Option<PathBuf>,
-    /// Print the statistics as JSON on stdout.
+    /// Print the statistics as JSON on stdout (also with `-q`, which otherwise prints no
+    /// table).
     #[arg(long)]
     pub json: bool,
     /// Import the spheres of FILE instead of generating: an `x y z r` text file (YADE
@@ -178,7 +180,7 @@ pub struct FreezeArgs {
     pub scene: Option<PathBuf>,
     /// Continue the unfinished run in DIR from its checkpoint (DIR/checkpoint.bin, with the
     /// scene it saved, DIR/scene.toml); the outputs go into DIR.
-    #[arg(long, value_name = "DIR", conflicts_with_all = ["scene", "packing", "out", "scheme", "dt", "set"])]
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["scene", "packing", "out", "force", "scheme", "dt", "set"])]
     pub resume: Option<PathBuf>,
     /// Stop after N output records as Ctrl-C would: write a checkpoint and exit with 130 (for
     /// testing `--resume`).
@@ -187,18 +189,27 @@ pub struct FreezeArgs {
     /// Packing file to use instead of the scene's `[packing]` section.
     #[arg(long, value_name = "FILE")]
     pub packing: Option<PathBuf>,
-    /// Output directory (replaced whole; see the files below).
+    /// Output directory (replaced whole; see the files below). A directory holding a finished
+    /// run is refused unless --force.
     #[arg(long, value_name = "DIR", default_value = "frostdem-freeze")]
     pub out: PathBuf,
+    /// Replace the finished run in --out.
+    #[arg(long)]
+    pub force: bool,
     /// Time-integration scheme [default: the scene's].
     #[arg(long, value_enum)]
     pub scheme: Option<SchemeArg>,
-    /// Time step [s] [default: the scene's].
+    /// Time step [s] of the fixed-step schemes [default: the scene's]; the adaptive scheme
+    /// chooses its own steps and ignores it (with a warning).
     #[arg(long, value_name = "S")]
     pub dt: Option<f64>,
     /// Do not draw the run's figures (`plots/`).
     #[arg(long)]
     pub no_plots: bool,
+    /// Print the run's headline (JSON, `summary.json`'s names) on stdout also with `-q`
+    /// (without `-q` it is printed anyway).
+    #[arg(long)]
+    pub json: bool,
     #[command(flatten)]
     pub set: crate::overrides::SetArgs,
     #[command(flatten)]
@@ -226,15 +237,21 @@ pub struct StatsArgs {
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
-    /// Height of the top of the bottom plate [m] (particles whose centre is below are plate)
-    /// [default: 0.01 m, the face `reproduce` uses, for a column of 0.09 m or more; column
-    /// height / 18 for shorter ones].
+    /// Take the plate faces from this scene file: z = `plates.bottom.height_m` and
+    /// `plates.top.height_m`, the faces a run of the scene uses (a plate the scene does not
+    /// give: the default below).
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["bottom_plate", "top_plate"])]
+    pub scene: Option<PathBuf>,
+    /// Height of the top of the bottom plate [m] (particles whose centre is below are plate;
+    /// as the scene's `plates.bottom.height_m`) [default: 0.01 m, the face `reproduce` uses,
+    /// for a column of 0.09 m or more; column height / 18 for shorter ones].
     #[arg(long, value_name = "M")]
     pub bottom_plate: Option<f64>,
-    /// Thickness of the top plate [m] (particles whose centre is above column height minus
-    /// this are plate) [default: down to the face `reproduce` uses, z = 0.16 m for a column
-    /// within 2 mm of the paper's 0.18 m, else 0.02 m, for a column of 0.09 m or more; column
-    /// height / 9 for shorter ones].
+    /// Thickness of the top plate [m], a thickness, not a height: particles whose centre is
+    /// above column height minus this are plate (the scene's `plates.top.height_m` is the
+    /// face's z: give the scene with --scene) [default: down to the face `reproduce` uses,
+    /// z = 0.16 m for a column within 2 mm of the paper's 0.18 m, else 0.02 m, for a column of
+    /// 0.09 m or more; column height / 9 for shorter ones].
     #[arg(long, value_name = "M")]
     pub top_plate: Option<f64>,
     /// For two packings: exit with code 1 if a Kolmogorov–Smirnov statistic exceeds this

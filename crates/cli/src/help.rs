@@ -24,7 +24,8 @@ Examples:
 /// `frostdem pack`.
 pub const PACK: &str = "\
 Writes: the packing into the cache (printed path), --out FILE (JSON) if given, and with
---vtk DIR: DIR/packing.vtp and DIR/network.vtp. Prints the packing's statistics.
+--vtk DIR: DIR/packing.vtp and DIR/network.vtp. Prints the packing's statistics (a table, or
+JSON with --json; with -q only the JSON, if asked).
 
 Examples:
   frostdem pack
@@ -43,8 +44,13 @@ Writes (into --out, all or nothing):
   water_profile.csv        slice_m, height_m, water_content_pct, z_m (final, 1 cm and 2 mm)
   temperature_profile.csv  height_m, temperature_c, z_m (final, fine slices)
   diagnostics.csv          balances, extremes, counters per record (time_min)
-  summary.json             headline numbers, sample faces (sample_bottom_z_m, sample_top_z_m)
+  summary.json             headline numbers (front_height_end_m, ...), sample faces
+                           (sample_bottom_z_m, sample_top_z_m), the steps: dt_s, or for the
+                           adaptive scheme steps_taken (count, smallest_s, largest_s)
   scene.toml               the resolved scene, every parameter documented
+  frostdem.log             the command, its version, the progress and summary lines (also
+                           with -q) and, for a stopped or failed run, its last message; a run
+                           failing before its first checkpoint leaves only DIR.frostdem.log
   run.pvd, snapshots/      ParaView: particles_<t>min.vtp, network_<t>min.vtp (time in s)
   plots/                   sensors, front, water-profile, temperature-profile (.svg, .png);
                            not with --no-plots
@@ -55,7 +61,9 @@ ParaView's CSV reader skips them (Comment Characters '#', VTK 9.5 and later).
 While it runs, --out holds INCOMPLETE (the marker), scene.toml, sensors.csv, front.csv and
 diagnostics.csv (flushed at every record) and checkpoint.bin (every output.checkpoint_min
 minutes of wall clock, default 5, and on Ctrl-C, which then exits with 130); the finished run
-replaces the directory whole. `--resume DIR` continues an unfinished run from its checkpoint.
+replaces the directory whole; a finished run in --out is replaced only with --force.
+`--resume DIR` continues an unfinished run from its checkpoint.
+Prints the headline of summary.json on stdout (JSON; with -q only if --json is given).
 
 Examples:
   frostdem scene --default > my.toml && frostdem freeze --scene my.toml --out run
@@ -66,7 +74,8 @@ Examples:
 /// `frostdem plot`.
 pub const PLOT: &str = "\
 Writes (into --out): front, water-profile, temperature-profile with one curve (set) per run,
-and sensors-<run> per run (.svg and .png). A run directory is what `freeze`, `reproduce`
+and sensors-<run> per run (.svg and .png). The z axis spans every run's sample; runs whose
+faces differ get their own face lines, labelled with the run. A run directory is what `freeze`, `reproduce`
 (cold-end-*c/) or `sweep` (runs/<hash>/) write.
 
 Examples:
@@ -91,7 +100,8 @@ Writes: nothing unless --plots DIR (profile_<name>.svg/.png).
 Examples:
   frostdem stats packing.json
   frostdem stats a.json b.json --ks-tolerance 0.1
-  frostdem stats packing.json --json --plots stats-plots";
+  frostdem stats packing.json --json --plots stats-plots
+  frostdem stats packing.json --scene my.toml   (the plate faces of the scene's runs)";
 
 /// `frostdem scene`.
 pub const SCENE: &str = "\

@@ -223,10 +223,13 @@ impl RunObserver for BarObserver<'_> {
         series: &frostdem_thermohydro::Series<'_>,
     ) -> Result<(), frostdem_thermohydro::SolverError> {
         let p = series.progress;
+        let record = format!("{}: {}", self.label, record_line(p));
         if self.v == Verbosity::Verbose {
-            self.bar
-                .println(format!("{}: {}", self.label, record_line(p)));
+            self.bar.println(record);
+        } else {
+            crate::run_log::line(&record);
         }
+        crate::run_log::flush();
         let msg = format!(
             "steps {} (+{} sub, {} retries)",
             p.steps, p.substeps, p.retries
@@ -277,6 +280,8 @@ pub fn run_observed_with_progress(
 ) -> Result<RunOutcome> {
     let end_min = (sim.scene.time.duration_s() / 60.0).ceil() as u64;
     let bar = Progress::new_in(multi, v, label, end_min, "min");
+    // a resumed run starts at its checkpoint's time; its wall time sums all its sessions
+    let resumed = sim.state.time_s > 0.0;
     let started = Instant::now();
     let mut obs = BarObserver {
         bar,
@@ -307,13 +312,20 @@ pub fn run_observed_with_progress(
     } else {
         format!("dt {} s", result.dt_s)
     };
+    let session_s = started.elapsed().as_secs_f64();
+    let wall = if resumed {
+        format!(
+            "this session {session_s:.2} s, in all {:.2} s wall",
+            result.wall_time_s
+        )
+    } else {
+        format!("{:.2} s wall ({session_s:.2} s total)", result.wall_time_s)
+    };
     bar.println(format!(
-        "{label}: {} scheme, {step}, {} steps ({} integrator steps), {:.2} s wall ({:.2} s total), energy residual {:.1e}, water residual {:.1e}",
+        "{label}: {} scheme, {step}, {} steps ({} integrator steps), {wall}, energy residual {:.1e}, water residual {:.1e}",
         result.scheme,
         result.stats.steps,
         result.stats.substeps,
-        result.wall_time_s,
-        started.elapsed().as_secs_f64(),
         result.energy_residual_rel,
         result.water_residual_rel
     ));
@@ -368,7 +380,8 @@ pub fn run_checkpointed(
     match outcome {
         RunOutcome::Finished(r) => Ok(*r),
         RunOutcome::Stopped { time_s } => Err(checkpointing::Interrupted(format!(
-            "{label}: stopped at t = {} min; checkpoint {} written; resume with {how}",
+            "{label}: stopped{} at t = {} min; checkpoint {} written; resume with {how}",
+            checkpointing::signal_name().map_or(String::new(), |s| format!(" by {s}")),
             time_s / 60.0,
             dir.join(frostdem_thermohydro::checkpoint::FILE_NAME)
                 .display()
@@ -404,8 +417,9 @@ fn record_line(p: &frostdem_thermohydro::Progress) -> String {
     line
 }
 
-/// Writes a run's directory (`output::write_run_with`) and, with `plots`, its figures into its
-/// `plots/`, drawn from the files just written (`crate::run_files`), all or nothing.
+/// Writes a run's directory (`output::write_run_with`) with the run's transcript, if one is
+/// kept (`crate::run_log`), and, with `plots`, its figures into its `plots/`, drawn from the
+/// files just written (`crate::run_files`), all or nothing.
 pub fn write_run_and_figures(
     dir: &Path,
     scene: &Scene,
@@ -417,6 +431,13 @@ pub fn write_run_and_figures(
         .file_name()
         .map_or_else(|| "run".to_string(), |n| n.to_string_lossy().into_owned());
     output::write_run_with(dir, scene, result, sim, &mut |staging| {
+        // the transcript (a `freeze` run's) is committed with the outputs
+        crate::run_log::write_into(staging).map_err(|source| {
+            frostdem_thermohydro::SolverError::Io {
+                path: staging.join(crate::run_log::FILE_NAME),
+                source,
+            }
+        })?;
         if !plots {
             return Ok(());
         }

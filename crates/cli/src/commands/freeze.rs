@@ -3,12 +3,14 @@
 use crate::args::FreezeArgs;
 use crate::checkpointing::{self, Start};
 use crate::progress::{Verbosity, log};
+use crate::run_log;
 use crate::setup::{
-    load_scene, obtain_packing, packing_choice, packing_of, run_checkpointed, write_run_and_figures,
+    apply_overrides, load_scene, obtain_packing, packing_choice, packing_of, run_checkpointed,
+    write_run_and_figures,
 };
 use anyhow::{Context, Result};
 use frostdem_format::PackingFile;
-use frostdem_thermohydro::{PackingSource, RunResult, Scene, Simulation, output};
+use frostdem_thermohydro::{PackingSource, RunResult, Scene, Scheme, Simulation, output};
 use std::path::Path;
 
 /// What names the packing of a `freeze`, for its errors: `--packing` or the scene's field.
@@ -22,6 +24,11 @@ fn packing_field(scene: &Scene, scene_path: &Path, a: &FreezeArgs) -> String {
     }
 }
 
+/// Whether `dir` holds a finished run: its `summary.json` and no `INCOMPLETE` marker.
+fn finished_run(dir: &Path) -> bool {
+    dir.join("summary.json").is_file() && !dir.join(output::INCOMPLETE_FILE).exists()
+}
+
 /// The command that resumes the run in `dir`.
 fn resume_command(dir: &Path) -> String {
     format!("`frostdem freeze --resume {}`", dir.display())
@@ -30,19 +37,39 @@ fn resume_command(dir: &Path) -> String {
 /// `frostdem freeze`.
 pub fn run(a: FreezeArgs, v: Verbosity) -> Result<()> {
     if let Some(dir) = &a.resume {
+        run_log::start(dir, true);
         return freeze_resume(dir, &a, v);
     }
+    run_log::start(&a.out, false);
     let scene_path = a
         .scene
         .clone()
         .ok_or_else(|| anyhow::anyhow!("--scene: is required (or --resume DIR)"))?;
-    let mut scene = load_scene(&scene_path, &a.set, a.scheme, a.dt)?;
+    let mut scene = load_scene(&scene_path, &a.set, a.scheme, None)?;
+    if let Some(dt) = a.dt {
+        if scene.time.scheme == Scheme::Adaptive {
+            log(
+                v,
+                format!(
+                    "freeze: warning: --dt {dt} is ignored: the adaptive scheme chooses its own steps (time.dt_initial_s, time.dt_min_s, time.dt_max_s); summary.json records the steps taken (--scheme implicit, bdf2 or explicit uses --dt)"
+                ),
+            );
+        } else {
+            apply_overrides(&mut scene, &scene_path, None, Some(dt))?;
+        }
+    }
     for w in scene.warnings() {
         log(v, format!("{}: warning: {w}", scene_path.display()));
     }
     let choice = packing_choice(&scene, &scene_path, a.packing.as_ref())?;
     // `--out` is checked before anything runs.
     output::check_out_dir(&a.out).context("--out")?;
+    if finished_run(&a.out) && !a.force {
+        anyhow::bail!(
+            "--out {}: holds a finished run (summary.json, no INCOMPLETE); a run replaces its output directory whole: give --force to replace it, or another --out",
+            a.out.display()
+        );
+    }
     let (packing, packing_path) = obtain_packing(&choice, &a.cache, v)
         .with_context(|| packing_field(&scene, &scene_path, &a))?;
     if let Some(p) = &a.packing {
@@ -66,6 +93,8 @@ pub fn run(a: FreezeArgs, v: Verbosity) -> Result<()> {
         );
     }
     checkpointing::begin(&a.out, &saved, Start::Fresh, None, &how)?;
+    run_log::begun();
+    run_log::line(&format!("packing: {}", packing_path.display()));
     run_into(&a.out, false, &mut sim, &scene, &identity, &how, &a, v)
 }
 
@@ -73,8 +102,19 @@ pub fn run(a: FreezeArgs, v: Verbosity) -> Result<()> {
 /// it saved (`DIR/scene.toml`) and the packing that names; its outputs go into DIR.
 fn freeze_resume(dir: &Path, a: &FreezeArgs, v: Verbosity) -> Result<()> {
     let ck = dir.join(frostdem_thermohydro::checkpoint::FILE_NAME);
+    if !dir.is_dir() {
+        anyhow::bail!(
+            "--resume {}: {}; give the --out directory of an unfinished run",
+            dir.display(),
+            if dir.exists() {
+                "is not a directory"
+            } else {
+                "does not exist"
+            }
+        );
+    }
     if !ck.is_file() {
-        if dir.join("summary.json").is_file() && !dir.join(output::INCOMPLETE_FILE).exists() {
+        if finished_run(dir) {
             anyhow::bail!(
                 "--resume {}: the run in it has finished (summary.json, no INCOMPLETE); nothing to resume",
                 dir.display()
@@ -102,6 +142,12 @@ fn freeze_resume(dir: &Path, a: &FreezeArgs, v: Verbosity) -> Result<()> {
     );
     let how = resume_command(dir);
     checkpointing::begin(dir, &scene, Start::Resumed, Some(t), &how)?;
+    run_log::begun();
+    run_log::line(&format!(
+        "packing: {}; resumed from t = {} min",
+        packing_path.display(),
+        t / 60.0
+    ));
     run_into(dir, true, &mut sim, &scene, &identity, &how, a, v)
 }
 
@@ -122,22 +168,27 @@ fn run_into(
     let result = run_checkpointed(dir, resumed, sim, identity, how, a.stop_after, "freeze", v)?;
     write_run_and_figures(dir, scene, &result, sim, !a.no_plots)?;
     log(v, format!("results in {}", dir.display()));
-    println!("{}", serde_json::to_string_pretty(&headline(&result))?);
+    if a.json || v != Verbosity::Quiet {
+        println!("{}", serde_json::to_string_pretty(&headline(&result))?);
+    }
     Ok(())
 }
 
+/// The run's headline on stdout: a few of `summary.json`'s values, under its names.
 fn headline(r: &RunResult) -> serde_json::Value {
-    serde_json::json!({
+    let mut h = serde_json::json!({
         "scheme": r.scheme,
-        "dt_s": r.dt_s,
         "max_water_content_pct": r.max_water_content_pct,
         "max_water_height_m": r.max_water_height_m,
-        "front_end_m": r.front_height_m.last(),
+        "front_height_end_m": r.front_height_m.last(),
         "energy_residual_rel": r.energy_residual_rel,
         "water_residual_rel": r.water_residual_rel,
         "wall_time_s": r.wall_time_s,
         "steps": r.stats.steps,
-    })
+    });
+    let (key, steps) = output::step_record(r);
+    h[key] = steps;
+    h
 }
 
 /// The scene checked against its packing and its simulation built, errors naming both files.

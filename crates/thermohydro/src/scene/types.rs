@@ -134,8 +134,9 @@ params! {
     pub struct Initial in "initial" {
         /// Initial temperature T0.
         temperature_c: f64 = 10.0, unit "°C", range Temperature, toml "initial temperature T0";
-        /// Initial mass water content w0 (all liquid); θ0 = w0 ρ_d/ρ_w (`Scene::theta0`) must fit
-        /// the pore space.
+        /// Initial mass water content w0 (all liquid), in percent; θ0 = w0 ρ_d/ρ_w
+        /// (`Scene::theta0`) must fit the pore space. With water migration a value between 0
+        /// and 1 % is refused as a fraction given for a percent (0.2 for 20 %).
         water_content_pct: f64 = 20.0, unit "%", range Closed(0.0, MAX_WATER_CONTENT_PCT),
             toml "initial mass water content w0 (all liquid)";
     }
@@ -159,7 +160,8 @@ params! {
     pub struct SoilParams in "soil" {
         /// Solid (grain) density ρ_s.
         solid_density: f64 = 2700.0, unit "kg/m³", range PosMax(0.0, MAX_DENSITY), toml "ρ_s";
-        /// Porosity φ = θ_s.
+        /// Porosity φ = θ_s (with water migration, `check` and `freeze` warn when
+        /// `water.theta_s` differs; `check` prints the packing's own sample porosity beside it).
         porosity: f64 = 0.512, unit "-", range Open(0.0, 1.0), toml "φ = θ_s of the pore space";
         /// Water density ρ_w.
         water_density: f64 = 1000.0, unit "kg/m³", range PosMax(0.0, MAX_DENSITY), toml "ρ_w";
@@ -264,7 +266,8 @@ params! {
         /// finite (checked with n, a and θ_s: `scene/advice.rs`; e.g. m ≤ 0.13 overflows with
         /// the other defaults).
         fx_m: f64 = 1.825, unit "-", range PosMax(0.0, MAX_CURVE_PARAMETER), toml "Fredlund–Xing m";
-        /// Saturated volumetric water content θ_s.
+        /// Saturated volumetric water content θ_s; the model takes it equal to `soil.porosity`
+        /// (a warning when it is not).
         theta_s: f64 = 0.512, unit "-", range Closed(MIN_THETA_S, 1.0),
             toml "saturated volumetric water content";
         /// Saturated hydraulic conductivity K_s.
@@ -335,7 +338,8 @@ params! {
         /// rate run's took more than 30).
         linear_max_iter: u32 = 200, range AtLeastOne,
             toml "adaptive: FGMRES iterations per Newton correction before h/4";
-        /// Duration; 40 h when neither duration is given. Give either this or `duration_min`.
+        /// Duration; 40 h when neither duration is given. Give either this or `duration_min`;
+        /// an override of either (`--set`, a sweep's `[set]`) replaces the scene's duration.
         duration_h: Option<f64> = None, unit "h", range PosMax(0.0, MAX_DURATION_H),
             toml "run duration (or duration_min)", render duration_line;
         /// Duration; alternative to `duration_h`.
