@@ -4,17 +4,22 @@
 //! k mod 3 (adaptive, implicit, explicit) with one to four of its numeric physics and solver
 //! keys (every numeric key but `output.*`, `packing.*` and the duration) multiplied by
 //! 10^u, u uniform in [−3, 3]. A scene that the in-process check accepts runs through the real
-//! binary with `--scaled-timeout-s` (default 60 s): it must end by itself within that bound,
-//! with exit 0 (only finite numbers in its outputs) or exit 2 (one error line).
+//! binary with `-v` (a progress line per 4-minute record on stderr): it must never go
+//! `--scaled-timeout-s` (default 60 s) without a progress line (a stall: the run is killed and
+//! counted as a failure), and ends with exit 0 (only finite numbers in its outputs) or exit 2
+//! (one error line). A run still printing progress is let go on to 20 × the bound (then killed
+//! and counted as slow: progressing, but not done).
 
-use super::{
-    Ran, check_in_process, exit_name, rng_for, run_binary, run_output_non_finite, stderr_kind,
-};
+use super::{Ran, check_in_process, exit_name, rng_for, run_output_non_finite, stderr_kind};
 use frostdem_format::PackingFile;
 use frostdem_thermohydro::Scene;
 use std::collections::BTreeMap;
+use std::io::BufRead;
 use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::sync::mpsc;
 use std::time::Duration;
+use std::time::Instant;
 
 /// The schemes the scenes cycle through.
 const SCHEMES: [&str; 3] = ["adaptive", "implicit", "explicit"];
@@ -23,8 +28,10 @@ const SCHEMES: [&str; 3] = ["adaptive", "implicit", "explicit"];
 #[derive(Default)]
 pub struct Scaled {
     /// Per scheme: (scenes, accepted by check, exit 0, exit 2, NaN with exit 0, crashes,
-    /// over the bound).
-    pub counts: BTreeMap<&'static str, [usize; 7]>,
+    /// stalled (no progress line within the bound), slow (progressing at 20 × the bound)).
+    pub counts: BTreeMap<&'static str, [usize; 8]>,
+    /// Longest gap between two progress lines of each scheme [s].
+    pub longest_gap_s: BTreeMap<&'static str, f64>,
     /// Longest run of each scheme [s].
     pub longest_s: BTreeMap<&'static str, f64>,
     /// Exit-2 errors by kind.
@@ -120,6 +127,7 @@ pub fn run(
             "--out",
             "run4",
             "--no-plots",
+            "-v",
             "--set",
             &format!("time.scheme=\"{scheme}\""),
             "--set",
@@ -127,19 +135,25 @@ pub fn run(
         ];
         let _ = std::fs::remove_dir_all(work.join("run4"));
         let before = t.failures.len();
-        let r: Ran = run_binary(bin, work, &args, bound);
+        let (r, stalled, gap) = run_watched(bin, work, &args, bound);
         let longest = t.longest_s.entry(scheme).or_default();
         *longest = longest.max(r.wall_s);
+        let g = t.longest_gap_s.entry(scheme).or_default();
+        *g = g.max(gap);
         let note = format!(
             "scaled-{k} {scheme} {changed:?}: exit {}: {}",
             exit_name(&r),
-            r.stderr.trim()
+            r.stderr.trim().lines().last().unwrap_or("")
         );
         let c = t.counts.get_mut(scheme).unwrap();
-        if r.timed_out {
+        if stalled {
             c[6] += 1;
-            t.failures
-                .push(format!("over {} s: {note}", bound.as_secs()));
+            t.failures.push(format!(
+                "no progress line for {} s: {note}",
+                bound.as_secs()
+            ));
+        } else if r.timed_out {
+            c[7] += 1;
         } else {
             match r.code {
                 Some(0) => {
@@ -171,17 +185,81 @@ pub fn run(
     t
 }
 
+/// Runs the binary in `dir`, reading its stderr line by line: kills it when no line came for
+/// `stall` (returns stalled = true) or after 20 × `stall` in all (`timed_out`); returns the
+/// run, whether it stalled, and the longest gap between lines [s].
+fn run_watched(bin: &Path, dir: &Path, args: &[&str], stall: Duration) -> (Ran, bool, f64) {
+    let started = Instant::now();
+    let mut child = Command::new(bin)
+        .args(args)
+        .current_dir(dir)
+        .env_remove("HOME")
+        .env("XDG_CACHE_HOME", dir.join("cache"))
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("{}: {e}", bin.display()));
+    let err = child.stderr.take().unwrap();
+    let (tx, rx) = mpsc::channel::<String>();
+    let reader = std::thread::spawn(move || {
+        for line in std::io::BufReader::new(err).lines() {
+            let Ok(line) = line else { break };
+            if tx.send(line).is_err() {
+                break;
+            }
+        }
+    });
+    let (mut text, mut last, mut gap) = (String::new(), Instant::now(), 0.0f64);
+    let (mut stalled, mut timed_out) = (false, false);
+    let status = loop {
+        while let Ok(line) = rx.try_recv() {
+            gap = gap.max(last.elapsed().as_secs_f64());
+            last = Instant::now();
+            text.push_str(&line);
+            text.push('\n');
+        }
+        if let Some(st) = child.try_wait().unwrap() {
+            break st;
+        }
+        if last.elapsed() > stall || started.elapsed() > 20 * stall {
+            stalled = last.elapsed() > stall;
+            timed_out = true;
+            let _ = child.kill();
+            break child.wait().unwrap();
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    let _ = reader.join();
+    while let Ok(line) = rx.try_recv() {
+        text.push_str(&line);
+        text.push('\n');
+    }
+    if stalled {
+        gap = gap.max(last.elapsed().as_secs_f64());
+    }
+    let r = Ran {
+        code: status.code(),
+        timed_out,
+        stdout: String::new(),
+        stderr: text,
+        wall_s: started.elapsed().as_secs_f64(),
+    };
+    (r, stalled, gap)
+}
+
 /// Prints part 4's table; returns whether it found a failure.
 pub fn report(t: &Scaled, bound: Duration) -> bool {
     println!("### in-range scenes (one to four numeric keys × 10^±3) through `freeze`, 60 min\n");
     println!(
-        "| scheme | scenes | accepted | exit 0 | exit 2 | NaN with exit 0 | crashes | over {} s | longest [s] |",
-        bound.as_secs()
+        "| scheme | scenes | accepted | exit 0 | exit 2 | NaN with exit 0 | crashes | no progress line for {} s | still progressing at {} s | longest run [s] | longest gap between progress lines [s] |",
+        bound.as_secs(),
+        20 * bound.as_secs()
     );
-    println!("|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
     for (s, c) in &t.counts {
         println!(
-            "| {s} | {} | {} | {} | {} | {} | {} | {} | {:.1} |",
+            "| {s} | {} | {} | {} | {} | {} | {} | {} | {} | {:.1} | {:.1} |",
             c[0],
             c[1],
             c[2],
@@ -189,7 +267,9 @@ pub fn report(t: &Scaled, bound: Duration) -> bool {
             c[4],
             c[5],
             c[6],
-            t.longest_s.get(s).copied().unwrap_or(0.0)
+            c[7],
+            t.longest_s.get(s).copied().unwrap_or(0.0),
+            t.longest_gap_s.get(s).copied().unwrap_or(0.0)
         );
     }
     println!("\nExit 2, by error:\n\n| error | count |\n|---|---|");

@@ -41,8 +41,8 @@ pub fn ramped_face(x: f64, t: f64, alpha: f64, rate: f64, t1: f64, t0: f64) -> f
 mod tests {
     use super::*;
 
-    /// At the face the ramp is the surface temperature itself (4 i²erfc 0 = 1), and with h → ∞
-    /// the convective face is held at T_b (erfc 0 = 1, the second term → 0).
+    /// At the face the ramp is the surface temperature itself (4 i²erfc 0 = 1); the convective
+    /// face approaches T_b as h grows (its asymptote) and stays at T0 as h → 0.
     #[test]
     fn the_forms_meet_their_face_conditions() {
         assert!((4.0 * i2erfc(0.0) - 1.0).abs() < 1e-15);
@@ -50,8 +50,13 @@ mod tests {
         assert!((t - 3.0).abs() < 1e-12, "{t}");
         let t = ramped_face(0.0, 300.0, 1e-6, 0.01, 100.0, 2.0);
         assert!((t - 3.0).abs() < 1e-12, "held after t1: {t}");
-        let t = convective_face(0.0, 3600.0, 5e-7, 1e5, 4.0, -10.0);
-        assert!((t + 10.0).abs() < 0.01, "{t}");
+        // a large H √(α t) = β: the face approaches T_b as 1 − e^{β²} erfc β ≈ 1 − (1 − 1/(2β²))/(β √π)
+        let (alpha, t) = (5e-7_f64, 3600.0_f64);
+        let beta = 20.0;
+        let hk = beta / (alpha * t).sqrt();
+        let frac = (convective_face(0.0, t, alpha, hk, 4.0, -10.0) - 4.0) / -14.0;
+        let asym = 1.0 - (1.0 - 0.5 / (beta * beta)) / (beta * std::f64::consts::PI.sqrt());
+        assert!((frac - asym).abs() < 1e-4, "{frac} vs {asym}");
         let t = convective_face(0.0, 3600.0, 5e-7, 1e-9, 4.0, -10.0);
         assert!((t - 4.0).abs() < 1e-3, "h → 0: insulated: {t}");
     }
