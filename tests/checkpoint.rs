@@ -128,6 +128,43 @@ fn a_stopped_and_resumed_run_is_bit_identical_to_an_uninterrupted_one() {
     }
 }
 
+/// With a side heat exchange (`[container.side]`, an ambient table falling from +20 °C to −5 °C
+/// over the first hour): stopped after 7 records and resumed, every output is bit-identical to
+/// the uninterrupted run's (the checkpoint carries the side's running heat sum and, for BDF2
+/// and the adaptive integrator, its last increment), and diagnostics.csv has the side columns.
+#[test]
+fn a_run_with_side_exchange_resumes_bit_identically() {
+    let side = "container.side={ heat_transfer_w_per_m2_k = 20.0, ambient_c = [[0.0, 20.0], [60.0, -5.0]] }";
+    for scheme in ["bdf2", "adaptive"] {
+        let env = Env::new();
+        let o = freeze(&env, scheme, "a/run", &["--set", side]);
+        assert_eq!(code(&o), 0, "{scheme}: {}", stderr(&o));
+        let o = freeze(&env, scheme, "b/run", &["--set", side, "--stop-after", "7"]);
+        assert_eq!(code(&o), 130, "{scheme}: {}", stderr(&o));
+        let o = env.run(&["freeze", "--resume", "b/run"]);
+        assert_eq!(code(&o), 0, "{scheme}: {}", stderr(&o));
+        let diag = std::fs::read_to_string(env.path("a/run/diagnostics.csv")).unwrap();
+        assert!(
+            csv_lines(&diag)[0].ends_with("side_heat_flow_w,ambient_c"),
+            "{scheme}: {}",
+            csv_lines(&diag)[0]
+        );
+        let (ta, tb) = (tree(&env.path("a/run")), tree(&env.path("b/run")));
+        assert_eq!(
+            ta.keys().collect::<Vec<_>>(),
+            tb.keys().collect::<Vec<_>>(),
+            "{scheme}: the same files"
+        );
+        for (name, bytes) in &ta {
+            assert!(
+                *bytes == tb[name],
+                "{scheme}: {} differs after resuming",
+                name.display()
+            );
+        }
+    }
+}
+
 /// Checkpoints at every step (`output.checkpoint_min` tiny) do not change the run, and the
 /// finished directory keeps neither the checkpoint nor the marker.
 #[test]

@@ -131,6 +131,101 @@ fn bad_scenes_name_the_file_and_field_and_exit_2() {
     assert!(stderr(&o).contains("missing.toml"));
 }
 
+/// `[container.side]`: a negative or NaN coefficient, an ambient table not increasing in time,
+/// an ambient CSV with a non-numeric cell, an unknown key and a table given as a value exit 2
+/// with one line naming the file (the CSV's for its cells) and the field; a valid side exchange
+/// runs and adds the side heat flow and the ambient to diagnostics.csv.
+#[test]
+fn side_exchange_input_is_checked_and_recorded() {
+    let env = Env::new();
+    let packing = env.lattice_packing("p.json", 4);
+    env.write("room.csv", "time_min,temperature_c\n0,20\n60,warm\n");
+    let side = "\n[container.side]\n";
+    let cases = [
+        (
+            "negative.toml",
+            "heat_transfer_w_per_m2_k = -1.0\nambient_c = 20.0\n",
+            "scene",
+            "container.side.heat_transfer_w_per_m2_k",
+        ),
+        (
+            "nan-h.toml",
+            "heat_transfer_w_per_m2_k = nan\nambient_c = 20.0\n",
+            "scene",
+            "container.side.heat_transfer_w_per_m2_k",
+        ),
+        (
+            "table.toml",
+            "heat_transfer_w_per_m2_k = 5.0\nambient_c = [[0.0, 20.0], [60.0, 10.0], [30.0, 0.0]]\n",
+            "scene",
+            "container.side.ambient_c",
+        ),
+        (
+            "csv.toml",
+            "heat_transfer_w_per_m2_k = 5.0\nambient_c = { file = \"room.csv\" }\n",
+            "room.csv",
+            "container.side.ambient_c",
+        ),
+        (
+            "unknown.toml",
+            "heat_transfer = 5.0\nambient_c = 20.0\n",
+            "scene",
+            "container.side.heat_transfer",
+        ),
+    ];
+    for (name, body, file, field) in cases {
+        env.scene(name, &packing, &format!("{side}{body}"));
+        let o = env.run(&["check", name]);
+        assert_eq!(code(&o), 2, "{name}: {}", stderr(&o));
+        let e = stderr(&o);
+        let file = if file == "scene" { name } else { file };
+        assert!(
+            e.contains(file) && e.contains(field),
+            "{name}: error must name {file} and {field}: {e}"
+        );
+        assert_eq!(e.trim().lines().count(), 1, "one line: {e}");
+    }
+    env.scene("value.toml", &packing, "\n[container]\nside = 5.0\n");
+    let o = env.run(&["check", "value.toml"]);
+    assert_eq!(code(&o), 2, "{}", stderr(&o));
+    assert!(stderr(&o).contains("container.side"), "{}", stderr(&o));
+    env.scene(
+        "ok.toml",
+        &packing,
+        &format!("{side}heat_transfer_w_per_m2_k = 5.0\nambient_c = [[0.0, 20.0], [60.0, 10.0]]\n"),
+    );
+    let o = env.run(&[
+        "-q",
+        "freeze",
+        "--scene",
+        "ok.toml",
+        "--out",
+        "run",
+        "--no-plots",
+    ]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let diag = std::fs::read_to_string(env.path("run/diagnostics.csv")).unwrap();
+    let lines = csv_lines(&diag);
+    let header: Vec<&str> = lines[0].split(',').collect();
+    assert_eq!(
+        header[header.len() - 2..],
+        ["side_heat_flow_w", "ambient_c"],
+        "{}",
+        lines[0]
+    );
+    let last: Vec<&str> = lines.last().unwrap().split(',').collect();
+    assert_eq!(last[last.len() - 1].parse::<f64>().unwrap(), 10.0);
+    let o = env.run(&["check", "run/scene.toml"]);
+    assert_eq!(
+        code(&o),
+        0,
+        "the resolved scene keeps the side: {}",
+        stderr(&o)
+    );
+    let resolved = std::fs::read_to_string(env.path("run/scene.toml")).unwrap();
+    assert!(resolved.contains("[container.side]"), "{resolved}");
+}
+
 #[test]
 fn bad_packing_files_exit_2_and_write_nothing() {
     let env = Env::new();

@@ -1,5 +1,5 @@
 //! Boundaries (MODEL §1, §4.4.3): plates of prescribed temperature carrying no water; side walls
-//! insulated and impermeable (nothing to compute: no term).
+//! impermeable, and insulated unless the scene sets a side heat exchange.
 //!
 //! Plate heat flow into sample element i: q_i = h̃_ib (T_b(t) − T_i) [W] (positive into the
 //! sample), with h̃_ib the plate conductance of [`scaled_plate_conductance`]: the sum h_ib of the
@@ -19,6 +19,12 @@
 //!   the elements touching the plate in proportion to their contact conductance with it. For a
 //!   plate whose contacts conduct far better than h A, the face then passes h A (T_b − T̄) with
 //!   T̄ the conductance-weighted face temperature.
+//! - Side heat exchange (`[container.side]`): sample element i next to the wall exchanges
+//!   q_i = g_i (T_a(t) − T_i) [W] (positive into the element) with the ambient temperature
+//!   T_a(t) (a [`TemperatureProgram`] like a plate's, taken at the same time as the plates'),
+//!   g_i = h A_i ([`side_conductances`]: the wall area shared among the elements whose sphere
+//!   reaches within one radius of the wall, in proportion to r_i²). The exchange does not pass
+//!   through soil contacts, so the frozen-conductivity factor does not scale it.
 
 use crate::scene::TemperatureProgram;
 
@@ -29,6 +35,18 @@ pub struct PlateValues {
     pub bottom_c: Option<f64>,
     /// Top plate temperature, if there is a top plate.
     pub top_c: Option<f64>,
+    /// Ambient temperature of the side exchange, if there is one.
+    pub side_c: Option<f64>,
+}
+
+/// The side heat exchange of the model: the ambient temperature program and each element's
+/// conductance to it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SideFace {
+    /// T_a(t).
+    pub program: TemperatureProgram,
+    /// g_i = h A_i [W/K] of each sample element (0 away from the wall; [`side_conductances`]).
+    pub g: Vec<f64>,
 }
 
 /// One plate of the model: its temperature program and its series conductances.
@@ -48,6 +66,8 @@ pub struct Plates {
     pub bottom: Option<PlateFace>,
     /// The top plate.
     pub top: Option<PlateFace>,
+    /// The side heat exchange (`None`: an insulated side).
+    pub side: Option<SideFace>,
 }
 
 impl Plates {
@@ -56,20 +76,23 @@ impl Plates {
         PlateValues {
             bottom_c: self.bottom.as_ref().map(|f| f.program.value_c(t)),
             top_c: self.top.as_ref().map(|f| f.program.value_c(t)),
+            side_c: self.side.as_ref().map(|f| f.program.value_c(t)),
         }
     }
 
-    /// The first breakpoint of either program later than `t` [s] (where a plate's temperature
-    /// changes slope), if any.
+    /// The first breakpoint of any program (plates and ambient) later than `t` [s] (where a
+    /// boundary temperature changes slope), if any.
     pub fn next_breakpoint_s(&self, t: f64) -> Option<f64> {
         [&self.bottom, &self.top]
             .into_iter()
             .flatten()
-            .filter_map(|f| f.program.next_breakpoint_s(t))
+            .map(|f| &f.program)
+            .chain(self.side.as_ref().map(|f| &f.program))
+            .filter_map(|p| p.next_breakpoint_s(t))
             .reduce(f64::min)
     }
 
-    /// Whether a plate's temperature changes over time.
+    /// Whether a plate's temperature changes over time (the ambient's is not looked at).
     pub fn vary(&self) -> bool {
         [&self.bottom, &self.top]
             .into_iter()
@@ -94,6 +117,7 @@ impl Plates {
             top: ht,
             robin_bottom: rb,
             robin_top: rt,
+            side: self.side.as_ref().map_or(&[][..], |f| &f.g[..]),
         }
     }
 }
@@ -110,6 +134,41 @@ pub struct PlateConductances<'a> {
     pub robin_bottom: &'a [f64],
     /// g_i of the top plate (empty: ideal contact).
     pub robin_top: &'a [f64],
+    /// g_i = h A_i of the side exchange (empty: insulated side).
+    pub side: &'a [f64],
+}
+
+/// The side wall of a sample: cylinder or box walls (sample heights from `z_bottom` to `z_top`).
+/// For each element, `d_i` is the horizontal distance from its centre to the nearest wall [m].
+///
+/// g_i = h A_i [W/K] of every element: the wall area A = P H (P the perimeter: 2πR for the
+/// packing's cylinder of radius R, 2(L_x + L_y) for a box packing without one; H = z_top −
+/// z_bottom the sample height) shared among the wall elements, those whose sphere reaches within
+/// one radius of the wall (d_i − r_i ≤ r_i), in proportion to their projected area r_i²:
+/// A_i = A r_i² / Σ_wall r_j², 0 for the others. `h` [W/(m²·K)], `radius` r_i [m], `dist` d_i [m],
+/// `perimeter` P [m], `height` H [m].
+pub fn side_conductances(
+    h: f64,
+    perimeter: f64,
+    height: f64,
+    radius: &[f64],
+    dist: &[f64],
+) -> Vec<f64> {
+    let wall = |i: usize| dist[i] <= 2.0 * radius[i];
+    let total: f64 = (0..radius.len())
+        .filter(|&i| wall(i))
+        .map(|i| radius[i] * radius[i])
+        .sum();
+    let area = perimeter * height;
+    (0..radius.len())
+        .map(|i| {
+            if total > 0.0 && wall(i) {
+                h * area * radius[i] * radius[i] / total
+            } else {
+                0.0
+            }
+        })
+        .collect()
 }
 
 /// g_i = h A_i [W/K] for every element: A_i = A h_ib / Σ_j h_jb (module doc), `area` = A [m²],
@@ -152,9 +211,10 @@ pub fn scaled_plate_conductance(h_ib: &[f64], robin: &[f64], fk: Option<&[f64]>,
     }
 }
 
-/// Adds the plate heat flows to `rate` [W] and returns (bottom, top) totals [W].
-/// rate_i += h̃_ib (T_b − T_i) + h̃_it (T_t − T_i), h̃ from [`scaled_plate_conductance`] with the
-/// element factors `fk`.
+/// Adds the boundary heat flows to `rate` [W] and returns the (bottom, top, side) totals [W].
+/// rate_i += h̃_ib (T_b − T_i) + h̃_it (T_t − T_i) + g_i (T_a − T_i), h̃ from
+/// [`scaled_plate_conductance`] with the element factors `fk`, g_i the side conductances (the
+/// side total is 0 without a side exchange).
 #[inline]
 pub fn add_plate_flows(
     pv: &PlateValues,
@@ -162,8 +222,8 @@ pub fn add_plate_flows(
     fk: Option<&[f64]>,
     t: &[f64],
     rate: &mut [f64],
-) -> (f64, f64) {
-    let (mut qb, mut qt) = (0.0, 0.0);
+) -> [f64; 3] {
+    let (mut qb, mut qt, mut qs) = (0.0, 0.0, 0.0);
     if let Some(tb) = pv.bottom_c {
         let hb = pc.bottom;
         for i in 0..t.len() {
@@ -184,17 +244,26 @@ pub fn add_plate_flows(
             }
         }
     }
-    (qb, qt)
+    if let Some(ta) = pv.side_c {
+        for (i, &g) in pc.side.iter().enumerate() {
+            if g != 0.0 {
+                let q = g * (ta - t[i]);
+                rate[i] += q;
+                qs += q;
+            }
+        }
+    }
+    [qb, qt, qs]
 }
 
-/// Total plate heat flows (bottom, top) [W] into the sample at temperatures `t`, with the
-/// element factors `fk` of [`scaled_plate_conductance`].
+/// Total boundary heat flows (bottom, top, side) [W] into the sample at temperatures `t`, with
+/// the element factors `fk` of [`scaled_plate_conductance`] (the terms of [`add_plate_flows`]).
 pub fn plate_flows(
     pv: &PlateValues,
     pc: &PlateConductances<'_>,
     fk: Option<&[f64]>,
     t: &[f64],
-) -> (f64, f64) {
+) -> [f64; 3] {
     let sum = |h: &[f64], g: &[f64], tp: f64| -> f64 {
         (0..t.len())
             .map(|i| scaled_plate_conductance(h, g, fk, i) * (tp - t[i]))
@@ -204,11 +273,14 @@ pub fn plate_flows(
         .bottom_c
         .map_or(0.0, |tb| sum(pc.bottom, pc.robin_bottom, tb));
     let qt = pv.top_c.map_or(0.0, |tt| sum(pc.top, pc.robin_top, tt));
-    (qb, qt)
+    let qs = pv.side_c.map_or(0.0, |ta| {
+        pc.side.iter().zip(t).map(|(g, ti)| g * (ta - ti)).sum()
+    });
+    [qb, qt, qs]
 }
 
-/// Diagonal plate coupling of element i [W/K]: Σ_b h̃_ib over the plates that exist
-/// ([`scaled_plate_conductance`] with the element factors `fk`).
+/// Diagonal boundary coupling of element i [W/K]: Σ_b h̃_ib over the plates that exist
+/// ([`scaled_plate_conductance`] with the element factors `fk`), plus g_i with a side exchange.
 #[inline]
 pub fn plate_diag(
     pv: &PlateValues,
@@ -216,7 +288,7 @@ pub fn plate_diag(
     fk: Option<&[f64]>,
     i: usize,
 ) -> f64 {
-    (if pv.bottom_c.is_some() {
+    let plates = (if pv.bottom_c.is_some() {
         scaled_plate_conductance(pc.bottom, pc.robin_bottom, fk, i)
     } else {
         0.0
@@ -224,7 +296,11 @@ pub fn plate_diag(
         scaled_plate_conductance(pc.top, pc.robin_top, fk, i)
     } else {
         0.0
-    })
+    });
+    match (pv.side_c, pc.side.get(i)) {
+        (Some(_), Some(g)) => plates + g,
+        _ => plates,
+    }
 }
 
 /// Element frozen-conductivity factors φ_i ([`crate::heat::frozen_factor`]) of a state, for
@@ -237,5 +313,37 @@ pub fn element_factors(ratio: Option<f64>, w: &[f64], theta_l: &[f64]) -> Vec<f6
             .map(|(&wi, &li)| crate::heat::frozen_factor(r, wi, li))
             .collect(),
         _ => Vec::new(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::PlateTemperature;
+
+    /// The ambient's breakpoints are landed on like a plate's, and its value is the side's.
+    #[test]
+    fn the_ambient_program_has_breakpoints_and_values() {
+        let plates = Plates {
+            side: Some(SideFace {
+                program: PlateTemperature::Table(vec![[0.0, 4.0], [60.0, -10.0]]).program(),
+                g: vec![1.0],
+            }),
+            ..Plates::default()
+        };
+        assert_eq!(plates.next_breakpoint_s(0.0), Some(3600.0));
+        assert_eq!(plates.values_at(1800.0).side_c, Some(-3.0));
+        assert!(!plates.vary(), "the plates' columns stay off");
+    }
+
+    /// The wall share: the area P H among the elements within two radii of the wall, in
+    /// proportion to r²; the others get nothing.
+    #[test]
+    fn side_conductances_share_the_wall_by_projected_area() {
+        let g = side_conductances(2.0, 0.5, 0.1, &[1e-3, 2e-3, 1e-3], &[1.5e-3, 3e-3, 2.5e-3]);
+        let area = 0.05;
+        assert!((g[0] - 2.0 * area / 5.0).abs() < 1e-15);
+        assert!((g[1] - 2.0 * area * 4.0 / 5.0).abs() < 1e-15);
+        assert_eq!(g[2], 0.0);
     }
 }

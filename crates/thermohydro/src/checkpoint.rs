@@ -32,7 +32,7 @@ pub const FILE_NAME: &str = "checkpoint.bin";
 pub const MAGIC: &[u8; 16] = b"FROSTDEM-CKPT\0\0\0";
 
 /// The schema version this build writes and reads (raised whenever the payload changes).
-pub const SCHEMA_VERSION: u32 = 2;
+pub const SCHEMA_VERSION: u32 = 3;
 
 /// Bytes before the payload: magic, version, length.
 const HEADER: usize = 16 + 4 + 8;
@@ -202,13 +202,18 @@ impl<A: Codec, B: Codec> Codec for (A, B) {
     }
 }
 
-impl Codec for [f64; 2] {
+impl<const N: usize> Codec for [f64; N] {
     fn put(&self, e: &mut Enc) {
-        self[0].put(e);
-        self[1].put(e);
+        for x in self {
+            x.put(e);
+        }
     }
     fn get(d: &mut Dec) -> Result<Self, String> {
-        Ok([f64::get(d)?, f64::get(d)?])
+        let mut a = [0.0; N];
+        for x in &mut a {
+            *x = f64::get(d)?;
+        }
+        Ok(a)
     }
 }
 

@@ -80,6 +80,13 @@ pub struct DiagnosticsRow {
     /// The top plate's temperature [°C], as `bottom_plate_c`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub top_plate_c: Option<f64>,
+    /// Heat flow into the sample through the side wall [W]: a column only with a side exchange
+    /// (`[container.side]` with a coefficient; `None` otherwise).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub side_heat_flow_w: Option<f64>,
+    /// The ambient temperature of the side exchange [°C], as `side_heat_flow_w`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ambient_c: Option<f64>,
 }
 
 codec_struct!(DiagnosticsRow {
@@ -103,6 +110,8 @@ codec_struct!(DiagnosticsRow {
     cg_iterations,
     bottom_plate_c,
     top_plate_c,
+    side_heat_flow_w,
+    ambient_c,
 });
 
 /// Element groups for sensors and slices (geometry is fixed, so built once).
@@ -272,6 +281,15 @@ pub fn check_finite_state(model: &Model, s: &State) -> Result<(), SolverError> {
             "bottom plate heat [J]",
         ),
         (s.heat_in_top_j, &model.net.hb_top, "top plate heat [J]"),
+        (
+            s.heat_in_side_j,
+            model
+                .plates
+                .side
+                .as_ref()
+                .map_or(&model.net.hb_top, |f| &f.g),
+            "side heat [J]",
+        ),
     ] {
         if !q.is_finite() {
             let i = hb.iter().position(|&h| h > 0.0).unwrap_or(0);

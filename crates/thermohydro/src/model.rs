@@ -278,10 +278,10 @@ pub struct Model {
 }
 
 impl Model {
-    /// Adds each element's plate heat flow [W] (positive into the element) at the plate
-    /// temperatures `pv` and the element temperatures `t` [°C], with the frozen factors `fk`
-    /// where the conductivity depends on ice, into `rate`; returns the (bottom, top) totals [W],
-    /// (0, 0) without heat ([`crate::boundary::add_plate_flows`] on this model's plate
+    /// Adds each element's boundary heat flow [W] (positive into the element) at the plate and
+    /// ambient temperatures `pv` and the element temperatures `t` [°C], with the frozen factors
+    /// `fk` where the conductivity depends on ice, into `rate`; returns the (bottom, top, side)
+    /// totals [W], all 0 without heat ([`crate::boundary::add_plate_flows`] on this model's plate
     /// conductances).
     pub(crate) fn add_plate_heat(
         &self,
@@ -289,9 +289,9 @@ impl Model {
         fk: &[f64],
         t: &[f64],
         rate: &mut [f64],
-    ) -> (f64, f64) {
+    ) -> [f64; 3] {
         if !self.heat {
-            return (0.0, 0.0);
+            return [0.0; 3];
         }
         crate::boundary::add_plate_flows(
             pv,
@@ -302,12 +302,13 @@ impl Model {
         )
     }
 
-    /// The plate temperatures at time `t` [s].
+    /// The plate (and ambient) temperatures at time `t` [s].
     pub fn plate_values(&self, t: f64) -> crate::boundary::PlateValues {
         self.plates.values_at(t)
     }
 
-    /// The network's plate contact conductances with the plates' series conductances.
+    /// The network's plate contact conductances with the plates' series conductances and the
+    /// side conductances.
     pub fn plate_conductances(&self) -> crate::boundary::PlateConductances<'_> {
         self.plates
             .conductances(&self.net.hb_bottom, &self.net.hb_top)
@@ -336,6 +337,8 @@ pub struct State {
     pub heat_in_bottom_j: f64,
     /// Cumulative heat into the sample from the top plate [J].
     pub heat_in_top_j: f64,
+    /// Cumulative heat into the sample through the side wall [J] (0 without a side exchange).
+    pub heat_in_side_j: f64,
 }
 
 impl State {
@@ -356,6 +359,7 @@ impl State {
             theta_l,
             heat_in_bottom_j: 0.0,
             heat_in_top_j: 0.0,
+            heat_in_side_j: 0.0,
         };
         s.set_temperatures(model, |_| t0);
         s

@@ -59,8 +59,8 @@ struct Level {
     e: Vec<f64>,
     w: Vec<f64>,
     ice: Vec<f64>,
-    /// Cumulative plate heats (bottom, top) [J].
-    heat: (f64, f64),
+    /// Cumulative boundary heats (bottom, top, side) [J].
+    heat: [f64; 3],
 }
 
 /// Work arrays (allocated once).
@@ -110,7 +110,7 @@ struct Work {
     sys: BlockSystem,
     amg: Option<Amg>,
     gw: GmresWork,
-    plate_q: (f64, f64),
+    plate_q: [f64; 3],
     /// The plate temperatures the attempt takes its plate flows at (the step's end; the
     /// step's start for the first step's initial rates).
     plate_now: PlateValues,
@@ -144,7 +144,7 @@ fn stop_requested(stop: Option<&AtomicBool>) -> bool {
 struct Attempt {
     err: f64,
     order: u32,
-    db: (f64, f64),
+    db: [f64; 3],
 }
 
 /// The adaptive integrator and its history.
@@ -159,7 +159,7 @@ pub struct Adaptive {
     newton_limit: f64,
     failed_last: bool,
     started: bool,
-    db_last: (f64, f64),
+    db_last: [f64; 3],
     ice: Vec<f64>,
     /// The integrator's own state when its last step went past the caller's output time
     /// (the caller then holds an interpolated state at that time).
@@ -213,7 +213,7 @@ impl Adaptive {
                 .amg
                 .then(|| Amg::new(&model.net.row_ptr, &model.net.col, AmgParams::default())),
             gw: GmresWork::default(),
-            plate_q: (0.0, 0.0),
+            plate_q: [0.0; 3],
             plate_now: model.plate_values(0.0),
             have_f0: false,
             f0_e: z(),
@@ -239,7 +239,7 @@ impl Adaptive {
             e: z(),
             w: z(),
             ice: z(),
-            heat: (0.0, 0.0),
+            heat: [0.0; 3],
         };
         Adaptive {
             h_next: params.dt_initial,
@@ -249,7 +249,7 @@ impl Adaptive {
             nprev: 0,
             failed_last: false,
             started: false,
-            db_last: (0.0, 0.0),
+            db_last: [0.0; 3],
             ice: z(),
             ahead: None,
             plate_heat: PlateHeat::default(),
@@ -345,8 +345,8 @@ impl Adaptive {
                 });
             }
             attempts += 1;
-            // steps land on the run's end and on every breakpoint of a plate's temperature
-            // program (where its slope changes), as on the end
+            // steps land on the run's end and on every breakpoint of a plate's or the
+            // ambient's temperature program (where its slope changes), as on the end
             let land = model
                 .plates
                 .next_breakpoint_s(s.time_s)
@@ -579,11 +579,8 @@ impl Adaptive {
         // the balances projected at the final iterate (its plate flows at the linearised
         // temperatures: no flux evaluation after the last update), then the closure
         project_balances(model, ws, k.gamma);
-        let (qb, qt) = ws.plate_q;
-        let db = (
-            k.a2 * self.db_last.0 + k.gamma * qb,
-            k.a2 * self.db_last.1 + k.gamma * qt,
-        );
+        let q = ws.plate_q;
+        let db = [0, 1, 2].map(|j| k.a2 * self.db_last[j] + k.gamma * q[j]);
         stats.closure_iterations += close(model, ws, f);
         ws.check_liquid(model)?;
         if !model.heat && model.has_water_state() {

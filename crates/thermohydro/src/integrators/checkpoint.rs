@@ -33,6 +33,7 @@ codec_struct!(History {
     h,
     db_bottom,
     db_top,
+    db_side,
 });
 
 impl Stepper {

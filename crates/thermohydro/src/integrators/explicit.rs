@@ -162,13 +162,13 @@ impl Stepper {
     }
 
     /// One forward-Euler sub-step of size h from the rates in the workspace (computed for this
-    /// state by `advance_explicit`); `plate_w` = the plate heat flows (bottom, top) [W].
+    /// state by `advance_explicit`); `plate_w` = the boundary heat flows (bottom, top, side) [W].
     fn explicit_substep(
         &mut self,
         model: &Model,
         s: &mut State,
         h: f64,
-        plate_w: (f64, f64),
+        plate_w: [f64; 3],
     ) -> Result<(), SolverError> {
         let ws = &mut self.ws;
         let net = &model.net;
@@ -188,7 +188,7 @@ impl Stepper {
         }
         if model.heat {
             // compensated: the running sums grow without bound at a steady state (plate_heat.rs)
-            ws.plate_heat.add(s, [h * plate_w.0, h * plate_w.1]);
+            ws.plate_heat.add(s, plate_w.map(|q| h * q));
             for i in 0..net.n {
                 s.e[i] += h * ws.rate_e[i] / net.volume[i];
             }

@@ -90,6 +90,7 @@ impl Stepper {
                         hist.h = h;
                         hist.db_bottom = s.heat_in_bottom_j - sv.heat_in_bottom_j;
                         hist.db_top = s.heat_in_top_j - sv.heat_in_top_j;
+                        hist.db_side = s.heat_in_side_j - sv.heat_in_side_j;
                         hist.valid = true;
                     }
                     self.stats.substeps += 1;
@@ -412,21 +413,21 @@ impl Stepper {
         let ws = &mut self.ws;
         let hist = &self.hist;
         // Conservative update from the fluxes at the converged temperatures (in ws.rate_heat).
-        let (qb, qt) = crate::boundary::plate_flows(
+        let q = crate::boundary::plate_flows(
             &k.pv,
             &model.plate_conductances(),
             plate_fk(model, ws),
             &s.t,
         );
         // plate heat with the scheme's own quadrature: ΔB^{n+1} = a2 ΔB^n + h b Q^{n+1}
-        let (db_b, db_t) = if bdf {
-            (hist.db_bottom, hist.db_top)
+        let db = if bdf {
+            [hist.db_bottom, hist.db_top, hist.db_side]
         } else {
-            (0.0, 0.0)
+            [0.0; 3]
         };
         // compensated: the running sums grow without bound at a steady state (plate_heat.rs)
         ws.plate_heat
-            .add(s, [a2 * db_b + hb * qb, a2 * db_t + hb * qt]);
+            .add(s, [0, 1, 2].map(|k| a2 * db[k] + hb * q[k]));
         for i in 0..n {
             s.e[i] = ws.e_star[i] + hb * ws.rate_heat[i] / net.volume[i];
         }

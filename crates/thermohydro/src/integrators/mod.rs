@@ -286,6 +286,7 @@ struct History {
     h: f64,
     db_bottom: f64,
     db_top: f64,
+    db_side: f64,
 }
 
 /// Variable-step BDF2 coefficients for step h after step h_prev (ω = h/h_prev):

@@ -1,4 +1,5 @@
-//! Compensated accumulation of the plate heats (`State::heat_in_bottom_j`, `heat_in_top_j`).
+//! Compensated accumulation of the boundary heats (`State::heat_in_bottom_j`, `heat_in_top_j`,
+//! `heat_in_side_j`).
 //!
 //! At a steady state the two plates pass the same flow in opposite directions, so each running
 //! sum grows without bound (0.10 W × 1e5 h = 3.7e7 J on the tiny fixture) while their sum, which
@@ -12,26 +13,26 @@
 use crate::checkpoint::codec_struct;
 use crate::model::State;
 
-/// Running sums s + c of the (bottom, top) plate heats [J], c the compensation, and the values
+/// Running sums s + c of the (bottom, top, side) boundary heats [J], c the compensation, and the values
 /// last written to the state (if the state was changed elsewhere, by another scheme or a
 /// restart, the sums restart from the state's values).
 #[derive(Clone, Debug, Default)]
 pub(crate) struct PlateHeat {
-    sum: [f64; 2],
-    comp: [f64; 2],
-    written: [f64; 2],
+    sum: [f64; 3],
+    comp: [f64; 3],
+    written: [f64; 3],
 }
 
 // a checkpoint keeps the compensation, so a resumed run adds exactly as an uninterrupted one
 codec_struct!(PlateHeat { sum, comp, written });
 
 impl PlateHeat {
-    /// Adds `db` = (bottom, top) heat [J] into the sample to the state's running sums:
+    /// Adds `db` = (bottom, top, side) heat [J] into the sample to the state's running sums:
     /// Neumaier's t = s + x, c += (s − t) + x if |s| ≥ |x| else (x − t) + s; s = t; the state
     /// gets s + c (rounded once).
-    pub(crate) fn add(&mut self, s: &mut State, db: [f64; 2]) {
-        let cur = [s.heat_in_bottom_j, s.heat_in_top_j];
-        for k in 0..2 {
+    pub(crate) fn add(&mut self, s: &mut State, db: [f64; 3]) {
+        let cur = [s.heat_in_bottom_j, s.heat_in_top_j, s.heat_in_side_j];
+        for k in 0..3 {
             if cur[k].to_bits() != self.written[k].to_bits() {
                 self.sum[k] = cur[k];
                 self.comp[k] = 0.0;
@@ -48,6 +49,7 @@ impl PlateHeat {
         }
         s.heat_in_bottom_j = self.written[0];
         s.heat_in_top_j = self.written[1];
+        s.heat_in_side_j = self.written[2];
     }
 }
 
@@ -64,6 +66,7 @@ mod tests {
             theta_l: vec![],
             heat_in_bottom_j: 0.0,
             heat_in_top_j: 0.0,
+            heat_in_side_j: 0.0,
         }
     }
 
@@ -79,7 +82,7 @@ mod tests {
         let mut acc = PlateHeat::default();
         let (mut pb, mut pt) = (0.0f64, -219.0f64);
         for _ in 0..n {
-            acc.add(&mut s, [qb, qt]);
+            acc.add(&mut s, [qb, qt, 0.0]);
             pb += qb;
             pt += qt;
         }
@@ -99,9 +102,9 @@ mod tests {
     fn a_state_written_elsewhere_is_taken_as_it_is() {
         let mut s = state();
         let mut acc = PlateHeat::default();
-        acc.add(&mut s, [1.0, -1.0]);
+        acc.add(&mut s, [1.0, -1.0, 0.0]);
         s.heat_in_bottom_j = 10.0;
-        acc.add(&mut s, [0.5, 0.0]);
+        acc.add(&mut s, [0.5, 0.0, 0.0]);
         assert_eq!((s.heat_in_bottom_j, s.heat_in_top_j), (10.5, -1.0));
     }
 }

@@ -83,6 +83,45 @@ pub struct Plates {
     pub top: Option<Plate>,
 }
 
+/// `[container.side]`: heat exchange through the cylinder wall with an ambient temperature, an
+/// extension beyond the paper (whose side is insulated; `crate::boundary` has the equation and
+/// how the wall area is shared among the elements next to it).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Side {
+    /// Heat-transfer coefficient between the ambient and the sample's side wall [W/(m²·K)];
+    /// unset (the default): an insulated side.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub heat_transfer_w_per_m2_k: Option<f64>,
+    /// The ambient temperature outside the wall [°C]: a constant, a `[time_min, °C]` table, a
+    /// logged CSV file or freeze–thaw cycles, as a plate's ([`PlateTemperature`]).
+    pub ambient_c: PlateTemperature,
+}
+
+/// `[container]`: the sample's container beyond the plates. Absent (the default): an insulated,
+/// impermeable side.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Container {
+    /// Heat exchange through the side wall (`None`: insulated).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub side: Option<Side>,
+}
+
+impl Container {
+    /// Whether the container is the default one (nothing to write).
+    pub fn is_default(&self) -> bool {
+        self.side.is_none()
+    }
+
+    /// The side exchange when it is on: the coefficient h [W/(m²·K)] and the ambient program
+    /// (`None`: an insulated side, no coefficient set).
+    pub fn side_exchange(&self) -> Option<(f64, &PlateTemperature)> {
+        let s = self.side.as_ref()?;
+        Some((s.heat_transfer_w_per_m2_k?, &s.ambient_c))
+    }
+}
+
 /// A whole scene.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -92,6 +131,9 @@ pub struct Scene {
     /// Plates (fixed temperature, no water).
     #[serde(default)]
     pub plates: Plates,
+    /// The container's side (insulated unless `[container.side]` sets a coefficient).
+    #[serde(default, skip_serializing_if = "Container::is_default")]
+    pub container: Container,
     /// Initial conditions.
     #[serde(default)]
     pub initial: Initial,
@@ -259,6 +301,7 @@ impl Scene {
                 bottom: Some(Plate::fixed(0.01, 1.0)),
                 top: Some(Plate::fixed(0.16, cold_end_c)),
             },
+            container: Container::default(),
             initial: Initial::default(),
             processes: Processes::default(),
             soil: SoilParams::default(),
@@ -293,6 +336,9 @@ impl Scene {
                 p.temperature_c
                     .load_file(dir, &format!("plates.{name}.temperature_c"))?;
             }
+        }
+        if let Some(side) = &mut scene.container.side {
+            side.ambient_c.load_file(dir, "container.side.ambient_c")?;
         }
         scene.validate_at(path)?;
         if scene.time.duration_h.is_none() && scene.time.duration_min.is_none() {

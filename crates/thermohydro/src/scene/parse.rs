@@ -64,9 +64,10 @@ pub(super) fn check_tables(text: &str, path: &Path) -> Result<(), SceneError> {
     let Ok(root) = text.parse::<toml::Table>() else {
         return Ok(());
     };
-    const TABLES: [&str; 10] = [
+    const TABLES: [&str; 11] = [
         "packing",
         "plates",
+        "container",
         "initial",
         "processes",
         "soil",
@@ -97,6 +98,7 @@ pub(super) fn check_tables(text: &str, path: &Path) -> Result<(), SceneError> {
         let subs: &[&str] = match key {
             "plates" => &["bottom", "top"],
             "packing" => &["generate"],
+            "container" => &["side"],
             _ => &[],
         };
         for sub in subs {

@@ -115,6 +115,22 @@ impl Scene {
                 );
             }
         }
+        if let Some(side) = &self.container.side {
+            o.push_str("\n# container side: heat exchange with an ambient through the wall (unset coefficient: insulated)\n");
+            o.push_str("[container.side]\n");
+            if let Some(h) = side.heat_transfer_w_per_m2_k {
+                line!(
+                    "heat_transfer_w_per_m2_k",
+                    f(h),
+                    "W/(m²·K); ambient-to-side-wall coefficient (unset: insulated)"
+                );
+            }
+            line!(
+                "ambient_c",
+                side.ambient_c.to_toml(),
+                side.ambient_c.comment()
+            );
+        }
         for table in self.tables() {
             let _ = write!(o, "\n[{}]\n", table.name());
             table.render_keys(&mut o);

@@ -53,7 +53,7 @@ impl Scene {
     }
 
     /// The packing path, each plate's height, temperature program and heat-transfer coefficient,
-    /// the top plate above the bottom.
+    /// the top plate above the bottom; the side's ambient program and coefficient.
     fn check_plates(&self, c: &Check) -> Result<(), SceneError> {
         let path = c.path;
         if let PackingSource::Path(p) = &self.packing
@@ -81,6 +81,16 @@ impl Scene {
                         Range::PosMax(0.0, MAX_HEAT_TRANSFER_W_PER_M2_K),
                     )?;
                 }
+            }
+        }
+        if let Some(side) = &self.container.side {
+            side.ambient_c.check(path, "container.side.ambient_c")?;
+            if let Some(h) = side.heat_transfer_w_per_m2_k {
+                c.number(
+                    "container.side.heat_transfer_w_per_m2_k",
+                    h,
+                    Range::Closed(0.0, MAX_HEAT_TRANSFER_W_PER_M2_K),
+                )?;
             }
         }
         if let (Some(b), Some(t)) = (&self.plates.bottom, &self.plates.top)

@@ -40,6 +40,7 @@ codec_struct!(State {
     theta_l,
     heat_in_bottom_j,
     heat_in_top_j,
+    heat_in_side_j,
 });
 
 codec_struct!(LoopState {

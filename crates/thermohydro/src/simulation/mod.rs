@@ -15,7 +15,7 @@ mod result;
 pub use observer::{Control, RunObserver, RunOutcome, Series};
 pub use result::{Progress, RunResult, Snapshot};
 
-use crate::boundary::{PlateFace, Plates, robin_conductances};
+use crate::boundary::{PlateFace, Plates, SideFace, robin_conductances, side_conductances};
 use crate::diagnostics::Groups;
 use crate::error::SolverError;
 use crate::integrators::Stepper;
@@ -57,8 +57,9 @@ pub struct Simulation {
 
 /// The model's plates: each plate's temperature program and, with a heat-transfer coefficient,
 /// the series conductances of [`crate::boundary::robin_conductances`] over the network's face
-/// area.
-fn model_plates(scene: &Scene, net: &Network) -> Plates {
+/// area; with a side exchange, the ambient program and the side conductances of
+/// [`side_conductances`] on the packing's container walls.
+fn model_plates(scene: &Scene, net: &Network, container: &frostdem_format::Container) -> Plates {
     let face = |p: &Option<crate::scene::Plate>, h_ib: &[f64]| {
         p.as_ref().map(|p| PlateFace {
             program: p.temperature_c.program(),
@@ -70,6 +71,31 @@ fn model_plates(scene: &Scene, net: &Network) -> Plates {
     Plates {
         bottom: face(&scene.plates.bottom, &net.hb_bottom),
         top: face(&scene.plates.top, &net.hb_top),
+        side: scene.container.side_exchange().map(|(h, ambient)| {
+            let (perimeter, dist): (f64, Vec<f64>) = match &container.cylinder {
+                Some(c) => (
+                    2.0 * std::f64::consts::PI * c.radius,
+                    net.center
+                        .iter()
+                        .map(|p| c.radius - (p[0] - c.axis[0]).hypot(p[1] - c.axis[1]))
+                        .collect(),
+                ),
+                None => {
+                    let [lx, ly, _] = container.box_size;
+                    (
+                        2.0 * (lx + ly),
+                        net.center
+                            .iter()
+                            .map(|p| p[0].min(lx - p[0]).min(p[1]).min(ly - p[1]))
+                            .collect(),
+                    )
+                }
+            };
+            SideFace {
+                program: ambient.program(),
+                g: side_conductances(h, perimeter, net.z_top - net.z_bottom, &net.radius, &dist),
+            }
+        }),
     }
 }
 
@@ -84,7 +110,7 @@ impl Simulation {
         let p = &scene.processes;
         let model = Model {
             mat,
-            plates: model_plates(scene, &net),
+            plates: model_plates(scene, &net, &packing.container),
             heat: p.heat,
             phase: p.phase_change,
             water: p.water_migration,

@@ -99,7 +99,7 @@ impl Simulation {
         let fk = element_factors(self.model.kfr_ratio, &s.w, &s.theta_l);
         let fk = (!fk.is_empty()).then_some(&fk[..]);
         let pv = self.model.plate_values(s.time_s);
-        let (qb, qt) = plate_flows(&pv, &self.model.plate_conductances(), fk, &s.t);
+        let [qb, qt, qs] = plate_flows(&pv, &self.model.plate_conductances(), fk, &s.t);
         let varying = self.model.plates.vary();
         rec.qb.push(qb);
         rec.qt.push(qt);
@@ -115,6 +115,8 @@ impl Simulation {
             water_residual_rel: wrr,
             bottom_plate_c: pv.bottom_c.filter(|_| varying),
             top_plate_c: pv.top_c.filter(|_| varying),
+            side_heat_flow_w: pv.side_c.map(|_| qs),
+            ambient_c: pv.side_c,
             bottom_heat_flow_w: qb,
             top_heat_flow_w: qt,
             t_min_c: tmin,
@@ -132,15 +134,27 @@ impl Simulation {
         Ok(())
     }
 
-    /// The energy residual H − H0 − (plate heat in) [J] and its relative value (NaN, NaN
+    /// The energy residual H − H0 − (boundary heat in) [J] and its relative value (NaN, NaN
     /// without heat).
     fn energy_residual(&self, h0: f64, e_scale: f64) -> (f64, f64) {
         if !self.model.heat {
             return (f64::NAN, f64::NAN);
         }
-        let b = self.state.heat_in_bottom_j + self.state.heat_in_top_j;
+        let b = self.boundary_heat_j();
         let r = self.state.enthalpy(&self.model) - h0 - b;
         (r, r.abs() / b.abs().max(e_scale))
+    }
+
+    /// The cumulative heat into the sample through its boundaries [J]: both plates, and the
+    /// side with a side exchange (added only then, so a scene without one sums as before).
+    fn boundary_heat_j(&self) -> f64 {
+        let s = &self.state;
+        let plates = s.heat_in_bottom_j + s.heat_in_top_j;
+        if self.model.plates.side.is_some() {
+            plates + s.heat_in_side_j
+        } else {
+            plates
+        }
     }
 
     /// The water residual M − M0 [kg] and |M − M0| / M0 (0, 0 without water state).
@@ -202,7 +216,7 @@ impl Simulation {
             elements: net.n,
             bottom_heat_flow_w: rec.qb,
             top_heat_flow_w: rec.qt,
-            boundary_heat_j: s.heat_in_bottom_j + s.heat_in_top_j,
+            boundary_heat_j: self.boundary_heat_j(),
             pore_full_end: last.pore_full,
             diagnostics: rec.diag,
             snapshots: rec.snapshots,

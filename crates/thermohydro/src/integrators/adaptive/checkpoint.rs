@@ -56,7 +56,7 @@ impl Adaptive {
         self.newton_limit = f64::get(d)?;
         self.failed_last = bool::get(d)?;
         self.started = bool::get(d)?;
-        self.db_last = <(f64, f64)>::get(d)?;
+        self.db_last = <[f64; 3]>::get(d)?;
         let n = self.ice.len();
         self.ice = Vec::get(d)?;
         self.ahead = Option::get(d)?;

@@ -59,7 +59,7 @@ fn projection_shares(model: &Model, ws: &Work, i: usize) -> (f64, f64) {
 /// so every component's Σ V (e − ê) = γ Σ q and Σ V (W − Ŵ) = 0 hold to round-off, each element
 /// of a component moving by the same number of error-weight units (C_i w_T,i is element i's
 /// temperature weight in enthalpy units), and an element without contacts keeps its own
-/// balance. The plate totals (bottom, top) of the q_i go into `ws.plate_q` for the step's
+/// balance. The boundary totals (bottom, top, side) of the q_i go into `ws.plate_q` for the step's
 /// boundary heat, so the heat booked is the heat the projection balanced. The sums are what
 /// Newton's iteration error leaves, a fraction of the tolerance. (Setting each element from its
 /// own fluxes, e_i = ê_i + γ F_e,i/V_i, moves it by its residual instead: Newton's iteration

@@ -16,7 +16,7 @@ impl Adaptive {
         lv.t = s.time_s;
         lv.e.copy_from_slice(&s.e);
         lv.ice.copy_from_slice(&self.ice);
-        lv.heat = (s.heat_in_bottom_j, s.heat_in_top_j);
+        lv.heat = [s.heat_in_bottom_j, s.heat_in_top_j, s.heat_in_side_j];
         if has_w {
             lv.w.copy_from_slice(&s.w);
         }
@@ -31,7 +31,7 @@ impl Adaptive {
             }
         }
         // compensated: the running sums grow without bound at a steady state (plate_heat.rs)
-        self.plate_heat.add(s, [a.db.0, a.db.1]);
+        self.plate_heat.add(s, a.db);
         self.db_last = a.db;
         s.time_s += h;
     }
@@ -54,8 +54,9 @@ impl Adaptive {
         // y_n + x (y_{n+1} − y_n): a level-constant value is reproduced exactly
         let mix = |a: f64, b: f64| b + x * (a - b);
         out.time_s = tau;
-        out.heat_in_bottom_j = mix(cur.heat_in_bottom_j, lv.heat.0);
-        out.heat_in_top_j = mix(cur.heat_in_top_j, lv.heat.1);
+        out.heat_in_bottom_j = mix(cur.heat_in_bottom_j, lv.heat[0]);
+        out.heat_in_top_j = mix(cur.heat_in_top_j, lv.heat[1]);
+        out.heat_in_side_j = mix(cur.heat_in_side_j, lv.heat[2]);
         for i in 0..model.net.n {
             let e = mix(cur.e[i], lv.e[i]);
             out.e[i] = e;
