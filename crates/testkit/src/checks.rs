@@ -1,10 +1,28 @@
 //! Checks of a finished run, and of the optional Python readers.
 
+use frostdem_format::PackingFile;
+use frostdem_thermohydro::scene::Scene;
 use frostdem_thermohydro::{RunResult, Simulation};
 
 /// Runs a built simulation to its end without an observer; panics naming the error.
 pub fn run(sim: &mut Simulation) -> RunResult {
     sim.run(&mut |_| {}).expect("run")
+}
+
+/// Runs `scene` on `packing` for `t_end` [s] in 400 steps of its scheme, recording four times
+/// (for a steady state reached long before the end); returns the simulation and its result.
+pub fn run_to_steady(
+    scene: &mut Scene,
+    packing: &PackingFile,
+    t_end: f64,
+) -> (Simulation, RunResult) {
+    scene.time.dt_s = t_end / 400.0;
+    scene.time.duration_h = None;
+    scene.time.duration_min = Some(t_end / 60.0);
+    scene.output.interval_min = t_end / 60.0 / 4.0;
+    let mut sim = Simulation::new(scene, packing).unwrap();
+    let res = run(&mut sim);
+    (sim, res)
 }
 
 /// Asserts the run's relative energy and water balance residuals are below the given bounds;

@@ -55,12 +55,7 @@ fn steady_slab_with_a_series_face_resistance() {
     let q = 10.0 / r_total;
     // steady after many slab times: (n R C)·… ≫ 1
     let t_end = 2000.0 * tau * (1.0 + hc / (h * area));
-    scene.time.dt_s = t_end / 400.0;
-    scene.time.duration_h = None;
-    scene.time.duration_min = Some(t_end / 60.0);
-    scene.output.interval_min = t_end / 60.0 / 4.0;
-    let mut sim = Simulation::new(&scene, &packing).unwrap();
-    let res = run(&mut sim);
+    let (sim, res) = run_to_steady(&mut scene, &packing, t_end);
     let qb = *res.bottom_heat_flow_w.last().unwrap();
     let qt = *res.top_heat_flow_w.last().unwrap();
     assert!((qb / q - 1.0).abs() < 1e-8, "bottom flow {qb} vs {q}");

@@ -28,6 +28,20 @@ fn fin_scene(
     (packing, scene)
 }
 
+/// `scene` run to its end with `scheme` (a [`set_scheme`] name) at step `dt` [s].
+fn run_scheme(
+    scene: &mut Scene,
+    packing: &PackingFile,
+    scheme: &str,
+    dt: f64,
+) -> (Simulation, RunResult) {
+    set_scheme(scene, scheme);
+    scene.time.dt_s = dt;
+    let mut sim = Simulation::new(scene, packing).unwrap();
+    let res = run(&mut sim);
+    (sim, res)
+}
+
 /// The side heat flow of each record [W] (the diagnostics column a side exchange adds).
 fn side_flows(res: &RunResult) -> Vec<f64> {
     res.diagnostics
@@ -77,12 +91,7 @@ fn steady_fin_with_lateral_loss_follows_the_cosh_profile() {
     let tau = probe.model.net.volume[0] * probe.model.mat.c_heat_only / hc;
     // slowest decay: the loss alone, 1/(τ hc/g); 40 of those
     let t_end = 40.0 * tau * hc / g;
-    scene.time.dt_s = t_end / 400.0;
-    scene.time.duration_h = None;
-    scene.time.duration_min = Some(t_end / 60.0);
-    scene.output.interval_min = t_end / 60.0 / 4.0;
-    let mut sim = Simulation::new(&scene, &packing).unwrap();
-    let res = run(&mut sim);
+    let (sim, res) = run_to_steady(&mut scene, &packing, t_end);
     let m = ml / length;
     let exact = |x: f64| t_a + (t_b - t_a) * (m * (length - x)).cosh() / ml.cosh();
     let mut worst = 0.0f64;
@@ -126,16 +135,12 @@ fn side_heat_is_booked_in_every_scheme() {
     let (packing, mut scene) = fin_scene(nn, r, 4.0, 4.0, 50.0, ambient);
     scene.time.duration_h = Some(2.0);
     scene.output.interval_min = 10.0;
-    for (scheme, dt) in [
-        ("explicit", 2.0),
-        ("implicit", 30.0),
-        ("bdf2", 30.0),
-        ("adaptive", 10.0),
-    ] {
-        set_scheme(&mut scene, scheme);
-        scene.time.dt_s = dt;
-        let mut sim = Simulation::new(&scene, &packing).unwrap();
-        let res = run(&mut sim);
+    let steps = [30.0, 2.0, 30.0, 10.0];
+    for (scheme, dt) in ["implicit", "explicit", "bdf2", "adaptive"]
+        .into_iter()
+        .zip(steps)
+    {
+        let (sim, res) = run_scheme(&mut scene, &packing, scheme, dt);
         assert_balances(&res, 1e-10, 1e-12, scheme);
         let side = sim.state.heat_in_side_j;
         let plate = sim.state.heat_in_bottom_j;
@@ -171,26 +176,16 @@ fn cylinder_wall_share_and_a_coupled_run() {
     let mut scene = tiny_scene();
     scene.output.snapshot_min = vec![];
     scene.output.sensor_heights_m = vec![0.01];
-    assert!(
-        Simulation::new(&scene, &packing)
-            .unwrap()
-            .model
-            .plates
-            .side
-            .is_none()
-    );
+    let no_side = |s: &Scene| {
+        let sim = Simulation::new(s, &packing).unwrap();
+        sim.model.plates.side.is_none()
+    };
+    assert!(no_side(&scene));
     scene.container.side = Some(Side {
         heat_transfer_w_per_m2_k: None,
         ambient_c: 20.0.into(),
     });
-    assert!(
-        Simulation::new(&scene, &packing)
-            .unwrap()
-            .model
-            .plates
-            .side
-            .is_none()
-    );
+    assert!(no_side(&scene));
     let h = 10.0;
     scene
         .container
@@ -226,4 +221,23 @@ fn cylinder_wall_share_and_a_coupled_run() {
         sim.state.heat_in_side_j > 0.0,
         "the warm room heats the sample"
     );
+}
+
+/// `[container.side]` reads, renders into the documented TOML and reads back equal; without
+/// the table the documented TOML has no `[container]` at all (a scene without a side exchange
+/// renders as before).
+#[test]
+fn the_side_table_round_trips_through_the_documented_toml() {
+    let path = std::path::Path::new("s.toml");
+    let text = "[packing]\npath = \"p.json\"\n\n[container.side]\nheat_transfer_w_per_m2_k = 8.5\n\
+                ambient_c = { cycle = { low_c = -5.0, high_c = 20.0, period_min = 600.0, count = 2 } }\n";
+    let scene = Scene::from_toml_str(text, path).unwrap();
+    let side = scene.container.side.as_ref().unwrap();
+    assert_eq!(side.heat_transfer_w_per_m2_k, Some(8.5));
+    let doc = scene.to_documented_toml();
+    assert!(doc.contains("[container.side]"), "{doc}");
+    assert_eq!(Scene::from_toml_str(&doc, path).unwrap(), scene);
+    let plain = Scene::from_toml_str("[packing]\npath = \"p.json\"\n", path).unwrap();
+    assert!(plain.container.side.is_none());
+    assert!(!plain.to_documented_toml().contains("container"));
 }
