@@ -160,8 +160,10 @@ pub fn keys_markdown() -> String {
          Every key of a scene file as declared once in `crates/thermohydro/src/scene/types.rs`: \
          the same declaration gives the parser's range checks, `frostdem scene --default` and this \
          page. Temperatures in °C, durations in minutes or hours, water content in percent; SI \
-         otherwise. `[packing]` and `[plates]` are shown by `frostdem scene --default`; the rules \
-         that tie keys together are in `crates/thermohydro/src/scene/validate.rs`.\n",
+         otherwise. `[packing]` and `[plates]` are shown by `frostdem scene --default`; \
+         `[container.side]` (a side heat exchange, absent by default: `heat_transfer_w_per_m2_k`, \
+         `ambient_c`) is described in docs/MODEL.md §4; the rules that tie keys together are in \
+         `crates/thermohydro/src/scene/validate.rs`.\n",
     );
     // The defaults of the tables (Scene::default() is the paper's scene, whose duration is set).
     let defaults = Scene {
