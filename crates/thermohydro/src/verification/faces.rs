@@ -7,14 +7,26 @@ use super::erfc;
 
 /// Face exchanging heat with a medium at `tb` [°C] through a coefficient h (C&J §2.7 (1)):
 /// (T − T0)/(T_b − T0) = erfc η − exp(H x + H² α t) erfc(η + H √(α t)), η = x/(2√(α t)),
-/// `h_over_k` = H = h/k [1/m]; depth `x` [m], time `t` [s] > 0. (The product is evaluated as
-/// written: for H x + H² α t ≲ 700.)
+/// `h_over_k` = H = h/k [1/m]; depth `x` [m], time `t` [s] > 0. The product is evaluated as
+/// e^{−η²} erfcx(η + H √(α t)) (the same number: (η + H√(αt))² − η² = H x + H² α t), which
+/// stays finite where the exponential alone overflows (a large H, a nearly ideal face).
 pub fn convective_face(x: f64, t: f64, alpha: f64, h_over_k: f64, t0: f64, tb: f64) -> f64 {
     let s = (alpha * t).sqrt();
     let eta = x / (2.0 * s);
-    let hh = h_over_k;
-    let frac = erfc(eta) - (hh * x + hh * hh * alpha * t).exp() * erfc(eta + hh * s);
+    let frac = erfc(eta) - (-eta * eta).exp() * erfcx(eta + h_over_k * s);
     t0 + (tb - t0) * frac
+}
+
+/// The scaled complementary error function erfcx z = e^{z²} erfc z for z ≥ 0: as written below
+/// z = 25, beyond it the asymptotic series (1 − 1/(2z²) + 3/(4z⁴))/(z √π) (relative error
+/// below 15/(8 z⁶) < 1e-8).
+fn erfcx(z: f64) -> f64 {
+    if z < 25.0 {
+        (z * z).exp() * erfc(z)
+    } else {
+        let w = 1.0 / (z * z);
+        (1.0 - 0.5 * w + 0.75 * w * w) / (z * std::f64::consts::PI.sqrt())
+    }
 }
 
 /// i²erfc z = ¼ [(1 + 2z²) erfc z − (2/√π) z e^{−z²}], the second repeated integral of erfc.
@@ -52,6 +64,8 @@ mod tests {
         assert!((t - 3.0).abs() < 1e-12, "held after t1: {t}");
         let t = convective_face(0.0, 3600.0, 5e-7, 1e5, 4.0, -10.0);
         assert!((t + 10.0).abs() < 0.01, "{t}");
+        // erfcx meets its asymptotic series at z = 25
+        assert!((erfcx(25.0 - 1e-12) / erfcx(25.0) - 1.0).abs() < 1e-8);
         let t = convective_face(0.0, 3600.0, 5e-7, 1e-9, 4.0, -10.0);
         assert!((t - 4.0).abs() < 1e-3, "h → 0: insulated: {t}");
     }
