@@ -115,6 +115,22 @@ impl Scene {
                 );
             }
         }
+        if let Some(side) = &self.container.side {
+            o.push_str("\n# container side: heat exchange with an ambient through the wall (unset coefficient: insulated)\n");
+            o.push_str("[container.side]\n");
+            if let Some(h) = side.heat_transfer_w_per_m2_k {
+                line!(
+                    "heat_transfer_w_per_m2_k",
+                    f(h),
+                    "W/(m²·K); ambient-to-side-wall coefficient (unset: insulated)"
+                );
+            }
+            line!(
+                "ambient_c",
+                side.ambient_c.to_toml(),
+                side.ambient_c.comment()
+            );
+        }
         for table in self.tables() {
             let _ = write!(o, "\n[{}]\n", table.name());
             table.render_keys(&mut o);
@@ -144,8 +160,10 @@ pub fn keys_markdown() -> String {
          Every key of a scene file as declared once in `crates/thermohydro/src/scene/types.rs`: \
          the same declaration gives the parser's range checks, `frostdem scene --default` and this \
          page. Temperatures in °C, durations in minutes or hours, water content in percent; SI \
-         otherwise. `[packing]` and `[plates]` are shown by `frostdem scene --default`; the rules \
-         that tie keys together are in `crates/thermohydro/src/scene/validate.rs`.\n",
+         otherwise. `[packing]` and `[plates]` are shown by `frostdem scene --default`; \
+         `[container.side]` (a side heat exchange, absent by default: `heat_transfer_w_per_m2_k`, \
+         `ambient_c`) is described in docs/MODEL.md §4; the rules that tie keys together are in \
+         `crates/thermohydro/src/scene/validate.rs`.\n",
     );
     // The defaults of the tables (Scene::default() is the paper's scene, whose duration is set).
     let defaults = Scene {
