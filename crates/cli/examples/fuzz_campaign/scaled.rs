@@ -7,8 +7,8 @@
 //! binary with `-v` (a progress line per 4-minute record on stderr): it must never go
 //! `--scaled-timeout-s` (default 60 s) without a progress line (a stall: the run is killed and
 //! counted as a failure), and ends with exit 0 (only finite numbers in its outputs) or exit 2
-//! (one error line). A run still printing progress is let go on to 20 × the bound (then killed
-//! and counted as slow: progressing, but not done).
+//! (one error line). A run still printing progress is let go on to twice the bound (then
+//! killed and counted as slow: progressing, but not done).
 
 use super::{Ran, check_in_process, exit_name, rng_for, run_output_non_finite, stderr_kind};
 use frostdem_format::PackingFile;
@@ -28,7 +28,7 @@ const SCHEMES: [&str; 3] = ["adaptive", "implicit", "explicit"];
 #[derive(Default)]
 pub struct Scaled {
     /// Per scheme: (scenes, accepted by check, exit 0, exit 2, NaN with exit 0, crashes,
-    /// stalled (no progress line within the bound), slow (progressing at 20 × the bound)).
+    /// stalled (no progress line within the bound), slow (progressing at twice the bound)).
     pub counts: BTreeMap<&'static str, [usize; 8]>,
     /// Longest gap between two progress lines of each scheme [s].
     pub longest_gap_s: BTreeMap<&'static str, f64>,
@@ -186,7 +186,7 @@ pub fn run(
 }
 
 /// Runs the binary in `dir`, reading its stderr line by line: kills it when no line came for
-/// `stall` (returns stalled = true) or after 20 × `stall` in all (`timed_out`); returns the
+/// `stall` (returns stalled = true) or after 2 × `stall` in all (`timed_out`); returns the
 /// run, whether it stalled, and the longest gap between lines [s].
 fn run_watched(bin: &Path, dir: &Path, args: &[&str], stall: Duration) -> (Ran, bool, f64) {
     let started = Instant::now();
@@ -222,7 +222,7 @@ fn run_watched(bin: &Path, dir: &Path, args: &[&str], stall: Duration) -> (Ran, 
         if let Some(st) = child.try_wait().unwrap() {
             break st;
         }
-        if last.elapsed() > stall || started.elapsed() > 20 * stall {
+        if last.elapsed() > stall || started.elapsed() > 2 * stall {
             stalled = last.elapsed() > stall;
             timed_out = true;
             let _ = child.kill();
@@ -254,7 +254,7 @@ pub fn report(t: &Scaled, bound: Duration) -> bool {
     println!(
         "| scheme | scenes | accepted | exit 0 | exit 2 | NaN with exit 0 | crashes | no progress line for {} s | still progressing at {} s | longest run [s] | longest gap between progress lines [s] |",
         bound.as_secs(),
-        20 * bound.as_secs()
+        2 * bound.as_secs()
     );
     println!("|---|---|---|---|---|---|---|---|---|---|---|");
     for (s, c) in &t.counts {
