@@ -303,19 +303,6 @@ pub fn plate_diag(
     }
 }
 
-/// Element frozen-conductivity factors φ_i ([`crate::heat::frozen_factor`]) of a state, for
-/// [`scaled_plate_conductance`]; empty without a frozen conductivity (`ratio` = K_fr/K).
-pub fn element_factors(ratio: Option<f64>, w: &[f64], theta_l: &[f64]) -> Vec<f64> {
-    match ratio {
-        Some(r) if !w.is_empty() => w
-            .iter()
-            .zip(theta_l)
-            .map(|(&wi, &li)| crate::heat::frozen_factor(r, wi, li))
-            .collect(),
-        _ => Vec::new(),
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -15,7 +15,7 @@
 //! antisymmetric in (i, j), so Σ_i V_i e_i changes only by the plate heat flow.
 //! Sign convention throughout: a flow is positive INTO element i.
 
-use crate::model::Material;
+use crate::material::Material;
 
 /// Volumetric heat capacity C_v [J/(m³·K)] of an element with liquid θ_l and total W.
 /// Formula: C_v = ρ_d c_s + ρ_w c_w θ_l + ρ_w c_ice (W − θ_l).
@@ -123,5 +123,18 @@ pub fn conduction_rows(
             a += hk * (t[j] - t[i]);
         }
         *out = a;
+    }
+}
+
+/// Element frozen-conductivity factors φ_i ([`frozen_factor`]) of a state, for
+/// [`crate::boundary::scaled_plate_conductance`]; empty without a frozen conductivity (`ratio` = K_fr/K).
+pub fn element_factors(ratio: Option<f64>, w: &[f64], theta_l: &[f64]) -> Vec<f64> {
+    match ratio {
+        Some(r) if !w.is_empty() => w
+            .iter()
+            .zip(theta_l)
+            .map(|(&wi, &li)| frozen_factor(r, wi, li))
+            .collect(),
+        _ => Vec::new(),
     }
 }

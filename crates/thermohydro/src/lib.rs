@@ -36,6 +36,7 @@ pub mod failure;
 pub mod heat;
 pub mod integrators;
 pub mod linalg;
+pub mod material;
 pub mod model;
 pub mod network;
 pub mod output;

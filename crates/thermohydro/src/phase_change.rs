@@ -14,7 +14,7 @@
 //! more water than exists) and returns T' consistent with e' to round-off — energy is conserved
 //! by construction because e is the primary variable.
 
-use crate::model::Material;
+use crate::material::Material;
 
 /// Result of the local phase-change / energy closure of one element.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -67,7 +67,7 @@ pub fn equilibrate(m: &Material, e: f64, w: f64, theta_old: f64, f: f64, guess: 
         let c = m.c_dry + m.c_liq * w;
         let t = e / c;
         let liquid = match m.curve {
-            crate::model::Curve::AndersonTice { t0, .. } if t >= t0 => true,
+            crate::material::Curve::AndersonTice { t0, .. } if t >= t0 => true,
             _ => m.curve.unfrozen(t, w).0 >= w,
         };
         if liquid {
@@ -123,7 +123,7 @@ pub struct CoupledClosure {
 /// θ = f θ_old + (1 − f) u(T(θ), W),   T(θ) = (e + ρ_w L_f (W − θ))/C_v(W, θ),
 ///
 /// for θ in [f θ_old, W] (u the curve with its cap smoothed over `eps`, see
-/// [`crate::model::Curve::unfrozen_smooth`]). For the BDF step of the ice equation
+/// [`crate::material::Curve::unfrozen_smooth`]). For the BDF step of the ice equation
 /// dI/dt = k_ph (θ − u) with I = W − θ (liquid-equivalent ice), I = Î + γ k_ph (W − I − u), this is
 /// the relation with θ_old = W − Î and f = 1/(1 + γ k_ph) (f = 0: equilibrium, k_ph = ∞).
 /// `dold_dw` = ∂θ_old/∂W (1 when θ_old = W − Î, 0 where θ_old was clamped).

@@ -1,7 +1,7 @@
 //! The scene: everything a run needs besides the packing itself, read from TOML.
 //!
 //! Units at this edge: temperatures in °C, durations in minutes or hours, mass water content in
-//! percent, everything else SI. Inside the solver everything is SI ([`crate::model::Material`]
+//! percent, everything else SI. Inside the solver everything is SI ([`crate::material::Material`]
 //! converts once). Every table uses `deny_unknown_fields`; [`Scene::validate`] range-checks every
 //! value and names the field in its error (`scene.toml: field heat.conductivity: is -1; must be > 0`).
 //!
@@ -372,7 +372,7 @@ impl Scene {
     /// The initial volumetric water content θ0 = w0/100 · ρ_d/ρ_w [-] (all liquid), with the
     /// dry density ρ_d = (1 − φ) ρ_s and w0 = `initial.water_content_pct` [%] (MODEL §3). The
     /// one place the formula is written: [`validate`] checks it against the pore space and
-    /// [`crate::model::Material`] starts from it.
+    /// [`crate::material::Material`] starts from it.
     pub fn theta0(&self) -> f64 {
         let s = &self.soil;
         let rho_d = (1.0 - s.porosity) * s.solid_density;

@@ -3,10 +3,11 @@
 //! from them at the end.
 
 use super::{RunResult, Simulation, Snapshot};
-use crate::boundary::{element_factors, plate_flows};
+use crate::boundary::plate_flows;
 use crate::checkpoint::codec_struct;
 use crate::diagnostics::{DiagnosticsRow, Profile, extremes, front_height, profile, slab_mean};
 use crate::error::SolverError;
+use crate::heat::element_factors;
 
 codec_struct!(Recorder {
     times,

@@ -14,7 +14,7 @@
 //! what they are.
 
 use super::{half_conductance, head, migrates, pore_full};
-use crate::model::Material;
+use crate::material::Material;
 use crate::network::Network;
 
 /// Water conductance C [m²/s] of a pair from its ends' half-conductances ĥ_i, ĥ_j [-]

@@ -46,7 +46,7 @@ pub use flux::{
 };
 pub use pore_full::{Cut, apply_cuts, free_room, return_overfill};
 
-use crate::model::Material;
+use crate::material::Material;
 
 /// Liquid content [-] below which the suction is evaluated at this floor instead: the
 /// Fredlund–Xing inverse grows as exp((θ_s/θ)^(1/m)) and overflows to ∞ as θ → 0; the schemes

@@ -19,7 +19,7 @@
 use std::cmp::{Ordering, Reverse};
 use std::collections::BinaryHeap;
 
-use crate::model::Material;
+use crate::material::Material;
 
 /// The volume [m³] that migration may still bring into an element of volume `v` [m³] with
 /// liquid content `theta_l` and ice content `theta_ice` [-] (migration changes θ_l and W alike,
