@@ -23,6 +23,13 @@ fn tiny(env: &Env, top: &str) {
     env.write("logs/s.toml", &text.replace("p.json", "../p.json"));
 }
 
+/// `frostdem freeze` of `logs/s.toml` into `out` with `extra` arguments.
+fn freeze(env: &Env, out: &str, extra: &[&str]) -> std::process::Output {
+    let mut args = vec!["freeze", "--scene", "logs/s.toml", "--out", out];
+    args.extend_from_slice(extra);
+    env.run(&args)
+}
+
 /// The top_plate_c column of a run's diagnostics.csv, by record.
 fn plate_column(env: &Env, dir: &str) -> Vec<(f64, f64)> {
     let text = std::fs::read_to_string(env.path(&format!("{dir}/diagnostics.csv"))).unwrap();
@@ -55,14 +62,7 @@ fn a_logged_bath_temperature_drives_the_plate() {
         "logs/bath.csv",
         "# bath log, minutes and °C\ntime_min,temperature_c\n0,1.0\n20,-7.0\n45,-7.0\n50,-3.0\n",
     );
-    let o = env.run(&[
-        "freeze",
-        "--scene",
-        "logs/s.toml",
-        "--out",
-        "run",
-        "--no-plots",
-    ]);
+    let o = freeze(&env, "run", &["--no-plots"]);
     assert_eq!(code(&o), 0, "{}", stderr(&o));
     let log = |t: f64| -> f64 {
         let pts = [(0.0, 1.0), (20.0, -7.0), (45.0, -7.0), (50.0, -3.0)];
@@ -100,18 +100,11 @@ fn freeze_thaw_cycles_behind_a_coefficient() {
         ("ideal", None),
         ("robin", Some("plates.top.heat_transfer_w_per_m2_k=5")),
     ] {
-        let mut args = vec![
-            "freeze",
-            "--scene",
-            "logs/s.toml",
-            "--out",
-            dir,
-            "--no-plots",
-        ];
+        let mut args = vec!["--no-plots"];
         if let Some(e) = extra {
             args.extend(["--set", e]);
         }
-        let o = env.run(&args);
+        let o = freeze(&env, dir, &args);
         assert_eq!(code(&o), 0, "{}", stderr(&o));
         let col = plate_column(&env, dir);
         // 5 min ramps: −7 °C from 5 to 15 min, +5 °C from 20 to 30 min, again from 35 min
@@ -190,15 +183,7 @@ fn bad_plate_programs_exit_2_naming_the_file_and_field() {
             "must be a finite number",
         ),
     ] {
-        let o = env.run(&[
-            "freeze",
-            "--scene",
-            "logs/s.toml",
-            "--out",
-            "run",
-            "--set",
-            set,
-        ]);
+        let o = freeze(&env, "run", &["--set", set]);
         let e = stderr(&o);
         assert_eq!(code(&o), 2, "{set}: {e}");
         assert!(e.contains(file) && e.contains(what), "{set}: {e}");

@@ -18,6 +18,28 @@ fn chain_scene(nn: usize, r: f64, top: Plate) -> (PackingFile, Scene) {
     (packing, scene)
 }
 
+/// Each scheme with its step [s] on the 1 mm chains (the explicit one sub-steps below it).
+const SCHEMES: [(&str, f64); 4] = [
+    ("explicit", 2.0),
+    ("implicit", 5.0),
+    ("bdf2", 10.0),
+    ("adaptive", 1.0),
+];
+
+/// `scene` run to its end in `scheme` at step `dt` [s].
+fn run_scheme(
+    scene: &mut Scene,
+    packing: &PackingFile,
+    scheme: &str,
+    dt: f64,
+) -> (Simulation, RunResult) {
+    set_scheme(scene, scheme);
+    scene.time.dt_s = dt;
+    let mut sim = Simulation::new(scene, packing).unwrap();
+    let res = run(&mut sim);
+    (sim, res)
+}
+
 /// The discrete diffusivity α = h_c d²/(V C) [m²/s] and conductivity k = h_c d/A [W/(m·K)] of
 /// a uniform chain (bond conductance h_c, spacing d, element volume V, face area A).
 fn chain_constants(sim: &Simulation, d: f64) -> (f64, f64) {
@@ -131,16 +153,8 @@ fn transient_convective_face_follows_carslaw_and_jaeger() {
         6.0 * s < 0.3 * nn as f64 * d,
         "the far end stays undisturbed"
     );
-    for (scheme, dt) in [
-        ("explicit", 2.0),
-        ("implicit", 5.0),
-        ("bdf2", 10.0),
-        ("adaptive", 1.0),
-    ] {
-        set_scheme(&mut scene, scheme);
-        scene.time.dt_s = dt;
-        let mut sim = Simulation::new(&scene, &packing).unwrap();
-        let res = run(&mut sim);
+    for (scheme, dt) in SCHEMES {
+        let (sim, res) = run_scheme(&mut scene, &packing, scheme, dt);
         assert_eq!(res.snapshots.len(), 3, "{scheme}");
         let e = worst(&sim, &res, z_face, 0.03, 14.0, |x, t| {
             convective_face(x, t, alpha, hk, 4.0, -10.0)
@@ -169,16 +183,8 @@ fn a_tabulated_plate_temperature_ramps_and_holds() {
     let (alpha, _) = chain_constants(&probe, d);
     let z_face = d * (nn as f64 - 1.0) + r;
     let rate = -12.0 / 7200.0;
-    for (scheme, dt) in [
-        ("explicit", 2.0),
-        ("implicit", 5.0),
-        ("bdf2", 10.0),
-        ("adaptive", 1.0),
-    ] {
-        set_scheme(&mut scene, scheme);
-        scene.time.dt_s = dt;
-        let mut sim = Simulation::new(&scene, &packing).unwrap();
-        let res = run(&mut sim);
+    for (scheme, dt) in SCHEMES {
+        let (sim, res) = run_scheme(&mut scene, &packing, scheme, dt);
         // the ideal plate's face: the plate particle's centre (its half bond is conduction)
         let e = worst(&sim, &res, z_face, 0.03, 12.0, |x, t| {
             ramped_face(x, t, alpha, rate, 7200.0, 4.0)

@@ -75,32 +75,16 @@ impl Scene {
         if self.plates.bottom.is_none() && self.plates.top.is_none() {
             o.push_str("# (no plates)\n");
         }
-        if let Some(p) = &self.plates.bottom {
-            o.push_str("[plates.bottom]\n");
+        for (face, plate, side) in [
+            ("bottom", &self.plates.bottom, "below"),
+            ("top", &self.plates.top, "above"),
+        ] {
+            let Some(p) = plate else { continue };
+            let _ = writeln!(o, "[plates.{face}]");
             line!(
                 "height_m",
                 f(p.height_m),
-                "m; particles with centre z below this are the bottom plate"
-            );
-            line!(
-                "temperature_c",
-                p.temperature_c.to_toml(),
-                p.temperature_c.comment()
-            );
-            if let Some(h) = p.heat_transfer_w_per_m2_k {
-                line!(
-                    "heat_transfer_w_per_m2_k",
-                    f(h),
-                    "W/(m²·K); plate-to-sample coefficient (unset: ideal contact)"
-                );
-            }
-        }
-        if let Some(p) = &self.plates.top {
-            o.push_str("[plates.top]\n");
-            line!(
-                "height_m",
-                f(p.height_m),
-                "m; particles with centre z above this are the top plate"
+                format!("m; particles with centre z {side} this are the {face} plate")
             );
             line!(
                 "temperature_c",
