@@ -105,6 +105,24 @@ pub fn two_particles(r1: f64, r2: f64) -> PackingFile {
     )
 }
 
+/// `scene` run to its end with `scheme` (a [`set_scheme`] name) at step `dt` [s]; returns the
+/// simulation (its final state) and the result.
+pub fn run_scheme(
+    scene: &mut Scene,
+    packing: &PackingFile,
+    scheme: &str,
+    dt: f64,
+) -> (
+    frostdem_thermohydro::Simulation,
+    frostdem_thermohydro::RunResult,
+) {
+    set_scheme(scene, scheme);
+    scene.time.dt_s = dt;
+    let mut sim = frostdem_thermohydro::Simulation::new(scene, packing).unwrap();
+    let res = crate::checks::run(&mut sim);
+    (sim, res)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

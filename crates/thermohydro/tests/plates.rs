@@ -26,20 +26,6 @@ const SCHEMES: [(&str, f64); 4] = [
     ("adaptive", 1.0),
 ];
 
-/// `scene` run to its end in `scheme` at step `dt` [s].
-fn run_scheme(
-    scene: &mut Scene,
-    packing: &PackingFile,
-    scheme: &str,
-    dt: f64,
-) -> (Simulation, RunResult) {
-    set_scheme(scene, scheme);
-    scene.time.dt_s = dt;
-    let mut sim = Simulation::new(scene, packing).unwrap();
-    let res = run(&mut sim);
-    (sim, res)
-}
-
 /// The discrete diffusivity α = h_c d²/(V C) [m²/s] and conductivity k = h_c d/A [W/(m·K)] of
 /// a uniform chain (bond conductance h_c, spacing d, element volume V, face area A).
 fn chain_constants(sim: &Simulation, d: f64) -> (f64, f64) {

@@ -28,20 +28,6 @@ fn fin_scene(
     (packing, scene)
 }
 
-/// `scene` run to its end with `scheme` (a [`set_scheme`] name) at step `dt` [s].
-fn run_scheme(
-    scene: &mut Scene,
-    packing: &PackingFile,
-    scheme: &str,
-    dt: f64,
-) -> (Simulation, RunResult) {
-    set_scheme(scene, scheme);
-    scene.time.dt_s = dt;
-    let mut sim = Simulation::new(scene, packing).unwrap();
-    let res = run(&mut sim);
-    (sim, res)
-}
-
 /// The side heat flow of each record [W] (the diagnostics column a side exchange adds).
 fn side_flows(res: &RunResult) -> Vec<f64> {
     res.diagnostics

@@ -431,18 +431,24 @@ struct Ran {
     wall_s: f64,
 }
 
-fn run_binary(bin: &Path, dir: &Path, args: &[&str], timeout: Duration) -> Ran {
-    let started = Instant::now();
-    let mut child = Command::new(bin)
+/// The binary started in `dir` with `args` (no HOME, the packing cache inside `dir`, no
+/// stdin, stderr piped, stdout to `stdout`).
+fn spawn(bin: &Path, dir: &Path, args: &[&str], stdout: Stdio) -> std::process::Child {
+    Command::new(bin)
         .args(args)
         .current_dir(dir)
         .env_remove("HOME")
         .env("XDG_CACHE_HOME", dir.join("cache"))
         .stdin(Stdio::null())
-        .stdout(Stdio::piped())
+        .stdout(stdout)
         .stderr(Stdio::piped())
         .spawn()
-        .unwrap_or_else(|e| panic!("{}: {e}", bin.display()));
+        .unwrap_or_else(|e| panic!("{}: {e}", bin.display()))
+}
+
+fn run_binary(bin: &Path, dir: &Path, args: &[&str], timeout: Duration) -> Ran {
+    let started = Instant::now();
+    let mut child = spawn(bin, dir, args, Stdio::piped());
     // Drain the pipes on threads so that a talkative child cannot block.
     let mut so = child.stdout.take().unwrap();
     let mut se = child.stderr.take().unwrap();

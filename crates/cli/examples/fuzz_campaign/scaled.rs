@@ -16,7 +16,7 @@ use frostdem_thermohydro::Scene;
 use std::collections::BTreeMap;
 use std::io::BufRead;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::Stdio;
 use std::sync::mpsc;
 use std::time::Duration;
 use std::time::Instant;
@@ -190,16 +190,7 @@ pub fn run(
 /// run, whether it stalled, and the longest gap between lines [s].
 fn run_watched(bin: &Path, dir: &Path, args: &[&str], stall: Duration) -> (Ran, bool, f64) {
     let started = Instant::now();
-    let mut child = Command::new(bin)
-        .args(args)
-        .current_dir(dir)
-        .env_remove("HOME")
-        .env("XDG_CACHE_HOME", dir.join("cache"))
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap_or_else(|e| panic!("{}: {e}", bin.display()));
+    let mut child = super::spawn(bin, dir, args, Stdio::null());
     let err = child.stderr.take().unwrap();
     let (tx, rx) = mpsc::channel::<String>();
     let reader = std::thread::spawn(move || {
