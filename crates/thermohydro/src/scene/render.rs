@@ -127,7 +127,31 @@ fn toml_string(s: &str) -> String {
     toml::Value::String(s.to_string()).to_string()
 }
 
-/// The key reference (docs/scene-keys.md): one table per scene table, one row per declared
+/// The key reference's section on the plates and the side (declared in `scene/mod.rs`, not in
+/// the key table: their values are programs over time; docs/MODEL.md §9).
+const BOUNDARY_KEYS: &str = "
+## [plates.bottom], [plates.top]
+
+An omitted plate is an insulated, impermeable face. The paper's scene has both (bottom z < 0.01 m
+at +1 °C, top z > 0.16 m at −7 °C).
+
+| key | unit | default | allowed | meaning |
+|---|---|---|---|---|
+| `height_m` | m | (required) | in [-1000, 1000]; top above bottom, inside the packing | Bottom plate: particles with centre z below this; top plate: above this. |
+| `temperature_c` | °C | (required) | a number in [-100, 100]; `[[time_min, °C], …]` with times ≥ 0 strictly increasing; `{ file = \"log.csv\" }` (header `time_min,temperature_c`, relative to the scene file); `{ cycle = { low_c, high_c, period_min, hold_low_min, hold_high_min, count } }` with low_c < high_c, period_min > hold_low_min + hold_high_min, count ≥ 1 | The plate temperature over time: constant, linear between table rows (first value before, last after), or freeze–thaw cycles from high_c. |
+| `heat_transfer_w_per_m2_k` | W/(m²·K) | (unset: ideal contact) | in (0, 1e8] | Coefficient h between the plate temperature and the sample: 1/(h A_i) in series with each element's plate contacts, A_i the face area shared in proportion to the contact conductance. |
+
+## [container.side]
+
+Absent by default (an insulated side, the paper's).
+
+| key | unit | default | allowed | meaning |
+|---|---|---|---|---|
+| `heat_transfer_w_per_m2_k` | W/(m²·K) | (unset: insulated) | in [0, 1e8] | Coefficient h of the side wall: each element at the wall exchanges h A_i (T_a − T_i), A_i its share of the wall area (docs/MODEL.md §9). |
+| `ambient_c` | °C | (required in the table) | as a plate's `temperature_c` | The ambient temperature T_a over time. |
+";
+
+/// The key reference (docs/scene-keys.md): the plates and the side, then one table per scene table, one row per declared
 /// key with its unit, default (as `frostdem scene --default` writes it; `(unset)` for an
 /// optional key), allowed values and doc.
 pub fn keys_markdown() -> String {
@@ -144,11 +168,10 @@ pub fn keys_markdown() -> String {
          Every key of a scene file as declared once in `crates/thermohydro/src/scene/types.rs`: \
          the same declaration gives the parser's range checks, `frostdem scene --default` and this \
          page. Temperatures in °C, durations in minutes or hours, water content in percent; SI \
-         otherwise. `[packing]` and `[plates]` are shown by `frostdem scene --default`; \
-         `[container.side]` (a side heat exchange, absent by default: `heat_transfer_w_per_m2_k`, \
-         `ambient_c`) is described in docs/MODEL.md §4; the rules that tie keys together are in \
-         `crates/thermohydro/src/scene/validate.rs`.\n",
+         otherwise. `[packing]` is shown by `frostdem scene --default`; the rules that tie keys \
+         together are in `crates/thermohydro/src/scene/validate.rs`.\n",
     );
+    o.push_str(BOUNDARY_KEYS);
     // The defaults of the tables (Scene::default() is the paper's scene, whose duration is set).
     let defaults = Scene {
         time: TimeParams::default(),
