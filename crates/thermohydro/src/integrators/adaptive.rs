@@ -222,13 +222,9 @@ impl Adaptive {
         };
         let mut ws = ws;
         if model.heat {
+            let (pv, pc) = (model.plate_values(0.0), model.plate_conductances());
             for i in 0..n {
-                ws.sys.plate[i] = plate_diag(
-                    &model.plate_values(0.0),
-                    &model.plate_conductances(),
-                    None,
-                    i,
-                );
+                ws.sys.plate[i] = plate_diag(&pv, &pc, None, i);
             }
             for k in 0..nnz {
                 ws.sys.coef[k][0] = model.net.h[model.net.csr_pair[k] as usize];

@@ -11,6 +11,8 @@ fn explicit_limits(model: &Model, s: &State, ws: &Workspace) -> ((f64, usize), (
     let net = &model.net;
     let mut heat = (f64::INFINITY, 0usize);
     if model.heat {
+        // which plates exist (plate_diag reads no temperature) and their conductances
+        let (pv, pc) = (model.plate_values(s.time_s), model.plate_conductances());
         for i in 0..net.n {
             let c = if model.has_water_state() {
                 heat_capacity(m, s.w[i], s.theta_l[i])
@@ -19,12 +21,7 @@ fn explicit_limits(model: &Model, s: &State, ws: &Workspace) -> ((f64, usize), (
             };
             // Σ_j h_ij + Σ_b h_ib [W/K]: precomputed, or with the frozen-conductivity factors
             let sh = if model.kfr_ratio.is_some() {
-                let mut x = plate_diag(
-                    &model.plate_values(s.time_s),
-                    &model.plate_conductances(),
-                    plate_fk(model, ws),
-                    i,
-                );
+                let mut x = plate_diag(&pv, &pc, plate_fk(model, ws), i);
                 for k in net.row_ptr[i] as usize..net.row_ptr[i + 1] as usize {
                     let p = net.csr_pair[k] as usize;
                     x += net.h[p] * ws.kfr[p];

@@ -367,11 +367,11 @@ impl Stepper {
                 converged = true;
                 break;
             }
+            let pc = model.plate_conductances();
             for i in 0..n {
                 let d = ws.dtde[i];
                 ws.free[i] = d > 0.0;
-                let pd =
-                    k.hb * plate_diag(&k.pv, &model.plate_conductances(), plate_fk(model, ws), i);
+                let pd = k.hb * plate_diag(&k.pv, &pc, plate_fk(model, ws), i);
                 ws.diag[i] = if d > 0.0 { net.volume[i] / d + pd } else { 0.0 };
                 ws.rhs[i] = if d > 0.0 { -ws.resid[i] } else { 0.0 };
                 ws.dx[i] = 0.0;
@@ -382,10 +382,8 @@ impl Stepper {
             // δe_i = (−R_i − Σ_k coef (δT_i − δT_j) − h h_ib δT_i)/V_i
             for i in 0..n {
                 let dti = ws.dx[i];
-                let mut a = -ws.resid[i]
-                    - k.hb
-                        * plate_diag(&k.pv, &model.plate_conductances(), plate_fk(model, ws), i)
-                        * dti;
+                let mut a =
+                    -ws.resid[i] - k.hb * plate_diag(&k.pv, &pc, plate_fk(model, ws), i) * dti;
                 for k in net.row_ptr[i] as usize..net.row_ptr[i + 1] as usize {
                     a -= ws.coef_csr[k] * (dti - ws.dx[net.col[k] as usize]);
                 }

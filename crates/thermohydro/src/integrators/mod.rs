@@ -121,13 +121,9 @@ impl Workspace {
             sum_h[model.net.pair_i[p] as usize] += model.net.h[p];
             sum_h[model.net.pair_j[p] as usize] += model.net.h[p];
         }
+        let (pv, pc) = (model.plate_values(0.0), model.plate_conductances());
         for (i, s) in sum_h.iter_mut().enumerate() {
-            *s += plate_diag(
-                &model.plate_values(0.0),
-                &model.plate_conductances(),
-                None,
-                i,
-            );
+            *s += plate_diag(&pv, &pc, None, i);
         }
         Workspace {
             rate_e: vec![0.0; n],

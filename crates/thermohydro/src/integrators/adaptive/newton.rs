@@ -132,13 +132,9 @@ impl Work {
         // the plate diagonal is constant (set in `Adaptive::new`) unless frozen-conductivity
         // factors move it
         if model.kfr_ratio.is_some() {
+            let pc = model.plate_conductances();
             for i in 0..net.n {
-                self.sys.plate[i] = plate_diag(
-                    &self.plate_now,
-                    &model.plate_conductances(),
-                    Some(&self.fk),
-                    i,
-                );
+                self.sys.plate[i] = plate_diag(&self.plate_now, &pc, Some(&self.fk), i);
             }
         }
         let graph = Graph {
