@@ -322,8 +322,9 @@ params! {
         /// Adaptive: attempted steps (accepted and failed) allowed between two output records
         /// (or snapshots) before the run stops with an error naming the mean step: a state
         /// that needs steps far below the record interval (stiff water near dryness) ends
-        /// instead of crawling on. The most any case of the stability matrix takes
-        /// (tests/stability.rs, 4-minute records) is 369.
+        /// instead of crawling on. Every case of the stability matrix runs within the default
+        /// (`cargo test --release --test stability`); its stiffest, K_s = 1e-5 m/s, takes
+        /// 3,251 attempts over 12 records (docs/stability.md).
         max_steps_per_record: u32 = 2000, range AtLeastOne,
             toml "adaptive: attempted steps per record before an error";
         /// Adaptive: relative residual tolerance of the FGMRES solve of each Newton correction
