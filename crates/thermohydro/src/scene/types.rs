@@ -324,7 +324,7 @@ params! {
         /// that needs steps far below the record interval (stiff water near dryness) ends
         /// instead of crawling on. Every case of the stability matrix runs within the default
         /// (`cargo test --release --test stability`); its stiffest, K_s = 1e-5 m/s, takes
-        /// 3,251 attempts over 12 records (docs/stability.md).
+        /// 2,793 steps and 458 retries over 12 records (docs/stability.md).
         max_steps_per_record: u32 = 2000, range AtLeastOne,
             toml "adaptive: attempted steps per record before an error";
         /// Adaptive: relative residual tolerance of the FGMRES solve of each Newton correction
