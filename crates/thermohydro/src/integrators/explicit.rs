@@ -381,10 +381,18 @@ impl Stepper {
             let heat = model.heat.then_some((model.mat.c_liq, &s.t[..]));
             let th = Some(&mut s.theta_l[..]);
             apply_cuts(&cuts, &net.volume, &mut s.w, th, heat, &mut s.e);
+            // as for the non-finite rates: a parallel `any` (which stops early and needs no
+            // ordering between the blocks), then the first dry element only when there is one;
+            // `position_first` orders its blocks and cost ≈ 6 ms a call on two threads at 10⁶
             let dry = |x: &f64| !(*x > 0.0);
-            let first_dry = match block {
-                Some(b) => s.theta_l.par_iter().with_min_len(b).position_first(dry),
-                None => s.theta_l.iter().position(dry),
+            let any_dry = match block {
+                Some(b) => s.theta_l.par_iter().with_min_len(b).any(dry),
+                None => s.theta_l.iter().any(dry),
+            };
+            let first_dry = if any_dry {
+                s.theta_l.iter().position(dry)
+            } else {
+                None
             };
             if let Some(i) = first_dry {
                 return Err(SolverError::OutOfRange {
