@@ -6,7 +6,7 @@
 Reads the measurements (one row per `fixtures/scenes/scale-*.toml` size: deposited particles,
 `frostdem pack` wall and CPU time and peak RSS, the 40 h `frostdem freeze` wall and CPU time and
 peak RSS), fits a power law y = c N^s to every column by least squares on (ln N, ln y), prints
-the slope s and the fitted value at each `--at N` (default 3e5 and 1e6), and with --png draws
+the slope s and the fitted value at each `--at N` (default 3e6 and 1e7), and with --png draws
 the measured points and the fits on log-log axes (needs matplotlib). The sizes measured are the
 CSV's rows; everything printed at another N is an extrapolation. Exit 2 naming the file if it is
 missing or malformed.
@@ -50,7 +50,7 @@ def main():
             at.append(float(args.pop(0)))
         else:
             path = a
-    at = at or [3e5, 1e6]
+    at = at or [3e6, 1e7]
     try:
         with open(path, newline="") as f:
             rows = list(csv.DictReader(l for l in f if not l.startswith("#")))
@@ -74,7 +74,7 @@ def main():
         import matplotlib.pyplot as plt
 
         fig, (ax_t, ax_m) = plt.subplots(1, 2, figsize=(11, 4.5))
-        grid = [min(n + at), max(n + at)]
+        grid = [min(n), max(n)]
         for ax, cols in ((ax_t, COLUMNS[:2] + COLUMNS[3:5]), (ax_m, [COLUMNS[2], COLUMNS[5]])):
             for c, label in cols:
                 s, b = fits[c]
