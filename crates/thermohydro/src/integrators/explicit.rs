@@ -7,6 +7,17 @@ use crate::water::{
     return_overfill, return_overfill_from,
 };
 
+/// Whether `pred` holds for any of the values `x`: with `block` = Some(b) in parallel blocks of
+/// at least b values (rayon's unordered `any`, which stops early), else one scan without a
+/// branch per value. The element itself is then looked for serially, on the rare path.
+fn any_element(x: &[f64], block: Option<usize>, pred: impl Fn(f64) -> bool + Sync) -> bool {
+    use rayon::prelude::*;
+    match block {
+        Some(b) => x.par_iter().with_min_len(b).any(|&v| pred(v)),
+        None => x.iter().fold(false, |acc, &v| acc | pred(v)),
+    }
+}
+
 /// The smallest value of `f(i)` over the elements `0..n` and the first element that takes it
 /// ((∞, 0) if no value is below ∞; NaN never counts), with `block` = Some(b) scanned in
 /// parallel blocks of b elements whose results are reduced keeping the left one on a tie: a
@@ -296,11 +307,8 @@ impl Stepper {
         let ws = &mut self.ws;
         // a non-finite rate stops the step before it touches the state, so that the failure's
         // explanation (failure.rs) sees the state the rates came from; the element is looked
-        // for only when there is one (the scan below has no branch to mispredict)
-        let nonfinite = |r: &[f64]| match block {
-            Some(b) => r.par_iter().with_min_len(b).any(|x| !x.is_finite()),
-            None => r.iter().fold(false, |b, x| b | !x.is_finite()),
-        };
+        // for only when there is one
+        let nonfinite = |r: &[f64]| any_element(r, block, |x| !x.is_finite());
         let bad = (model.heat && nonfinite(&ws.rate_e)) || (model.water && nonfinite(&ws.rate_w));
         if bad {
             for i in 0..net.n {
@@ -381,20 +389,14 @@ impl Stepper {
             let heat = model.heat.then_some((model.mat.c_liq, &s.t[..]));
             let th = Some(&mut s.theta_l[..]);
             apply_cuts(&cuts, &net.volume, &mut s.w, th, heat, &mut s.e);
-            // as for the non-finite rates: a parallel `any` (which stops early and needs no
-            // ordering between the blocks), then the first dry element only when there is one;
-            // `position_first` orders its blocks and cost ≈ 6 ms a call on two threads at 10⁶
-            let dry = |x: &f64| !(*x > 0.0);
-            let any_dry = match block {
-                Some(b) => s.theta_l.par_iter().with_min_len(b).any(dry),
-                None => s.theta_l.iter().any(dry),
-            };
-            let first_dry = if any_dry {
-                s.theta_l.iter().position(dry)
-            } else {
-                None
-            };
-            if let Some(i) = first_dry {
+            // as for the non-finite rates: the first dry element is looked for only when there
+            // is one
+            let dry = |x: f64| !(x > 0.0);
+            let any_dry = any_element(&s.theta_l, block, dry);
+            if let Some(i) = any_dry
+                .then(|| s.theta_l.iter().position(|&x| dry(x)))
+                .flatten()
+            {
                 return Err(SolverError::OutOfRange {
                     time_s: s.time_s,
                     particle: net.particle[i] as usize,
