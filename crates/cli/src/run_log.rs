@@ -13,16 +13,26 @@
 
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
+use std::time::{Duration, Instant};
 
 /// The transcript's file name in a run directory.
 pub use frostdem_thermohydro::output::LOG_FILE as FILE_NAME;
 
-/// A transcript: the run's directory, the text so far, and whether the run has begun in the
-/// directory (before, nothing is written: a refused command leaves no file).
+/// Least wall time between two writes of the transcript by [`flush`]: each write is a whole
+/// atomic file (temporary file, fsync, rename), and a write at every record was a measurable
+/// share of a short run's time (docs/benchmarks.md). A run killed outright loses at most this
+/// much of its last lines; a finished, stopped or failed run and a checkpoint write the
+/// transcript whole at once.
+pub const FLUSH_EVERY: Duration = Duration::from_secs(1);
+
+/// A transcript: the run's directory, the text so far, whether the run has begun in the
+/// directory (before, nothing is written: a refused command leaves no file), and when
+/// [`flush`] last wrote it.
 struct Transcript {
     dir: PathBuf,
     text: String,
     begun: bool,
+    written: Option<Instant>,
 }
 
 /// The transcript of the `freeze` in progress, if any.
@@ -64,6 +74,7 @@ pub fn start(dir: &Path, resumed: bool) {
             dir: dir.to_path_buf(),
             text,
             begun: false,
+            written: None,
         });
     }
 }
@@ -100,11 +111,30 @@ pub fn write_into(dir: &Path) -> std::io::Result<()> {
     }
 }
 
-/// Writes the transcript so far into the run's directory (best effort: a transcript that
-/// cannot be written does not stop the run).
+/// Writes the transcript so far into the run's directory if [`FLUSH_EVERY`] has passed since
+/// the last write (or none was made); best effort: a transcript that cannot be written does not
+/// stop the run.
 pub fn flush() {
+    flush_at(Instant::now(), false);
+}
+
+/// Writes the transcript so far into the run's directory now (a checkpoint's), best effort.
+pub fn flush_now() {
+    flush_at(Instant::now(), true);
+}
+
+/// [`flush`] (`force`: [`flush_now`]) at the wall-clock time `now`.
+fn flush_at(now: Instant, force: bool) {
     let dir = match LOG.lock() {
-        Ok(log) => log.as_ref().filter(|t| t.begun).map(|t| t.dir.clone()),
+        Ok(mut log) => log.as_mut().filter(|t| t.begun).and_then(|t| {
+            let due = force
+                || t.written
+                    .is_none_or(|w| now.saturating_duration_since(w) >= FLUSH_EVERY);
+            due.then(|| {
+                t.written = Some(now);
+                t.dir.clone()
+            })
+        }),
         Err(_) => None,
     };
     if let Some(d) = dir
@@ -127,6 +157,7 @@ pub fn finish(error: Option<&str>) {
             dir,
             mut text,
             begun: true,
+            ..
         }),
         Some(e),
     ) = (taken, error)
@@ -144,4 +175,36 @@ pub fn finish(error: Option<&str>) {
         dir.with_file_name(format!("{name}.{FILE_NAME}"))
     };
     let _ = frostdem_format::write_atomic(&path, text.as_bytes());
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A record's flush writes the transcript at once the first time, then not again until
+    /// [`FLUSH_EVERY`] has passed; a checkpoint's [`flush_now`] writes it regardless.
+    #[test]
+    fn the_transcript_is_written_at_most_once_a_flush_interval() {
+        let tmp = tempfile::tempdir().unwrap();
+        let read = || std::fs::read_to_string(tmp.path().join(FILE_NAME)).unwrap_or_default();
+        start(tmp.path(), false);
+        line("before the run");
+        flush_at(Instant::now(), false);
+        assert_eq!(read(), "", "nothing is written before the run has begun");
+        begun();
+        line("record one");
+        let t0 = Instant::now();
+        flush_at(t0, false);
+        assert!(read().contains("record one"), "{}", read());
+        line("record two");
+        flush_at(t0 + FLUSH_EVERY / 2, false);
+        assert!(!read().contains("record two"), "{}", read());
+        flush_at(t0 + FLUSH_EVERY, false);
+        assert!(read().contains("record two"), "{}", read());
+        line("checkpoint");
+        flush_at(t0 + FLUSH_EVERY + FLUSH_EVERY / 4, true);
+        assert!(read().contains("checkpoint"), "{}", read());
+        assert!(read().starts_with("frostdem "), "{}", read());
+        *LOG.lock().unwrap() = None;
+    }
 }

@@ -290,7 +290,12 @@ impl RunObserver for BarObserver<'_> {
         time_s: f64,
     ) -> Result<(), frostdem_thermohydro::SolverError> {
         match self.inner.as_mut() {
-            Some(o) => o.save_checkpoint(image, time_s),
+            Some(o) => {
+                o.save_checkpoint(image, time_s)?;
+                // the transcript as far as the checkpoint, for a run resumed from it
+                crate::run_log::flush_now();
+                Ok(())
+            }
             None => Ok(()),
         }
     }
