@@ -7,6 +7,16 @@ use crate::water::{
     return_overfill, return_overfill_from,
 };
 
+/// Three per-element values the sub-step's update writes ((e, T, dT/de) or (e, W, θ_l)), as the
+/// zipped iterators hand them over.
+type Written<'a> = ((&'a mut f64, &'a mut f64), &'a mut f64);
+
+/// The per-element inputs of the heat update: (rate [W], volume [m³]).
+type HeatRates<'a> = (&'a f64, &'a f64);
+
+/// The per-element inputs of the water update: ((heat rate [W], water rate [m³/s]), volume [m³]).
+type Rates<'a> = ((&'a f64, &'a f64), &'a f64);
+
 /// Whether `pred` holds for any of the values `x`: with `block` = Some(b) in parallel blocks of
 /// at least b values (rayon's unordered `any`, which stops early), else one scan without a
 /// branch per value. The element itself is then looked for serially, on the rare path.
@@ -159,7 +169,6 @@ impl Stepper {
                 // every rate written, the plates' included
                 plate_w = r.heat_flows(&pv, &s.t, &mut ws.rate_e, block.is_some());
             } else if model.water {
-                ws.rate_e.iter_mut().for_each(|x| *x = 0.0);
                 let (m, net) = (&model.mat, &model.net);
                 let nfull = ws.mig.zones_in_blocks(m, &s.t, &s.w, &s.theta_l, block);
                 self.stats.max_pore_full = self.stats.max_pore_full.max(nfull);
@@ -171,10 +180,14 @@ impl Stepper {
                 let advect = model.heat.then_some(m.c_liq);
                 let (rw, re) = (&mut ws.rate_w, &mut ws.rate_e);
                 match (block, &ws.pair_parts) {
+                    // the parts zero rate_e (their own elements, on their threads)
                     (Some(_), Some(pp)) => ws
                         .mig
                         .pass_parts(net, pp, m.k_sat, &s.t, advect, conduct, rw, re),
-                    _ => ws.mig.pass(net, m.k_sat, &s.t, advect, conduct, rw, re),
+                    _ => {
+                        re.iter_mut().for_each(|x| *x = 0.0);
+                        ws.mig.pass(net, m.k_sat, &s.t, advect, conduct, rw, re)
+                    }
                 }
                 if !model.plates.open.is_empty() {
                     // the open plates after the pairs, into the same rates and conductance sums
@@ -329,28 +342,42 @@ impl Stepper {
             ws.plate_heat.add(s, plate_w.map(|q| h * q));
             if !model.has_water_state() {
                 // heat alone: the update and `close_all`'s T = e/C, dT/de = 1/C in one pass
+                // (in blocks on rayon's threads with `block`: the same bits)
                 let c = model.mat.c_heat_only;
-                let it = s.e.iter_mut().zip(&mut s.t).zip(&mut ws.dtde);
-                for (((e, t), d), (q, v)) in it.zip(ws.rate_e.iter().zip(&net.volume)) {
+                let update = |(((e, t), d), (q, v)): (Written<'_>, HeatRates<'_>)| {
                     *e += h * q / v;
                     *t = *e / c;
                     *d = 1.0 / c;
+                };
+                match block {
+                    Some(b) => {
+                        let it = s.e.par_iter_mut().zip(&mut s.t).zip(&mut ws.dtde);
+                        let rates = ws.rate_e.par_iter().zip(&net.volume);
+                        it.zip(rates).with_min_len(b).for_each(update)
+                    }
+                    None => {
+                        let it = s.e.iter_mut().zip(&mut s.t).zip(&mut ws.dtde);
+                        it.zip(ws.rate_e.iter().zip(&net.volume)).for_each(update)
+                    }
                 }
                 return Ok(());
             }
-            let update = |(e, (q, v)): (&mut f64, (&f64, &f64))| *e += h * q / v;
-            let it = ws.rate_e.iter().zip(&net.volume);
-            match block {
-                Some(b) => {
-                    let it = ws.rate_e.par_iter().zip(&net.volume);
-                    s.e.par_iter_mut().zip(it).with_min_len(b).for_each(update)
+            if !model.water {
+                let update = |(e, (q, v)): (&mut f64, (&f64, &f64))| *e += h * q / v;
+                let it = ws.rate_e.iter().zip(&net.volume);
+                match block {
+                    Some(b) => {
+                        let it = ws.rate_e.par_iter().zip(&net.volume);
+                        s.e.par_iter_mut().zip(it).with_min_len(b).for_each(update)
+                    }
+                    None => s.e.iter_mut().zip(it).for_each(update),
                 }
-                None => s.e.iter_mut().zip(it).for_each(update),
             }
         }
         if model.water {
             // the inflow that would overfill an element goes back upstream
-            // (`water::pore_full`), from the state before the update
+            // (`water::pore_full`), from the state before the update (W and θ_l: the energy
+            // is not read, so its update can share the water's pass below)
             let phi = &ws.mig.phi;
             let inflow = |i: usize, k: usize| {
                 let j = net.col[k] as usize;
@@ -369,30 +396,45 @@ impl Stepper {
                 }
                 None => return_overfill(&net.row_ptr, &net.col, phi, inflow, excess),
             };
-            let update = |((w, th), (q, v)): ((&mut f64, &mut f64), (&f64, &f64))| {
-                let dw = h * q / v;
+            // one pass: e += h q_e/V (with heat), W and θ_l += h Q/V, and whether θ_l ≤ 0
+            let heat = model.heat;
+            let dry = |x: f64| !(x > 0.0);
+            let update = |(((e, w), th), ((qe, qw), v)): (Written<'_>, Rates<'_>)| {
+                if heat {
+                    *e += h * qe / v;
+                }
+                let dw = h * qw / v;
                 *w += dw;
                 *th += dw;
+                dry(*th)
             };
-            match block {
+            let any_dry_updated = match block {
                 Some(b) => {
-                    let it = ws.rate_w.par_iter().zip(&net.volume);
-                    let wt = s.w.par_iter_mut().zip(&mut s.theta_l);
-                    wt.zip(it).with_min_len(b).for_each(update)
+                    let rates = ws.rate_e.par_iter().zip(&ws.rate_w).zip(&net.volume);
+                    let state = s.e.par_iter_mut().zip(&mut s.w).zip(&mut s.theta_l);
+                    state
+                        .zip(rates)
+                        .with_min_len(b)
+                        .map(update)
+                        .reduce(|| false, |a, b| a | b)
                 }
                 None => {
-                    let it = ws.rate_w.iter().zip(&net.volume);
-                    s.w.iter_mut().zip(&mut s.theta_l).zip(it).for_each(update)
+                    let rates = ws.rate_e.iter().zip(&ws.rate_w).zip(&net.volume);
+                    let state = s.e.iter_mut().zip(&mut s.w).zip(&mut s.theta_l);
+                    state.zip(rates).map(update).fold(false, |a, b| a | b)
                 }
-            }
+            };
             // the cut water with the heat it carried (upwind: the sender's temperature)
             let heat = model.heat.then_some((model.mat.c_liq, &s.t[..]));
             let th = Some(&mut s.theta_l[..]);
             apply_cuts(&cuts, &net.volume, &mut s.w, th, heat, &mut s.e);
             // as for the non-finite rates: the first dry element is looked for only when there
-            // is one
-            let dry = |x: f64| !(x > 0.0);
-            let any_dry = any_element(&s.theta_l, block, dry);
+            // is one (after cuts, which move water, scanned again)
+            let any_dry = if cuts.is_empty() {
+                any_dry_updated
+            } else {
+                any_element(&s.theta_l, block, dry)
+            };
             if let Some(i) = any_dry
                 .then(|| s.theta_l.iter().position(|&x| dry(x)))
                 .flatten()
@@ -404,12 +446,10 @@ impl Stepper {
                 });
             }
         }
-        // the phase change relaxes from the liquid content after migration
-        if model.has_water_state() {
-            ws.theta_old.copy_from_slice(&s.theta_l);
-        }
+        // the phase change relaxes from the liquid content after migration (the state's own
+        // θ_l, read by the closure before it is replaced)
         let f = relaxation_factor(model.mat.k_ph, h);
-        self.stats.closure_iterations += close_all(model, s, ws, f);
+        self.stats.closure_iterations += close_all_from(model, s, ws, f, true);
         Ok(())
     }
 }

@@ -286,8 +286,21 @@ fn plate_fk<'a>(model: &Model, ws: &'a Workspace) -> Option<&'a [f64]> {
 }
 
 /// Closure of all elements after the primary variables (e, W) have been updated: θ_l and T
-/// from e through the phase-change relation; fills `ws.dtde`. Returns closure iterations.
+/// from e through the phase-change relation, relaxing from θ_old = `ws.theta_old`; fills
+/// `ws.dtde`. Returns closure iterations.
 fn close_all(model: &Model, s: &mut State, ws: &mut Workspace, f: f64) -> u64 {
+    close_all_from(model, s, ws, f, false)
+}
+
+/// [`close_all`], relaxing from θ_old = `ws.theta_old` or, with `from_current`, from the
+/// state's own θ_l (what a copy of it into `ws.theta_old` would give, without the copy).
+fn close_all_from(
+    model: &Model,
+    s: &mut State,
+    ws: &mut Workspace,
+    f: f64,
+    from_current: bool,
+) -> u64 {
     let m = &model.mat;
     let n = model.net.n;
     if !model.has_water_state() {
@@ -304,7 +317,12 @@ fn close_all(model: &Model, s: &mut State, ws: &mut Workspace, f: f64) -> u64 {
             let w = s.w[i];
             if model.phase {
                 let (u, _) = m.curve.unfrozen(s.t[i], w);
-                s.theta_l[i] = (u + (ws.theta_old[i].min(w) - u) * f).clamp(0.0, w);
+                let old = if from_current {
+                    s.theta_l[i]
+                } else {
+                    ws.theta_old[i]
+                };
+                s.theta_l[i] = (u + (old.min(w) - u) * f).clamp(0.0, w);
             } else {
                 s.theta_l[i] = w;
             }
@@ -321,12 +339,14 @@ fn close_all(model: &Model, s: &mut State, ws: &mut Workspace, f: f64) -> u64 {
         }
         return 0;
     }
-    let (e, w, old) = (&s.e, &s.w, &ws.theta_old);
+    let (e, w) = (&s.e, &s.w);
+    let old = (!from_current).then_some(&ws.theta_old[..]);
     let body = |start: usize, th: &mut [f64], t: &mut [f64], dd: &mut [f64]| -> u64 {
         let mut its = 0u64;
         for k in 0..th.len() {
             let i = start + k;
-            let c = equilibrate(m, e[i], w[i], old[i], f, th[k]);
+            let o = old.map_or(th[k], |o| o[i]);
+            let c = equilibrate(m, e[i], w[i], o, f, th[k]);
             th[k] = c.theta_l;
             t[k] = c.t;
             dd[k] = c.dt_de;

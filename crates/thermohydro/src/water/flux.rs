@@ -238,7 +238,8 @@ impl Migration {
         }
     }
 
-    /// [`Migration::pass`] on rayon's threads, one part of the elements each ([`PairParts`]):
+    /// [`Migration::pass`] on rayon's threads, one part of the elements each ([`PairParts`]),
+    /// zeroing `rate_e` as well as `rate_w` first (each part its own elements):
     /// each part runs the pair loop over the pairs with an end in it, in increasing pair index,
     /// and adds a pair's terms (C_p, +Q_p and +a_p into i, −Q_p and −a_p out of j, formed as the
     /// pair loop forms them) only into its own ends; a pair that joins two parts is computed by
@@ -290,6 +291,7 @@ impl Migration {
             let (lo, hi) = (parts.bounds[k], parts.bounds[k + 1]);
             cs.iter_mut().for_each(|x| *x = 0.0);
             rw.iter_mut().for_each(|x| *x = 0.0);
+            re.iter_mut().for_each(|x| *x = 0.0);
             for &p in &parts.pairs[k] {
                 let p = p as usize;
                 let (i, j) = (net.pair_i[p] as usize, net.pair_j[p] as usize);
