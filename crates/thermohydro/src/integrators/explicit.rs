@@ -526,6 +526,58 @@ mod tests {
         })
     }
 
+    /// A sub-step whose water rates take more than an element holds is refused with the element
+    /// named and its θ_l ≤ 0, by the one pass over the elements that updates them, serially and
+    /// in blocks on two threads alike; rates that leave every element some water pass.
+    #[test]
+    fn a_sub_step_that_dries_an_element_is_refused_naming_it() {
+        let packing = lattice(6, 8);
+        let top = 7.0 * 1.98 * 1.5e-3 + 1.5e-3;
+        let mut sc = Scene::paper(-7.0);
+        sc.packing = PackingSource::Path("lattice.json".into());
+        sc.plates.bottom = Some(Plate::fixed(0.002, 1.0));
+        sc.plates.top = Some(Plate::fixed(top - 0.002, -7.0));
+        sc.time.scheme = Scheme::Explicit;
+        sc.output.snapshot_min = vec![];
+        sc.output.sensor_heights_m = vec![0.01];
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut sim = Simulation::new(&sc, &packing).expect("scene");
+            let n = sim.model.net.n;
+            let k = n / 2;
+            let h = 10.0;
+            let pv = sim.model.plate_values(0.0);
+            for (block, drains) in [(None, 2.0), (Some(8), 2.0), (None, 0.5), (Some(8), 0.5)] {
+                let mut state = sim.state.clone();
+                let ws = &mut sim.stepper.ws;
+                ws.rate_e.iter_mut().for_each(|x| *x = 0.0);
+                ws.rate_w.iter_mut().for_each(|x| *x = 0.0);
+                // element k loses `drains` times its liquid water over the sub-step
+                ws.rate_w[k] = -drains * state.theta_l[k] * sim.model.net.volume[k] / h;
+                let r = sim
+                    .stepper
+                    .explicit_substep(&sim.model, &mut state, h, [0.0; 3], [0.0; 2], &pv, block);
+                if drains > 1.0 {
+                    match r {
+                        Err(crate::SolverError::OutOfRange {
+                            particle, message, ..
+                        }) => {
+                            assert_eq!(particle, sim.model.net.particle[k] as usize, "{block:?}");
+                            assert!(message.contains("≤ 0"), "{message}");
+                        }
+                        other => panic!("{block:?}: {other:?}"),
+                    }
+                } else {
+                    assert!(r.is_ok(), "{block:?}: {r:?}");
+                    assert!(state.theta_l[k] > 0.0 && state.w[k] < sim.state.w[k]);
+                }
+            }
+        });
+    }
+
     /// The explicit sub-step with water migration run on two and three threads (the water pass
     /// in two and three parts of the elements, whose boundary pairs each part computes, and the
     /// element loops in blocks; the size from which it does so lowered to this 5,400-element
