@@ -308,37 +308,82 @@ pub fn add_plate_flows(
     t: &[f64],
     rate: &mut [f64],
 ) -> [f64; 3] {
-    let (mut qb, mut qt, mut qs) = (0.0, 0.0, 0.0);
-    if let Some(tb) = pv.bottom_c {
-        let hb = pc.bottom;
-        for i in 0..t.len() {
-            if hb[i] != 0.0 {
-                let q = scaled_plate_conductance(hb, pc.robin_bottom, fk, i) * (tb - t[i]);
-                rate[i] += q;
-                qb += q;
+    add_plate_flows_on(pv, pc, fk, t, rate, None)
+}
+
+/// The elements with a nonzero conductance to each face (bottom plate, top plate, side), in
+/// increasing order: the only ones [`add_plate_flows`] adds to. Built once per network
+/// ([`BoundaryElements::of`]), they let [`add_plate_flows_on`] skip the scan of every element
+/// (two per call at 10⁶ elements, on one thread).
+#[derive(Clone, Debug, Default)]
+pub struct BoundaryElements {
+    faces: [Vec<u32>; 3],
+}
+
+impl BoundaryElements {
+    /// The elements of `pc` with a nonzero bottom, top and side conductance.
+    pub fn of(pc: &PlateConductances<'_>) -> Self {
+        let nonzero = |c: &[f64]| {
+            (0..c.len())
+                .filter(|&i| c[i] != 0.0)
+                .map(|i| i as u32)
+                .collect()
+        };
+        BoundaryElements {
+            faces: [nonzero(pc.bottom), nonzero(pc.top), nonzero(pc.side)],
+        }
+    }
+}
+
+/// [`add_plate_flows`], visiting only the elements of `at` (the same flows and totals, bit for
+/// bit: the same terms added in the same order) or, with `None`, scanning every element.
+#[inline]
+pub fn add_plate_flows_on(
+    pv: &PlateValues,
+    pc: &PlateConductances<'_>,
+    fk: Option<&[f64]>,
+    t: &[f64],
+    rate: &mut [f64],
+    at: Option<&BoundaryElements>,
+) -> [f64; 3] {
+    let mut total = [0.0; 3];
+    let faces = [
+        (pv.bottom_c, pc.bottom, pc.robin_bottom),
+        (pv.top_c, pc.top, pc.robin_top),
+        (pv.side_c, pc.side, &[][..]),
+    ];
+    for (face, (tp, c, robin)) in faces.into_iter().enumerate() {
+        let Some(tp) = tp else { continue };
+        // the side's g_i is used as it is; a plate's through its frozen factor and series
+        // conductance
+        let term = |i: usize| {
+            let h = if face == 2 {
+                c[i]
+            } else {
+                scaled_plate_conductance(c, robin, fk, i)
+            };
+            h * (tp - t[i])
+        };
+        match at {
+            Some(e) => {
+                for &i in &e.faces[face] {
+                    let q = term(i as usize);
+                    rate[i as usize] += q;
+                    total[face] += q;
+                }
+            }
+            None => {
+                for i in 0..c.len().min(t.len()) {
+                    if c[i] != 0.0 {
+                        let q = term(i);
+                        rate[i] += q;
+                        total[face] += q;
+                    }
+                }
             }
         }
     }
-    if let Some(tt) = pv.top_c {
-        let ht = pc.top;
-        for i in 0..t.len() {
-            if ht[i] != 0.0 {
-                let q = scaled_plate_conductance(ht, pc.robin_top, fk, i) * (tt - t[i]);
-                rate[i] += q;
-                qt += q;
-            }
-        }
-    }
-    if let Some(ta) = pv.side_c {
-        for (i, &g) in pc.side.iter().enumerate() {
-            if g != 0.0 {
-                let q = g * (ta - t[i]);
-                rate[i] += q;
-                qs += q;
-            }
-        }
-    }
-    [qb, qt, qs]
+    total
 }
 
 /// Total boundary heat flows (bottom, top, side) [W] into the sample at temperatures `t`, with
@@ -406,6 +451,50 @@ mod tests {
         assert_eq!(plates.next_breakpoint_s(0.0), Some(3600.0));
         assert_eq!(plates.values_at(1800.0).side_c, Some(-3.0));
         assert!(!plates.vary(), "the plates' columns stay off");
+    }
+
+    /// Visiting only the boundary elements gives the flows and totals of the scan of every
+    /// element bit for bit (plates with series conductances and frozen factors, a side), and
+    /// they balance: Σ rate = Σ totals; an element off every face is left alone.
+    #[test]
+    fn the_boundary_elements_give_the_scans_flows_bit_for_bit() {
+        let hb = [0.3, 0.0, 1.7e-3, 0.0, 0.0, 2.2];
+        let ht = [0.0, 0.0, 0.0, 4.4, 0.9, 0.0];
+        let side = [0.0, 0.05, 0.0, 0.0, 0.7, 1e-4];
+        let (rb, rt): ([f64; 6], [f64; 0]) = ([0.5; 6], []);
+        let t = [10.0, -3.5, 0.25, 7.125, -0.6, 1.0];
+        let fk = [1.0, 2.0, 0.5, 1.25, 3.0, 1.5];
+        let pv = PlateValues {
+            bottom_c: Some(1.0),
+            top_c: Some(-7.0),
+            side_c: Some(4.0),
+        };
+        for (robin_bottom, fk) in [
+            (&rb[..], None),
+            (&rb[..], Some(&fk[..])),
+            (&[][..], Some(&fk[..])),
+        ] {
+            let pc = PlateConductances {
+                bottom: &hb,
+                top: &ht,
+                robin_bottom,
+                robin_top: &rt,
+                side: &side,
+            };
+            let at = BoundaryElements::of(&pc);
+            assert_eq!(at.faces, [vec![0, 2, 5], vec![3, 4], vec![1, 4, 5]]);
+            let (mut a, mut b) = ([0.125; 6], [0.125; 6]);
+            let qa = add_plate_flows(&pv, &pc, fk, &t, &mut a);
+            let qb = add_plate_flows_on(&pv, &pc, fk, &t, &mut b, Some(&at));
+            assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits));
+            assert_eq!(qa.map(f64::to_bits), qb.map(f64::to_bits));
+            let added: f64 = a.iter().map(|x| x - 0.125).sum();
+            assert!(
+                (added - qa.iter().sum::<f64>()).abs() < 1e-12,
+                "{added} {qa:?}"
+            );
+            assert!(qa[0] != 0.0 && qa[1] != 0.0 && qa[2] != 0.0, "{qa:?}");
+        }
     }
 
     /// The wall share: the area P H among the elements within two radii of the wall, in

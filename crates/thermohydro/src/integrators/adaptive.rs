@@ -143,6 +143,8 @@ struct Work {
     f0_e: Vec<f64>,
     f0_w: Vec<f64>,
     f0_i: Vec<f64>,
+    /// The elements touching each face (for the plate flows).
+    boundary: crate::boundary::BoundaryElements,
 }
 
 /// Why an attempted step produced no result.
@@ -255,6 +257,7 @@ impl Adaptive {
             f0_e: z(),
             f0_w: z(),
             f0_i: z(),
+            boundary: crate::boundary::BoundaryElements::of(&model.plate_conductances()),
         };
         let mut ws = ws;
         if !model.plates.open.is_empty() {

@@ -177,6 +177,8 @@ pub struct Workspace {
     /// Fewest elements for which the explicit sub-step's rows and element loops run on rayon's
     /// threads [-] (`heat_rows::PARALLEL_MIN_ELEMENTS`; the crate's tests lower it).
     rows_min_elements: usize,
+    /// The elements touching each face, for the plate flows without a scan of every element.
+    boundary: crate::boundary::BoundaryElements,
 }
 
 impl Workspace {
@@ -236,6 +238,7 @@ impl Workspace {
             heat_rows: None,
             pair_parts: None,
             rows_min_elements: heat_rows::PARALLEL_MIN_ELEMENTS,
+            boundary: crate::boundary::BoundaryElements::of(&model.plate_conductances()),
         }
     }
 }

@@ -71,7 +71,13 @@ pub(super) fn project_balances(model: &Model, ws: &mut Work, gamma: f64) {
     let net = &model.net;
     // the plate flows per element into rate_e (scratch after Newton)
     ws.rate_e.fill(0.0);
-    ws.plate_q = model.add_plate_heat(&ws.plate_now, &ws.fk, &ws.t, &mut ws.rate_e);
+    ws.plate_q = model.add_plate_heat(
+        &ws.plate_now,
+        &ws.fk,
+        &ws.t,
+        &mut ws.rate_e,
+        Some(&ws.boundary),
+    );
     let open = model.water && !model.plates.open.is_empty();
     if open {
         // the open plates' flows at the last evaluated heads (rate_w is scratch here), the heat
@@ -647,7 +653,13 @@ pub(super) fn fluxes(model: &Model, ws: &mut Work) {
         rows(r.start, re, rw, coef);
         0
     });
-    ws.plate_q = model.add_plate_heat(&ws.plate_now, &ws.fk, &ws.t, &mut ws.rate_e);
+    ws.plate_q = model.add_plate_heat(
+        &ws.plate_now,
+        &ws.fk,
+        &ws.t,
+        &mut ws.rate_e,
+        Some(&ws.boundary),
+    );
     if model.water && !model.plates.open.is_empty() {
         // the open plates after the pairs, and their (C_ib, Q_ib) for the Newton matrix
         open_plate_flows(model, ws);
