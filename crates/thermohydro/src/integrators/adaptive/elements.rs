@@ -47,6 +47,19 @@ fn projection_shares(model: &Model, ws: &Work, i: usize) -> (f64, f64) {
     (de, s[1] * ws.ww[i] / s[3])
 }
 
+/// Adds the plate heat flows at the work arrays' temperatures `ws.t` and plate values to
+/// `ws.rate_e` (over the boundary elements) and puts their (bottom, top, side) totals [W] into
+/// `ws.plate_q`.
+fn add_plate_heat(model: &Model, ws: &mut Work) {
+    ws.plate_q = model.add_plate_heat(
+        &ws.plate_now,
+        &ws.fk,
+        &ws.t,
+        &mut ws.rate_e,
+        Some(&ws.boundary),
+    );
+}
+
 /// Projects the iterate (e_it, W_it) onto the step's energy and water balances, one connected
 /// component c of the contact network at a time. With the residual sums
 /// R_e,c = Σ_{i∈c} [V_i (e_i − ê_i) − γ q_i] [J] and R_W,c = Σ_{i∈c} V_i (W_i − Ŵ_i) [m³], where
@@ -71,13 +84,7 @@ pub(super) fn project_balances(model: &Model, ws: &mut Work, gamma: f64) {
     let net = &model.net;
     // the plate flows per element into rate_e (scratch after Newton)
     ws.rate_e.fill(0.0);
-    ws.plate_q = model.add_plate_heat(
-        &ws.plate_now,
-        &ws.fk,
-        &ws.t,
-        &mut ws.rate_e,
-        Some(&ws.boundary),
-    );
+    add_plate_heat(model, ws);
     let open = model.water && !model.plates.open.is_empty();
     if open {
         // the open plates' flows at the last evaluated heads (rate_w is scratch here), the heat
@@ -653,13 +660,7 @@ pub(super) fn fluxes(model: &Model, ws: &mut Work) {
         rows(r.start, re, rw, coef);
         0
     });
-    ws.plate_q = model.add_plate_heat(
-        &ws.plate_now,
-        &ws.fk,
-        &ws.t,
-        &mut ws.rate_e,
-        Some(&ws.boundary),
-    );
+    add_plate_heat(model, ws);
     if model.water && !model.plates.open.is_empty() {
         // the open plates after the pairs, and their (C_ib, Q_ib) for the Newton matrix
         open_plate_flows(model, ws);
