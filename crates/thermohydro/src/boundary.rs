@@ -296,25 +296,9 @@ pub fn scaled_plate_conductance(h_ib: &[f64], robin: &[f64], fk: Option<&[f64]>,
     }
 }
 
-/// Adds the boundary heat flows to `rate` [W] and returns the (bottom, top, side) totals [W].
-/// rate_i += h̃_ib (T_b − T_i) + h̃_it (T_t − T_i) + g_i (T_a − T_i), h̃ from
-/// [`scaled_plate_conductance`] with the element factors `fk`, g_i the side conductances (the
-/// side total is 0 without a side exchange).
-#[inline]
-pub fn add_plate_flows(
-    pv: &PlateValues,
-    pc: &PlateConductances<'_>,
-    fk: Option<&[f64]>,
-    t: &[f64],
-    rate: &mut [f64],
-) -> [f64; 3] {
-    add_plate_flows_on(pv, pc, fk, t, rate, None)
-}
-
 /// The elements with a nonzero conductance to each face (bottom plate, top plate, side), in
-/// increasing order: the only ones [`add_plate_flows`] adds to. Built once per network
-/// ([`BoundaryElements::of`]), they let [`add_plate_flows_on`] skip the scan of every element
-/// (two per call at 10⁶ elements, on one thread).
+/// increasing order: the only ones [`add_plate_flows`] adds to. Built once per network (the
+/// integrators' work arrays hold them), so the flows of a step need no scan of every element.
 #[derive(Clone, Debug, Default)]
 pub struct BoundaryElements {
     faces: [Vec<u32>; 3],
@@ -335,16 +319,19 @@ impl BoundaryElements {
     }
 }
 
-/// [`add_plate_flows`], visiting only the elements of `at` (the same flows and totals, bit for
-/// bit: the same terms added in the same order) or, with `None`, scanning every element.
+/// Adds the boundary heat flows to `rate` [W] and returns the (bottom, top, side) totals [W].
+/// rate_i += h̃_ib (T_b − T_i) + h̃_it (T_t − T_i) + g_i (T_a − T_i), h̃ from
+/// [`scaled_plate_conductance`] with the element factors `fk`, g_i the side conductances (the
+/// side total is 0 without a side exchange); each face's terms over its elements of `at`
+/// ([`BoundaryElements::of`] `pc`), in increasing element index.
 #[inline]
-pub fn add_plate_flows_on(
+pub fn add_plate_flows(
     pv: &PlateValues,
     pc: &PlateConductances<'_>,
     fk: Option<&[f64]>,
     t: &[f64],
     rate: &mut [f64],
-    at: Option<&BoundaryElements>,
+    at: &BoundaryElements,
 ) -> [f64; 3] {
     let mut total = [0.0; 3];
     let faces = [
@@ -354,33 +341,18 @@ pub fn add_plate_flows_on(
     ];
     for (face, (tp, c, robin)) in faces.into_iter().enumerate() {
         let Some(tp) = tp else { continue };
-        // the side's g_i is used as it is; a plate's through its frozen factor and series
-        // conductance
-        let term = |i: usize| {
+        for &i in &at.faces[face] {
+            let i = i as usize;
+            // the side's g_i as it is; a plate's through its frozen factor and series
+            // conductance
             let h = if face == 2 {
                 c[i]
             } else {
                 scaled_plate_conductance(c, robin, fk, i)
             };
-            h * (tp - t[i])
-        };
-        match at {
-            Some(e) => {
-                for &i in &e.faces[face] {
-                    let q = term(i as usize);
-                    rate[i as usize] += q;
-                    total[face] += q;
-                }
-            }
-            None => {
-                for i in 0..c.len().min(t.len()) {
-                    if c[i] != 0.0 {
-                        let q = term(i);
-                        rate[i] += q;
-                        total[face] += q;
-                    }
-                }
-            }
+            let q = h * (tp - t[i]);
+            rate[i] += q;
+            total[face] += q;
         }
     }
     total
@@ -453,17 +425,18 @@ mod tests {
         assert!(!plates.vary(), "the plates' columns stay off");
     }
 
-    /// Visiting only the boundary elements gives the flows and totals of the scan of every
-    /// element bit for bit (plates with series conductances and frozen factors, a side), and
-    /// they balance: Σ rate = Σ totals; an element off every face is left alone.
+    /// The flows over the boundary elements: each element takes its faces' terms h̃ (T_face − T_i)
+    /// (plates with series conductances and frozen factors, a side), an element off every face
+    /// nothing, and the totals are [`plate_flows`]' sums over every element bit for bit.
     #[test]
-    fn the_boundary_elements_give_the_scans_flows_bit_for_bit() {
-        let hb = [0.3, 0.0, 1.7e-3, 0.0, 0.0, 2.2];
-        let ht = [0.0, 0.0, 0.0, 4.4, 0.9, 0.0];
-        let side = [0.0, 0.05, 0.0, 0.0, 0.7, 1e-4];
-        let (rb, rt): ([f64; 6], [f64; 0]) = ([0.5; 6], []);
-        let t = [10.0, -3.5, 0.25, 7.125, -0.6, 1.0];
-        let fk = [1.0, 2.0, 0.5, 1.25, 3.0, 1.5];
+    fn the_plate_flows_over_the_boundary_elements_are_every_elements_terms() {
+        // element 6 touches no face
+        let hb = [0.3, 0.0, 1.7e-3, 0.0, 0.0, 2.2, 0.0];
+        let ht = [0.0, 0.0, 0.0, 4.4, 0.9, 0.0, 0.0];
+        let side = [0.0, 0.05, 0.0, 0.0, 0.7, 1e-4, 0.0];
+        let (rb, rt): ([f64; 7], [f64; 0]) = ([0.5; 7], []);
+        let t = [10.0, -3.5, 0.25, 7.125, -0.6, 1.0, 3.0];
+        let fk = [1.0, 2.0, 0.5, 1.25, 3.0, 1.5, 1.0];
         let pv = PlateValues {
             bottom_c: Some(1.0),
             top_c: Some(-7.0),
@@ -483,17 +456,21 @@ mod tests {
             };
             let at = BoundaryElements::of(&pc);
             assert_eq!(at.faces, [vec![0, 2, 5], vec![3, 4], vec![1, 4, 5]]);
-            let (mut a, mut b) = ([0.125; 6], [0.125; 6]);
-            let qa = add_plate_flows(&pv, &pc, fk, &t, &mut a);
-            let qb = add_plate_flows_on(&pv, &pc, fk, &t, &mut b, Some(&at));
-            assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits));
-            assert_eq!(qa.map(f64::to_bits), qb.map(f64::to_bits));
-            let added: f64 = a.iter().map(|x| x - 0.125).sum();
-            assert!(
-                (added - qa.iter().sum::<f64>()).abs() < 1e-12,
-                "{added} {qa:?}"
-            );
-            assert!(qa[0] != 0.0 && qa[1] != 0.0 && qa[2] != 0.0, "{qa:?}");
+            let mut rate = [0.125; 7];
+            let q = add_plate_flows(&pv, &pc, fk, &t, &mut rate, &at);
+            for i in 0..7 {
+                // the three faces' terms in order (a face the element does not touch adds 0)
+                let want = 0.125
+                    + scaled_plate_conductance(&hb, robin_bottom, fk, i) * (1.0 - t[i])
+                    + scaled_plate_conductance(&ht, &rt, fk, i) * (-7.0 - t[i])
+                    + side[i] * (4.0 - t[i]);
+                assert_eq!(rate[i].to_bits(), want.to_bits(), "element {i}");
+            }
+            assert_eq!(rate[6], 0.125);
+            assert!(rate[..6].iter().all(|&r| r != 0.125), "{rate:?}");
+            let sums = plate_flows(&pv, &pc, fk, &t);
+            assert_eq!(q.map(f64::to_bits), sums.map(f64::to_bits));
+            assert!(q.iter().all(|&x| x != 0.0), "{q:?}");
         }
     }
 

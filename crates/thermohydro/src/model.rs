@@ -33,21 +33,20 @@ impl Model {
     /// Adds each element's boundary heat flow [W] (positive into the element) at the plate and
     /// ambient temperatures `pv` and the element temperatures `t` [°C], with the frozen factors
     /// `fk` where the conductivity depends on ice, into `rate`; returns the (bottom, top, side)
-    /// totals [W], all 0 without heat ([`crate::boundary::add_plate_flows_on`] on this model's
-    /// plate conductances, visiting the boundary elements `at` of this network, or every
-    /// element with `None`).
+    /// totals [W], all 0 without heat ([`crate::boundary::add_plate_flows`] on this model's
+    /// plate conductances, over this network's boundary elements `at`).
     pub(crate) fn add_plate_heat(
         &self,
         pv: &crate::boundary::PlateValues,
         fk: &[f64],
         t: &[f64],
         rate: &mut [f64],
-        at: Option<&crate::boundary::BoundaryElements>,
+        at: &crate::boundary::BoundaryElements,
     ) -> [f64; 3] {
         if !self.heat {
             return [0.0; 3];
         }
-        crate::boundary::add_plate_flows_on(
+        crate::boundary::add_plate_flows(
             pv,
             &self.plate_conductances(),
             self.kfr_ratio.map(|_| fk),

@@ -214,8 +214,7 @@ impl Stepper {
                 }
             }
             if !rows {
-                plate_w =
-                    model.add_plate_heat(&pv, &ws.fk, &s.t, &mut ws.rate_e, Some(&ws.boundary));
+                plate_w = model.add_plate_heat(&pv, &ws.fk, &s.t, &mut ws.rate_e, &ws.boundary);
             }
             plate_w[0] += plate_adv[0];
             plate_w[1] += plate_adv[1];

@@ -396,6 +396,7 @@ impl Stepper {
                 model.kfr_ratio.map(|_| &ws.fk[..]),
                 &s.t,
                 &mut ws.rate_heat,
+                &ws.boundary,
             );
             let mut rmax = 0.0f64;
             for i in 0..n {

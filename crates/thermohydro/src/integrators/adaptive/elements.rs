@@ -51,13 +51,7 @@ fn projection_shares(model: &Model, ws: &Work, i: usize) -> (f64, f64) {
 /// `ws.rate_e` (over the boundary elements) and puts their (bottom, top, side) totals [W] into
 /// `ws.plate_q`.
 fn add_plate_heat(model: &Model, ws: &mut Work) {
-    ws.plate_q = model.add_plate_heat(
-        &ws.plate_now,
-        &ws.fk,
-        &ws.t,
-        &mut ws.rate_e,
-        Some(&ws.boundary),
-    );
+    ws.plate_q = model.add_plate_heat(&ws.plate_now, &ws.fk, &ws.t, &mut ws.rate_e, &ws.boundary);
 }
 
 /// Projects the iterate (e_it, W_it) onto the step's energy and water balances, one connected
