@@ -179,15 +179,13 @@ impl Stepper {
                 });
                 let advect = model.heat.then_some(m.c_liq);
                 let (rw, re) = (&mut ws.rate_w, &mut ws.rate_e);
+                // both passes write rate_e with heat (the parts each their own elements, on
+                // their threads); without heat nothing reads it
                 match (block, &ws.pair_parts) {
-                    // the parts zero rate_e (their own elements, on their threads)
                     (Some(_), Some(pp)) => ws
                         .mig
                         .pass_parts(net, pp, m.k_sat, &s.t, advect, conduct, rw, re),
-                    _ => {
-                        re.iter_mut().for_each(|x| *x = 0.0);
-                        ws.mig.pass(net, m.k_sat, &s.t, advect, conduct, rw, re)
-                    }
+                    _ => ws.mig.pass(net, m.k_sat, &s.t, advect, conduct, rw, re),
                 }
                 if !model.plates.open.is_empty() {
                     // the open plates after the pairs, into the same rates and conductance sums

@@ -205,8 +205,8 @@ impl Migration {
     /// fluxes Q_p = C_p (φ_j − φ_i) [m³/s] (positive into i) into `rate_w` (which this zeroes
     /// first). With `advect` = Some(ρ_w c_w) the advected sensible heat
     /// ρ_w c_w T_up Q ([`advected_heat`], T_up [`upwind`]) and with `conduct` the conduction
-    /// h_p f_p (T_j − T_i) are added to `rate_e` [W] in the same pass (the caller zeroes
-    /// `rate_e`), ± into the pair's two ends. Needs [`Migration::zones`] and
+    /// h_p f_p (T_j − T_i) go into `rate_e` [W] in the same pass (zeroed first; untouched
+    /// with neither), ± into the pair's two ends. Needs [`Migration::zones`] and
     /// [`Migration::heads`] for this state.
     #[allow(clippy::too_many_arguments)]
     pub fn pass(
@@ -219,8 +219,12 @@ impl Migration {
         rate_w: &mut [f64],
         rate_e: &mut [f64],
     ) {
+        let heat = advect.is_some() || conduct.is_some();
         self.c_sum.iter_mut().for_each(|x| *x = 0.0);
         rate_w.iter_mut().for_each(|x| *x = 0.0);
+        if heat {
+            rate_e.iter_mut().for_each(|x| *x = 0.0);
+        }
         for p in 0..net.g.len() {
             let (i, j) = (net.pair_i[p] as usize, net.pair_j[p] as usize);
             // i < j for every pair of the network: a tie flows into j
@@ -230,7 +234,7 @@ impl Migration {
             self.c_sum[j] += c;
             rate_w[i] += q;
             rate_w[j] -= q;
-            if advect.is_some() || conduct.is_some() {
+            if heat {
                 let a = pair_heat(advect, conduct, t, p, i, j, into_i, q);
                 rate_e[i] += a;
                 rate_e[j] -= a;
@@ -238,8 +242,8 @@ impl Migration {
         }
     }
 
-    /// [`Migration::pass`] on rayon's threads, one part of the elements each ([`PairParts`]),
-    /// zeroing `rate_e` as well as `rate_w` first (each part its own elements):
+    /// [`Migration::pass`] on rayon's threads, one part of the elements each ([`PairParts`],
+    /// each zeroing its own elements of the outputs):
     /// each part runs the pair loop over the pairs with an end in it, in increasing pair index,
     /// and adds a pair's terms (C_p, +Q_p and +a_p into i, −Q_p and −a_p out of j, formed as the
     /// pair loop forms them) only into its own ends; a pair that joins two parts is computed by
@@ -291,7 +295,9 @@ impl Migration {
             let (lo, hi) = (parts.bounds[k], parts.bounds[k + 1]);
             cs.iter_mut().for_each(|x| *x = 0.0);
             rw.iter_mut().for_each(|x| *x = 0.0);
-            re.iter_mut().for_each(|x| *x = 0.0);
+            if heat {
+                re.iter_mut().for_each(|x| *x = 0.0);
+            }
             for &p in &parts.pairs[k] {
                 let p = p as usize;
                 let (i, j) = (net.pair_i[p] as usize, net.pair_j[p] as usize);
