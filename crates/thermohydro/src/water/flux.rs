@@ -249,7 +249,10 @@ impl Migration {
     /// pair loop forms them) only into its own ends; a pair that joins two parts is computed by
     /// both, and C_p is written by the part of its first end i. Every element thus takes its
     /// pairs' terms in the pair loop's order, so `c`, `c_sum`, `rate_w` and `rate_e` get the
-    /// pair loop's bits on any number of threads. `parts` must be [`PairParts::new`] of `net`.
+    /// pair loop's bits on any number of threads. When the pairs' first ends do not decrease
+    /// ([`PairParts::in_ranges`]) a part visits the pairs entering it from earlier parts, then
+    /// its own range of pairs straight from the network's arrays (the same order). `parts`
+    /// must be [`PairParts::new`] of `net`.
     #[allow(clippy::too_many_arguments)]
     pub fn pass_parts(
         &mut self,
@@ -277,13 +280,11 @@ impl Migration {
             c_sum,
             ..
         } = self;
-        let c_out = PairOut(c.as_mut_ptr(), c.len());
-        let c_out = &c_out;
         let heat = advect.is_some() || conduct.is_some();
         // each part's slices of the per-element outputs
-        let mut work = Vec::with_capacity(parts.pairs.len());
+        let mut work = Vec::with_capacity(parts.len());
         let (mut cs, mut rw, mut re) = (&mut c_sum[..], rate_w, rate_e);
-        for k in 0..parts.pairs.len() {
+        for k in 0..parts.len() {
             let len = parts.bounds[k + 1] - parts.bounds[k];
             let (a, cs_rest) = std::mem::take(&mut cs).split_at_mut(len);
             let (b, rw_rest) = std::mem::take(&mut rw).split_at_mut(len);
@@ -291,38 +292,97 @@ impl Migration {
             (cs, rw, re) = (cs_rest, rw_rest, re_rest);
             work.push((k, a, b, d));
         }
-        work.into_par_iter().for_each(|(k, cs, rw, re)| {
-            let (lo, hi) = (parts.bounds[k], parts.bounds[k + 1]);
+        let zero = |cs: &mut [f64], rw: &mut [f64], re: &mut [f64]| {
             cs.iter_mut().for_each(|x| *x = 0.0);
             rw.iter_mut().for_each(|x| *x = 0.0);
             if heat {
                 re.iter_mut().for_each(|x| *x = 0.0);
             }
-            for &p in &parts.pairs[k] {
-                let p = p as usize;
-                let (i, j) = (net.pair_i[p] as usize, net.pair_j[p] as usize);
-                let (own_i, own_j) = ((lo..hi).contains(&i), (lo..hi).contains(&j));
-                let (into_i, cp, q) = pair_water(k_s, net.g[p], half, full, phi, i, j);
-                if own_i {
-                    c_out.write(p, cp);
-                    cs[i - lo] += cp;
-                    rw[i - lo] += q;
+        };
+        match &parts.pairs {
+            PartPairs::Ranges { first, entering } => {
+                // each part's own range of the conductances (the ranges follow each other)
+                let (mut c_rest, mut at) = (&mut c[..], 0);
+                let mut c_parts = Vec::with_capacity(first.len());
+                for r in first {
+                    let rest = std::mem::take(&mut c_rest);
+                    let (own, rest) = rest[r.start - at..].split_at_mut(r.len());
+                    (c_rest, at) = (rest, r.end);
+                    c_parts.push(own);
                 }
-                if own_j {
-                    cs[j - lo] += cp;
-                    rw[j - lo] -= q;
-                }
-                if heat {
-                    let a = pair_heat(advect, conduct, t, p, i, j, into_i, q);
-                    if own_i {
-                        re[i - lo] += a;
-                    }
-                    if own_j {
-                        re[j - lo] -= a;
-                    }
-                }
+                work.into_par_iter()
+                    .zip(c_parts)
+                    .for_each(|((k, cs, rw, re), c_own)| {
+                        let (lo, hi) = (parts.bounds[k], parts.bounds[k + 1]);
+                        zero(cs, rw, re);
+                        // the pairs from earlier parts: only their second end is here
+                        for &p in &entering[k] {
+                            let p = p as usize;
+                            let (i, j) = (net.pair_i[p] as usize, net.pair_j[p] as usize);
+                            let (into_i, cp, q) = pair_water(k_s, net.g[p], half, full, phi, i, j);
+                            cs[j - lo] += cp;
+                            rw[j - lo] -= q;
+                            if heat {
+                                re[j - lo] -= pair_heat(advect, conduct, t, p, i, j, into_i, q);
+                            }
+                        }
+                        // the pairs whose first end is here, in order
+                        let r = first[k].clone();
+                        let ends = net.pair_i[r.clone()].iter().zip(&net.pair_j[r.clone()]);
+                        for ((p, (&i, &j)), c_p) in r.clone().zip(ends).zip(c_own.iter_mut()) {
+                            let (i, j) = (i as usize, j as usize);
+                            let (into_i, cp, q) = pair_water(k_s, net.g[p], half, full, phi, i, j);
+                            *c_p = cp;
+                            let own_j = j < hi;
+                            cs[i - lo] += cp;
+                            rw[i - lo] += q;
+                            if own_j {
+                                cs[j - lo] += cp;
+                                rw[j - lo] -= q;
+                            }
+                            if heat {
+                                let a = pair_heat(advect, conduct, t, p, i, j, into_i, q);
+                                re[i - lo] += a;
+                                if own_j {
+                                    re[j - lo] -= a;
+                                }
+                            }
+                        }
+                    });
             }
-        });
+            PartPairs::Lists(lists) => {
+                let c_out = PairOut(c.as_mut_ptr(), c.len());
+                let c_out = &c_out;
+                work.into_par_iter().for_each(|(k, cs, rw, re)| {
+                    let (lo, hi) = (parts.bounds[k], parts.bounds[k + 1]);
+                    zero(cs, rw, re);
+                    for &p in &lists[k] {
+                        let p = p as usize;
+                        let (i, j) = (net.pair_i[p] as usize, net.pair_j[p] as usize);
+                        let (own_i, own_j) = ((lo..hi).contains(&i), (lo..hi).contains(&j));
+                        let (into_i, cp, q) = pair_water(k_s, net.g[p], half, full, phi, i, j);
+                        if own_i {
+                            c_out.write(p, cp);
+                            cs[i - lo] += cp;
+                            rw[i - lo] += q;
+                        }
+                        if own_j {
+                            cs[j - lo] += cp;
+                            rw[j - lo] -= q;
+                        }
+                        if heat {
+                            let a = pair_heat(advect, conduct, t, p, i, j, into_i, q);
+                            if own_i {
+                                re[i - lo] += a;
+                            }
+                            if own_j {
+                                re[j - lo] -= a;
+                            }
+                        }
+                    }
+                });
+            }
+        }
     }
 
     /// Adds the water fluxes Q_p = C_p (φ_j − φ_i) of the conductances of the last
@@ -412,18 +472,34 @@ fn pair_heat(
 }
 
 /// The elements of a network cut into parts of consecutive indices for
-/// [`Migration::pass_parts`], with the pairs that have an end in each part, in increasing pair
-/// index. The cuts balance the parts' pair ends; on a packing numbered roughly by height few
-/// pairs join two parts. A pair's two ends are distinct elements.
+/// [`Migration::pass_parts`], with the pairs that have an end in each part. The cuts balance
+/// the parts' pair ends; on a packing numbered roughly by height few pairs join two parts. A
+/// pair's two ends are distinct elements.
 #[derive(Clone, Debug)]
 pub struct PairParts {
     /// Part k holds the elements `bounds[k] .. bounds[k + 1]` (parts + 1 increasing bounds, the
     /// last the element count).
     bounds: Vec<usize>,
-    /// Per part: the pairs with an end in it, increasing.
-    pairs: Vec<Vec<u32>>,
+    /// Which pairs each part visits.
+    pairs: PartPairs,
     /// The network's pair count (a check that the parts are of the network they are used on).
     pair_count: usize,
+}
+
+/// The pairs of each part of a [`PairParts`].
+#[derive(Clone, Debug)]
+enum PartPairs {
+    /// The pairs' first ends do not decrease with the pair index (a network built from a
+    /// packing whose contacts are sorted): the pairs whose first end is in part k are the
+    /// pair indices `first[k]`, one range, and `entering[k]` lists, increasing, the pairs that
+    /// come into part k from an earlier one (first end before it, second end in it); all of
+    /// them precede `first[k]`.
+    Ranges {
+        first: Vec<std::ops::Range<usize>>,
+        entering: Vec<Vec<u32>>,
+    },
+    /// Any order: per part, the pairs with an end in it, increasing.
+    Lists(Vec<Vec<u32>>),
 }
 
 impl PairParts {
@@ -453,19 +529,51 @@ impl PairParts {
             bounds.push(n);
         }
         let part_of = |e: usize| bounds.partition_point(|&b| b <= e) - 1;
-        let mut pairs = vec![Vec::new(); parts];
-        for (p, (&i, &j)) in net.pair_i.iter().zip(&net.pair_j).enumerate() {
-            let (a, b) = (part_of(i as usize), part_of(j as usize));
-            pairs[a].push(p as u32);
-            if b != a {
-                pairs[b].push(p as u32);
+        let ordered = net.pair_i.windows(2).all(|w| w[0] <= w[1]);
+        let pairs = if ordered {
+            let mut first = Vec::with_capacity(parts);
+            let mut entering = vec![Vec::new(); parts];
+            for k in 0..parts {
+                let start = net.pair_i.partition_point(|&i| (i as usize) < bounds[k]);
+                let end = net
+                    .pair_i
+                    .partition_point(|&i| (i as usize) < bounds[k + 1]);
+                first.push(start..end);
             }
-        }
+            for (p, (&i, &j)) in net.pair_i.iter().zip(&net.pair_j).enumerate() {
+                let (a, b) = (part_of(i as usize), part_of(j as usize));
+                if b != a {
+                    entering[b].push(p as u32);
+                }
+            }
+            PartPairs::Ranges { first, entering }
+        } else {
+            let mut lists = vec![Vec::new(); parts];
+            for (p, (&i, &j)) in net.pair_i.iter().zip(&net.pair_j).enumerate() {
+                let (a, b) = (part_of(i as usize), part_of(j as usize));
+                lists[a].push(p as u32);
+                if b != a {
+                    lists[b].push(p as u32);
+                }
+            }
+            PartPairs::Lists(lists)
+        };
         PairParts {
             bounds,
             pairs,
             pair_count: net.g.len(),
         }
+    }
+
+    /// The number of parts.
+    fn len(&self) -> usize {
+        self.bounds.len() - 1
+    }
+
+    /// Whether the pairs of each part are a range of pair indices plus the pairs entering it
+    /// (the network's first ends do not decrease), rather than a list of every pair.
+    pub fn in_ranges(&self) -> bool {
+        matches!(self.pairs, PartPairs::Ranges { .. })
     }
 }
 
@@ -593,4 +701,86 @@ pub fn plate_flows(
 #[inline]
 pub fn plate_upwind(q: f64, t_plate: f64, t_i: f64) -> f64 {
     if q > 0.0 { t_plate } else { t_i }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::network::NetworkParams;
+
+    /// A lattice's network with a migrating state whose heads vary from element to element (so
+    /// flows run both ways), some elements pore-full and some not migrating.
+    fn lattice_state(reverse_contacts: bool) -> (Network, Migration, Vec<f64>) {
+        let mut packing = frostdem_format::cubic_lattice(6, 5, 9, 0.0015);
+        if reverse_contacts {
+            packing.contacts.reverse();
+        }
+        let net = Network::build(&packing, &NetworkParams::default()).expect("a network");
+        let n = net.n;
+        let mut mig = Migration::new(n, net.g.len());
+        let mut t = vec![0.0; n];
+        for i in 0..n {
+            let z = net.center[i][2];
+            mig.active[i] = i % 7 != 3;
+            mig.half[i] = if mig.active[i] {
+                0.4 + 0.5 * (i as f64 * 0.61).sin().abs()
+            } else {
+                0.0
+            };
+            mig.full[i] = i % 11 == 5;
+            mig.phi[i] = -10.0 * z + 0.02 * (i as f64 * 0.37).sin();
+            t[i] = 1.0 - 50.0 * z + 0.1 * (i as f64 * 0.23).cos();
+        }
+        (net, mig, t)
+    }
+
+    /// The parted pass gives the pair loop's bits in C_p, Σ C_p, the water and the heat rates
+    /// on two and three parts, both when the pairs' first ends do not decrease (each part a
+    /// range of pairs plus those entering it) and when the contacts come in reverse order (each
+    /// part a list of its pairs).
+    #[test]
+    fn the_parted_pass_has_the_pair_loops_bits_in_either_layout() {
+        for reverse in [false, true] {
+            let (net, mut serial, t) = lattice_state(reverse);
+            let n = net.n;
+            let conduct = || {
+                Some(Conduction {
+                    h: &net.h,
+                    kfr: None,
+                })
+            };
+            let (mut rw, mut re) = (vec![0.0; n], vec![0.0; n]);
+            serial.pass(&net, 1e-9, &t, Some(4.18e6), conduct(), &mut rw, &mut re);
+            assert!(rw.iter().any(|&q| q > 0.0) && rw.iter().any(|&q| q < 0.0));
+            for parts in [2, 3] {
+                let pp = PairParts::new(&net, parts);
+                assert_eq!(pp.in_ranges(), !reverse, "reverse {reverse}");
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(parts)
+                    .build()
+                    .unwrap();
+                let mut mig = serial.clone();
+                mig.c.iter_mut().for_each(|c| *c = f64::NAN);
+                let (mut rw2, mut re2) = (vec![f64::NAN; n], vec![f64::NAN; n]);
+                pool.install(|| {
+                    mig.pass_parts(
+                        &net,
+                        &pp,
+                        1e-9,
+                        &t,
+                        Some(4.18e6),
+                        conduct(),
+                        &mut rw2,
+                        &mut re2,
+                    )
+                });
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                let what = format!("{parts} parts, reverse {reverse}");
+                assert_eq!(bits(&mig.c), bits(&serial.c), "C_p, {what}");
+                assert_eq!(bits(&mig.c_sum), bits(&serial.c_sum), "Σ C_p, {what}");
+                assert_eq!(bits(&rw2), bits(&rw), "water rates, {what}");
+                assert_eq!(bits(&re2), bits(&re), "heat rates, {what}");
+            }
+        }
+    }
 }
