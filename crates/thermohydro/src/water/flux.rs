@@ -320,11 +320,8 @@ impl Migration {
                             let p = p as usize;
                             let (i, j) = (net.pair_i[p] as usize, net.pair_j[p] as usize);
                             let (into_i, cp, q) = pair_water(k_s, net.g[p], half, full, phi, i, j);
-                            cs[j - lo] += cp;
-                            rw[j - lo] -= q;
-                            if heat {
-                                re[j - lo] -= pair_heat(advect, conduct, t, p, i, j, into_i, q);
-                            }
+                            let a = heat.then(|| pair_heat(advect, conduct, t, p, i, j, into_i, q));
+                            add_own_ends((cs, rw, re), lo, (i, false), (j, true), cp, q, a);
                         }
                         // the pairs whose first end is here, in order
                         let r = first[k].clone();
@@ -333,20 +330,8 @@ impl Migration {
                             let (i, j) = (i as usize, j as usize);
                             let (into_i, cp, q) = pair_water(k_s, net.g[p], half, full, phi, i, j);
                             *c_p = cp;
-                            let own_j = j < hi;
-                            cs[i - lo] += cp;
-                            rw[i - lo] += q;
-                            if own_j {
-                                cs[j - lo] += cp;
-                                rw[j - lo] -= q;
-                            }
-                            if heat {
-                                let a = pair_heat(advect, conduct, t, p, i, j, into_i, q);
-                                re[i - lo] += a;
-                                if own_j {
-                                    re[j - lo] -= a;
-                                }
-                            }
+                            let a = heat.then(|| pair_heat(advect, conduct, t, p, i, j, into_i, q));
+                            add_own_ends((cs, rw, re), lo, (i, true), (j, j < hi), cp, q, a);
                         }
                     });
             }
@@ -363,22 +348,9 @@ impl Migration {
                         let (into_i, cp, q) = pair_water(k_s, net.g[p], half, full, phi, i, j);
                         if own_i {
                             c_out.write(p, cp);
-                            cs[i - lo] += cp;
-                            rw[i - lo] += q;
                         }
-                        if own_j {
-                            cs[j - lo] += cp;
-                            rw[j - lo] -= q;
-                        }
-                        if heat {
-                            let a = pair_heat(advect, conduct, t, p, i, j, into_i, q);
-                            if own_i {
-                                re[i - lo] += a;
-                            }
-                            if own_j {
-                                re[j - lo] -= a;
-                            }
-                        }
+                        let a = heat.then(|| pair_heat(advect, conduct, t, p, i, j, into_i, q));
+                        add_own_ends((cs, rw, re), lo, (i, own_i), (j, own_j), cp, q, a);
                     }
                 });
             }
@@ -438,6 +410,36 @@ fn pair_water(
         pair_conductance(k_s, half[i], half[j], g)
     };
     (into_i, c, pair_flux(c, phi_i, phi_j))
+}
+
+/// Adds pair (i, j)'s terms into the ends that a part of [`Migration::pass_parts`] owns, its
+/// elements `lo ..` at `e − lo` of its slices `(c_sum, rate_w, rate_e)`: C_p, +Q_p and +a_p
+/// into i when `own_i`, C_p, −Q_p and −a_p out of j when `own_j` (the pair loop's signs; a_p
+/// = `heat`, none without heat).
+#[inline(always)]
+fn add_own_ends(
+    (cs, rw, re): (&mut [f64], &mut [f64], &mut [f64]),
+    lo: usize,
+    (i, own_i): (usize, bool),
+    (j, own_j): (usize, bool),
+    cp: f64,
+    q: f64,
+    heat: Option<f64>,
+) {
+    if own_i {
+        cs[i - lo] += cp;
+        rw[i - lo] += q;
+        if let Some(a) = heat {
+            re[i - lo] += a;
+        }
+    }
+    if own_j {
+        cs[j - lo] += cp;
+        rw[j - lo] -= q;
+        if let Some(a) = heat {
+            re[j - lo] -= a;
+        }
+    }
 }
 
 /// The heat [W] into i of pair p = (i, j) that both pair passes add: with `advect` = Some(ρ_w
