@@ -85,7 +85,8 @@ pub(super) struct Conductances {
     pub(super) plate_contacts: usize,
 }
 
-/// h = k_s a for every contact that touches a sample element (a from [`contact_radius`]).
+/// h = k_s a for every contact that touches a sample element (a from [`contact_radius`]); the
+/// sample pairs in increasing (i, j).
 pub(super) fn conductances(
     packing: &PackingFile,
     params: &NetworkParams,
@@ -138,6 +139,17 @@ pub(super) fn conductances(
             }
             _ => unreachable!(),
         }
+    }
+    // The pairs in increasing (first, second) end: a packing's sorted contacts (every
+    // generated or imported one) give them so; others are ordered here, so that the pairs with
+    // their first end in a run of elements are one run of pairs (`water::PairParts`).
+    let sorted = (1..pair_i.len()).all(|p| (pair_i[p - 1], pair_j[p - 1]) < (pair_i[p], pair_j[p]));
+    if !sorted {
+        let mut order: Vec<usize> = (0..pair_i.len()).collect();
+        order.sort_unstable_by_key(|&p| (pair_i[p], pair_j[p]));
+        pair_i = order.iter().map(|&p| pair_i[p]).collect();
+        pair_j = order.iter().map(|&p| pair_j[p]).collect();
+        h = order.iter().map(|&p| h[p]).collect();
     }
     Ok(Conductances {
         pair_i,

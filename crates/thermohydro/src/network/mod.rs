@@ -206,7 +206,8 @@ pub struct Network {
     pub radius: Vec<f64>,
     /// Equivalent volume V_i [m³].
     pub volume: Vec<f64>,
-    /// First element of each internal pair (i < j, sample indices).
+    /// First element of each internal pair (i < j, sample indices); the pairs are in
+    /// increasing (i, j).
     pub pair_i: Vec<u32>,
     /// Second element of each internal pair.
     pub pair_j: Vec<u32>,

@@ -249,10 +249,10 @@ impl Migration {
     /// pair loop forms them) only into its own ends; a pair that joins two parts is computed by
     /// both, and C_p is written by the part of its first end i. Every element thus takes its
     /// pairs' terms in the pair loop's order, so `c`, `c_sum`, `rate_w` and `rate_e` get the
-    /// pair loop's bits on any number of threads. When the pairs' first ends do not decrease
-    /// ([`PairParts::in_ranges`]) a part visits the pairs entering it from earlier parts, then
-    /// its own range of pairs straight from the network's arrays (the same order). `parts`
-    /// must be [`PairParts::new`] of `net`.
+    /// pair loop's bits on any number of threads. A part visits the pairs entering it from
+    /// earlier parts, then its own range of pairs straight from the network's arrays (the same
+    /// order, the network's pairs being in increasing (i, j)). `parts` must be
+    /// [`PairParts::new`] of `net`.
     #[allow(clippy::too_many_arguments)]
     pub fn pass_parts(
         &mut self,
@@ -299,62 +299,38 @@ impl Migration {
                 re.iter_mut().for_each(|x| *x = 0.0);
             }
         };
-        match &parts.pairs {
-            PartPairs::Ranges { first, entering } => {
-                // each part's own range of the conductances (the ranges follow each other)
-                let (mut c_rest, mut at) = (&mut c[..], 0);
-                let mut c_parts = Vec::with_capacity(first.len());
-                for r in first {
-                    let rest = std::mem::take(&mut c_rest);
-                    let (own, rest) = rest[r.start - at..].split_at_mut(r.len());
-                    (c_rest, at) = (rest, r.end);
-                    c_parts.push(own);
-                }
-                work.into_par_iter()
-                    .zip(c_parts)
-                    .for_each(|((k, cs, rw, re), c_own)| {
-                        let (lo, hi) = (parts.bounds[k], parts.bounds[k + 1]);
-                        zero(cs, rw, re);
-                        // the pairs from earlier parts: only their second end is here
-                        for &p in &entering[k] {
-                            let p = p as usize;
-                            let (i, j) = (net.pair_i[p] as usize, net.pair_j[p] as usize);
-                            let (into_i, cp, q) = pair_water(k_s, net.g[p], half, full, phi, i, j);
-                            let a = heat.then(|| pair_heat(advect, conduct, t, p, i, j, into_i, q));
-                            add_own_ends((cs, rw, re), lo, (i, false), (j, true), cp, q, a);
-                        }
-                        // the pairs whose first end is here, in order
-                        let r = first[k].clone();
-                        let ends = net.pair_i[r.clone()].iter().zip(&net.pair_j[r.clone()]);
-                        for ((p, (&i, &j)), c_p) in r.clone().zip(ends).zip(c_own.iter_mut()) {
-                            let (i, j) = (i as usize, j as usize);
-                            let (into_i, cp, q) = pair_water(k_s, net.g[p], half, full, phi, i, j);
-                            *c_p = cp;
-                            let a = heat.then(|| pair_heat(advect, conduct, t, p, i, j, into_i, q));
-                            add_own_ends((cs, rw, re), lo, (i, true), (j, j < hi), cp, q, a);
-                        }
-                    });
-            }
-            PartPairs::Lists(lists) => {
-                let c_out = PairOut(c.as_mut_ptr(), c.len());
-                let c_out = &c_out;
-                work.into_par_iter().for_each(|(k, cs, rw, re)| {
-                    let (lo, hi) = (parts.bounds[k], parts.bounds[k + 1]);
-                    zero(cs, rw, re);
-                    for &p in &lists[k] {
-                        let p = p as usize;
-                        let (i, j) = (net.pair_i[p] as usize, net.pair_j[p] as usize);
-                        let (own_i, own_j) = ((lo..hi).contains(&i), (lo..hi).contains(&j));
-                        let (into_i, cp, q) = pair_water(k_s, net.g[p], half, full, phi, i, j);
-                        if own_i {
-                            c_out.write(p, cp);
-                        }
-                        let a = heat.then(|| pair_heat(advect, conduct, t, p, i, j, into_i, q));
-                        add_own_ends((cs, rw, re), lo, (i, own_i), (j, own_j), cp, q, a);
-                    }
-                });
-            }
+        // each part's own range of the conductances (the ranges follow each other from 0)
+        let mut c_rest = &mut c[..];
+        let mut c_parts = Vec::with_capacity(parts.len());
+        for r in &parts.first {
+            let (own, rest) = std::mem::take(&mut c_rest).split_at_mut(r.len());
+            c_rest = rest;
+            c_parts.push(own);
         }
+        work.into_par_iter()
+            .zip(c_parts)
+            .for_each(|((k, cs, rw, re), c_own)| {
+                let (lo, hi) = (parts.bounds[k], parts.bounds[k + 1]);
+                zero(cs, rw, re);
+                // the pairs from earlier parts: only their second end is here
+                for &p in &parts.entering[k] {
+                    let p = p as usize;
+                    let (i, j) = (net.pair_i[p] as usize, net.pair_j[p] as usize);
+                    let (into_i, cp, q) = pair_water(k_s, net.g[p], half, full, phi, i, j);
+                    let a = heat.then(|| pair_heat(advect, conduct, t, p, i, j, into_i, q));
+                    add_own_ends((cs, rw, re), lo, (i, false), (j, true), cp, q, a);
+                }
+                // the pairs whose first end is here, in order
+                let r = parts.first[k].clone();
+                let ends = net.pair_i[r.clone()].iter().zip(&net.pair_j[r.clone()]);
+                for ((p, (&i, &j)), c_p) in r.zip(ends).zip(c_own.iter_mut()) {
+                    let (i, j) = (i as usize, j as usize);
+                    let (into_i, cp, q) = pair_water(k_s, net.g[p], half, full, phi, i, j);
+                    *c_p = cp;
+                    let a = heat.then(|| pair_heat(advect, conduct, t, p, i, j, into_i, q));
+                    add_own_ends((cs, rw, re), lo, (i, true), (j, j < hi), cp, q, a);
+                }
+            });
     }
 
     /// Adds the water fluxes Q_p = C_p (φ_j − φ_i) of the conductances of the last
@@ -474,34 +450,23 @@ fn pair_heat(
 }
 
 /// The elements of a network cut into parts of consecutive indices for
-/// [`Migration::pass_parts`], with the pairs that have an end in each part. The cuts balance
-/// the parts' pair ends; on a packing numbered roughly by height few pairs join two parts. A
-/// pair's two ends are distinct elements.
+/// [`Migration::pass_parts`], with the pairs that have an end in each part. The network's pairs
+/// are in increasing (i, j) (`Network::build` orders them), so the pairs whose first end is in
+/// a part are one range of pair indices, and the pairs entering it from an earlier part (first
+/// end before it, second end in it) all precede that range. The cuts balance the parts' pair
+/// ends; on a packing numbered roughly by height few pairs join two parts. A pair's two ends
+/// are distinct elements.
 #[derive(Clone, Debug)]
 pub struct PairParts {
     /// Part k holds the elements `bounds[k] .. bounds[k + 1]` (parts + 1 increasing bounds, the
     /// last the element count).
     bounds: Vec<usize>,
-    /// Which pairs each part visits.
-    pairs: PartPairs,
+    /// Per part: the pairs whose first end is in it (one range; the ranges follow each other).
+    first: Vec<std::ops::Range<usize>>,
+    /// Per part: the pairs entering it from an earlier part, increasing.
+    entering: Vec<Vec<u32>>,
     /// The network's pair count (a check that the parts are of the network they are used on).
     pair_count: usize,
-}
-
-/// The pairs of each part of a [`PairParts`].
-#[derive(Clone, Debug)]
-enum PartPairs {
-    /// The pairs' first ends do not decrease with the pair index (a network built from a
-    /// packing whose contacts are sorted): the pairs whose first end is in part k are the
-    /// pair indices `first[k]`, one range, and `entering[k]` lists, increasing, the pairs that
-    /// come into part k from an earlier one (first end before it, second end in it); all of
-    /// them precede `first[k]`.
-    Ranges {
-        first: Vec<std::ops::Range<usize>>,
-        entering: Vec<Vec<u32>>,
-    },
-    /// Any order: per part, the pairs with an end in it, increasing.
-    Lists(Vec<Vec<u32>>),
 }
 
 impl PairParts {
@@ -531,38 +496,30 @@ impl PairParts {
             bounds.push(n);
         }
         let part_of = |e: usize| bounds.partition_point(|&b| b <= e) - 1;
-        let ordered = net.pair_i.windows(2).all(|w| w[0] <= w[1]);
-        let pairs = if ordered {
-            let mut first = Vec::with_capacity(parts);
-            let mut entering = vec![Vec::new(); parts];
-            for k in 0..parts {
+        assert!(
+            net.pair_i.windows(2).all(|w| w[0] <= w[1]),
+            "the pairs' first ends decrease: a network not ordered as `Network::build` orders it"
+        );
+        let first = (0..parts)
+            .map(|k| {
                 let start = net.pair_i.partition_point(|&i| (i as usize) < bounds[k]);
                 let end = net
                     .pair_i
                     .partition_point(|&i| (i as usize) < bounds[k + 1]);
-                first.push(start..end);
+                start..end
+            })
+            .collect();
+        let mut entering = vec![Vec::new(); parts];
+        for (p, (&i, &j)) in net.pair_i.iter().zip(&net.pair_j).enumerate() {
+            let (a, b) = (part_of(i as usize), part_of(j as usize));
+            if b != a {
+                entering[b].push(p as u32);
             }
-            for (p, (&i, &j)) in net.pair_i.iter().zip(&net.pair_j).enumerate() {
-                let (a, b) = (part_of(i as usize), part_of(j as usize));
-                if b != a {
-                    entering[b].push(p as u32);
-                }
-            }
-            PartPairs::Ranges { first, entering }
-        } else {
-            let mut lists = vec![Vec::new(); parts];
-            for (p, (&i, &j)) in net.pair_i.iter().zip(&net.pair_j).enumerate() {
-                let (a, b) = (part_of(i as usize), part_of(j as usize));
-                lists[a].push(p as u32);
-                if b != a {
-                    lists[b].push(p as u32);
-                }
-            }
-            PartPairs::Lists(lists)
-        };
+        }
         PairParts {
             bounds,
-            pairs,
+            first,
+            entering,
             pair_count: net.g.len(),
         }
     }
@@ -570,30 +527,6 @@ impl PairParts {
     /// The number of parts.
     fn len(&self) -> usize {
         self.bounds.len() - 1
-    }
-
-    /// Whether the pairs of each part are a range of pair indices plus the pairs entering it
-    /// (the network's first ends do not decrease), rather than a list of every pair.
-    pub fn in_ranges(&self) -> bool {
-        matches!(self.pairs, PartPairs::Ranges { .. })
-    }
-}
-
-/// The per-pair conductances that [`Migration::pass_parts`] writes from the parts' threads:
-/// each pair's entry is written once, by the part of its first end, so no two writes meet.
-struct PairOut(*mut f64, usize);
-
-// SAFETY: the parts' threads write different pairs (each pair only from the part of its first
-// end, and each part runs once), and nothing reads the array during the pass.
-unsafe impl Sync for PairOut {}
-
-impl PairOut {
-    /// Writes pair p's conductance.
-    #[inline]
-    fn write(&self, p: usize, c: f64) {
-        assert!(p < self.1, "pair {p} of {}", self.1);
-        // SAFETY: p is in bounds (checked) and its entry is written by one part only (above).
-        unsafe { *self.0.add(p) = c }
     }
 }
 
@@ -737,14 +670,21 @@ mod tests {
     }
 
     /// The parted pass gives the pair loop's bits in C_p, Σ C_p, the water and the heat rates
-    /// on two and three parts, both when the pairs' first ends do not decrease (each part a
-    /// range of pairs plus those entering it) and when the contacts come in reverse order (each
-    /// part a list of its pairs).
+    /// on two and three parts; a packing whose contacts come in reverse order gives the same
+    /// network, its pairs in increasing (i, j) with their conductances (`Network::build` orders
+    /// them), so the same parts and bits.
     #[test]
-    fn the_parted_pass_has_the_pair_loops_bits_in_either_layout() {
+    fn the_parted_pass_has_the_pair_loops_bits_on_any_packing_order() {
+        let (sorted, ..) = lattice_state(false);
         for reverse in [false, true] {
             let (net, mut serial, t) = lattice_state(reverse);
             let n = net.n;
+            assert!(net.pair_i.len() > 100);
+            assert_eq!((&net.pair_i, &net.pair_j), (&sorted.pair_i, &sorted.pair_j));
+            assert_eq!(
+                net.h.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+                sorted.h.iter().map(|x| x.to_bits()).collect::<Vec<_>>()
+            );
             let conduct = || {
                 Some(Conduction {
                     h: &net.h,
@@ -756,7 +696,10 @@ mod tests {
             assert!(rw.iter().any(|&q| q > 0.0) && rw.iter().any(|&q| q < 0.0));
             for parts in [2, 3] {
                 let pp = PairParts::new(&net, parts);
-                assert_eq!(pp.in_ranges(), !reverse, "reverse {reverse}");
+                assert!(
+                    pp.entering.iter().skip(1).all(|e| !e.is_empty()),
+                    "pairs join parts"
+                );
                 let pool = rayon::ThreadPoolBuilder::new()
                     .num_threads(parts)
                     .build()
