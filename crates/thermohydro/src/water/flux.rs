@@ -207,7 +207,8 @@ impl Migration {
     /// ρ_w c_w T_up Q ([`advected_heat`], T_up [`upwind`]) and with `conduct` the conduction
     /// h_p f_p (T_j − T_i) go into `rate_e` [W] in the same pass (zeroed first; untouched
     /// with neither), ± into the pair's two ends. Needs [`Migration::zones`] and
-    /// [`Migration::heads`] for this state.
+    /// [`Migration::heads`] for this state. The second end's values of a pair a few dozen
+    /// ahead are prefetched (a hint: the same results).
     #[allow(clippy::too_many_arguments)]
     pub fn pass(
         &mut self,
@@ -225,21 +226,28 @@ impl Migration {
         if heat {
             rate_e.iter_mut().for_each(|x| *x = 0.0);
         }
-        for p in 0..net.g.len() {
-            let (i, j) = (net.pair_i[p] as usize, net.pair_j[p] as usize);
-            // i < j for every pair of the network: a tie flows into j
-            let (into_i, c, q) = pair_water(k_s, net.g[p], &self.half, &self.full, &self.phi, i, j);
-            self.c[p] = c;
-            self.c_sum[i] += c;
-            self.c_sum[j] += c;
-            rate_w[i] += q;
-            rate_w[j] -= q;
-            if heat {
-                let a = pair_heat(advect, conduct, t, p, i, j, into_i, q);
-                rate_e[i] += a;
-                rate_e[j] -= a;
-            }
-        }
+        let ends = Ends {
+            half: &self.half,
+            full: &self.full,
+            phi: &self.phi,
+            t,
+        };
+        let out = Own {
+            lo: 0,
+            c_sum: &mut self.c_sum,
+            rate_w,
+            rate_e,
+        };
+        own_pairs(
+            net,
+            0..net.g.len(),
+            &mut self.c,
+            k_s,
+            ends,
+            advect,
+            conduct,
+            out,
+        );
     }
 
     /// [`Migration::pass`] on rayon's threads, one part of the elements each ([`PairParts`],
@@ -251,8 +259,8 @@ impl Migration {
     /// pairs' terms in the pair loop's order, so `c`, `c_sum`, `rate_w` and `rate_e` get the
     /// pair loop's bits on any number of threads. A part visits the pairs entering it from
     /// earlier parts, then its own range of pairs straight from the network's arrays (the same
-    /// order, the network's pairs being in increasing (i, j)). `parts` must be
-    /// [`PairParts::new`] of `net`.
+    /// order, the network's pairs being in increasing (i, j)), prefetching the second ends'
+    /// values as [`Migration::pass`] does. `parts` must be [`PairParts::new`] of `net`.
     #[allow(clippy::too_many_arguments)]
     pub fn pass_parts(
         &mut self,
@@ -310,7 +318,7 @@ impl Migration {
         work.into_par_iter()
             .zip(c_parts)
             .for_each(|((k, cs, rw, re), c_own)| {
-                let (lo, hi) = (parts.bounds[k], parts.bounds[k + 1]);
+                let lo = parts.bounds[k];
                 zero(cs, rw, re);
                 // the pairs from earlier parts: only their second end is here
                 for &p in &parts.entering[k] {
@@ -321,15 +329,15 @@ impl Migration {
                     add_own_ends((cs, rw, re), lo, (i, false), (j, true), cp, q, a);
                 }
                 // the pairs whose first end is here, in order
+                let ends = Ends { half, full, phi, t };
+                let out = Own {
+                    lo,
+                    c_sum: cs,
+                    rate_w: rw,
+                    rate_e: re,
+                };
                 let r = parts.first[k].clone();
-                let ends = net.pair_i[r.clone()].iter().zip(&net.pair_j[r.clone()]);
-                for ((p, (&i, &j)), c_p) in r.zip(ends).zip(c_own.iter_mut()) {
-                    let (i, j) = (i as usize, j as usize);
-                    let (into_i, cp, q) = pair_water(k_s, net.g[p], half, full, phi, i, j);
-                    *c_p = cp;
-                    let a = heat.then(|| pair_heat(advect, conduct, t, p, i, j, into_i, q));
-                    add_own_ends((cs, rw, re), lo, (i, true), (j, j < hi), cp, q, a);
-                }
+                own_pairs(net, r, c_own, k_s, ends, advect, conduct, out);
             });
     }
 
@@ -361,6 +369,97 @@ impl Migration {
             }
         }
     }
+}
+
+/// The per-element values a pair pass reads at both ends of a pair: half-conductances ĥ,
+/// pore-full flags, heads φ [m] and temperatures T [°C] (every element's).
+#[derive(Clone, Copy)]
+struct Ends<'a> {
+    half: &'a [f64],
+    full: &'a [bool],
+    phi: &'a [f64],
+    t: &'a [f64],
+}
+
+/// The per-element sums a pair pass adds into, for the elements `lo .. lo + len` (at `e − lo`):
+/// Σ C_p, the water rates and the heat rates.
+struct Own<'a> {
+    lo: usize,
+    c_sum: &'a mut [f64],
+    rate_w: &'a mut [f64],
+    rate_e: &'a mut [f64],
+}
+
+/// The pair loop over `pairs` (increasing), whose first ends are all in `out`'s elements: C_p
+/// into `c` (at p − pairs.start), and each pair's terms ([`pair_water`], [`pair_heat`] with
+/// `advect` or `conduct`) into its first end and, when it is one of `out`'s, its second
+/// ([`add_own_ends`]). The serial pass runs it over every pair with all the elements, a part of
+/// [`Migration::pass_parts`] over its own range: one function (not inlined), so both compile
+/// alike (the range loop inlined in the part's closure took 1.2–1.3 × the serial loop's time
+/// per pair on one thread).
+#[allow(clippy::too_many_arguments)]
+#[inline(never)]
+fn own_pairs(
+    net: &Network,
+    pairs: std::ops::Range<usize>,
+    c: &mut [f64],
+    k_s: f64,
+    e: Ends<'_>,
+    advect: Option<f64>,
+    conduct: Option<Conduction<'_>>,
+    out: Own<'_>,
+) {
+    let heat = advect.is_some() || conduct.is_some();
+    let Own {
+        lo,
+        c_sum: cs,
+        rate_w: rw,
+        rate_e: re,
+    } = out;
+    let hi = lo + cs.len();
+    let ends = net.pair_i[pairs.clone()]
+        .iter()
+        .zip(&net.pair_j[pairs.clone()]);
+    for ((p, (&i, &j)), c_p) in pairs.zip(ends).zip(c.iter_mut()) {
+        let (i, j) = (i as usize, j as usize);
+        if let Some(&jf) = net.pair_j.get(p + PREFETCH_PAIRS) {
+            let jf = jf as usize;
+            prefetch_ends(&[e.half, e.phi, e.t], jf);
+            if jf < hi {
+                prefetch_ends(&[cs, rw, re], jf - lo);
+            }
+        }
+        // i < j for every pair of the network: a tie flows into j
+        let (into_i, cp, q) = pair_water(k_s, net.g[p], e.half, e.full, e.phi, i, j);
+        *c_p = cp;
+        let a = heat.then(|| pair_heat(advect, conduct, e.t, p, i, j, into_i, q));
+        add_own_ends((cs, rw, re), lo, (i, true), (j, j < hi), cp, q, a);
+    }
+}
+
+/// Pairs ahead of the current one whose second end's values the pair passes ask the memory for
+/// ([`prefetch_ends`]): the second ends jump about in the element order (a packing numbers its
+/// particles by stage and layer), so the hardware prefetcher cannot follow them and the passes
+/// would wait on those loads (docs/benchmarks.md, the explicit run on the 10⁶ packing).
+const PREFETCH_PAIRS: usize = 32;
+
+/// Asks the memory system for element `e`'s entry of each array (a hint: no value read or
+/// changed, nothing for an index past an array's end; nothing on other targets than x86-64).
+#[inline(always)]
+fn prefetch_ends(arrays: &[&[f64]], e: usize) {
+    #[cfg(target_arch = "x86_64")]
+    for a in arrays {
+        if let Some(x) = a.get(e) {
+            // SAFETY: a prefetch of a valid reference's address; it reads nothing
+            #[allow(unused_unsafe)]
+            unsafe {
+                use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+                _mm_prefetch::<_MM_HINT_T0>((x as *const f64).cast::<i8>());
+            }
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (arrays, e);
 }
 
 /// The water terms of pair p = (i, j) at the heads `phi` [m] that both pair passes add
