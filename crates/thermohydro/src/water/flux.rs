@@ -220,24 +220,19 @@ impl Migration {
         rate_w: &mut [f64],
         rate_e: &mut [f64],
     ) {
-        let heat = advect.is_some() || conduct.is_some();
-        self.c_sum.iter_mut().for_each(|x| *x = 0.0);
-        rate_w.iter_mut().for_each(|x| *x = 0.0);
-        if heat {
-            rate_e.iter_mut().for_each(|x| *x = 0.0);
-        }
         let ends = Ends {
             half: &self.half,
             full: &self.full,
             phi: &self.phi,
             t,
         };
-        let out = Own {
+        let mut out = Own {
             lo: 0,
             c_sum: &mut self.c_sum,
             rate_w,
             rate_e,
         };
+        out.zero(advect.is_some() || conduct.is_some());
         own_pairs(
             net,
             0..net.g.len(),
@@ -300,13 +295,6 @@ impl Migration {
             (cs, rw, re) = (cs_rest, rw_rest, re_rest);
             work.push((k, a, b, d));
         }
-        let zero = |cs: &mut [f64], rw: &mut [f64], re: &mut [f64]| {
-            cs.iter_mut().for_each(|x| *x = 0.0);
-            rw.iter_mut().for_each(|x| *x = 0.0);
-            if heat {
-                re.iter_mut().for_each(|x| *x = 0.0);
-            }
-        };
         // each part's own range of the conductances (the ranges follow each other from 0)
         let mut c_rest = &mut c[..];
         let mut c_parts = Vec::with_capacity(parts.len());
@@ -319,23 +307,24 @@ impl Migration {
             .zip(c_parts)
             .for_each(|((k, cs, rw, re), c_own)| {
                 let lo = parts.bounds[k];
-                zero(cs, rw, re);
+                let mut out = Own {
+                    lo,
+                    c_sum: cs,
+                    rate_w: rw,
+                    rate_e: re,
+                };
+                out.zero(heat);
                 // the pairs from earlier parts: only their second end is here
                 for &p in &parts.entering[k] {
                     let p = p as usize;
                     let (i, j) = (net.pair_i[p] as usize, net.pair_j[p] as usize);
                     let (into_i, cp, q) = pair_water(k_s, net.g[p], half, full, phi, i, j);
                     let a = heat.then(|| pair_heat(advect, conduct, t, p, i, j, into_i, q));
-                    add_own_ends((cs, rw, re), lo, (i, false), (j, true), cp, q, a);
+                    let sums = (&mut *out.c_sum, &mut *out.rate_w, &mut *out.rate_e);
+                    add_own_ends(sums, lo, (i, false), (j, true), cp, q, a);
                 }
                 // the pairs whose first end is here, in order
                 let ends = Ends { half, full, phi, t };
-                let out = Own {
-                    lo,
-                    c_sum: cs,
-                    rate_w: rw,
-                    rate_e: re,
-                };
                 let r = parts.first[k].clone();
                 own_pairs(net, r, c_own, k_s, ends, advect, conduct, out);
             });
@@ -390,13 +379,25 @@ struct Own<'a> {
     rate_e: &'a mut [f64],
 }
 
+impl Own<'_> {
+    /// Zeroes the sums before a pass adds into them (the heat rates only with `heat`: without
+    /// heat no pass touches them).
+    fn zero(&mut self, heat: bool) {
+        self.c_sum.fill(0.0);
+        self.rate_w.fill(0.0);
+        if heat {
+            self.rate_e.fill(0.0);
+        }
+    }
+}
+
 /// The pair loop over `pairs` (increasing), whose first ends are all in `out`'s elements: C_p
 /// into `c` (at p − pairs.start), and each pair's terms ([`pair_water`], [`pair_heat`] with
 /// `advect` or `conduct`) into its first end and, when it is one of `out`'s, its second
 /// ([`add_own_ends`]). The serial pass runs it over every pair with all the elements, a part of
 /// [`Migration::pass_parts`] over its own range: one function (not inlined), so both compile
-/// alike (the range loop inlined in the part's closure took 1.2–1.3 × the serial loop's time
-/// per pair on one thread).
+/// alike (at commit 54c52d7, with the range loop inlined in the part's closure, the parted pass
+/// on one thread took 1.13 × the serial pass's time: docs/benchmarks.md).
 #[allow(clippy::too_many_arguments)]
 #[inline(never)]
 fn own_pairs(
