@@ -17,7 +17,7 @@
 //! arithmetic is unchanged).
 
 use std::cmp::{Ordering, Reverse};
-use std::collections::BinaryHeap;
+use std::collections::{BinaryHeap, HashMap};
 
 use crate::material::Material;
 
@@ -128,7 +128,6 @@ pub fn return_overfill_from(
     inflow: impl Fn(usize, usize) -> f64,
     excess: impl Fn(usize, f64) -> f64,
 ) -> Vec<Cut> {
-    let n = row_ptr.len() - 1;
     let mut cuts = Vec::new();
     let mut heap = BinaryHeap::new();
     for i in over {
@@ -137,15 +136,12 @@ pub fn return_overfill_from(
     if heap.is_empty() {
         return cuts;
     }
-    // handed back so far, and 0 = not queued, 1 = queued, 2 = handled
-    let mut back = vec![0.0f64; n];
-    let mut seen = vec![0u8; n];
-    for Reverse(ByHead(_, i)) in heap.iter() {
-        seen[*i] = 1;
-    }
+    // the volume handed back so far to each element queued (absent: 0, not queued): a cascade
+    // touches a few elements, so no per-element array is allocated and zeroed for it
+    let mut back: HashMap<usize, f64> =
+        heap.iter().map(|Reverse(ByHead(_, i))| (*i, 0.0)).collect();
     while let Some(Reverse(ByHead(_, i))) = heap.pop() {
-        seen[i] = 2;
-        let x = excess(i, back[i]);
+        let x = excess(i, back[&i]);
         if !(x > 0.0) {
             continue;
         }
@@ -166,12 +162,11 @@ pub fn return_overfill_from(
                 to: j,
                 volume_m3: v,
             });
-            back[j] += v;
             // j sent water down to i, so φ_j > φ_i: it is handled after i
-            if seen[j] == 0 {
-                seen[j] = 1;
+            *back.entry(j).or_insert_with(|| {
                 heap.push(Reverse(ByHead(phi[j], j)));
-            }
+                0.0
+            }) += v;
         }
     }
     cuts
@@ -261,6 +256,26 @@ mod tests {
         );
         let none = cut_plate_overfill(&open, |_, i| inflow[i], |_| -1.0);
         assert!(none.is_empty() && none.capacity() == 0);
+    }
+
+    /// The same chain with element 1 over its room before any hand-back (net 2 − 1 = 1 m³, room
+    /// 0.5): 2 hands 0.6 back to 1, which is queued already and is handled once, with both
+    /// excesses (1 + 0.6 − 0.5 = 1.1 m³ back to 0).
+    #[test]
+    fn a_queued_element_handed_water_back_is_cut_once_with_both_excesses() {
+        let row_ptr = [0u32, 1, 3, 4];
+        let col = [1u32, 0, 2, 1];
+        let phi = [3.0, 2.0, 1.0];
+        // 2 m³ ran 0 → 1 and 1 m³ ran 1 → 2
+        let q = [-2.0, 2.0, -1.0, 1.0];
+        let net = [-2.0, 1.0, 1.0];
+        let room = [f64::INFINITY, 0.5, 0.4];
+        let excess = |i: usize, b: f64| net[i] + b - room[i];
+        let cuts = return_overfill(&row_ptr, &col, &phi, |_, k| q[k], excess);
+        let got: Vec<_> = cuts.iter().map(|c| (c.from, c.to)).collect();
+        assert_eq!(got, vec![(2, 1), (1, 0)]);
+        assert!((cuts[0].volume_m3 - 0.6).abs() < 1e-15);
+        assert!((cuts[1].volume_m3 - 1.1).abs() < 1e-15);
     }
 
     /// A chain 0 – 1 – 2 with heads 3 > 2 > 1 m: water ran 0 → 1 → 2 (1 m³ each way). Element 2
