@@ -15,13 +15,20 @@
 //!   sub-step's pass from 5 · 10⁵ elements on several threads), on `PairParts` of as many
 //!   parts as threads;
 //! - on one thread only, `serial pass`: `Migration::pass`, the pair loop that a one-thread
-//!   run's sub-step uses.
+//!   run's sub-step uses;
+//! - on one thread only, `closure`: the phase-change closure of every element (the paper's
+//!   material, W = θ_0, T_i = 1 − 50 z_i [°C], e_i on the freezing curve, so that the upper
+//!   elements are on the curve and the lower ones all liquid) with dT/de
+//!   (`phase_change::equilibrate`, what the implicit scheme needs) and without it
+//!   (`equilibrate_state`, the explicit sub-step's), one after the other.
 //!
-//! Prints the median time of each over the repetitions (default 20), the ratio 2 / 1 threads
-//! and the parted pass on two threads against the serial one, and checks that all three passes
-//! give the same bits.
+//! Prints the median time of each over the repetitions (default 20), the ratio 2 / 1 threads,
+//! the parted pass on two threads against the serial one and the closure without dT/de against
+//! the one with it, and checks that all three passes give the same bits, and both closures.
 
+use frostdem_thermohydro::model::Material;
 use frostdem_thermohydro::network::{Network, NetworkParams};
+use frostdem_thermohydro::phase_change::{equilibrate, equilibrate_state};
 use frostdem_thermohydro::retention::fredlund_xing_suction;
 use frostdem_thermohydro::water::flux::{Conduction, Migration, PairParts};
 use rayon::prelude::*;
@@ -69,6 +76,18 @@ fn main() {
         t[i] = 1.0 - 50.0 * z;
         theta[i] = 0.2 + 0.1 * (i as f64 * 0.11).sin().abs();
     }
+    // the closure's state: on the freezing curve at T_i (all liquid above its onset)
+    let m = Material::from_scene(&frostdem_thermohydro::scene::Scene::paper(-7.0));
+    let w = m.theta0;
+    let (mut e, mut th) = (vec![0.0; n], vec![0.0; n]);
+    for i in 0..n {
+        let u = m.curve.unfrozen(t[i], w).0.min(w);
+        let c_v = m.c_dry + m.c_ice_eq * w + (m.c_liq - m.c_ice_eq) * u;
+        (e[i], th[i]) = (c_v * t[i] - m.latent * (w - u), u);
+    }
+    let f = frostdem_thermohydro::phase_change::relaxation_factor(m.k_ph, 0.5);
+    let (mut closed, mut closed_state) = (vec![(0.0, 0.0); n], vec![(0.0, 0.0); n]);
+    let (mut slope_times, mut state_times) = (Vec::new(), Vec::new());
     let big = vec![1.0f64; READ_BYTES / 8];
     let mut suction = vec![0.0; n];
     let threads = [1usize, 2];
@@ -123,6 +142,19 @@ fn main() {
                     let s = Instant::now();
                     mig.pass(&net, 1e-9, &t, Some(4.18e6), conduct, rw, re);
                     serial_times.push(s.elapsed().as_secs_f64());
+
+                    let s = Instant::now();
+                    for i in 0..n {
+                        let c = equilibrate(&m, e[i], w, th[i], f, th[i]);
+                        closed[i] = (c.theta_l, c.t + c.dt_de);
+                    }
+                    slope_times.push(s.elapsed().as_secs_f64());
+                    let s = Instant::now();
+                    for i in 0..n {
+                        let c = equilibrate_state(&m, e[i], w, th[i], f, th[i]);
+                        closed_state[i] = (c.theta_l, c.t);
+                    }
+                    state_times.push(s.elapsed().as_secs_f64());
                 }
             });
         }
@@ -140,6 +172,13 @@ fn main() {
         "the parted pass gave other bits than the pair loop"
     );
     assert!(suction.iter().all(|s| s.is_finite() && *s > 0.0));
+    // the same θ_l and T with and without the slope (T + dT/de is T itself only if dT/de = 0)
+    let same_closure = (0..n).all(|i| {
+        let c = equilibrate(&m, e[i], w, th[i], f, th[i]);
+        closed_state[i] == (c.theta_l, c.t) && closed[i] == (c.theta_l, c.t + c.dt_de)
+    });
+    assert!(same_closure, "the closure without dT/de gave another state");
+    let frozen = th.iter().filter(|&&x| x < w).count();
     println!(
         "{n} elements, {} pairs, {reps} repetitions (1 thread, then 2, in turn)",
         net.g.len()
@@ -169,5 +208,12 @@ fn main() {
         a * 1e3,
         b / a,
         a / b
+    );
+    let (a, b) = (median(&slope_times), median(&state_times));
+    println!(
+        "closure      1 thread {:8.2} ms with dT/de, {:8.2} ms without ({:.3}); {frozen} of {n} elements on the curve",
+        a * 1e3,
+        b * 1e3,
+        b / a
     );
 }

@@ -2,7 +2,7 @@
 //! itself, its closed form or its defining relation, independent of any run.
 use frostdem_thermohydro::integrators::bdf2_coefficients;
 use frostdem_thermohydro::model::{Curve, Material};
-use frostdem_thermohydro::phase_change::{equilibrate, relaxation_factor};
+use frostdem_thermohydro::phase_change::{equilibrate, equilibrate_state, relaxation_factor};
 use frostdem_thermohydro::scene::Scene;
 use frostdem_thermohydro::water::{head, suction};
 
@@ -142,6 +142,46 @@ fn equilibrate_stays_in_its_bracket_and_solves_both_relations() {
             }
         }
     }
+}
+
+/// The closure without its slope (the explicit sub-step's) gives `equilibrate`'s θ_l', T' and
+/// iterations bit for bit on each of its paths: all liquid (T above the curve's onset), on the
+/// curve (freezing and thawing), on the curve from an all-liquid start, and dry (W = 0).
+#[test]
+fn equilibrate_state_is_equilibrate_without_its_slope() {
+    let m = material();
+    let w0 = m.theta0;
+    let mut paths = [0; 3];
+    for w in [w0, 0.0] {
+        for f in [0.0, relaxation_factor(m.k_ph, 60.0)] {
+            for t in [5.0, 0.5, -0.3, -1.0, -8.0] {
+                for theta_old in [w, 0.5 * w] {
+                    let u = m.curve.unfrozen(t, w).0.min(w);
+                    let c_v = m.c_dry + m.c_ice_eq * w + (m.c_liq - m.c_ice_eq) * u;
+                    let e = c_v * t - m.latent * (w - u);
+                    let full = equilibrate(&m, e, w, theta_old, f, theta_old);
+                    let state = equilibrate_state(&m, e, w, theta_old, f, theta_old);
+                    let what = format!("W {w}, f {f}, T {t}, θ_old {theta_old}");
+                    assert_eq!(
+                        state.theta_l.to_bits(),
+                        full.theta_l.to_bits(),
+                        "θ_l, {what}"
+                    );
+                    assert_eq!(state.t.to_bits(), full.t.to_bits(), "T, {what}");
+                    assert_eq!(state.iterations, full.iterations, "iterations, {what}");
+                    paths[if w == 0.0 {
+                        0
+                    } else {
+                        (full.iterations > 0) as usize + 1
+                    }] += 1;
+                }
+            }
+        }
+    }
+    assert!(
+        paths.iter().all(|&k| k > 0),
+        "every path visited: {paths:?}"
+    );
 }
 
 /// Variable-step BDF2 y^{n+1} = a1 y^n − a2 y^{n−1} + h b y'(t^{n+1}) is exact for quadratics at

@@ -48,7 +48,7 @@ use crate::error::SolverError;
 use crate::heat::{add_conduction, frozen_factor, harmonic, heat_capacity, temperature};
 use crate::linalg::{CgWork, LaplacianSystem, cg_in_place, scatter_pairs};
 use crate::model::{Model, State};
-use crate::phase_change::{equilibrate, relaxation_factor};
+use crate::phase_change::{equilibrate, equilibrate_state, relaxation_factor};
 use crate::scene::{Scheme, TimeParams};
 use crate::water::Migration;
 
@@ -149,7 +149,8 @@ pub struct Workspace {
     /// Per element: right-hand side −R_i of the Newton correction (0 where not `free`).
     rhs: Vec<f64>,
     /// Per element: dT/de [K·m³/J] at the closure's result (0 on the plateau, or when the
-    /// temperature is prescribed), written by `close_all`; the heat Newton matrix's D_i.
+    /// temperature is prescribed), written by `close_all` (the explicit water sub-step's closure
+    /// leaves it); the heat Newton matrix's D_i.
     dtde: Vec<f64>,
     /// Work vectors of the preconditioned CG solve.
     cg: CgWork,
@@ -295,15 +296,11 @@ fn close_all(model: &Model, s: &mut State, ws: &mut Workspace, f: f64) -> u64 {
     close_all_from(model, s, ws, f, false)
 }
 
-/// [`close_all`], relaxing from θ_old = `ws.theta_old` or, with `from_current`, from the
-/// state's own θ_l (what a copy of it into `ws.theta_old` would give, without the copy).
-fn close_all_from(
-    model: &Model,
-    s: &mut State,
-    ws: &mut Workspace,
-    f: f64,
-    from_current: bool,
-) -> u64 {
+/// [`close_all`], or with `explicit` the explicit sub-step's closure: relaxing from the state's
+/// own θ_l (what a copy of it into `ws.theta_old` would give, without the copy), and without
+/// dT/de (`ws.dtde` is left as it is: the explicit scheme reads it nowhere; θ_l and T are the
+/// same bits, [`crate::phase_change::equilibrate_state`]).
+fn close_all_from(model: &Model, s: &mut State, ws: &mut Workspace, f: f64, explicit: bool) -> u64 {
     let m = &model.mat;
     let n = model.net.n;
     if !model.has_water_state() {
@@ -320,7 +317,7 @@ fn close_all_from(
             let w = s.w[i];
             if model.phase {
                 let (u, _) = m.curve.unfrozen(s.t[i], w);
-                let old = if from_current {
+                let old = if explicit {
                     s.theta_l[i]
                 } else {
                     ws.theta_old[i]
@@ -330,7 +327,9 @@ fn close_all_from(
                 s.theta_l[i] = w;
             }
             s.e[i] = crate::heat::enthalpy_density(m, s.t[i], w, s.theta_l[i]);
-            ws.dtde[i] = 0.0;
+            if !explicit {
+                ws.dtde[i] = 0.0;
+            }
         }
         return 0;
     }
@@ -338,22 +337,27 @@ fn close_all_from(
         for i in 0..n {
             s.theta_l[i] = s.w[i];
             s.t[i] = temperature(m, s.e[i], s.w[i], s.w[i]);
-            ws.dtde[i] = 1.0 / heat_capacity(m, s.w[i], s.w[i]);
+            if !explicit {
+                ws.dtde[i] = 1.0 / heat_capacity(m, s.w[i], s.w[i]);
+            }
         }
         return 0;
     }
     let (e, w) = (&s.e, &s.w);
-    let old = (!from_current).then_some(&ws.theta_old[..]);
+    let old = &ws.theta_old[..];
     let body = |start: usize, th: &mut [f64], t: &mut [f64], dd: &mut [f64]| -> u64 {
         let mut its = 0u64;
         for k in 0..th.len() {
             let i = start + k;
-            let o = old.map_or(th[k], |o| o[i]);
-            let c = equilibrate(m, e[i], w[i], o, f, th[k]);
-            th[k] = c.theta_l;
-            t[k] = c.t;
-            dd[k] = c.dt_de;
-            its += c.iterations as u64;
+            if explicit {
+                let c = equilibrate_state(m, e[i], w[i], th[k], f, th[k]);
+                (th[k], t[k]) = (c.theta_l, c.t);
+                its += c.iterations as u64;
+            } else {
+                let c = equilibrate(m, e[i], w[i], old[i], f, th[k]);
+                (th[k], t[k], dd[k]) = (c.theta_l, c.t, c.dt_de);
+                its += c.iterations as u64;
+            }
         }
         its
     };

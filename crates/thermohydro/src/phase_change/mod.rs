@@ -55,13 +55,46 @@ fn dry_closure(m: &Material, e: f64) -> Closure {
     }
 }
 
-/// Solves the end-of-step water state and temperature of one element from its enthalpy density
-/// `e` [J/m³], liquid-equivalent water `w` [-], liquid content at the start of the step
-/// `theta_old` [-] and relaxation factor `f` (see the module doc for the formula).
-/// `guess` is a starting value for θ_l' (for example last step's θ_l').
-pub fn equilibrate(m: &Material, e: f64, w: f64, theta_old: f64, f: f64, guess: f64) -> Closure {
+/// The end-of-step state of one element's closure without its slope dT'/de'
+/// ([`equilibrate_state`]: what the explicit sub-step needs).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Equilibrium {
+    /// Liquid content θ_l' [-].
+    pub theta_l: f64,
+    /// Temperature T' [°C].
+    pub t: f64,
+    /// Iterations of the scalar solve (0 on the fast path).
+    pub iterations: u32,
+}
+
+/// What dT'/de' of a closure is formed from: 1/C on the all-liquid and dry paths; on the
+/// curve, C and the solve's last residual (a plateau when it did not vanish).
+enum Slope {
+    /// dT'/de' = 1/C, C [J/(m³ K)].
+    Capacity(f64),
+    /// On the curve: C_v(θ_l') [J/(m³ K)] and the last residual of the scalar solve.
+    Curve(f64, f64),
+}
+
+/// The closure's state and what its slope is formed from: the one body of [`equilibrate`] and
+/// [`equilibrate_state`] (inlined into each, so that the second computes no slope).
+#[inline(always)]
+fn equilibrate_parts(
+    m: &Material,
+    e: f64,
+    w: f64,
+    theta_old: f64,
+    f: f64,
+    guess: f64,
+) -> (Equilibrium, Slope) {
     if w <= 0.0 {
-        return dry_closure(m, e);
+        let d = dry_closure(m, e);
+        let state = Equilibrium {
+            theta_l: d.theta_l,
+            t: d.t,
+            iterations: d.iterations,
+        };
+        return (state, Slope::Capacity(m.c_dry));
     }
     let dc = m.c_liq - m.c_ice_eq;
     let c_w = m.c_dry + m.c_ice_eq * w;
@@ -74,31 +107,62 @@ pub fn equilibrate(m: &Material, e: f64, w: f64, theta_old: f64, f: f64, guess: 
             _ => m.curve.unfrozen(t, w).0 >= w,
         };
         if liquid {
-            return Closure {
+            let state = Equilibrium {
                 theta_l: w,
                 t,
-                dt_de: 1.0 / c,
                 iterations: 0,
             };
+            return (state, Slope::Capacity(c));
         }
     }
     let theta_old = theta_old.min(w);
     let (th, q_last, it) = solve_liquid(m, 0.0, e, w, theta_old, f, guess);
     let c = c_w + dc * th;
     let t = (e + m.latent * (w - th)) / (c_w + dc * th);
-    // On a jump of the curve (isothermal step) the bracket collapses with q ≠ 0: a plateau.
-    let dt_de = if q_last.abs() > 1e-10 {
-        0.0
-    } else {
-        let (_, du) = m.curve.unfrozen(t, w);
-        1.0 / (c + (m.latent + dc * t) * (1.0 - f) * du)
-    };
-    Closure {
+    let state = Equilibrium {
         theta_l: th,
         t,
-        dt_de,
         iterations: it,
+    };
+    (state, Slope::Curve(c, q_last))
+}
+
+/// Solves the end-of-step water state and temperature of one element from its enthalpy density
+/// `e` [J/m³], liquid-equivalent water `w` [-], liquid content at the start of the step
+/// `theta_old` [-] and relaxation factor `f` (see the module doc for the formula).
+/// `guess` is a starting value for θ_l' (for example last step's θ_l'). A dry element (W ≤ 0):
+/// θ_l' = 0, T' = e'/C_dry, dT'/de' = 1/C_dry, C_dry = ρ_d c_s [J/(m³·K)].
+pub fn equilibrate(m: &Material, e: f64, w: f64, theta_old: f64, f: f64, guess: f64) -> Closure {
+    let (state, slope) = equilibrate_parts(m, e, w, theta_old, f, guess);
+    let dt_de = match slope {
+        Slope::Capacity(c) => 1.0 / c,
+        // On a jump of the curve (isothermal step) the bracket collapses with q ≠ 0: a plateau.
+        Slope::Curve(_, q_last) if q_last.abs() > 1e-10 => 0.0,
+        Slope::Curve(c, _) => {
+            let t = state.t;
+            let (_, du) = m.curve.unfrozen(t, w);
+            1.0 / (c + (m.latent + (m.c_liq - m.c_ice_eq) * t) * (1.0 - f) * du)
+        }
+    };
+    Closure {
+        theta_l: state.theta_l,
+        t: state.t,
+        dt_de,
+        iterations: state.iterations,
     }
+}
+
+/// [`equilibrate`]'s θ_l' and T' (the same bits) without dT'/de': the explicit sub-step reads
+/// no slope, and on the curve the slope costs a second evaluation of it.
+pub fn equilibrate_state(
+    m: &Material,
+    e: f64,
+    w: f64,
+    theta_old: f64,
+    f: f64,
+    guess: f64,
+) -> Equilibrium {
+    equilibrate_parts(m, e, w, theta_old, f, guess).0
 }
 
 /// Result of [`equilibrate_coupled`]: the end-of-step water state and temperature of one
