@@ -28,7 +28,10 @@ def interrupt_while_running(setup, call):
     code, stdout, stderr and the seconds from the signal to its end."""
     script = textwrap.dedent(
         """
-        import sys, time, frostdem
+        import signal, sys, time, frostdem
+        # Ctrl-C as in an interactive interpreter, even if the launcher ignores SIGINT (a
+        # background job of a non-interactive shell does, and Python then keeps it ignored)
+        signal.signal(signal.SIGINT, signal.default_int_handler)
         {setup}
         print("running", flush=True)
         t = time.time()
