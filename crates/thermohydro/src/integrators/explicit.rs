@@ -3,8 +3,8 @@
 
 use super::*;
 use crate::water::{
-    Conduction, PairParts, advected_heat, apply_cuts, cut_plate_overfill, free_room, pair_flux,
-    return_overfill, return_overfill_from,
+    Conduction, PairParts, advected_heat, apply_cuts, cut_plate_overfill, fill_time, free_room,
+    pair_flux, return_overfill, return_overfill_from, within_fill_time,
 };
 
 /// Three per-element values the sub-step's update writes ((e, T, dT/de) or (e, W, θ_l)), as the
@@ -56,19 +56,83 @@ fn first_min(n: usize, block: Option<usize>, f: impl Fn(usize) -> f64 + Sync) ->
     }
 }
 
+/// [`first_min`] of the first value of `f(i)`, and the plain minimum of its second value (∞
+/// if none is below; NaN never counts), in one scan: exact in any order, so `block` = Some(b)
+/// gives the same pair.
+fn first_min_and_min(
+    n: usize,
+    block: Option<usize>,
+    f: impl Fn(usize) -> (f64, f64) + Sync,
+) -> ((f64, usize), f64) {
+    let scan = |lo: usize, hi: usize| {
+        let (mut best, mut low) = ((f64::INFINITY, 0usize), f64::INFINITY);
+        for i in lo..hi {
+            let (v, u) = f(i);
+            if v < best.0 {
+                best = (v, i);
+            }
+            low = low.min(u);
+        }
+        (best, low)
+    };
+    match block {
+        None => scan(0, n),
+        Some(b) => {
+            use rayon::prelude::*;
+            (0..n.div_ceil(b))
+                .into_par_iter()
+                .map(|k| scan(k * b, ((k + 1) * b).min(n)))
+                .reduce(
+                    || ((f64::INFINITY, 0), f64::INFINITY),
+                    |l, r| (if r.0.0 < l.0.0 { r.0 } else { l.0 }, l.1.min(r.1)),
+                )
+        }
+    }
+}
+
+/// The explicit sub-step's limits from one state: the stability limits (heat, water) [s] with
+/// the element that sets each (sample index), and the smallest fill time [s] of the elements
+/// that are not pore-full ([`fill_time`] of their room and water rate; a sub-step
+/// [`within_fill_time`] of it overfills none of them, so its pore-full hand-back has nothing
+/// to cut). The fill time is found in the heat limit's scan, which reads the same contents
+/// (heat, water migration and the water state on, no frozen conductivity); otherwise it is 0
+/// (no sub-step is within it: the sub-step scans its elements).
+struct Limits {
+    /// The heat limit [s] and the element that sets it.
+    heat: (f64, usize),
+    /// The water limit [s] and the element that sets it.
+    water: (f64, usize),
+    /// The smallest fill time [s] (0: not found).
+    fill_s: f64,
+}
+
 /// Explicit stability limits (heat, water) [s] with the element that sets each (sample index),
 /// with `block` = Some(b) over parallel blocks of b elements (the same result, [`first_min`]).
 /// Water limits need the step's migration (`Migration::zones`, `heads`, `pass`) for this state.
-fn explicit_limits(
-    model: &Model,
-    s: &State,
-    ws: &Workspace,
-    block: Option<usize>,
-) -> ((f64, usize), (f64, usize)) {
+fn explicit_limits(model: &Model, s: &State, ws: &Workspace, block: Option<usize>) -> Limits {
     let m = &model.mat;
     let net = &model.net;
     let mut heat = (f64::INFINITY, 0usize);
-    if model.heat {
+    let mut fill_s = 0.0;
+    if model.heat && model.water && model.has_water_state() && model.kfr_ratio.is_none() {
+        // the heat limit V C/Σh and the fill time of each element in one scan
+        let (w, th, vol, sum_h) = (&s.w[..], &s.theta_l[..], &net.volume[..], &ws.sum_h[..]);
+        let (rate_w, full) = (&ws.rate_w[..], &ws.mig.full[..]);
+        (heat, fill_s) = first_min_and_min(net.n, block, |i| {
+            let (wi, thi, v, sh) = (w[i], th[i], vol[i], sum_h[i]);
+            let lim = if sh > 0.0 {
+                v * heat_capacity(m, wi, thi) / sh
+            } else {
+                f64::INFINITY
+            };
+            let fill = if full[i] {
+                f64::INFINITY
+            } else {
+                fill_time(free_room(m, v, thi, m.ice(wi, thi)), rate_w[i])
+            };
+            (lim, fill)
+        });
+    } else if model.heat {
         // which plates exist (plate_diag reads no temperature) and their conductances
         let (pv, pc) = (model.plate_values(s.time_s), model.plate_conductances());
         let fk = plate_fk(model, ws);
@@ -108,7 +172,11 @@ fn explicit_limits(
             }
         });
     }
-    (heat, water)
+    Limits {
+        heat,
+        water,
+        fill_s,
+    }
 }
 
 /// The volume [m³] by which element i's sub-step of size `h` (net inflow h · rate_w, from the
@@ -163,69 +231,23 @@ impl Stepper {
             // conductances of the same pass, then the sub-step.
             // forward Euler: the plate temperatures at the sub-step's start
             let pv = model.plate_values(s.time_s + (dt - remaining));
-            let (mut plate_v, mut plate_adv) = ([0.0; 2], [0.0; 2]);
-            let mut plate_w = [0.0; 3];
-            if let (true, Some(r)) = (rows, &ws.heat_rows) {
-                // every rate written, the plates' included
-                plate_w = r.heat_flows(&pv, &s.t, &mut ws.rate_e, block.is_some());
-            } else if model.water {
-                let (m, net) = (&model.mat, &model.net);
-                let nfull = ws.mig.zones_in_blocks(m, &s.t, &s.w, &s.theta_l, block);
-                self.stats.max_pore_full = self.stats.max_pore_full.max(nfull);
-                ws.mig.heads(m, &net.center, &s.theta_l, par_block(net.n));
-                let conduct = model.heat.then(|| Conduction {
-                    h: &net.h,
-                    kfr: model.kfr_ratio.map(|_| &ws.kfr[..]),
-                });
-                let advect = model.heat.then_some(m.c_liq);
-                let (rw, re) = (&mut ws.rate_w, &mut ws.rate_e);
-                // both passes write rate_e with heat (the parts each their own elements, on
-                // their threads); without heat nothing reads it
-                match (block, &ws.pair_parts) {
-                    (Some(_), Some(pp)) => ws
-                        .mig
-                        .pass_parts(net, pp, m.k_sat, &s.t, advect, conduct, rw, re),
-                    _ => ws.mig.pass(net, m.k_sat, &s.t, advect, conduct, rw, re),
-                }
-                if !model.plates.open.is_empty() {
-                    // the open plates after the pairs, into the same rates and conductance sums
-                    let mig = &mut ws.mig;
-                    let pin = &mut ws.plate_in;
-                    (plate_v, plate_adv) = model.add_plate_water(
-                        &pv,
-                        &mig.half,
-                        &mig.phi,
-                        Some(&mig.full),
-                        &s.t,
-                        &mut ws.rate_w,
-                        Some(&mut mig.c_sum),
-                        Some(&mut ws.rate_e),
-                        |b, i, _, q| pin[i][b] = q,
-                    );
-                }
-            } else {
-                ws.rate_e.iter_mut().for_each(|x| *x = 0.0);
-                if model.heat {
-                    let kfr = model.kfr_ratio.map(|_| &ws.kfr[..]);
-                    let net = &model.net;
-                    add_conduction(&net.pair_i, &net.pair_j, &net.h, kfr, &s.t, &mut ws.rate_e);
-                }
-            }
-            if !rows {
-                plate_w = model.add_plate_heat(&pv, &ws.fk, &s.t, &mut ws.rate_e, &ws.boundary);
-            }
-            plate_w[0] += plate_adv[0];
-            plate_w[1] += plate_adv[1];
-            let ((lh, ih), (lw, iw)) = match ws.heat_rows.as_ref().and_then(|r| r.heat_limit) {
-                Some(l) if fixed_limit => (l, (f64::INFINITY, 0)),
+            let (plate_w, plate_v) = self.explicit_rates(model, s, &pv, rows, block);
+            let ws = &mut self.ws;
+            let limits = match ws.heat_rows.as_ref().and_then(|r| r.heat_limit) {
+                Some(heat) if fixed_limit => Limits {
+                    heat,
+                    water: (f64::INFINITY, 0),
+                    fill_s: 0.0,
+                },
                 _ => {
                     let l = explicit_limits(model, s, ws, block);
                     if let (true, Some(r)) = (fixed_limit, ws.heat_rows.as_mut()) {
-                        r.heat_limit = Some(l.0);
+                        r.heat_limit = Some(l.heat);
                     }
                     l
                 }
             };
+            let ((lh, ih), (lw, iw)) = (limits.heat, limits.water);
             self.stats.min_heat_limit_s = self.stats.min_heat_limit_s.min(lh);
             self.stats.min_water_limit_s = self.stats.min_water_limit_s.min(lw);
             let (lim, who, proc_) = if lh <= lw {
@@ -262,7 +284,8 @@ impl Stepper {
                 }
                 remaining / k
             };
-            self.explicit_substep(model, s, h, plate_w, plate_v, &pv, block)?;
+            let fill = limits.fill_s;
+            self.explicit_substep(model, s, h, plate_w, plate_v, &pv, fill, block)?;
             nsub += 1;
             remaining -= h;
             if remaining < STEP_END_REL_TOL * dt {
@@ -274,9 +297,82 @@ impl Stepper {
         Ok(())
     }
 
+    /// The rates of one explicit sub-step from the state `s` at the plate values `pv`, into the
+    /// workspace: the heat rates `rate_e` [W], and with water migration the zones, heads, pair
+    /// conductances and water rates `rate_w` [m³/s] (the open plates' after the pairs); `rows`:
+    /// heat alone by the conduction rows. Returns the boundary heat flows (bottom, top, side)
+    /// [W], the open plates' advected heat included, and the open plates' water flows (bottom,
+    /// top) [m³/s]. They do not depend on the sub-step's size.
+    fn explicit_rates(
+        &mut self,
+        model: &Model,
+        s: &State,
+        pv: &crate::boundary::PlateValues,
+        rows: bool,
+        block: Option<usize>,
+    ) -> ([f64; 3], [f64; 2]) {
+        let ws = &mut self.ws;
+        let (mut plate_v, mut plate_adv) = ([0.0; 2], [0.0; 2]);
+        let mut plate_w = [0.0; 3];
+        if let (true, Some(r)) = (rows, &ws.heat_rows) {
+            // every rate written, the plates' included
+            plate_w = r.heat_flows(pv, &s.t, &mut ws.rate_e, block.is_some());
+        } else if model.water {
+            let (m, net) = (&model.mat, &model.net);
+            let nfull = ws.mig.zones_in_blocks(m, &s.t, &s.w, &s.theta_l, block);
+            self.stats.max_pore_full = self.stats.max_pore_full.max(nfull);
+            ws.mig.heads(m, &net.center, &s.theta_l, par_block(net.n));
+            let conduct = model.heat.then(|| Conduction {
+                h: &net.h,
+                kfr: model.kfr_ratio.map(|_| &ws.kfr[..]),
+            });
+            let advect = model.heat.then_some(m.c_liq);
+            let (rw, re) = (&mut ws.rate_w, &mut ws.rate_e);
+            // both passes write rate_e with heat (the parts each their own elements, on
+            // their threads); without heat nothing reads it
+            match (block, &ws.pair_parts) {
+                (Some(_), Some(pp)) => ws
+                    .mig
+                    .pass_parts(net, pp, m.k_sat, &s.t, advect, conduct, rw, re),
+                _ => ws.mig.pass(net, m.k_sat, &s.t, advect, conduct, rw, re),
+            }
+            if !model.plates.open.is_empty() {
+                // the open plates after the pairs, into the same rates and conductance sums
+                let mig = &mut ws.mig;
+                let pin = &mut ws.plate_in;
+                (plate_v, plate_adv) = model.add_plate_water(
+                    pv,
+                    &mig.half,
+                    &mig.phi,
+                    Some(&mig.full),
+                    &s.t,
+                    &mut ws.rate_w,
+                    Some(&mut mig.c_sum),
+                    Some(&mut ws.rate_e),
+                    |b, i, _, q| pin[i][b] = q,
+                );
+            }
+        } else {
+            ws.rate_e.iter_mut().for_each(|x| *x = 0.0);
+            if model.heat {
+                let kfr = model.kfr_ratio.map(|_| &ws.kfr[..]);
+                let net = &model.net;
+                add_conduction(&net.pair_i, &net.pair_j, &net.h, kfr, &s.t, &mut ws.rate_e);
+            }
+        }
+        if !rows {
+            plate_w = model.add_plate_heat(pv, &ws.fk, &s.t, &mut ws.rate_e, &ws.boundary);
+        }
+        plate_w[0] += plate_adv[0];
+        plate_w[1] += plate_adv[1];
+        (plate_w, plate_v)
+    }
+
     /// One forward-Euler sub-step of size h from the rates in the workspace (computed for this
     /// state by `advance_explicit`); `plate_w` = the boundary heat flows (bottom, top, side) [W],
     /// `plate_v` = the open plates' water flows (bottom, top) [m³/s] at the plate values `pv`;
+    /// `fill_s` = the state's smallest fill time [s] (`Limits::fill_s`: a sub-step within it
+    /// skips the pore-full scan, which would find nothing to cut);
     /// `block` = Some(b): the element loops in parallel blocks of b elements (the same bits).
     #[allow(clippy::too_many_arguments)]
     fn explicit_substep(
@@ -287,6 +383,7 @@ impl Stepper {
         mut plate_w: [f64; 3],
         mut plate_v: [f64; 2],
         pv: &crate::boundary::PlateValues,
+        fill_s: f64,
         block: Option<usize>,
     ) -> Result<(), SolverError> {
         use rayon::prelude::*;
@@ -382,7 +479,10 @@ impl Stepper {
                 pair_flux(h * ws.mig.c[net.csr_pair[k] as usize], phi[i], phi[j])
             };
             let excess = |i: usize, back: f64| explicit_excess(model, s, ws, h, i, back);
+            // no element that takes water can fill within the sub-step: nothing to scan (the
+            // open plates' cuts above only lower the rates the fill time came from)
             let cuts = match block {
+                _ if within_fill_time(h, fill_s) => Vec::new(),
                 Some(b) => {
                     let over: Vec<usize> = (0..net.n)
                         .into_par_iter()
@@ -524,6 +624,58 @@ mod tests {
         })
     }
 
+    /// The limits' fill time is the smallest over the elements: a sub-step within it leaves
+    /// every element within its room (the excess the pore-full scan tests is not above 0
+    /// anywhere), one a millionth longer overfills one; serial and in blocks alike. On the wet
+    /// frozen lattice once a pore has filled (within half an hour).
+    #[test]
+    fn the_fill_time_is_the_first_overfill_of_the_sub_step() {
+        let packing = lattice(8, 12);
+        let top = 11.0 * 1.98 * 1.5e-3 + 1.5e-3;
+        let mut sc = Scene::paper(-7.0);
+        sc.packing = PackingSource::Path("lattice.json".into());
+        sc.plates.bottom = Some(Plate::fixed(0.002, 1.0));
+        sc.plates.top = Some(Plate::fixed(top - 0.002, -7.0));
+        sc.time.scheme = Scheme::Explicit;
+        sc.initial.temperature_c = -1.5;
+        sc.initial.water_content_pct = 37.0;
+        sc.output.snapshot_min = vec![];
+        sc.output.sensor_heights_m = vec![0.01];
+        let mut sim = Simulation::new(&sc, &packing).expect("scene");
+        let mut state = sim.state.clone();
+        let (model, n) = (&sim.model, sim.model.net.n);
+        // minute by minute until a pore is full (the zones of the last sub-step's start)
+        for _ in 0..30 {
+            sim.stepper
+                .advance(model, &mut state, 60.0)
+                .expect("a minute");
+            if sim.stepper.ws.mig.full.iter().any(|&f| f) {
+                break;
+            }
+        }
+        let pv = model.plate_values(state.time_s);
+        sim.stepper.explicit_rates(model, &state, &pv, false, None);
+        let ws = &sim.stepper.ws;
+        let l = super::explicit_limits(model, &state, ws, None);
+        let b = super::explicit_limits(model, &state, ws, Some(8));
+        assert_eq!(
+            (l.heat, l.water, l.fill_s.to_bits()),
+            (b.heat, b.water, b.fill_s.to_bits())
+        );
+        assert!(ws.mig.full.iter().any(|&f| f), "no pore-full element");
+        assert!(l.fill_s > 0.0 && l.fill_s.is_finite(), "{}", l.fill_s);
+        let overfilling = |h: f64| {
+            (0..n)
+                .filter(|&i| super::explicit_excess(model, &state, ws, h, i, 0.0) > 0.0)
+                .count()
+        };
+        let h = l.fill_s * (1.0 - 4.0 * f64::EPSILON);
+        assert!(super::within_fill_time(h, l.fill_s));
+        assert_eq!(overfilling(h), 0);
+        assert!(!super::within_fill_time(l.fill_s * (1.0 + 1e-6), l.fill_s));
+        assert!(overfilling(l.fill_s * (1.0 + 1e-6)) >= 1);
+    }
+
     /// A sub-step whose water rates take more than an element holds is refused with the element
     /// named and its θ_l ≤ 0, by the one pass over the elements that updates them, serially and
     /// in blocks on two threads alike; rates that leave every element some water pass.
@@ -555,9 +707,9 @@ mod tests {
                 ws.rate_w.iter_mut().for_each(|x| *x = 0.0);
                 // element k loses `drains` times its liquid water over the sub-step
                 ws.rate_w[k] = -drains * state.theta_l[k] * sim.model.net.volume[k] / h;
-                let r = sim
-                    .stepper
-                    .explicit_substep(&sim.model, &mut state, h, [0.0; 3], [0.0; 2], &pv, block);
+                let r = sim.stepper.explicit_substep(
+                    &sim.model, &mut state, h, [0.0; 3], [0.0; 2], &pv, 0.0, block,
+                );
                 if drains > 1.0 {
                     match r {
                         Err(crate::SolverError::OutOfRange {

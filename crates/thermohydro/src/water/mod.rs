@@ -46,7 +46,8 @@ pub use flux::{
     inflow_blocked, migration_rows, pair_conductance, pair_flux, plate_flows, plate_upwind, upwind,
 };
 pub use pore_full::{
-    Cut, PlateCut, apply_cuts, cut_plate_overfill, free_room, return_overfill, return_overfill_from,
+    Cut, PlateCut, apply_cuts, cut_plate_overfill, fill_time, free_room, return_overfill,
+    return_overfill_from, within_fill_time,
 };
 
 use crate::material::Material;

@@ -33,6 +33,30 @@ pub fn free_room(m: &Material, v: f64, theta_l: f64, theta_ice: f64) -> f64 {
         .max(0.0)
 }
 
+/// The fill time [s] of an element with free room `room` [m³] ([`free_room`]) and net water
+/// inflow `inflow` [m³/s]: room / inflow for an inflow, ∞ for none (inflow ≤ 0, or NaN: an
+/// element that takes no water cannot overfill). With t_fill the smallest fill time of the
+/// elements that are not pore-full, a sub-step for which [`within_fill_time`] holds overfills
+/// none of them.
+#[inline(always)]
+pub fn fill_time(room: f64, inflow: f64) -> f64 {
+    if inflow > 0.0 {
+        room / inflow
+    } else {
+        f64::INFINITY
+    }
+}
+
+/// Whether a sub-step of `h` [s] is short enough to overfill no element whose [`fill_time`] is
+/// at least `t_fill` [s]: h ≤ t_fill (1 − 4ε). The margin covers the roundings of the quotient
+/// and of the product (fl(room/q) ≤ (room/q)(1 + ε), fl(h q) ≤ h q (1 + ε)), so then
+/// fl(h q) < room, and the sub-step's excess h q − room (the step's test, with nothing handed
+/// back) is not above 0 in floating point; false for a NaN `t_fill`.
+#[inline]
+pub fn within_fill_time(h: f64, t_fill: f64) -> bool {
+    h <= t_fill * (1.0 - 4.0 * f64::EPSILON)
+}
+
 /// Applies the cuts of [`return_overfill`] to the water contents `w` (and the liquid contents
 /// `theta_l` if given, which migration changes alike) of the elements with volumes `volume`
 /// [m³]: W_from −= v/V_from, W_to += v/V_to per cut; with `heat` = Some((ρ_w c_w, T)) the heat
@@ -223,6 +247,54 @@ pub fn cut_plate_overfill(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A sub-step within the fill time leaves every element at most at its room, in floating
+    /// point: at the boundary h = fl(room/q) itself (which can overfill by an ulp: at least one
+    /// such case is met below) and just inside the margin, over room and inflow values across
+    /// many magnitudes, room 0 and subnormal inflows included.
+    #[test]
+    fn a_sub_step_within_the_fill_time_overfills_nothing() {
+        let mut x = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut over_at_boundary = 0;
+        for k in 0..200_000 {
+            let room = if k % 1000 == 0 {
+                0.0
+            } else {
+                next() * 10f64.powi(-12 + (next() * 10.0) as i32)
+            };
+            let q = if k % 997 == 0 {
+                f64::MIN_POSITIVE * next()
+            } else {
+                next() * 10f64.powi(-16 + (next() * 14.0) as i32)
+            };
+            let t = fill_time(room, q);
+            if t > 0.0 && t.is_finite() && t * q - room > 0.0 {
+                over_at_boundary += 1;
+            }
+            for h in [
+                t,
+                t * (1.0 - 4.0 * f64::EPSILON),
+                t * (1.0 - 3.0 * f64::EPSILON),
+            ] {
+                if h > 0.0 && within_fill_time(h, t) {
+                    assert!(
+                        !(h * q + 0.0 - room > 0.0),
+                        "h = {h:e} s, q = {q:e} m³/s, room = {room:e} m³ overfills"
+                    );
+                }
+            }
+        }
+        assert!(over_at_boundary > 0, "the boundary itself never overfilled");
+        assert!(!within_fill_time(1.0, f64::NAN));
+        assert!(within_fill_time(1e300, fill_time(1.0, -1.0)));
+        assert!(within_fill_time(1e300, fill_time(1.0, f64::NAN)));
+    }
 
     /// The plate's share of an excess: an element over its room by 0.3 m³ with 0.5 m³ from the
     /// plate hands back 0.3 (the pairs then have nothing left to cut); one over by 0.8 with 0.5
