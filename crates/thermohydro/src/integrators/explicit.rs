@@ -18,12 +18,15 @@ type HeatRates<'a> = (&'a f64, &'a f64);
 type Rates<'a> = ((&'a f64, &'a f64), &'a f64);
 
 /// Whether `pred` holds for any of the values `x`: with `block` = Some(b) in parallel blocks of
-/// at least b values (rayon's unordered `any`, which stops early), else one scan without a
-/// branch per value. The element itself is then looked for serially, on the rare path.
+/// b values (rayon's unordered `any` over the blocks, which stops early; each block one scan
+/// without a branch per value), else one such scan of all. The element itself is then looked
+/// for serially, on the rare path.
 fn any_element(x: &[f64], block: Option<usize>, pred: impl Fn(f64) -> bool + Sync) -> bool {
     use rayon::prelude::*;
     match block {
-        Some(b) => x.par_iter().with_min_len(b).any(|&v| pred(v)),
+        Some(b) => x
+            .par_chunks(b)
+            .any(|c| c.iter().fold(false, |acc, &v| acc | pred(v))),
         None => x.iter().fold(false, |acc, &v| acc | pred(v)),
     }
 }
@@ -506,21 +509,24 @@ impl Stepper {
                 *th += dw;
                 dry(*th)
             };
+            // the elements lo .. lo + e.len() in one loop (the whole arrays, or one block)
+            let (re, rw, vol) = (&ws.rate_e[..], &ws.rate_w[..], &net.volume[..]);
+            let elements = |lo: usize, e: &mut [f64], w: &mut [f64], th: &mut [f64]| {
+                let hi = lo + e.len();
+                let rates = re[lo..hi].iter().zip(&rw[lo..hi]).zip(&vol[lo..hi]);
+                let state = e.iter_mut().zip(w).zip(th);
+                state.zip(rates).map(update).fold(false, |a, b| a | b)
+            };
             let any_dry_updated = match block {
                 Some(b) => {
-                    let rates = ws.rate_e.par_iter().zip(&ws.rate_w).zip(&net.volume);
-                    let state = s.e.par_iter_mut().zip(&mut s.w).zip(&mut s.theta_l);
-                    state
-                        .zip(rates)
-                        .with_min_len(b)
-                        .map(update)
+                    s.e.par_chunks_mut(b)
+                        .zip(s.w.par_chunks_mut(b))
+                        .zip(s.theta_l.par_chunks_mut(b))
+                        .enumerate()
+                        .map(|(k, ((e, w), th))| elements(k * b, e, w, th))
                         .reduce(|| false, |a, b| a | b)
                 }
-                None => {
-                    let rates = ws.rate_e.iter().zip(&ws.rate_w).zip(&net.volume);
-                    let state = s.e.iter_mut().zip(&mut s.w).zip(&mut s.theta_l);
-                    state.zip(rates).map(update).fold(false, |a, b| a | b)
-                }
+                None => elements(0, &mut s.e, &mut s.w, &mut s.theta_l),
             };
             // the cut water with the heat it carried (upwind: the sender's temperature)
             let heat = model.heat.then_some((model.mat.c_liq, &s.t[..]));
