@@ -630,6 +630,20 @@ mod tests {
         })
     }
 
+    /// The paper's −7 °C scene, explicit, on a [`lattice`] of `nz` layers (plates 2 mm inside
+    /// its bottom and top), no snapshots, one sensor at 1 cm.
+    fn explicit_scene(nz: usize) -> Scene {
+        let top = (nz as f64 - 1.0) * 1.98 * 1.5e-3 + 1.5e-3;
+        let mut sc = Scene::paper(-7.0);
+        sc.packing = PackingSource::Path("lattice.json".into());
+        sc.plates.bottom = Some(Plate::fixed(0.002, 1.0));
+        sc.plates.top = Some(Plate::fixed(top - 0.002, -7.0));
+        sc.time.scheme = Scheme::Explicit;
+        sc.output.snapshot_min = vec![];
+        sc.output.sensor_heights_m = vec![0.01];
+        sc
+    }
+
     /// The limits' fill time is the smallest over the elements: a sub-step within it leaves
     /// every element within its room (the excess the pore-full scan tests is not above 0
     /// anywhere), one a millionth longer overfills one; serial and in blocks alike. On the wet
@@ -637,16 +651,9 @@ mod tests {
     #[test]
     fn the_fill_time_is_the_first_overfill_of_the_sub_step() {
         let packing = lattice(8, 12);
-        let top = 11.0 * 1.98 * 1.5e-3 + 1.5e-3;
-        let mut sc = Scene::paper(-7.0);
-        sc.packing = PackingSource::Path("lattice.json".into());
-        sc.plates.bottom = Some(Plate::fixed(0.002, 1.0));
-        sc.plates.top = Some(Plate::fixed(top - 0.002, -7.0));
-        sc.time.scheme = Scheme::Explicit;
+        let mut sc = explicit_scene(12);
         sc.initial.temperature_c = -1.5;
         sc.initial.water_content_pct = 37.0;
-        sc.output.snapshot_min = vec![];
-        sc.output.sensor_heights_m = vec![0.01];
         let mut sim = Simulation::new(&sc, &packing).expect("scene");
         let mut state = sim.state.clone();
         let (model, n) = (&sim.model, sim.model.net.n);
@@ -688,14 +695,7 @@ mod tests {
     #[test]
     fn a_sub_step_that_dries_an_element_is_refused_naming_it() {
         let packing = lattice(6, 8);
-        let top = 7.0 * 1.98 * 1.5e-3 + 1.5e-3;
-        let mut sc = Scene::paper(-7.0);
-        sc.packing = PackingSource::Path("lattice.json".into());
-        sc.plates.bottom = Some(Plate::fixed(0.002, 1.0));
-        sc.plates.top = Some(Plate::fixed(top - 0.002, -7.0));
-        sc.time.scheme = Scheme::Explicit;
-        sc.output.snapshot_min = vec![];
-        sc.output.sensor_heights_m = vec![0.01];
+        let sc = explicit_scene(8);
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(2)
             .build()
