@@ -33,35 +33,16 @@ fn any_element(x: &[f64], block: Option<usize>, pred: impl Fn(f64) -> bool + Syn
 
 /// The smallest value of `f(i)` over the elements `0..n` and the first element that takes it
 /// ((∞, 0) if no value is below ∞; NaN never counts), with `block` = Some(b) scanned in
-/// parallel blocks of b elements whose results are reduced keeping the left one on a tie: a
-/// strict `<` keeps the first element either way, so both give the same result.
+/// parallel blocks of b elements ([`first_min_and_min`] with no second value).
 fn first_min(n: usize, block: Option<usize>, f: impl Fn(usize) -> f64 + Sync) -> (f64, usize) {
-    let scan = |lo: usize, hi: usize| {
-        let mut best = (f64::INFINITY, 0usize);
-        for i in lo..hi {
-            let v = f(i);
-            if v < best.0 {
-                best = (v, i);
-            }
-        }
-        best
-    };
-    match block {
-        None => scan(0, n),
-        Some(b) => {
-            use rayon::prelude::*;
-            // the left block's result on a tie: associative, so any split gives the first
-            (0..n.div_ceil(b))
-                .into_par_iter()
-                .map(|k| scan(k * b, ((k + 1) * b).min(n)))
-                .reduce(|| (f64::INFINITY, 0), |l, r| if r.0 < l.0 { r } else { l })
-        }
-    }
+    first_min_and_min(n, block, |i| (f(i), f64::INFINITY)).0
 }
 
-/// [`first_min`] of the first value of `f(i)`, and the plain minimum of its second value (∞
-/// if none is below; NaN never counts), in one scan: exact in any order, so `block` = Some(b)
-/// gives the same pair.
+/// The smallest first value of `f(i)` over the elements `0..n` with the first element that
+/// takes it ((∞, 0) if none is below ∞; NaN never counts), and the plain minimum of its second
+/// value (∞ if none is below), in one scan; with `block` = Some(b) in parallel blocks of b
+/// elements whose results are reduced keeping the left one on a tie (a strict `<` keeps the
+/// first element either way) and the smaller minimum: the same pair as the serial scan.
 fn first_min_and_min(
     n: usize,
     block: Option<usize>,
@@ -82,6 +63,7 @@ fn first_min_and_min(
         None => scan(0, n),
         Some(b) => {
             use rayon::prelude::*;
+            // the left block's result on a tie: associative, so any split gives the first
             (0..n.div_ceil(b))
                 .into_par_iter()
                 .map(|k| scan(k * b, ((k + 1) * b).min(n)))
