@@ -31,7 +31,7 @@
 
 use super::amg::Amg;
 use super::bsr2::{Bsr2, Mat2, inv2, mul2};
-use super::gmres::Operator;
+use super::gmres::{Operator, scale_into};
 use super::team::{self, SharedMut, halves};
 
 /// 3 × 2 matrix, row-major [a00, a01, a10, a11, a20, a21] (an element's local map Ã).
@@ -302,18 +302,49 @@ impl Operator for BlockOperator<'_> {
         }
     }
 
+    fn precondition_apply_scaled(
+        &mut self,
+        src: &[f64],
+        sc: f64,
+        v: &mut [f64],
+        out: &mut [f64],
+        y: &mut [f64],
+    ) {
+        if self.amg.is_some() {
+            scale_into(src, sc, v);
+            self.precondition_apply(v, out, y);
+        } else {
+            // the forward sweep forms v row by row as it reads it
+            self.sweeps(src, sc, Some(v), out);
+            self.apply_rows(out, y);
+        }
+    }
+
     fn precondition(&mut self, r: &[f64], out: &mut [f64]) {
         if let Some(amg) = self.amg.as_deref_mut() {
             amg.apply(r, out);
             return;
         }
+        // r · 1 is r itself, bit for bit
+        self.sweeps(r, 1.0, None, out);
+    }
+}
+
+impl BlockOperator<'_> {
+    /// The block symmetric Gauss–Seidel sweeps on r = sc · src (see the module doc), into
+    /// `out`; with `v`, the forward sweep also stores r there (v_i = src_i sc).
+    fn sweeps(&mut self, src: &[f64], sc: f64, v: Option<&mut [f64]>, out: &mut [f64]) {
         let s = &mut *self.sys;
         let g = &self.graph;
         let (n, mid) = (s.plate.len(), s.mid);
         let (pc, dinv, amap) = (&s.pcoef, &s.dinv, &s.amap);
         let ranges = &s.sweep_ranges;
         // one Gauss–Seidel domain, rows [lo, hi): `out` and `z` hold its rows only
-        let sweep = |lo: usize, hi: usize, out: &mut [f64], z: &mut [[f64; 3]]| {
+        let sweep = |lo: usize,
+                     hi: usize,
+                     out: &mut [f64],
+                     z: &mut [[f64; 3]],
+                     mut v: Option<&mut [f64]>| {
             // forward: y_i = D_i⁻¹ (r_i + s_i ⊙ Σ_{lo≤j<i} c ⊙ z_j), z_i = Ã_i y_i
             for i in lo..hi {
                 let mut a = [0.0, 0.0];
@@ -321,7 +352,12 @@ impl Operator for BlockOperator<'_> {
                 for k in rg[0] as usize..rg[1] as usize {
                     add_coupling(&mut a, &pc[k], &z[g.col[k] as usize - lo]);
                 }
-                let y = mul2(&dinv[i], [r[2 * i] + a[0], r[2 * i + 1] + a[1]]);
+                let r = [src[2 * i] * sc, src[2 * i + 1] * sc];
+                if let Some(v) = v.as_deref_mut() {
+                    v[2 * (i - lo)] = r[0];
+                    v[2 * (i - lo) + 1] = r[1];
+                }
+                let y = mul2(&dinv[i], [r[0] + a[0], r[1] + a[1]]);
                 out[2 * (i - lo)] = y[0];
                 out[2 * (i - lo) + 1] = y[1];
                 z[i - lo] = mul32(&amap[i], y);
@@ -344,6 +380,170 @@ impl Operator for BlockOperator<'_> {
         };
         let (out0, out1) = out.split_at_mut(2 * mid);
         let (z0, z1) = s.z.split_at_mut(mid);
-        team::join(|| sweep(0, mid, out0, z0), || sweep(mid, n, out1, z1));
+        let (v0, v1) = match v {
+            Some(v) => {
+                let (a, b) = v.split_at_mut(2 * mid);
+                (Some(a), Some(b))
+            }
+            None => (None, None),
+        };
+        team::join(
+            || sweep(0, mid, out0, z0, v0),
+            || sweep(mid, n, out1, z1, v1),
+        );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::linalg::gmres::{GmresParams, GmresWork, gmres_in_place};
+
+    /// A pseudo-random value in [0, 1) from an integer (a hash, so that the tests need no
+    /// generator).
+    fn u(k: u64) -> f64 {
+        let mut x = k.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ 0xD1B5_4A32_D192_ED03;
+        x ^= x >> 29;
+        x = x.wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        x ^= x >> 32;
+        (x >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// The 6-neighbour graph of an nx × ny × nz lattice (rows sorted by column) and a
+    /// system on it with symmetric conductances, water flows of either sign and plates under
+    /// the bottom layer: 16 × 16 × 20 = 5,120 rows, so two Gauss–Seidel domains.
+    fn lattice_system() -> (Vec<u32>, Vec<u32>, BlockSystem) {
+        let (nx, ny, nz) = (16usize, 16usize, 20usize);
+        let id = |x: usize, y: usize, z: usize| (z * ny + y) * nx + x;
+        let n = nx * ny * nz;
+        let (mut row_ptr, mut col) = (vec![0u32], Vec::new());
+        for z in 0..nz {
+            for y in 0..ny {
+                for x in 0..nx {
+                    let mut nb = Vec::new();
+                    if z > 0 {
+                        nb.push(id(x, y, z - 1));
+                    }
+                    if y > 0 {
+                        nb.push(id(x, y - 1, z));
+                    }
+                    if x > 0 {
+                        nb.push(id(x - 1, y, z));
+                    }
+                    if x + 1 < nx {
+                        nb.push(id(x + 1, y, z));
+                    }
+                    if y + 1 < ny {
+                        nb.push(id(x, y + 1, z));
+                    }
+                    if z + 1 < nz {
+                        nb.push(id(x, y, z + 1));
+                    }
+                    col.extend(nb.iter().map(|&j| j as u32));
+                    row_ptr.push(col.len() as u32);
+                }
+            }
+        }
+        let mut sys = BlockSystem::new(&row_ptr);
+        assert!(sys.mid() > 0 && sys.mid() < n, "two domains");
+        for i in 0..n {
+            for k in row_ptr[i] as usize..row_ptr[i + 1] as usize {
+                let j = col[k] as usize;
+                let key = (i.min(j) * n + i.max(j)) as u64;
+                let q = 0.02 * (u(3 * key + 2) - 0.5);
+                sys.coef[k] = [
+                    0.5 + u(3 * key),
+                    0.1 + 0.2 * u(3 * key + 1),
+                    if i < j { q } else { -q },
+                ];
+            }
+            sys.plate[i] = if i < nx * ny { 0.8 } else { 0.0 };
+            let k = 10 * i as u64 + 7 * n as u64;
+            sys.scale[i] = [0.2 + 0.3 * u(k), 0.1 + 0.4 * u(k + 1)];
+            sys.amap[i] = [
+                0.5 + u(k + 2),
+                0.1 * u(k + 3),
+                0.05 * u(k + 4),
+                0.8 + 0.4 * u(k + 5),
+                0.01 * u(k + 6),
+                0.02 * u(k + 7),
+            ];
+        }
+        sys.factor(&Graph {
+            row_ptr: &row_ptr,
+            col: &col,
+        });
+        (row_ptr, col, sys)
+    }
+
+    #[test]
+    fn the_fused_scaling_has_the_bits_of_scaling_first() {
+        let (row_ptr, col, mut sys) = lattice_system();
+        let n2 = 2 * sys.plate.len();
+        let src: Vec<f64> = (0..n2).map(|i| u(i as u64 + 99) - 0.3).collect();
+        let s = 1.0 / src.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let graph = Graph {
+            row_ptr: &row_ptr,
+            col: &col,
+        };
+        let mut op = BlockOperator {
+            sys: &mut sys,
+            graph,
+            amg: None,
+            stop: None,
+        };
+        let (mut v1, mut z1, mut y1) = (vec![0.0; n2], vec![0.0; n2], vec![0.0; n2]);
+        scale_into(&src, s, &mut v1);
+        op.precondition_apply(&v1, &mut z1, &mut y1);
+        let (mut v2, mut z2, mut y2) = (vec![9.0; n2], vec![0.0; n2], vec![0.0; n2]);
+        op.precondition_apply_scaled(&src, s, &mut v2, &mut z2, &mut y2);
+        let bits = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits());
+        assert!(bits(&v1, &v2), "v = s src, formed in the sweep");
+        assert!(bits(&z1, &z2), "the preconditioned vector");
+        assert!(bits(&y1, &y2), "A z");
+        // the preconditioner does something: z is not v
+        assert!(z1.iter().zip(&v1).any(|(a, b)| (a - b).abs() > 1e-3));
+    }
+
+    #[test]
+    fn fgmres_on_the_block_system_reaches_the_true_residual_it_reports() {
+        let (row_ptr, col, mut sys) = lattice_system();
+        let n2 = 2 * sys.plate.len();
+        let graph = Graph {
+            row_ptr: &row_ptr,
+            col: &col,
+        };
+        let mut op = BlockOperator {
+            sys: &mut sys,
+            graph,
+            amg: None,
+            stop: None,
+        };
+        let b: Vec<f64> = (0..n2).map(|i| (i as f64 * 0.013).sin() + 0.1).collect();
+        let mut x = vec![0.0; n2];
+        let p = GmresParams {
+            tol: 1e-10,
+            abs_tol: 0.0,
+            restart: 4,
+            max_iter: 400,
+        };
+        let info = gmres_in_place(&mut op, &b, &mut x, &p, &mut GmresWork::default()).unwrap();
+        assert!(info.iterations > 4, "restarted at least once: {info:?}");
+        let mut ax = vec![0.0; n2];
+        op.apply(&x, &mut ax);
+        let (mut r2, mut b2) = (0.0, 0.0);
+        for i in 0..n2 {
+            r2 += (b[i] - ax[i]).powi(2);
+            b2 += b[i] * b[i];
+        }
+        let rel = (r2 / b2).sqrt();
+        assert!(rel <= 1e-10, "true relative residual {rel:e} ({info:?})");
+        // the recurrence's residual is the true one only if every Arnoldi vector v_k is the
+        // normalised w (A Z_k = V_{k+1} H_k); one scaled by 1.01 puts them 35 % apart
+        assert!(
+            (rel - info.residual).abs() <= 1e-4 * rel,
+            "the recurrence's residual {:e} against the true {rel:e}",
+            info.residual
+        );
     }
 }

@@ -27,6 +27,21 @@ pub trait Operator {
         self.precondition(r, z);
         self.apply(z, y);
     }
+    /// v = s ⊙ src (the next Arnoldi vector, formed from its unnormalised `src` and
+    /// s = 1/‖src‖₂), then [`Operator::precondition_apply`] on v: z = M⁻¹ v, y = A z. An
+    /// operator may form v inside its preconditioner's pass over the rows; v must hold the
+    /// products src_i s, the result must equal the default's.
+    fn precondition_apply_scaled(
+        &mut self,
+        src: &[f64],
+        s: f64,
+        v: &mut [f64],
+        z: &mut [f64],
+        y: &mut [f64],
+    ) {
+        scale_into(src, s, v);
+        self.precondition_apply(v, z, y);
+    }
     /// Whether the solve is to be abandoned (a stop was requested): [`gmres_in_place`] reads it
     /// before every iteration and then returns [`GmresError::Stopped`]. Default: never.
     fn stop_requested(&self) -> bool {
@@ -165,6 +180,8 @@ pub struct GmresWork {
     v: Vec<Vec<f64>>,
     z: Vec<Vec<f64>>,
     w: Vec<f64>,
+    /// The vector A z of an iteration whose v_k is formed from `w` (swapped with `w` after).
+    w_next: Vec<f64>,
     h: Vec<f64>,
     cs: Vec<f64>,
     sn: Vec<f64>,
@@ -180,6 +197,7 @@ impl GmresWork {
             self.v = vec![vec![0.0; n]; m + 1];
             self.z = vec![vec![0.0; n]; m];
             self.w = vec![0.0; n];
+            self.w_next = vec![0.0; n];
             self.h = vec![0.0; (m + 1) * m];
             self.cs = vec![0.0; m];
             self.sn = vec![0.0; m];
@@ -188,6 +206,19 @@ impl GmresWork {
             self.hcol = vec![0.0; m + 1];
         }
     }
+}
+
+/// v_i = src_i s for every i, in the two halves of [`pdot`].
+pub fn scale_into(src: &[f64], s: f64, v: &mut [f64]) {
+    let n = v.len();
+    let vs = SharedMut::new(v);
+    halves(n, n / 2, |r| {
+        // SAFETY: the half this call was handed
+        let vr = unsafe { vs.chunk(r.clone()) };
+        for (vv, sv) in vr.iter_mut().zip(&src[r]) {
+            *vv = sv * s;
+        }
+    });
 }
 
 #[inline]
@@ -271,17 +302,19 @@ pub fn gmres_in_place<A: Operator>(
     // a zero start (the Newton corrections' usual one) needs no operator call for r = b
     let mut x_zero = x.iter().all(|&v| v == 0.0);
     loop {
-        // r = b − A x
-        if x_zero {
-            wk.v[0].copy_from_slice(b);
+        // r = b − A x; from a zero start r = b itself, whose scaled copy v_0 the first
+        // iteration forms (`pending`)
+        let from_b = x_zero;
+        let beta = if x_zero {
             x_zero = false;
+            pdot(b, b).sqrt()
         } else {
             op.apply(x, &mut wk.w);
             for i in 0..n {
                 wk.v[0][i] = b[i] - wk.w[i];
             }
-        }
-        let beta = pdot(&wk.v[0], &wk.v[0]).sqrt();
+            pdot(&wk.v[0], &wk.v[0]).sqrt()
+        };
         res = beta / bnorm;
         if !res.is_finite() {
             return Err(GmresError::Breakdown { iterations: its });
@@ -300,11 +333,19 @@ pub fn gmres_in_place<A: Operator>(
             });
         }
         let inv = 1.0 / beta;
-        let vs = SharedMut::new(&mut wk.v[0]);
-        halves(n, n / 2, |r| {
-            // SAFETY: the half this call was handed
-            unsafe { vs.chunk(r) }.iter_mut().for_each(|v| *v *= inv);
-        });
+        // v_k = s · (its unnormalised vector) still to be formed, by the operator inside its
+        // preconditioner's pass: from b (a zero start) or from `w` (the last Gram–Schmidt
+        // result); the other restarts scale v_0 here
+        let mut pending = if from_b {
+            Some((true, inv))
+        } else {
+            let vs = SharedMut::new(&mut wk.v[0]);
+            halves(n, n / 2, |r| {
+                // SAFETY: the half this call was handed
+                unsafe { vs.chunk(r) }.iter_mut().for_each(|v| *v *= inv);
+            });
+            None
+        };
         wk.g.iter_mut().for_each(|v| *v = 0.0);
         wk.g[0] = beta;
         let mut k = 0usize;
@@ -312,25 +353,29 @@ pub fn gmres_in_place<A: Operator>(
             if op.stop_requested() {
                 return Err(GmresError::Stopped { iterations: its });
             }
-            op.precondition_apply(&wk.v[k], &mut wk.z[k], &mut wk.w);
+            match pending.take() {
+                None => op.precondition_apply(&wk.v[k], &mut wk.z[k], &mut wk.w),
+                Some((true, s)) => {
+                    op.precondition_apply_scaled(b, s, &mut wk.v[k], &mut wk.z[k], &mut wk.w)
+                }
+                Some((false, s)) => {
+                    // the source is w; A z goes into the spare vector, which becomes w
+                    op.precondition_apply_scaled(
+                        &wk.w,
+                        s,
+                        &mut wk.v[k],
+                        &mut wk.z[k],
+                        &mut wk.w_next,
+                    );
+                    std::mem::swap(&mut wk.w, &mut wk.w_next);
+                }
+            }
             let hcol = &mut wk.hcol;
             let hk1 = orthogonalise(&mut wk.w, &wk.v, k, hcol);
             for i in 0..=k {
                 wk.h[hix(i, k)] = hcol[i];
             }
             wk.h[hix(k + 1, k)] = hk1;
-            if hk1 > 0.0 {
-                let inv = 1.0 / hk1;
-                let (w, v) = (&wk.w, &mut wk.v[k + 1]);
-                let vs = SharedMut::new(v);
-                halves(n, n / 2, |r| {
-                    // SAFETY: the half this call was handed
-                    let vr = unsafe { vs.chunk(r.clone()) };
-                    for (vv, wv) in vr.iter_mut().zip(&w[r]) {
-                        *vv = wv * inv;
-                    }
-                });
-            }
             if !wk.rotate_column(k, m) {
                 return Err(GmresError::Breakdown { iterations: its });
             }
@@ -340,6 +385,9 @@ pub fn gmres_in_place<A: Operator>(
             if res <= tol || hk1 == 0.0 {
                 break;
             }
+            // v_{k+1} = w/h_{k+1,k} (h > 0 here: a non-finite one failed the rotation), formed
+            // by the next iteration if there is one
+            pending = Some((false, 1.0 / hk1));
         }
         wk.correct(x, k, m);
         if res <= tol {
