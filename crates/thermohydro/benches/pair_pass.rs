@@ -29,20 +29,16 @@
 use frostdem_thermohydro::model::Material;
 use frostdem_thermohydro::network::{Network, NetworkParams};
 use frostdem_thermohydro::phase_change::{equilibrate, equilibrate_state};
-use frostdem_thermohydro::retention::fredlund_xing_suction;
 use frostdem_thermohydro::water::flux::{Conduction, Migration, PairParts};
 use rayon::prelude::*;
 use std::path::PathBuf;
 use std::time::Instant;
 
+mod common;
+use common::{median, pools, suction_of_every_element};
+
 /// Bytes of the streaming read: 400 MB, far beyond the caches.
 const READ_BYTES: usize = 400_000_000;
-
-fn median(v: &[f64]) -> f64 {
-    let mut w = v.to_vec();
-    w.sort_by(f64::total_cmp);
-    w[w.len() / 2]
-}
 
 fn main() {
     let mut args = std::env::args().skip(1);
@@ -91,15 +87,7 @@ fn main() {
     let big = vec![1.0f64; READ_BYTES / 8];
     let mut suction = vec![0.0; n];
     let threads = [1usize, 2];
-    let pools: Vec<rayon::ThreadPool> = threads
-        .iter()
-        .map(|&k| {
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(k)
-                .build()
-                .expect("a thread pool")
-        })
-        .collect();
+    let pools = pools(&threads);
     let parts: Vec<PairParts> = threads.iter().map(|&k| PairParts::new(&net, k)).collect();
     let mut rates = vec![(vec![0.0; n], vec![0.0; n]); 2];
     // [what][threads]: read, suction, pair pass
@@ -114,15 +102,7 @@ fn main() {
                 assert_eq!(sum, big.len() as f64);
 
                 let s = Instant::now();
-                suction
-                    .par_chunks_mut(2048)
-                    .enumerate()
-                    .for_each(|(b, out)| {
-                        for (o, x) in out.iter_mut().enumerate() {
-                            *x =
-                                fredlund_xing_suction(0.45, 2.0e4, 1.5, 1.0, theta[b * 2048 + o]).0;
-                        }
-                    });
+                suction_of_every_element(&mut suction, &theta);
                 times[1][k].push(s.elapsed().as_secs_f64());
 
                 let (rw, re) = &mut rates[k];

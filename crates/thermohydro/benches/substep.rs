@@ -21,17 +21,12 @@
 //! (a segment's count follows the water limit, which moves by about one sub-step in ten).
 
 use frostdem_thermohydro::Simulation;
-use frostdem_thermohydro::retention::fredlund_xing_suction;
 use frostdem_thermohydro::scene::{PackingSource, Scene, Scheme};
-use rayon::prelude::*;
 use std::path::PathBuf;
 use std::time::Instant;
 
-fn median(v: &[f64]) -> f64 {
-    let mut w = v.to_vec();
-    w.sort_by(f64::total_cmp);
-    w[w.len() / 2]
-}
+mod common;
+use common::{median, pools, suction_of_every_element};
 
 fn main() {
     let mut args = std::env::args().skip(1);
@@ -73,15 +68,7 @@ fn main() {
     let pk = frostdem_format::read_packing(&path).expect("a readable packing");
     let mut sim = Simulation::new(&scene, &pk).expect("a simulation");
     let n = sim.model.net.n;
-    let pools: Vec<rayon::ThreadPool> = [1usize, 2]
-        .iter()
-        .map(|&k| {
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(k)
-                .build()
-                .expect("a thread pool")
-        })
-        .collect();
+    let pools = pools(&[1, 2]);
     let theta: Vec<f64> = (0..n)
         .map(|i| 0.2 + 0.1 * (i as f64 * 0.11).sin().abs())
         .collect();
@@ -105,15 +92,7 @@ fn main() {
         let s = Instant::now();
         pools[k].install(|| {
             for _ in 0..5 {
-                suction
-                    .par_chunks_mut(2048)
-                    .enumerate()
-                    .for_each(|(b, out)| {
-                        for (o, x) in out.iter_mut().enumerate() {
-                            *x =
-                                fredlund_xing_suction(0.45, 2.0e4, 1.5, 1.0, theta[b * 2048 + o]).0;
-                        }
-                    });
+                suction_of_every_element(&mut suction, &theta);
             }
         });
         s.elapsed().as_secs_f64()

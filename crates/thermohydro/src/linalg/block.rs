@@ -476,22 +476,27 @@ mod tests {
         (row_ptr, col, sys)
     }
 
+    /// The system as an FGMRES operator preconditioned by block SGS.
+    fn sgs_operator<'a>(
+        row_ptr: &'a [u32],
+        col: &'a [u32],
+        sys: &'a mut BlockSystem,
+    ) -> BlockOperator<'a> {
+        BlockOperator {
+            sys,
+            graph: Graph { row_ptr, col },
+            amg: None,
+            stop: None,
+        }
+    }
+
     #[test]
     fn the_fused_scaling_has_the_bits_of_scaling_first() {
         let (row_ptr, col, mut sys) = lattice_system();
         let n2 = 2 * sys.plate.len();
         let src: Vec<f64> = (0..n2).map(|i| u(i as u64 + 99) - 0.3).collect();
         let s = 1.0 / src.iter().map(|x| x * x).sum::<f64>().sqrt();
-        let graph = Graph {
-            row_ptr: &row_ptr,
-            col: &col,
-        };
-        let mut op = BlockOperator {
-            sys: &mut sys,
-            graph,
-            amg: None,
-            stop: None,
-        };
+        let mut op = sgs_operator(&row_ptr, &col, &mut sys);
         let (mut v1, mut z1, mut y1) = (vec![0.0; n2], vec![0.0; n2], vec![0.0; n2]);
         scale_into(&src, s, &mut v1);
         op.precondition_apply(&v1, &mut z1, &mut y1);
@@ -509,16 +514,7 @@ mod tests {
     fn fgmres_on_the_block_system_reaches_the_true_residual_it_reports() {
         let (row_ptr, col, mut sys) = lattice_system();
         let n2 = 2 * sys.plate.len();
-        let graph = Graph {
-            row_ptr: &row_ptr,
-            col: &col,
-        };
-        let mut op = BlockOperator {
-            sys: &mut sys,
-            graph,
-            amg: None,
-            stop: None,
-        };
+        let mut op = sgs_operator(&row_ptr, &col, &mut sys);
         let b: Vec<f64> = (0..n2).map(|i| (i as f64 * 0.013).sin() + 0.1).collect();
         let mut x = vec![0.0; n2];
         let p = GmresParams {
