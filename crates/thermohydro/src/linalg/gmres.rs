@@ -208,6 +208,15 @@ impl GmresWork {
     }
 }
 
+/// Where the next Arnoldi vector's unnormalised values are: the right-hand side b (a cycle
+/// from a zero start) or the work vector w (the cycle's residual, or the last Gram–Schmidt
+/// result).
+#[derive(Clone, Copy)]
+enum Unscaled {
+    B,
+    W,
+}
+
 /// v_i = src_i s for every i, in the two halves of [`pdot`].
 pub fn scale_into(src: &[f64], s: f64, v: &mut [f64]) {
     let n = v.len();
@@ -302,18 +311,18 @@ pub fn gmres_in_place<A: Operator>(
     // a zero start (the Newton corrections' usual one) needs no operator call for r = b
     let mut x_zero = x.iter().all(|&v| v == 0.0);
     loop {
-        // r = b − A x; from a zero start r = b itself, whose scaled copy v_0 the first
-        // iteration forms (`pending`)
-        let from_b = x_zero;
+        // r = b − A x (into w; from a zero start r = b itself), whose scaled copy v_0 the
+        // first iteration forms (`next`)
+        let r_in = if x_zero { Unscaled::B } else { Unscaled::W };
         let beta = if x_zero {
             x_zero = false;
             pdot(b, b).sqrt()
         } else {
             op.apply(x, &mut wk.w);
             for i in 0..n {
-                wk.v[0][i] = b[i] - wk.w[i];
+                wk.w[i] = b[i] - wk.w[i];
             }
-            pdot(&wk.v[0], &wk.v[0]).sqrt()
+            pdot(&wk.w, &wk.w).sqrt()
         };
         res = beta / bnorm;
         if !res.is_finite() {
@@ -332,20 +341,10 @@ pub fn gmres_in_place<A: Operator>(
                 tol,
             });
         }
-        let inv = 1.0 / beta;
-        // v_k = s · (its unnormalised vector) still to be formed, by the operator inside its
-        // preconditioner's pass: from b (a zero start) or from `w` (the last Gram–Schmidt
-        // result); the other restarts scale v_0 here
-        let mut pending = if from_b {
-            Some((true, inv))
-        } else {
-            let vs = SharedMut::new(&mut wk.v[0]);
-            halves(n, n / 2, |r| {
-                // SAFETY: the half this call was handed
-                unsafe { vs.chunk(r) }.iter_mut().for_each(|v| *v *= inv);
-            });
-            None
-        };
+        // v_k = s · (its unnormalised values) is formed by the operator inside its
+        // preconditioner's pass over them: r at the cycle's start, then the last
+        // Gram–Schmidt result w
+        let mut next = (r_in, 1.0 / beta);
         wk.g.iter_mut().for_each(|v| *v = 0.0);
         wk.g[0] = beta;
         let mut k = 0usize;
@@ -353,12 +352,11 @@ pub fn gmres_in_place<A: Operator>(
             if op.stop_requested() {
                 return Err(GmresError::Stopped { iterations: its });
             }
-            match pending.take() {
-                None => op.precondition_apply(&wk.v[k], &mut wk.z[k], &mut wk.w),
-                Some((true, s)) => {
+            match next {
+                (Unscaled::B, s) => {
                     op.precondition_apply_scaled(b, s, &mut wk.v[k], &mut wk.z[k], &mut wk.w)
                 }
-                Some((false, s)) => {
+                (Unscaled::W, s) => {
                     // the source is w; A z goes into the spare vector, which becomes w
                     op.precondition_apply_scaled(
                         &wk.w,
@@ -387,7 +385,7 @@ pub fn gmres_in_place<A: Operator>(
             }
             // v_{k+1} = w/h_{k+1,k} (h > 0 here: a non-finite one failed the rotation), formed
             // by the next iteration if there is one
-            pending = Some((false, 1.0 / hk1));
+            next = (Unscaled::W, 1.0 / hk1);
         }
         wk.correct(x, k, m);
         if res <= tol {
