@@ -95,8 +95,8 @@ fn achieved_error_follows_the_tolerance() {
 }
 
 /// The FGMRES absolute tolerance (`time.linear_abs_fraction`, a fraction of the Newton
-/// tolerance) stops solves that the relative tolerance would carry on: at 0.5 and at the
-/// largest allowed, 1, the run takes fewer linear iterations than with the relative
+/// tolerance) stops solves that the relative tolerance would carry on: at 0.5, at the
+/// default 0.8 and at the largest allowed, 1, the run takes fewer linear iterations than with the relative
 /// tolerance alone (0), and its answer moves by less than the error the tolerance allows (each
 /// correction's error stays a fraction of what the Newton test accepts): sensors by ≤ 20 tol K
 /// (measured ≤ 1.0e-3 K; the strict run's own error at tol = 1e-4 is 1.1e-3–1.7e-3 K against a
@@ -119,7 +119,7 @@ fn linear_absolute_tolerance_keeps_the_answer() {
             r
         };
         let strict = with(0.0);
-        for frac in [0.5, 1.0] {
+        for frac in [0.5, 0.8, 1.0] {
             let r = with(frac);
             let (ds, dw) = errors(&r, &strict);
             eprintln!(
@@ -161,5 +161,6 @@ fn absolute_linear_stop_leaves_the_near_dry_case_as_it_is() {
     let strict = fail(0.0);
     assert!(strict.contains("nearly dry"), "{strict}");
     assert_eq!(fail(0.5), strict);
+    assert_eq!(fail(0.8), strict);
     assert_eq!(fail(1.0), strict);
 }

@@ -408,10 +408,11 @@ params! {
         /// Newton tolerance: a solve also stops once the RMS of its scaled residual is at most
         /// this times the Newton test's bound (the correction's remaining error is then about
         /// that fraction of what Newton accepts; 0: the relative tolerance alone). On the
-        /// paper's −7 °C scene over 40 h, 0.5 takes 1,611 FGMRES iterations against 0's 2,067
-        /// with the same 202 steps, and moves the sensors by 5e-4 K and the final 2 mm water
-        /// profile by 8e-3 %-points RMS (docs/solver.md "Adaptive").
-        linear_abs_fraction: f64 = 0.5, unit "-", range Closed(0.0, 1.0),
+        /// paper's −7 °C scene over 40 h, 0.8 takes 1,505 FGMRES iterations against 0's 2,067
+        /// with the same 202 steps, and keeps the sensors within 1.9e-3 K and the final 2 mm
+        /// water profile within 0.048 %-point RMS of the explicit 2 s run; 1 fails two bounds
+        /// of the stability matrix (docs/solver.md "Adaptive").
+        linear_abs_fraction: f64 = 0.8, unit "-", range Closed(0.0, 1.0),
             toml "adaptive: FGMRES absolute tolerance / Newton tolerance";
         /// Adaptive: FGMRES iterations of one Newton correction before the step is retried at
         /// h/4 (a solve that needs more is far from converging: on the paper's −7 °C scene with

@@ -33,7 +33,7 @@ pub struct AdaptiveParams {
     /// Linear solver parameters (their `abs_tol` is set per step from `linear_abs_frac`).
     pub gmres: GmresParams,
     /// Absolute FGMRES tolerance as a fraction of the Newton tolerance [-]
-    /// (`time.linear_abs_fraction`, default 0.5): each Newton correction's solve stops once
+    /// (`time.linear_abs_fraction`, default 0.8): each Newton correction's solve stops once
     /// ‖r‖₂/√(2n) ≤ `linear_abs_frac` · `newton_frac`/max(c, [`NEWTON_CERR_MIN`]) in the scaled
     /// units, or at the relative tolerance, whichever comes first; 0: the relative one alone.
     pub linear_abs_frac: f64,
