@@ -1,5 +1,7 @@
 //! Generates the paper's packing (paper §4.4, [`PackingParams::paper`]) and prints its wall
-//! time, CPU time and peak memory.
+//! time, CPU time and peak memory, and the rapier steps and particle-steps (Σ over the steps
+//! of the particles simulated, a deterministic proxy of rapier's work) of the deposition and of
+//! the rests.
 //!
 //! `cargo bench -p frostdem-packing --bench generate` (rapier's `parallel` feature is on by
 //! default; `--no-default-features` for the serial build).
@@ -25,6 +27,33 @@ fn cpu_time_s() -> Option<f64> {
     let utime: f64 = fields.get(11)?.parse().ok()?;
     let stime: f64 = fields.get(12)?.parse().ok()?;
     Some((utime + stime) / 100.0)
+}
+
+/// Rapier steps and particle-steps of the deposition (index 0) and of everything after it
+/// (index 1: the rests and the force measurement), summed from the progress reports: a report
+/// comes every few steps, and the particles it counts as moving were simulated over the steps
+/// since the one before (a report of none moving follows the force measurement, in which every
+/// particle moves).
+#[derive(Default)]
+struct Work {
+    steps: [u64; 2],
+    particle_steps: [u64; 2],
+    last_step: u64,
+}
+
+impl Work {
+    fn add(&mut self, p: &frostdem_packing::GenProgress) {
+        let k = usize::from(p.phase != GenPhase::Deposit);
+        let d = p.step - self.last_step;
+        let moving = if p.moving_particles > 0 {
+            p.moving_particles
+        } else {
+            p.particles
+        };
+        self.steps[k] += d;
+        self.particle_steps[k] += d * u64::from(moving);
+        self.last_step = p.step;
+    }
 }
 
 fn main() {
@@ -53,7 +82,9 @@ fn main() {
     let start = Instant::now();
     let mut last = -1.0f64;
     let mut last_phase = None;
+    let mut work = Work::default();
     let result = generate(&params, seed, &mut |p| {
+        work.add(p);
         if p.wall_time_s - last >= progress_every_s || last_phase != Some(p.phase) {
             last = p.wall_time_s;
             last_phase = Some(p.phase);
@@ -70,9 +101,12 @@ fn main() {
                 p.particles
             );
         }
-        let _ = GenPhase::Done;
     });
     let wall = start.elapsed().as_secs_f64();
+    println!("steps_deposit = {}", work.steps[0]);
+    println!("steps_rest = {}", work.steps[1]);
+    println!("particle_steps_deposit = {}", work.particle_steps[0]);
+    println!("particle_steps_rest = {}", work.particle_steps[1]);
     match result {
         Ok(packing) => {
             for (k, v) in &packing.summary {
