@@ -95,18 +95,16 @@ fn achieved_error_follows_the_tolerance() {
 }
 
 /// The FGMRES absolute tolerance (`time.linear_abs_fraction`, a fraction of the Newton
-/// tolerance) stops solves that the relative tolerance would carry on: at 0.5, at the
-/// default 0.8 and at the largest allowed, 1, the run takes fewer linear iterations than with
-/// the relative tolerance alone (0), and its answer moves by less than the error the tolerance
+/// tolerance) stops solves that the relative tolerance would carry on: at 0.5, at the default
+/// 0.8 and at the largest allowed, 1, the run takes fewer linear iterations than with the
+/// relative tolerance alone (0), and its answer moves by less than the error the tolerance
 /// allows (each correction's error stays a fraction of what the Newton test accepts): sensors
-/// by ≤ 20 tol K
-/// (measured ≤ 1.0e-3 K; the strict run's own error at tol = 1e-4 is 1.1e-3–1.7e-3 K against a
-/// 100× tighter run; the proportionality bound of `achieved_error_follows_the_tolerance` is
-/// 50 tol),
-/// the final 2 mm water profile by ≤ 500 tol %, half the bound of
-/// `achieved_error_follows_the_tolerance` (this profile moves in jumps where one element
-/// crosses the migration switch: measured 2.4e-2 % at 0.5, the strict run's own error 6e-3 to
-/// 2e-2 %), for the finite rate and for equilibrium.
+/// by ≤ 20 tol K (measured ≤ 1.0e-3 K; the strict run's own error at tol = 1e-4 is
+/// 1.1e-3–1.7e-3 K against a 100× tighter run; the proportionality bound of
+/// `achieved_error_follows_the_tolerance` is 50 tol), the final 2 mm water profile by ≤ 500 tol
+/// %, half the bound of `achieved_error_follows_the_tolerance` (this profile moves in jumps
+/// where one element crosses the migration switch: measured 2.4e-2 % at 0.5, the strict run's
+/// own error 6e-3 to 2e-2 %), for the finite rate and for equilibrium.
 #[test]
 fn linear_absolute_tolerance_keeps_the_answer() {
     for k_ph in [0.0051, f64::INFINITY] {
