@@ -116,7 +116,8 @@ fn equilibrate_parts(
         }
     }
     let theta_old = theta_old.min(w);
-    let (th, q_last, it) = solve_liquid(m, 0.0, e, w, theta_old, f, guess);
+    let sol = solve_liquid(m, 0.0, e, w, theta_old, f, guess);
+    let (th, q_last, it) = (sol.theta, sol.residual, sol.iterations);
     let c = c_w + dc * th;
     let t = (e + m.latent * (w - th)) / (c_w + dc * th);
     let state = Equilibrium {
@@ -270,10 +271,9 @@ pub fn equilibrate_coupled(
         }
     }
     let theta_old = theta_old.clamp(0.0, w);
-    let (th, q_last, it) = solve_liquid(m, eps, e, w, theta_old, f, guess);
-    let c = c_w + dc * th;
-    let t = (e + m.latent * (w - th)) / c;
-    if q_last.abs() > CLOSURE_PLATEAU_RESIDUAL {
+    let sol = solve_liquid(m, eps, e, w, theta_old, f, guess);
+    let (th, it, t) = (sol.theta, sol.iterations, sol.t);
+    if sol.residual.abs() > CLOSURE_PLATEAU_RESIDUAL {
         // isothermal plateau: T pinned at the jump, e moves θ
         let den = m.latent + dc * t;
         return CoupledClosure {
@@ -286,8 +286,26 @@ pub fn equilibrate_coupled(
             iterations: it,
         };
     }
-    let (_, du, duw) = m.curve.unfrozen_smooth(t, w, eps);
-    derivs(th, t, du, duw, it)
+    // the solve's last evaluation is at this θ and T: its slopes are the curve's here
+    derivs(th, t, sol.du_dt, sol.du_dw, it)
+}
+
+/// The last evaluation of [`solve_liquid`]: the θ it stopped at and what was evaluated there,
+/// so that a caller forms the closure's derivatives without evaluating the curve again.
+#[derive(Clone, Copy, Debug)]
+struct LiquidSolve {
+    /// θ [-] the solve stopped at.
+    theta: f64,
+    /// The residual q(θ) [-] (nonzero after the bracket collapsed on a jump of the curve).
+    residual: f64,
+    /// Iterations (curve evaluations).
+    iterations: u32,
+    /// T(θ) [°C], by the formula of [`solve_liquid`]'s doc.
+    t: f64,
+    /// ∂u/∂T [1/K] of the curve at (T(θ), W).
+    du_dt: f64,
+    /// ∂u/∂W [-] of the curve at (T(θ), W).
+    du_dw: f64,
 }
 
 /// Absolute residual [-] of the closure equation at which the scalar solve stops.
@@ -306,8 +324,8 @@ pub const CLOSURE_PLATEAU_RESIDUAL: f64 = 1e-10;
 /// The scalar solve both closures share: θ in [f θ_old, W] with
 /// q(θ) = (1 − f) u(T(θ), W) + f θ_old − θ = 0, T(θ) = (e + ρ_w L_f (W − θ))/C_v(W, θ), u the curve
 /// with its cap smoothed over `eps` (0 = sharp); q is strictly decreasing, so safeguarded Newton
-/// (bisection where a Newton step leaves the bracket) converges. Returns (θ, the last residual
-/// q, iterations). Needs W > 0 and 0 ≤ θ_old ≤ W.
+/// (bisection where a Newton step leaves the bracket) converges. Returns its last evaluation
+/// (every exit stops at an evaluated θ). Needs W > 0 and 0 ≤ θ_old ≤ W.
 fn solve_liquid(
     m: &Material,
     eps: f64,
@@ -316,21 +334,28 @@ fn solve_liquid(
     theta_old: f64,
     f: f64,
     guess: f64,
-) -> (f64, f64, u32) {
+) -> LiquidSolve {
     let dc = m.c_liq - m.c_ice_eq;
     let c_w = m.c_dry + m.c_ice_eq * w;
     let mut lo = f * theta_old;
     let mut hi = w;
     let mut th = guess.clamp(lo, hi);
     let mut it = 0u32;
-    let mut q_last;
+    let mut last;
     loop {
         it += 1;
         let c = c_w + dc * th;
         let t = (e + m.latent * (w - th)) / c;
-        let (u, du, _) = m.curve.unfrozen_smooth(t, w, eps);
+        let (u, du, duw) = m.curve.unfrozen_smooth(t, w, eps);
         let q = u * (1.0 - f) + f * theta_old - th;
-        q_last = q;
+        last = LiquidSolve {
+            theta: th,
+            residual: q,
+            iterations: it,
+            t,
+            du_dt: du,
+            du_dw: duw,
+        };
         if q.abs() < CLOSURE_ABS_TOL {
             break;
         }
@@ -355,5 +380,68 @@ fn solve_liquid(
         }
         th = next;
     }
-    (th, q_last, it)
+    last
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Scene;
+
+    /// [`equilibrate_coupled`]'s four partial derivatives against central differences of its
+    /// own T and θ_l (relative 1e-5), on the paper's material below the freezing point: in
+    /// equilibrium (f = 0) and relaxing (f = 0.4, θ_old = W − Î with Î fixed, so
+    /// ∂θ_old/∂W = 1), with the sharp cap and with the cap smoothed (ε = 0.01), also inside
+    /// the smoothing's blend.
+    #[test]
+    fn the_coupled_closures_derivatives_match_central_differences() {
+        let m = Material::from_scene(&Scene::paper(-7.0));
+        let dc = m.c_liq - m.c_ice_eq;
+        let w = 0.28;
+        // the temperature at which the uncapped curve holds θ = W + 0.005: inside the smoothed
+        // cap's blend for ε = 0.01, where ∂u/∂W is neither 0 nor 1
+        let (mut lo, mut hi) = (-20.0, 0.0);
+        for _ in 0..100 {
+            let mid = 0.5 * (lo + hi);
+            if m.curve.unfrozen(mid, 10.0).0 < w + 0.005 {
+                lo = mid
+            } else {
+                hi = mid
+            }
+        }
+        let t_blend = 0.5 * (lo + hi);
+        let mut checked = 0;
+        for t_target in [-0.8, -3.0, -6.5, t_blend] {
+            for (f, ice_old, eps) in [(0.0, 0.0, 0.0), (0.4, 0.06, 0.0), (0.0, 0.0, 0.01)] {
+                if t_target == t_blend && eps == 0.0 {
+                    continue;
+                }
+                // the enthalpy of the equilibrium state at t_target
+                let u = m.curve.unfrozen_smooth(t_target, w, eps).0;
+                let e = (m.c_dry + m.c_ice_eq * w + dc * u) * t_target - m.latent * (w - u);
+                let at =
+                    |e: f64, w: f64| equilibrate_coupled(&m, eps, e, w, w - ice_old, 1.0, f, u);
+                let c = at(e, w);
+                assert!(c.theta_l > 0.0 && c.theta_l < w, "frozen: {c:?}");
+                let (he, hw) = (1e-6 * e.abs(), 1e-7);
+                let (ep, em) = (at(e + he, w), at(e - he, w));
+                let (wp, wm) = (at(e, w + hw), at(e, w - hw));
+                let pairs = [
+                    ("∂T/∂e", c.dt_de, (ep.t - em.t) / (2.0 * he)),
+                    ("∂T/∂W", c.dt_dw, (wp.t - wm.t) / (2.0 * hw)),
+                    ("∂θ/∂e", c.dth_de, (ep.theta_l - em.theta_l) / (2.0 * he)),
+                    ("∂θ/∂W", c.dth_dw, (wp.theta_l - wm.theta_l) / (2.0 * hw)),
+                ];
+                for (name, analytic, fd) in pairs {
+                    let rel = (analytic - fd).abs() / fd.abs().max(1e-300);
+                    assert!(
+                        rel < 1e-5,
+                        "{name} at T = {t_target} °C, f = {f}, ε = {eps}: {analytic:e} against {fd:e}"
+                    );
+                    checked += 1;
+                }
+            }
+        }
+        assert_eq!(checked, 40);
+    }
 }
