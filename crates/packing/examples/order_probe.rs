@@ -1,67 +1,31 @@
 //! Does the order in which the bodies are inserted change rapier's cost per particle-step on
 //! the 10⁶-particle specimen's floor? A slab of LAYERS layers of the generator's stage lattice
 //! (square layers of spacing s = 2 r_max, every other one shifted by s/2, layers s/√2 apart:
-//! twelve touching neighbours) of spheres of radius 1.002 s/2 on the floor of
-//! `PackingParams::paper_widened(1_000_000)` (357.5 mm square, walls, no friction), with the
-//! generator's solver settings and 4 g, is stepped 5 times and then timed over STEPS steps, in
-//! four insertion orders: the generator's (layer by layer, rows in y, x fastest), Morton
-//! (z-order of the lattice indices), tiles of 8 × 8 lattice columns each bottom to top, and a
-//! random shuffle; ROUNDS times in turn. Prints the wall time per step and per particle-step
-//! and Σ v² after the steps [m²/s²] (the orders step the same slab, not the same bits).
+//! twelve touching neighbours) of spheres of radius 1.002 s/2 in the generator's world for
+//! `PackingParams::paper_widened(1_000_000)` ([`frostdem_packing::box_world`]: the solver
+//! settings, 4 g, the 357.5 mm square floor and its walls; no friction) is stepped 5 times and
+//! then timed over STEPS steps, in four insertion orders: the generator's (layer by layer,
+//! rows in y, x fastest), Morton (z-order of the lattice indices), tiles of 8 × 8 lattice
+//! columns each bottom to top, and a random shuffle; ROUNDS times in turn. Prints the wall
+//! time per step and per particle-step and Σ v² after the steps [m²/s²] (the orders step the
+//! same slab, not the same bits).
 //!
 //! ```sh
 //! cargo run --release -p frostdem-packing --example order_probe -- LAYERS STEPS ROUNDS
 //! ```
 
-use frostdem_packing::PackingParams;
+use frostdem_packing::{PackingParams, box_world};
 use rapier3d::prelude::*;
 use std::time::Instant;
 
-/// The world: the generator's solver settings, floor and walls, and one ball per point.
+/// The generator's world (solver settings, floor and walls) with one ball per point.
 fn world(p: &PackingParams, pts: &[[f64; 3]], r: f64) -> PhysicsWorld {
-    let mut world = PhysicsWorld::new();
-    world.gravity = Vector::new(0.0, 0.0, -(9.81 * p.gravity_factor) as Real);
-    {
-        let ip = &mut world.integration_parameters;
-        ip.dt = p.dt_s as Real;
-        ip.num_solver_iterations = p.solver_iterations as usize;
-        let soft = SpringCoefficients::new(
-            p.contact_natural_frequency_hz as Real,
-            p.contact_damping_ratio as Real,
-        );
-        ip.contact_softness = soft;
-        ip.static_contact_softness = soft;
-        ip.length_unit = p.length_unit_m as Real;
-        ip.normalized_max_corrective_velocity =
-            (p.max_corrective_velocity_m_s / p.length_unit_m) as Real;
-        ip.normalized_max_linear_velocity = (p.max_linear_velocity_m_s / p.length_unit_m) as Real;
-    }
-    let [lx, ly, lz] = p.box_size_m;
-    let t = 0.01;
-    let mut wall = |hx: f64, hy: f64, hz: f64, cx: f64, cy: f64, cz: f64| {
-        world.insert_collider(
-            ColliderBuilder::cuboid(hx as Real, hy as Real, hz as Real)
-                .translation(Vector::new(cx as Real, cy as Real, cz as Real))
-                .friction(0.0),
-            None,
-        );
-    };
-    wall(
-        lx / 2.0 + t,
-        ly / 2.0 + t,
-        t / 2.0,
-        lx / 2.0,
-        ly / 2.0,
-        -t / 2.0,
+    let r_max = p.radius_m * (1.0 + p.inhomogeneity);
+    let (mut world, _floor) = box_world(
+        p,
+        p.standard_gravity_m_s2 * p.gravity_factor,
+        0.02_f64.max(4.0 * r_max),
     );
-    for (hx, hy, cx, cy) in [
-        (t / 2.0, ly / 2.0 + t, -t / 2.0, ly / 2.0),
-        (t / 2.0, ly / 2.0 + t, lx + t / 2.0, ly / 2.0),
-        (lx / 2.0 + t, t / 2.0, lx / 2.0, -t / 2.0),
-        (lx / 2.0 + t, t / 2.0, lx / 2.0, ly + t / 2.0),
-    ] {
-        wall(hx, hy, lz, cx, cy, lz);
-    }
     for pt in pts {
         let body = RigidBodyBuilder::dynamic()
             .translation(Vector::new(pt[0] as Real, pt[1] as Real, pt[2] as Real))

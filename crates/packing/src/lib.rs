@@ -27,8 +27,8 @@ mod relax;
 pub use cache::{Cache, CacheOutcome};
 pub use error::PackingError;
 pub use generate::{
-    GenPhase, GenProgress, GenerationSummary, PlatenSummary, cut_cylinder, drop_rattlers,
-    find_contacts, generate,
+    GenPhase, GenProgress, GenerationSummary, PlatenSummary, box_world, cut_cylinder,
+    drop_rattlers, find_contacts, generate,
 };
 pub use import::{
     IMPORT_GENERATOR_NAME, ImportFormat, ImportOptions, detect_format, export_xyzr, import_packing,

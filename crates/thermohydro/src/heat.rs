@@ -110,9 +110,12 @@ pub fn conduction_rows(
     for (r, out) in rate.iter_mut().enumerate() {
         let i = lo + r;
         let mut a = 0.0;
-        for k in row_ptr[i] as usize..row_ptr[i + 1] as usize {
-            let j = col[k] as usize;
-            let hp = h[csr_pair[k] as usize];
+        let (k1, k2) = (row_ptr[i] as usize, row_ptr[i + 1] as usize);
+        let ti = t[i];
+        // the row's entries as slices (no bounds check per entry on them)
+        for (k, (&j, &p)) in (k1..k2).zip(col[k1..k2].iter().zip(&csr_pair[k1..k2])) {
+            let j = j as usize;
+            let hp = h[p as usize];
             // the factor in pair order, so both ends get the same bits
             let hk = match fk {
                 Some(f) if i < j => hp * harmonic(f[i], f[j]),
@@ -120,7 +123,7 @@ pub fn conduction_rows(
                 None => hp,
             };
             cond(k - k0, hk);
-            a += hk * (t[j] - t[i]);
+            a += hk * (t[j] - ti);
         }
         *out = a;
     }

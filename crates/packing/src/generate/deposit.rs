@@ -42,9 +42,12 @@ pub(crate) fn wall_material(b: ColliderBuilder, p: &PackingParams) -> ColliderBu
         .restitution_combine_rule(CoefficientCombineRule::Min)
 }
 
-/// The world: gravity g [m/s²] downwards, the solver parameters, the floor and four side walls
-/// (taller than the box) of thickness `t` [m]; returns the world and the floor's collider.
-pub(super) fn new_world(p: &PackingParams, g: f64, t: f64) -> (PhysicsWorld, ColliderHandle) {
+/// The generator's world before the first particle: gravity g [m/s²] downwards, the solver
+/// parameters of `p`, the floor and four side walls of `p.box_size_m` (taller than the box) of
+/// thickness `t` [m] (the generator uses max(0.02 m, 4 r_max)); returns the world and the
+/// floor's collider. Public for probes of rapier's cost on the generator's settings
+/// (`examples/order_probe.rs`).
+pub fn box_world(p: &PackingParams, g: f64, t: f64) -> (PhysicsWorld, ColliderHandle) {
     let mut world = solver_world(p, g);
     let [lx, ly, lz] = p.box_size_m;
     let wall_h = 2.0 * lz; // walls taller than the box: nothing may leave over the top

@@ -13,6 +13,7 @@ mod sim;
 mod summary;
 
 pub use cut::{cut_cylinder, drop_rattlers, find_contacts};
+pub use deposit::box_world;
 pub(crate) use deposit::{solver_world, wall_material};
 pub use summary::{GenerationSummary, PlatenSummary};
 
@@ -91,7 +92,7 @@ pub fn generate(
 
     // Walls (and the platen) this thick [m]: several particle diameters, at least 2 cm.
     let t = 0.02_f64.max(4.0 * r_max);
-    let (world, floor) = deposit::new_world(p, g, t);
+    let (world, floor) = deposit::box_world(p, g, t);
     let mut sim = Sim {
         p,
         world,

@@ -251,9 +251,10 @@ impl BlockOperator<'_> {
                 let zi = z[i];
                 let rs = rsum[i];
                 let mut a = [rs[0] * zi[0], rs[1] * zi[1] - rs[2] * zi[2]];
-                for k in g.row_ptr[i] as usize..g.row_ptr[i + 1] as usize {
-                    let zj = z[g.col[k] as usize];
-                    let c = coef[k];
+                let (k0, k1) = (g.row_ptr[i] as usize, g.row_ptr[i + 1] as usize);
+                // the row's entries as slices: one bounds check per row, not three per entry
+                for (&j, c) in g.col[k0..k1].iter().zip(&coef[k0..k1]) {
+                    let zj = z[j as usize];
                     a[0] -= c[0] * zj[0];
                     a[1] -= c[1] * zj[1] + c[2] * zj[2];
                 }
@@ -349,8 +350,9 @@ impl BlockOperator<'_> {
             for i in lo..hi {
                 let mut a = [0.0, 0.0];
                 let rg = ranges[i];
-                for k in rg[0] as usize..rg[1] as usize {
-                    add_coupling(&mut a, &pc[k], &z[g.col[k] as usize - lo]);
+                let (k0, k1) = (rg[0] as usize, rg[1] as usize);
+                for (c, &j) in pc[k0..k1].iter().zip(&g.col[k0..k1]) {
+                    add_coupling(&mut a, c, &z[j as usize - lo]);
                 }
                 let r = [src[2 * i] * sc, src[2 * i + 1] * sc];
                 if let Some(v) = v.as_deref_mut() {
@@ -367,8 +369,9 @@ impl BlockOperator<'_> {
             for i in (lo..hi).rev() {
                 let mut a = [0.0, 0.0];
                 let rg = ranges[i];
-                for k in (rg[1] as usize..rg[2] as usize).rev() {
-                    add_coupling(&mut a, &pc[k], &z[g.col[k] as usize - lo]);
+                let (k1, k2) = (rg[1] as usize, rg[2] as usize);
+                for (c, &j) in pc[k1..k2].iter().zip(&g.col[k1..k2]).rev() {
+                    add_coupling(&mut a, c, &z[j as usize - lo]);
                 }
                 let d = mul2(&dinv[i], a);
                 let (o0, o1) = (2 * (i - lo), 2 * (i - lo) + 1);
