@@ -53,10 +53,17 @@ fn morton(x: u64, y: u64, z: u64) -> u64 {
 }
 
 fn main() {
+    const USAGE: &str =
+        "usage: order_probe LAYERS STEPS ROUNDS (three positive integers, e.g. 25 10 2)";
     let args: Vec<usize> = std::env::args()
         .skip(1)
-        .map(|a| a.parse().unwrap())
-        .collect();
+        .map(|a| a.parse().ok().filter(|&v: &usize| v > 0))
+        .collect::<Option<_>>()
+        .filter(|a: &Vec<usize>| a.len() == 3)
+        .unwrap_or_else(|| {
+            eprintln!("{USAGE}");
+            std::process::exit(2)
+        });
     let (layers, steps, rounds) = (args[0], args[1], args[2]);
     let p = PackingParams::paper_widened(1_000_000);
     let r_max = p.radius_m * (1.0 + p.inhomogeneity);

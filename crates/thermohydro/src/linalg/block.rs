@@ -169,12 +169,13 @@ impl BlockSystem {
                     Some(p) => [plate[i], p[0], p[1]],
                     None => [plate[i], 0.0, 0.0],
                 };
-                for e in g.row_ptr[i] as usize..g.row_ptr[i + 1] as usize {
-                    let c = coef[e];
+                let (a0, a1) = (g.row_ptr[i] as usize, g.row_ptr[i + 1] as usize);
+                // the row's entries as slices: one bounds check per row, not per entry
+                for (c, pc) in coef[a0..a1].iter().zip(&mut pcoef[a0 - k0..a1 - k0]) {
                     s[0] += c[0];
                     s[1] += c[1];
                     s[2] += c[2];
-                    pcoef[e - k0] = [(sc[0] * c[0]) as f32, (sc[1] * c[1]) as f32];
+                    *pc = [(sc[0] * c[0]) as f32, (sc[1] * c[1]) as f32];
                 }
                 rsum[k] = s;
                 let a = &amap[i];

@@ -68,12 +68,14 @@ pub struct Equilibrium {
 }
 
 /// What dT'/de' of a closure is formed from: 1/C on the all-liquid and dry paths; on the
-/// curve, C and the solve's last residual (a plateau when it did not vanish).
+/// curve, C, the solve's last residual (a plateau when it did not vanish) and the curve's slope
+/// where the solve stopped.
 enum Slope {
     /// dT'/de' = 1/C, C [J/(m³ K)].
     Capacity(f64),
-    /// On the curve: C_v(θ_l') [J/(m³ K)] and the last residual of the scalar solve.
-    Curve(f64, f64),
+    /// On the curve: C_v(θ_l') [J/(m³ K)], the last residual of the scalar solve [-] and
+    /// du/dT [1/K] at its last evaluation (θ_l', T').
+    Curve(f64, f64, f64),
 }
 
 /// The closure's state and what its slope is formed from: the one body of [`equilibrate`] and
@@ -117,15 +119,17 @@ fn equilibrate_parts(
     }
     let theta_old = theta_old.min(w);
     let sol = solve_liquid(m, 0.0, e, w, theta_old, f, guess);
-    let (th, q_last, it) = (sol.theta, sol.residual, sol.iterations);
-    let c = c_w + dc * th;
-    let t = (e + m.latent * (w - th)) / (c_w + dc * th);
+    // the solve's last evaluation is at this θ and T (the same expression), with the sharp cap
+    // (ε = 0): its du/dT is [`crate::material::Curve::unfrozen`]'s here
     let state = Equilibrium {
-        theta_l: th,
-        t,
-        iterations: it,
+        theta_l: sol.theta,
+        t: sol.t,
+        iterations: sol.iterations,
     };
-    (state, Slope::Curve(c, q_last))
+    (
+        state,
+        Slope::Curve(c_w + dc * sol.theta, sol.residual, sol.du_dt),
+    )
 }
 
 /// Solves the end-of-step water state and temperature of one element from its enthalpy density
@@ -138,11 +142,9 @@ pub fn equilibrate(m: &Material, e: f64, w: f64, theta_old: f64, f: f64, guess: 
     let dt_de = match slope {
         Slope::Capacity(c) => 1.0 / c,
         // On a jump of the curve (isothermal step) the bracket collapses with q ≠ 0: a plateau.
-        Slope::Curve(_, q_last) if q_last.abs() > 1e-10 => 0.0,
-        Slope::Curve(c, _) => {
-            let t = state.t;
-            let (_, du) = m.curve.unfrozen(t, w);
-            1.0 / (c + (m.latent + (m.c_liq - m.c_ice_eq) * t) * (1.0 - f) * du)
+        Slope::Curve(_, q_last, _) if q_last.abs() > CLOSURE_PLATEAU_RESIDUAL => 0.0,
+        Slope::Curve(c, _, du) => {
+            1.0 / (c + (m.latent + (m.c_liq - m.c_ice_eq) * state.t) * (1.0 - f) * du)
         }
     };
     Closure {
@@ -153,8 +155,8 @@ pub fn equilibrate(m: &Material, e: f64, w: f64, theta_old: f64, f: f64, guess: 
     }
 }
 
-/// [`equilibrate`]'s θ_l' and T' (the same bits) without dT'/de': the explicit sub-step reads
-/// no slope, and on the curve the slope costs a second evaluation of it.
+/// [`equilibrate`]'s θ_l' and T' (the same bits) without dT'/de', which the explicit sub-step
+/// does not read.
 pub fn equilibrate_state(
     m: &Material,
     e: f64,
