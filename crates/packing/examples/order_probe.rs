@@ -14,18 +14,14 @@
 //! cargo run --release -p frostdem-packing --example order_probe -- LAYERS STEPS ROUNDS
 //! ```
 
-use frostdem_packing::{PackingParams, box_world};
+use frostdem_packing::{PackingParams, box_world, wall_thickness_m};
 use rapier3d::prelude::*;
 use std::time::Instant;
 
 /// The generator's world (solver settings, floor and walls) with one ball per point.
 fn world(p: &PackingParams, pts: &[[f64; 3]], r: f64) -> PhysicsWorld {
-    let r_max = p.radius_m * (1.0 + p.inhomogeneity);
-    let (mut world, _floor) = box_world(
-        p,
-        p.standard_gravity_m_s2 * p.gravity_factor,
-        0.02_f64.max(4.0 * r_max),
-    );
+    let g = p.gravity_factor * p.standard_gravity_m_s2;
+    let (mut world, _floor) = box_world(p, g, wall_thickness_m(p));
     for pt in pts {
         let body = RigidBodyBuilder::dynamic()
             .translation(Vector::new(pt[0] as Real, pt[1] as Real, pt[2] as Real))
@@ -66,7 +62,7 @@ fn main() {
         });
     let (layers, steps, rounds) = (args[0], args[1], args[2]);
     let p = PackingParams::paper_widened(1_000_000);
-    let r_max = p.radius_m * (1.0 + p.inhomogeneity);
+    let r_max = p.radius_range().1;
     let s = 2.0 * r_max;
     let h = s / std::f64::consts::SQRT_2;
     // (ix, iy, layer, point): the generator's lattice, touching spheres of radius s/2 · 1.002

@@ -28,7 +28,7 @@ pub use cache::{Cache, CacheOutcome};
 pub use error::PackingError;
 pub use generate::{
     GenPhase, GenProgress, GenerationSummary, PlatenSummary, box_world, cut_cylinder,
-    drop_rattlers, find_contacts, generate,
+    drop_rattlers, find_contacts, generate, wall_thickness_m,
 };
 pub use import::{
     IMPORT_GENERATOR_NAME, ImportFormat, ImportOptions, detect_format, export_xyzr, import_packing,

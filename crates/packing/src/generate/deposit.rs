@@ -42,9 +42,15 @@ pub(crate) fn wall_material(b: ColliderBuilder, p: &PackingParams) -> ColliderBu
         .restitution_combine_rule(CoefficientCombineRule::Min)
 }
 
+/// Thickness [m] of the generator's walls and platen: several particle diameters, at least
+/// 2 cm: max(0.02 m, 4 r_max), r_max the largest radius of `p` ([`PackingParams::radius_range`]).
+pub fn wall_thickness_m(p: &PackingParams) -> f64 {
+    0.02_f64.max(4.0 * p.radius_range().1)
+}
+
 /// The generator's world before the first particle: gravity g [m/s²] downwards, the solver
 /// parameters of `p`, the floor and four side walls of `p.box_size_m` (taller than the box) of
-/// thickness `t` [m] (the generator uses max(0.02 m, 4 r_max)); returns the world and the
+/// thickness `t` [m] (the generator's is [`wall_thickness_m`]); returns the world and the
 /// floor's collider. Public for probes of rapier's cost on the generator's settings
 /// (`examples/order_probe.rs`).
 pub fn box_world(p: &PackingParams, g: f64, t: f64) -> (PhysicsWorld, ColliderHandle) {

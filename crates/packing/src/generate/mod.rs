@@ -13,7 +13,7 @@ mod sim;
 mod summary;
 
 pub use cut::{cut_cylinder, drop_rattlers, find_contacts};
-pub use deposit::box_world;
+pub use deposit::{box_world, wall_thickness_m};
 pub(crate) use deposit::{solver_world, wall_material};
 pub use summary::{GenerationSummary, PlatenSummary};
 
@@ -90,8 +90,8 @@ pub fn generate(
         .map(|r| p.particle_density_kg_m3 * 4.0 / 3.0 * std::f64::consts::PI * r * r * r)
         .collect();
 
-    // Walls (and the platen) this thick [m]: several particle diameters, at least 2 cm.
-    let t = 0.02_f64.max(4.0 * r_max);
+    // Walls (and the platen) this thick [m]
+    let t = deposit::wall_thickness_m(p);
     let (world, floor) = deposit::box_world(p, g, t);
     let mut sim = Sim {
         p,
